@@ -1,0 +1,39 @@
+//! Plant model timings: inverse dynamics, mass matrix, forward dynamics, and one whole 1 ms
+//! tick (4 RK4 sub-steps = 16 forward-dynamics calls, motors, end stops).
+//!
+//! Run: `cargo bench -p plant --bench dynamics`
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use kinematics::Vector3;
+use plant::{Dynamics, Plant, PlantConfig};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let dynamics = Dynamics::puma560();
+    let q = Vector3::new(0.3, 1.1, -2.0);
+    let qd = Vector3::new(0.5, -0.4, 0.9);
+    let qdd = Vector3::new(1.0, 2.0, -1.5);
+    let tau = Vector3::new(5.0, 40.0, 3.0);
+
+    c.bench_function("inverse_dynamics_rne_rigid", |b| {
+        b.iter(|| dynamics.inverse_rigid(black_box(&q), black_box(&qd), black_box(&qdd)))
+    });
+    c.bench_function("inverse_dynamics_full", |b| {
+        b.iter(|| dynamics.inverse(black_box(&q), black_box(&qd), black_box(&qdd)))
+    });
+    c.bench_function("mass_matrix", |b| b.iter(|| dynamics.mass_matrix(black_box(&q))));
+    c.bench_function("forward_dynamics", |b| {
+        b.iter(|| dynamics.forward(black_box(&q), black_box(&qd), black_box(&tau)))
+    });
+    let mut plant = Plant::new(PlantConfig::puma560_voltage(Vector3::new(0.0, 1.0, -1.0))).unwrap();
+    c.bench_function("plant_tick_1ms_4_substeps", |b| {
+        b.iter(|| {
+            // Small alternating voltages keep the arm near its start over millions of ticks.
+            let v = if plant.ticks().is_multiple_of(2) { 1.0 } else { -1.0 };
+            plant.tick(black_box(&Vector3::new(v, 20.0 * v, v)))
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

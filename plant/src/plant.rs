@@ -1,0 +1,351 @@
+//! The PUMA 560 emulator: arm dynamics, drives, end stops, a brake and disturbances,
+//! advanced one control period at a time.
+//!
+//! Each [`Plant::tick`] holds the command for the whole period (zero-order hold) and
+//! integrates the 9-state system `[q, qd, i]` with RK4 over `substeps` equal sub-steps. End
+//! stops are inelastic: a joint that passes its limit is put back on it and its outward speed
+//! is dropped. The brake holds the chosen joints still (their acceleration is constrained to
+//! zero; the others move as the constrained system does). The configuration is checked once,
+//! in [`Plant::new`]; `tick` never allocates and never panics.
+
+use crate::disturbance::{self, Disturbance, DisturbanceKind};
+use crate::dynamics::Dynamics;
+use crate::error::PlantError;
+use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
+use crate::integrator::rk4_step;
+use crate::motor::{Actuator, EffortKind, MotorConstants, current_rate, joint_torque};
+use crate::params::{DRIVES, JOINT_LIMITS_RAD};
+use kinematics::{ArmGeometry, Vector3};
+use nalgebra::SVector;
+
+/// Most disturbances a plant can carry.
+pub const MAX_DISTURBANCES: usize = 8;
+
+/// The emulator's state vector: `q` (rad), `qd` (rad/s), armature current (A, joint sense).
+type State = SVector<f64, 9>;
+
+/// Everything that defines a plant run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantConfig {
+    /// Control period: the length of one tick (s).
+    pub period_s: f64,
+    /// RK4 sub-steps per tick.
+    pub substeps: u32,
+    /// Drive of each joint.
+    pub actuators: [Actuator; 3],
+    /// End stops `[low, high]` (rad) per joint; `None` lets the joint turn without end.
+    pub end_stops: [Option<[f64; 2]>; 3],
+    /// Coulomb-friction smoothing speed (rad/s), see [`crate::friction`].
+    pub coulomb_smoothing_rad_s: f64,
+    /// Scenario disturbances.
+    pub disturbances: heapless::Vec<Disturbance, MAX_DISTURBANCES>,
+    /// Initial joint angles (rad).
+    pub q0: Vector3,
+    /// Initial joint speeds (rad/s).
+    pub qd0: Vector3,
+}
+
+impl PlantConfig {
+    /// The PUMA 560 driven by voltage (the paper's robot), 1 kHz, 4 sub-steps of 0.25 ms,
+    /// every end stop on, starting at rest at `q0`.
+    pub fn puma560_voltage(q0: Vector3) -> Self {
+        Self {
+            period_s: 1e-3,
+            substeps: 4,
+            actuators: [Actuator::Voltage(MotorConstants::ASSUMED); 3],
+            end_stops: JOINT_LIMITS_RAD.map(Some),
+            coulomb_smoothing_rad_s: DEFAULT_SMOOTHING_RAD_S,
+            disturbances: heapless::Vec::new(),
+            q0,
+            qd0: Vector3::zeros(),
+        }
+    }
+
+    /// As [`PlantConfig::puma560_voltage`], with ideal torque drives at their default limits.
+    pub fn puma560_torque(q0: Vector3) -> Self {
+        Self {
+            actuators: std::array::from_fn(|j| Actuator::torque_default(DRIVES[j].gear_ratio)),
+            ..Self::puma560_voltage(q0)
+        }
+    }
+
+    /// Adds a disturbance; fails when the fixed list is full.
+    pub fn add_disturbance(&mut self, d: Disturbance) -> Result<(), PlantError> {
+        self.disturbances
+            .push(d)
+            .map_err(|_| PlantError::CapacityExceeded { what: "disturbances", capacity: MAX_DISTURBANCES })
+    }
+
+    fn validate(&self) -> Result<(), PlantError> {
+        let range = |key, value: f64, ok: bool, expected| {
+            if ok { Ok(()) } else { Err(PlantError::Config { key, value, expected }) }
+        };
+        range(
+            "period_s",
+            self.period_s,
+            self.period_s.is_finite() && self.period_s > 0.0 && self.period_s <= 1.0,
+            "0 < period <= 1 s",
+        )?;
+        let n = f64::from(self.substeps);
+        range("substeps", n, (1..=1000).contains(&self.substeps), "1 to 1000")?;
+        let v = self.coulomb_smoothing_rad_s;
+        range("coulomb_smoothing_rad_s", v, v.is_finite() && v > 0.0, "finite and > 0")?;
+        for a in &self.actuators {
+            a.validate()?;
+        }
+        for (j, stop) in self.end_stops.iter().enumerate() {
+            if let Some([lo, hi]) = *stop {
+                range("end_stops", lo, lo.is_finite() && hi.is_finite() && lo < hi, "finite, low < high")?;
+                let q = self.q0[j];
+                range("q0", q, (lo..=hi).contains(&q), "inside the joint's end stops")?;
+            }
+        }
+        for (key, v) in [("q0", &self.q0), ("qd0", &self.qd0)] {
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(PlantError::Config { key, value: *x, expected: "finite" });
+            }
+        }
+        for d in &self.disturbances {
+            range(
+                "disturbance.start_s",
+                d.start_s,
+                d.start_s.is_finite() && d.end_s.is_finite() && d.start_s < d.end_s,
+                "finite, start < end",
+            )?;
+            if let Some(a) = d.amplitude.iter().find(|a| !a.is_finite()) {
+                return Err(PlantError::Config {
+                    key: "disturbance.amplitude",
+                    value: *a,
+                    expected: "finite",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the plant's sensors and drives show after a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSample {
+    /// Plant time (s).
+    pub time_s: f64,
+    /// True joint angles (rad).
+    pub q: Vector3,
+    /// Joint angles as the encoders report them: `q` plus any position disturbance (rad).
+    pub q_measured: Vector3,
+    /// Joint speeds (rad/s).
+    pub qd: Vector3,
+    /// True wrist-centre position (m, shoulder frame), from the true kinematics of `q`.
+    pub x: Vector3,
+    /// True wrist-centre velocity (m/s).
+    pub xd: Vector3,
+    /// Armature current, motor side (A).
+    pub motor_current_a: Vector3,
+    /// Applied armature voltage, motor side (V); zero for torque drives.
+    pub motor_voltage_v: Vector3,
+    /// Torque the drive applies at the joint (N m), before friction.
+    pub joint_torque_nm: Vector3,
+    /// The command in force was clamped at the drive's limit.
+    pub saturated: [bool; 3],
+    /// The joint sits on an end stop.
+    pub at_end_stop: [bool; 3],
+    /// The joint is held by the brake.
+    pub braked: [bool; 3],
+}
+
+/// The emulated arm.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    config: PlantConfig,
+    dynamics: Dynamics,
+    geometry: ArmGeometry,
+    gear_abs: Vector3,
+    gear_sign: Vector3,
+    x: State,
+    time_s: f64,
+    ticks: u64,
+    brake: [bool; 3],
+    applied: Vector3,
+    saturated: [bool; 3],
+    at_end_stop: [bool; 3],
+}
+
+impl Plant {
+    /// A plant from a checked configuration.
+    pub fn new(config: PlantConfig) -> Result<Self, PlantError> {
+        config.validate()?;
+        let dynamics =
+            Dynamics::puma560().with_friction(Friction::from_drives(&DRIVES, config.coulomb_smoothing_rad_s));
+        let mut x = State::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&config.q0);
+        x.fixed_rows_mut::<3>(3).copy_from(&config.qd0);
+        Ok(Self {
+            dynamics,
+            geometry: ArmGeometry::PUMA560,
+            gear_abs: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.abs()),
+            gear_sign: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.signum()),
+            x,
+            time_s: 0.0,
+            ticks: 0,
+            brake: [false; 3],
+            applied: Vector3::zeros(),
+            saturated: [false; 3],
+            at_end_stop: [false; 3],
+            config,
+        })
+    }
+
+    /// The configuration this plant was built from.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// The dynamics model in use.
+    pub fn dynamics(&self) -> &Dynamics {
+        &self.dynamics
+    }
+
+    /// Plant time (s).
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Ticks taken since the start.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// The unit of each joint's command.
+    pub fn effort_kinds(&self) -> [EffortKind; 3] {
+        self.config.actuators.map(|a| a.kind())
+    }
+
+    /// Engages (true) or releases (false) the brake on each joint. Engaging stops the joint
+    /// at once, as a holding brake does.
+    pub fn set_brake(&mut self, held: [bool; 3]) {
+        for (j, &h) in held.iter().enumerate() {
+            if h {
+                self.x[3 + j] = 0.0;
+            }
+        }
+        self.brake = held;
+    }
+
+    /// Whether each joint is braked.
+    pub fn brake(&self) -> [bool; 3] {
+        self.brake
+    }
+
+    /// Advances one period with `effort` (V or N m per joint, joint sense) held throughout.
+    /// A non-finite effort is rejected and nothing changes; so is a step whose integration
+    /// diverges.
+    pub fn tick(&mut self, effort: &Vector3) -> Result<PlantSample, PlantError> {
+        if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
+            return Err(PlantError::NonFinite { what: "effort", joint: j + 1, value: effort[j] });
+        }
+        for j in 0..3 {
+            (self.applied[j], self.saturated[j]) = self.config.actuators[j].saturate(effort[j]);
+        }
+        let h = self.config.period_s / f64::from(self.config.substeps);
+        let mut x = self.x;
+        for k in 0..self.config.substeps {
+            let t = self.time_s + f64::from(k) * h;
+            let push =
+                Vector3::from(disturbance::total(&self.config.disturbances, DisturbanceKind::JointTorque, t));
+            x = rk4_step(&x, h, |s| self.rate(s, &push))?;
+            self.apply_end_stops(&mut x);
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(PlantError::Diverged { time_s: self.time_s });
+        }
+        // An ideal torque drive has no electrical state: record the current it takes.
+        for j in 0..3 {
+            if let Actuator::Torque { motor, .. } = self.config.actuators[j] {
+                x[6 + j] = self.applied[j] / (self.gear_abs[j] * motor.km_nm_per_a);
+            }
+        }
+        self.x = x;
+        self.ticks += 1;
+        self.time_s = self.ticks as f64 * self.config.period_s;
+        Ok(self.sample())
+    }
+
+    /// The state derivative at `s` under the held command, with the external torque `push`.
+    fn rate(&self, s: &State, push: &Vector3) -> Result<State, PlantError> {
+        let q: Vector3 = s.fixed_rows::<3>(0).into();
+        let qd: Vector3 = s.fixed_rows::<3>(3).into();
+        let mut tau = *push;
+        let mut di = Vector3::zeros();
+        for j in 0..3 {
+            match &self.config.actuators[j] {
+                Actuator::Voltage(m) => {
+                    let i = s[6 + j];
+                    tau[j] += joint_torque(m, self.gear_abs[j], i);
+                    di[j] = current_rate(m, self.gear_abs[j], self.applied[j], i, qd[j]);
+                }
+                Actuator::Torque { .. } => tau[j] += self.applied[j],
+            }
+        }
+        let qdd = self.dynamics.forward_unchecked(&q, &qd, &tau, self.brake)?;
+        let mut rate = State::zeros();
+        rate.fixed_rows_mut::<3>(0).copy_from(&qd);
+        rate.fixed_rows_mut::<3>(3).copy_from(&qdd);
+        rate.fixed_rows_mut::<3>(6).copy_from(&di);
+        Ok(rate)
+    }
+
+    fn apply_end_stops(&mut self, x: &mut State) {
+        for j in 0..3 {
+            self.at_end_stop[j] = false;
+            if let Some([lo, hi]) = self.config.end_stops[j] {
+                if x[j] <= lo {
+                    x[j] = lo;
+                    x[3 + j] = x[3 + j].max(0.0);
+                    self.at_end_stop[j] = true;
+                } else if x[j] >= hi {
+                    x[j] = hi;
+                    x[3 + j] = x[3 + j].min(0.0);
+                    self.at_end_stop[j] = true;
+                }
+            }
+        }
+    }
+
+    /// What the sensors show now.
+    pub fn sample(&self) -> PlantSample {
+        let q: Vector3 = self.x.fixed_rows::<3>(0).into();
+        let qd: Vector3 = self.x.fixed_rows::<3>(3).into();
+        let i: Vector3 = self.x.fixed_rows::<3>(6).into();
+        let arm = self.geometry.at_unchecked(&q);
+        let offset = Vector3::from(disturbance::total(
+            &self.config.disturbances,
+            DisturbanceKind::MeasuredPosition,
+            self.time_s,
+        ));
+        let mut voltage = Vector3::zeros();
+        let mut torque = Vector3::zeros();
+        for j in 0..3 {
+            match &self.config.actuators[j] {
+                Actuator::Voltage(m) => {
+                    voltage[j] = self.gear_sign[j] * self.applied[j];
+                    torque[j] = joint_torque(m, self.gear_abs[j], i[j]);
+                }
+                Actuator::Torque { .. } => torque[j] = self.applied[j],
+            }
+        }
+        PlantSample {
+            time_s: self.time_s,
+            q,
+            q_measured: q + offset,
+            qd,
+            x: arm.position(),
+            xd: arm.velocity(&qd),
+            motor_current_a: i.component_mul(&self.gear_sign),
+            motor_voltage_v: voltage,
+            joint_torque_nm: torque,
+            saturated: self.saturated,
+            at_end_stop: self.at_end_stop,
+            braked: self.brake,
+        }
+    }
+}

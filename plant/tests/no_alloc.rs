@@ -1,0 +1,64 @@
+//! The emulator's tick never touches the heap: a counting global allocator around thousands of
+//! real ticks (voltage and torque drives, disturbances, end stops, the brake) after warm-up.
+
+use kinematics::Vector3;
+use plant::{Disturbance, DisturbanceKind, Plant, PlantConfig};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ticks_do_not_allocate() {
+    let q0 = Vector3::new(0.0, -0.6, -0.5);
+    let mut voltage = PlantConfig::puma560_voltage(q0);
+    let pulse = Disturbance {
+        kind: DisturbanceKind::MeasuredPosition,
+        amplitude: [0.05, 0.0, 0.05],
+        start_s: 0.5,
+        end_s: 1.0,
+    };
+    voltage.add_disturbance(pulse).unwrap();
+    voltage
+        .add_disturbance(Disturbance { kind: DisturbanceKind::JointTorque, amplitude: [5.0; 3], ..pulse })
+        .unwrap();
+    let mut plants = [Plant::new(voltage).unwrap(), Plant::new(PlantConfig::puma560_torque(q0)).unwrap()];
+    for plant in &mut plants {
+        plant.tick(&Vector3::zeros()).unwrap();
+    }
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut checksum = 0.0;
+    for k in 0..3000 {
+        for plant in &mut plants {
+            if k == 1500 {
+                plant.set_brake([true, false, true]);
+            }
+            // Large commands hit saturation; gravity drives joint 2 onto its end stop.
+            let effort = Vector3::new((k as f64 * 0.01).sin() * 60.0, 0.0, 3.0);
+            checksum += plant.tick(&effort).unwrap().q.sum();
+            let _ = plant.tick(&Vector3::new(f64::NAN, 0.0, 0.0));
+        }
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(checksum.is_finite());
+    assert_eq!(after - before, 0, "{} allocations in 12 000 ticks", after - before);
+}
