@@ -1,0 +1,239 @@
+//! The figures of a run, as PNG: the paper's Figs. 6-7 (joint space) and 10-19 (task space)
+//! rebuilt from our traces.
+
+use crate::run::TraceRow;
+use anyhow::{Context, Result, anyhow};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+const SIZE: (u32, u32) = (1000, 600);
+const COLORS: [RGBColor; 9] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(23, 190, 207),
+];
+
+/// A named series of points.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// `(x, y)` points.
+    pub points: Vec<(f64, f64)>,
+}
+
+fn decimate(trace: &[TraceRow]) -> impl Iterator<Item = &TraceRow> + Clone {
+    let step = (trace.len() / 2000).max(1);
+    trace.iter().step_by(step)
+}
+
+fn series(trace: &[TraceRow], label: impl Into<String>, f: impl Fn(&TraceRow) -> f64) -> Series {
+    Series { label: label.into(), points: decimate(trace).map(|r| (r.t, f(r))).collect() }
+}
+
+fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
+    let pts = series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in pts {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if x0 > x1 {
+        return ((0.0, 1.0), (-1.0, 1.0));
+    }
+    let pad = ((y1 - y0) * 0.05).max(1e-9);
+    ((x0, x1.max(x0 + 1e-9)), (y0 - pad, y1 + pad))
+}
+
+fn draw_lines(
+    area: &DrawingArea<BitMapBackend, Shift>,
+    title: &str,
+    xl: &str,
+    yl: &str,
+    series: &[Series],
+) -> Result<()> {
+    let ((x0, x1), (y0, y1)) = bounds(series);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart.configure_mesh().x_desc(xl).y_desc(yl).draw().map_err(|e| anyhow!("{e}"))?;
+    for (k, s) in series.iter().enumerate() {
+        let color = COLORS[k % COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                s.points.iter().copied().filter(|(_, y)| y.is_finite()),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    if series.len() > 1 {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| anyhow!("{e}"))?;
+    }
+    Ok(())
+}
+
+/// One line chart in its own PNG.
+pub fn line_chart(path: &Path, title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Result<()> {
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    draw_lines(&root, title, x_label, y_label, series)?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// One PNG with a row of three panels, one per joint.
+fn per_joint_chart(path: &Path, title: &str, y_label: &str, panels: [Vec<Series>; 3]) -> Result<()> {
+    let root = BitMapBackend::new(path, (1500, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let areas = root.split_evenly((1, 3));
+    for (j, (area, series)) in areas.iter().zip(panels).enumerate() {
+        draw_lines(area, &format!("{title}, joint {}", j + 1), "t (s)", y_label, &series)?;
+    }
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn path_3d(path: &Path, trace: &[TraceRow]) -> Result<()> {
+    let root = BitMapBackend::new(path, (900, 800)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let pts: Vec<&TraceRow> = decimate(trace).collect();
+    // Each axis spans the desired and the actual path, padded, and at least 0.2 m.
+    let span = |a: usize| {
+        let vals = pts.iter().flat_map(|r| [r.reference[a], r.x_true[a]]).filter(|v| v.is_finite());
+        let (lo, hi) = vals.fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
+        let (lo, hi) = if lo > hi { (-0.1, 0.1) } else { (lo, hi) };
+        let mid = 0.5 * (lo + hi);
+        let half = (0.55 * (hi - lo)).max(0.1);
+        (mid - half)..(mid + half)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption("End-point path (shoulder frame, m)", ("sans-serif", 22))
+        .margin(20)
+        .build_cartesian_3d(span(0), span(2), span(1))
+        .map_err(|e| anyhow!("{e}"))?;
+    chart.with_projection(|mut p| {
+        p.pitch = 0.5;
+        p.yaw = 0.6;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart.configure_axes().x_labels(5).y_labels(5).z_labels(5).draw().map_err(|e| anyhow!("{e}"))?;
+    for (k, (label, f)) in [
+        ("desired", &(|r: &TraceRow| r.reference) as &dyn Fn(&TraceRow) -> kinematics::Vector3),
+        ("actual", &|r: &TraceRow| r.x_true),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let color = COLORS[k];
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|r| f(r)).filter(|v| v.iter().all(|x| x.is_finite())).map(|v| (v.x, v.z, v.y)),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// Draws every figure of a run into `dir`; returns the files written.
+pub fn draw_all(
+    dir: &Path,
+    trace: &[TraceRow],
+    task_space: bool,
+    model_reading: bool,
+    effort_unit: &str,
+) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let mut out = |name: &str| {
+        let p = dir.join(name);
+        files.push(p.clone());
+        p
+    };
+    let axes = ["x", "y", "z"];
+    let applied: [Series; 3] =
+        std::array::from_fn(|j| series(trace, format!("joint {}", j + 1), |r| r.applied[j]));
+    let (effort_title, effort_label) = if effort_unit == "V" {
+        ("Actuator input voltage", "voltage (V)")
+    } else {
+        ("Actuator torque command", "torque (N m)")
+    };
+    line_chart(&out("effort.png"), effort_title, "t (s)", effort_label, &applied)?;
+    let joint_error: [Series; 3] =
+        std::array::from_fn(|j| series(trace, format!("joint {}", j + 1), |r| r.joint_error()[j]));
+    line_chart(&out("joint_error.png"), "Joint tracking error", "t (s)", "error (rad)", &joint_error)?;
+    let theta_panels: [Vec<Series>; 3] = std::array::from_fn(|j| {
+        (0..9).map(|k| series(trace, format!("theta{}", k + 1), move |r| r.theta[j][k])).collect()
+    });
+    per_joint_chart(&out("theta.png"), "Rule centres", "theta (V or N m)", theta_panels)?;
+    if task_space {
+        path_3d(&out("path_3d.png"), trace)?;
+        let xy = vec![
+            Series {
+                label: "desired".into(),
+                points: decimate(trace).map(|r| (r.reference.x, r.reference.y)).collect(),
+            },
+            Series {
+                label: "actual".into(),
+                points: decimate(trace).map(|r| (r.x_true.x, r.x_true.y)).collect(),
+            },
+        ];
+        line_chart(&out("path_xy.png"), "End-point path, top view", "x (m)", "y (m)", &xy)?;
+        let mut err: Vec<Series> = (0..3)
+            .map(|a| series(trace, format!("{} true", axes[a]), move |r| 1e3 * r.task_error()[a]))
+            .collect();
+        if model_reading {
+            err.push(series(trace, "|E| in the model's coordinates", |r| 1e3 * r.task_error_model().norm()));
+        }
+        line_chart(&out("task_error.png"), "Task-space tracking error", "t (s)", "error (mm)", &err)?;
+        let tail_from = trace.last().map_or(0.0, |r| r.t) - 2.0;
+        let tail: Vec<TraceRow> = trace.iter().filter(|r| r.t >= tail_from).copied().collect();
+        let err_tail: Vec<Series> = (0..3)
+            .map(|a| series(&tail, format!("{} true", axes[a]), move |r| 1e3 * r.task_error()[a]))
+            .collect();
+        line_chart(
+            &out("task_error_steady.png"),
+            "Task-space error, last 2 s",
+            "t (s)",
+            "error (mm)",
+            &err_tail,
+        )?;
+    } else {
+        let zero: [Series; 3] = std::array::from_fn(|j| {
+            series(trace, format!("joint {}", j + 1), |r| r.theta[j][controller::fuzzy::ZERO_RULE])
+        });
+        line_chart(
+            &out("theta_zero.png"),
+            "Centre of the \"zero\" output set",
+            "t (s)",
+            "theta_Z (V)",
+            &zero,
+        )?;
+    }
+    Ok(files)
+}

@@ -1,0 +1,14 @@
+//! The offline simulator: scenario files, the lockstep runner of the real controller and
+//! plant code, metrics, figures and Monte Carlo sweeps. Binary `puma-sim`.
+
+#![warn(missing_docs)]
+
+pub mod figures;
+pub mod metrics;
+pub mod output;
+pub mod run;
+pub mod scenario;
+pub mod sweep;
+
+pub use run::{RunResult, TraceRow, run};
+pub use scenario::{Scenario, ScenarioError};

@@ -1,0 +1,55 @@
+//! `puma-sim run` end to end: the files it writes and the schema of summary.json.
+
+use std::process::Command;
+
+#[test]
+fn run_writes_summary_trace_and_figures() {
+    let dir = std::env::temp_dir().join(format!("puma-sim-cli-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_puma-sim"))
+        .args(["run", "D", "--duration", "2.5", "--reading", "model", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "scenario",
+        "reading",
+        "duration_s",
+        "stable",
+        "task_error_m",
+        "task_error_model_m",
+        "joint_error_rad",
+        "voltage_v",
+        "torque_nm",
+        "saturation_fraction",
+        "theta_final",
+        "wall_time_s",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(summary["reading"], "model");
+    assert_eq!(summary["duration_s"], 2.5);
+    for block in ["task_error_m", "task_error_model_m"] {
+        for stat in ["rms", "max", "steady_max"] {
+            assert!(summary[block][stat].is_f64(), "{block}.{stat}");
+        }
+    }
+    assert_eq!(summary["joint_error_rad"]["rms"].as_array().unwrap().len(), 3);
+    assert_eq!(summary["theta_final"].as_array().unwrap().len(), 3);
+    assert_eq!(summary["theta_final"][0].as_array().unwrap().len(), 9);
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 1 + 2500, "header + one row per period");
+    for fig in ["path_3d.png", "path_xy.png", "task_error.png", "effort.png", "theta.png", "joint_error.png"]
+    {
+        let bytes = std::fs::read(dir.join(fig)).unwrap_or_else(|_| panic!("{fig} missing"));
+        assert_eq!(&bytes[1..4], b"PNG", "{fig}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    // A bad scenario is a clear error and a non-zero exit.
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_puma-sim")).args(["run", "nope", "--out", "x"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown scenario `nope`"));
+}
