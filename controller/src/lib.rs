@@ -18,6 +18,7 @@ mod error;
 pub mod fuzzy;
 pub mod lyapunov;
 pub mod reference;
+pub mod setup;
 
 pub use adaptation::{AdaptationOptions, Law};
 pub use controller::{Controller, ControllerConfig, ControllerInput, ControllerOutput, Reading, StepFlags};

@@ -20,6 +20,7 @@ pub mod model_tool;
 pub mod motor;
 pub mod params;
 pub mod plant;
+mod setup;
 
 pub use disturbance::{Disturbance, DisturbanceKind};
 pub use dynamics::Dynamics;

@@ -7,8 +7,9 @@ pub mod figures;
 pub mod metrics;
 pub mod output;
 pub mod run;
-pub mod scenario;
+pub mod setup;
 pub mod sweep;
 
 pub use run::{RunResult, TraceRow, run};
-pub use scenario::{Scenario, ScenarioError};
+pub use scenario::ScenarioError;
+pub use setup::Scenario;

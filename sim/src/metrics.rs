@@ -7,7 +7,7 @@
 //! listed.
 
 use crate::run::TraceRow;
-use crate::scenario::Scenario;
+use crate::setup::Scenario;
 use controller::{CirclePhase, Controller, Law, Reading, Reference};
 use kinematics::Vector3;
 use plant::{EffortKind, PlantError};

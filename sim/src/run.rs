@@ -5,7 +5,7 @@
 //! holds `u_k` over `[t_k, t_k+1)` (the trio in lockstep mode does exactly this).
 
 use crate::metrics::{self, Summary};
-use crate::scenario::Scenario;
+use crate::setup::Scenario;
 use controller::{Controller, ControllerInput, Law, Reading, fuzzy::RULES};
 use kinematics::{ArmGeometry, Vector3};
 use plant::{Plant, PlantError};

@@ -4,7 +4,7 @@
 //! task error is below 0.1 mm.
 
 use crate::run;
-use crate::scenario::Scenario;
+use crate::setup::Scenario;
 use kinematics::LengthFactors;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;

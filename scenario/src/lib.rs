@@ -1,14 +1,14 @@
 //! Scenario files: TOML, one per scenario, in `scenarios/`. Built-in names (`A`, `B`, `C`,
-//! `D`, `E`, `D-torque`) map to the files of the repository, embedded in the binary.
+//! `D`, `E`, `D-torque`) map to the files of the repository, embedded in the binaries.
 //!
-//! Every key is required unless marked optional below, unknown keys are errors, and every
-//! value is range-checked with its full key named, before any run starts.
+//! Every key is required unless marked optional, unknown keys are errors, and every value is
+//! range-checked with its full key named, before any run starts. The result is plain data:
+//! the plant and the controller each turn it into their own configuration, so that neither
+//! depends on the other (the controller never sees the dynamics).
 
-use controller::{
-    AdaptationOptions, CirclePhase, ControllerConfig, Law, Lyapunov, Reading, Reference, fuzzy,
-};
+#![warn(missing_docs)]
+
 use kinematics::{ArmBranch, ArmGeometry, ElbowBranch, IkBranch, LengthFactors, Vector3};
-use plant::{Actuator, Disturbance, DisturbanceKind, MotorConstants, PlantConfig, params::DRIVES};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -95,6 +95,171 @@ enum ReferenceFile {
 enum PhaseFile {
     Paper,
     Smoothed,
+}
+
+/// How the circle's phase starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PhaseSpec {
+    /// `phi = omega t`.
+    Paper,
+    /// `phi = omega (t - tau (1 - exp(-t / tau)))`.
+    Smoothed {
+        /// `tau` (s).
+        tau_s: f64,
+    },
+}
+
+/// The reference trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReferenceSpec {
+    /// `q0 + A (1 - cos(pi t / T)) / 2`.
+    JointCosine {
+        /// Start (rad).
+        q0: Vector3,
+        /// Amplitude (rad).
+        amplitude: Vector3,
+        /// `T` (s).
+        half_period_s: f64,
+    },
+    /// The circle of eq. (21).
+    Circle {
+        /// Centre (m).
+        center: Vector3,
+        /// Radius (m).
+        radius_m: f64,
+        /// Rate at full speed (rad/s).
+        rate_rad_s: f64,
+        /// Phase start.
+        phase: PhaseSpec,
+    },
+}
+
+impl ReferenceSpec {
+    /// Whether it is in task space.
+    pub fn is_task_space(&self) -> bool {
+        matches!(self, Self::Circle { .. })
+    }
+
+    /// Position at `t_s` (circle only; joint references return `q0`).
+    fn start(&self) -> Vector3 {
+        match *self {
+            Self::JointCosine { q0, .. } => q0,
+            Self::Circle { center, radius_m, .. } => center + Vector3::new(0.0, radius_m, 0.0),
+        }
+    }
+}
+
+/// Update law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawSpec {
+    /// eq. (18), joint space.
+    Joint,
+    /// eq. (18) through the inverse Jacobian.
+    InverseJacobian,
+    /// eq. (37).
+    Improved,
+}
+
+/// Where X comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReadingSpec {
+    /// Measured.
+    Sensor,
+    /// From the controller's own model.
+    Model,
+}
+
+/// The controller's settings, checked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerSpec {
+    /// Update law.
+    pub law: LawSpec,
+    /// Where X comes from.
+    pub reading: ReadingSpec,
+    /// Error half-width (rad).
+    pub a_rad: f64,
+    /// Error-rate half-width (rad/s).
+    pub b_rad_s: f64,
+    /// `k1`.
+    pub k1: f64,
+    /// `k2`.
+    pub k2: f64,
+    /// `Q`, symmetric positive definite.
+    pub q: [[f64; 2]; 2],
+    /// `gamma`.
+    pub gamma: f64,
+    /// Factor on Table 1's theta0.
+    pub theta0_scale: f64,
+    /// Which joints adapt.
+    pub adapt: [bool; 3],
+    /// DH factors of the controller's model.
+    pub dh_factors: LengthFactors,
+    /// Box projection bound.
+    pub projection_bound: Option<f64>,
+    /// Sigma-modification rate.
+    pub sigma: f64,
+    /// Dead zone.
+    pub dead_zone: f64,
+    /// Control period (s).
+    pub period_s: f64,
+}
+
+/// Drive type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActuationSpec {
+    /// Voltage-driven DC motors.
+    Voltage,
+    /// Ideal torque drives.
+    Torque,
+}
+
+/// Disturbance location.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisturbanceKindSpec {
+    /// On the reported joint positions.
+    MeasuredPosition,
+    /// On the joint torques.
+    JointTorque,
+}
+
+/// One disturbance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisturbanceSpec {
+    /// Where.
+    pub kind: DisturbanceKindSpec,
+    /// Per joint (rad or N m).
+    pub amplitude: [f64; 3],
+    /// Window start (s).
+    pub start_s: f64,
+    /// Window end (s).
+    pub end_s: f64,
+}
+
+/// The plant's settings, checked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantSpec {
+    /// Drive type.
+    pub actuation: ActuationSpec,
+    /// RK4 sub-steps per tick.
+    pub substeps: u32,
+    /// End stops on, per joint.
+    pub end_stops: [bool; 3],
+    /// Coulomb smoothing (rad/s).
+    pub coulomb_smoothing_rad_s: f64,
+    /// `Km`.
+    pub km_nm_per_a: f64,
+    /// `Kb`.
+    pub kb_v_s_per_rad: f64,
+    /// `R`.
+    pub resistance_ohm: f64,
+    /// `L`.
+    pub inductance_h: f64,
+    /// Voltage limit.
+    pub v_max_volts: f64,
+    /// Motor-side torque limit of the torque drives.
+    pub torque_limit_motor_nm: f64,
+    /// Disturbances.
+    pub disturbances: Vec<DisturbanceSpec>,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -184,7 +349,7 @@ enum DisturbanceKindFile {
 }
 
 /// A checked scenario, ready to run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
     /// Its name (from the file).
     pub name: String,
@@ -194,12 +359,16 @@ pub struct Scenario {
     pub source: String,
     /// Simulated time (s).
     pub duration_s: f64,
-    /// The plant.
-    pub plant: PlantConfig,
+    /// The reference.
+    pub reference: ReferenceSpec,
     /// The controller.
-    pub controller: ControllerConfig,
+    pub controller: ControllerSpec,
+    /// The plant.
+    pub plant: PlantSpec,
     /// The IK branch the run starts on and on which joint references are computed.
     pub branch: IkBranch,
+    /// The start, at rest (rad): on the reference.
+    pub q0: Vector3,
     /// The overrides that were applied, as given.
     pub overrides: Vec<String>,
 }
@@ -241,6 +410,13 @@ impl Scenario {
     pub fn with_dh_factors(&self, factors: LengthFactors) -> Self {
         let mut s = self.clone();
         s.controller.dh_factors = factors;
+        s
+    }
+
+    /// The same scenario with another reading.
+    pub fn with_reading(&self, reading: ReadingSpec) -> Self {
+        let mut s = self.clone();
+        s.controller.reading = reading;
         s
     }
 }
@@ -313,15 +489,14 @@ fn build(source: &str, f: ScenarioFile) -> Result<Scenario, ScenarioError> {
     )?;
 
     // Reference, and the start at rest on it.
-    let (reference, branch, q0) = match f.reference {
+    let (reference, branch) = match f.reference {
         ReferenceFile::JointCosine { q0_rad, amplitude_rad, half_period_s } => {
             c.finite("reference.q0_rad", &q0_rad)?;
             c.finite("reference.amplitude_rad", &amplitude_rad)?;
             c.positive("reference.half_period_s", half_period_s)?;
             let q0 = Vector3::from(q0_rad);
-            let r = Reference::JointCosine { q0, amplitude: Vector3::from(amplitude_rad), half_period_s };
-            let branch = ArmGeometry::PUMA560.branch_of(&q0).unwrap_or_default();
-            (r, branch, q0)
+            let r = ReferenceSpec::JointCosine { q0, amplitude: Vector3::from(amplitude_rad), half_period_s };
+            (r, ArmGeometry::PUMA560.branch_of(&q0).unwrap_or_default())
         }
         ReferenceFile::Circle { center_m, radius_m, rate_rad_s, phase, smoothing_tau_s, start_branch } => {
             c.finite("reference.center_m", &center_m)?;
@@ -329,24 +504,29 @@ fn build(source: &str, f: ScenarioFile) -> Result<Scenario, ScenarioError> {
             c.finite("reference.rate_rad_s", &[rate_rad_s])?;
             c.positive("reference.smoothing_tau_s", smoothing_tau_s)?;
             let phase = match phase {
-                PhaseFile::Paper => CirclePhase::Paper,
-                PhaseFile::Smoothed => CirclePhase::Smoothed { tau_s: smoothing_tau_s },
+                PhaseFile::Paper => PhaseSpec::Paper,
+                PhaseFile::Smoothed => PhaseSpec::Smoothed { tau_s: smoothing_tau_s },
             };
-            let r = Reference::Circle { center: Vector3::from(center_m), radius_m, rate_rad_s, phase };
+            let r = ReferenceSpec::Circle { center: Vector3::from(center_m), radius_m, rate_rad_s, phase };
             let branch = match start_branch {
                 BranchFile::LeftUp => IkBranch::LEFT_UP,
                 BranchFile::LeftDown => IkBranch { arm: ArmBranch::Left, elbow: ElbowBranch::Down },
                 BranchFile::RightUp => IkBranch { arm: ArmBranch::Right, elbow: ElbowBranch::Up },
                 BranchFile::RightDown => IkBranch { arm: ArmBranch::Right, elbow: ElbowBranch::Down },
             };
-            let start = r.at(0.0).pos;
-            let q0 = ArmGeometry::PUMA560.inverse(&start, branch).map_err(|e| ScenarioError::OutOfRange {
+            (r, branch)
+        }
+    };
+    let q0 = match reference {
+        ReferenceSpec::JointCosine { q0, .. } => q0,
+        ReferenceSpec::Circle { .. } => {
+            let start = reference.start();
+            ArmGeometry::PUMA560.inverse(&start, branch).map_err(|e| ScenarioError::OutOfRange {
                 file: source.to_owned(),
                 key: "reference".into(),
-                value: format!("start {start:?}"),
+                value: format!("start {:?}", [start.x, start.y, start.z]),
                 expected: format!("a start point the arm can reach ({e})"),
-            })?;
-            (r, branch, q0)
+            })?
         }
     };
 
@@ -375,39 +555,11 @@ fn build(source: &str, f: ScenarioFile) -> Result<Scenario, ScenarioError> {
     c.non_negative("controller.sigma", k.sigma)?;
     c.non_negative("controller.dead_zone", k.dead_zone)?;
     let law = match k.law {
-        LawFile::Joint => Law::Joint,
-        LawFile::InverseJacobian => Law::InverseJacobian,
-        LawFile::Improved => Law::Improved,
+        LawFile::Joint => LawSpec::Joint,
+        LawFile::InverseJacobian => LawSpec::InverseJacobian,
+        LawFile::Improved => LawSpec::Improved,
     };
-    let lyapunov = Lyapunov::solve(k.k1, k.k2, k.q).map_err(|e| ScenarioError::OutOfRange {
-        file: source.to_owned(),
-        key: "controller.q".into(),
-        value: format!("{:?}", k.q),
-        expected: e.to_string(),
-    })?;
-    let theta0 = fuzzy::theta0().map(|t| t * k.theta0_scale);
-    let controller = ControllerConfig {
-        period_s: 1e-3,
-        law,
-        reading: match k.reading {
-            ReadingFile::Sensor => Reading::Sensor,
-            ReadingFile::Model => Reading::Model,
-        },
-        a_rad: k.a_rad,
-        b_rad_s: k.b_rad_s,
-        lyapunov,
-        gamma: k.gamma,
-        theta0: [theta0; 3],
-        adapt: k.adapt,
-        dh_factors: LengthFactors::from_array(k.dh_factors),
-        reference,
-        options: AdaptationOptions {
-            projection_bound: k.projection_bound,
-            sigma: k.sigma,
-            dead_zone: k.dead_zone,
-        },
-    };
-    if reference.is_task_space() == (law == Law::Joint) {
+    if reference.is_task_space() == (law == LawSpec::Joint) {
         return Err(ScenarioError::OutOfRange {
             file: source.to_owned(),
             key: "controller.law".into(),
@@ -416,6 +568,26 @@ fn build(source: &str, f: ScenarioFile) -> Result<Scenario, ScenarioError> {
                 .into(),
         });
     }
+    let controller = ControllerSpec {
+        law,
+        reading: match k.reading {
+            ReadingFile::Sensor => ReadingSpec::Sensor,
+            ReadingFile::Model => ReadingSpec::Model,
+        },
+        a_rad: k.a_rad,
+        b_rad_s: k.b_rad_s,
+        k1: k.k1,
+        k2: k.k2,
+        q: k.q,
+        gamma: k.gamma,
+        theta0_scale: k.theta0_scale,
+        adapt: k.adapt,
+        dh_factors: LengthFactors::from_array(k.dh_factors),
+        projection_bound: k.projection_bound,
+        sigma: k.sigma,
+        dead_zone: k.dead_zone,
+        period_s: 1e-3,
+    };
 
     // Plant.
     let p = &f.plant;
@@ -431,65 +603,58 @@ fn build(source: &str, f: ScenarioFile) -> Result<Scenario, ScenarioError> {
     ] {
         c.positive(key, value)?;
     }
-    let motor = MotorConstants {
-        km_nm_per_a: p.km_nm_per_a,
-        kb_v_s_per_rad: p.kb_v_s_per_rad,
-        resistance_ohm: p.resistance_ohm,
-        inductance_h: p.inductance_h,
-        v_max_volts: p.v_max_volts,
-    };
-    let mut plant = match p.actuation {
-        ActuationFile::Voltage => PlantConfig::puma560_voltage(q0),
-        ActuationFile::Torque => PlantConfig::puma560_torque(q0),
-    };
-    plant.actuators = std::array::from_fn(|j| match p.actuation {
-        ActuationFile::Voltage => Actuator::Voltage(motor),
-        ActuationFile::Torque => {
-            Actuator::Torque { limit_nm: p.torque_limit_motor_nm * DRIVES[j].gear_ratio.abs(), motor }
-        }
-    });
-    plant.substeps = p.substeps;
-    plant.coulomb_smoothing_rad_s = p.coulomb_smoothing_rad_s;
-    for j in 0..3 {
-        if !p.end_stops[j] {
-            plant.end_stops[j] = None;
-        } else if let Some([lo, hi]) = plant.end_stops[j]
-            && !(lo..=hi).contains(&q0[j])
-        {
-            return Err(ScenarioError::OutOfRange {
-                file: source.to_owned(),
-                key: "plant.end_stops".into(),
-                value: format!("joint {} starts at {:.4} rad", j + 1, q0[j]),
-                expected: format!("a start inside [{lo:.4}, {hi:.4}] or that joint's stop turned off"),
-            });
-        }
+    const MAX_DISTURBANCES: usize = 8;
+    if p.disturbance.len() > MAX_DISTURBANCES {
+        return Err(ScenarioError::OutOfRange {
+            file: source.to_owned(),
+            key: "plant.disturbance".into(),
+            value: format!("{} entries", p.disturbance.len()),
+            expected: format!("at most {MAX_DISTURBANCES}"),
+        });
     }
+    let mut disturbances = Vec::with_capacity(p.disturbance.len());
     for (n, d) in p.disturbance.iter().enumerate() {
         let key = format!("plant.disturbance[{n}]");
         c.finite(&format!("{key}.amplitude"), &d.amplitude)?;
         c.check(&format!("{key}.start_s"), d.start_s, d.start_s < d.end_s, "start_s < end_s")?;
         c.finite(&format!("{key}.end_s"), &[d.end_s])?;
         let kind = match d.kind {
-            DisturbanceKindFile::MeasuredPosition => DisturbanceKind::MeasuredPosition,
-            DisturbanceKindFile::JointTorque => DisturbanceKind::JointTorque,
+            DisturbanceKindFile::MeasuredPosition => DisturbanceKindSpec::MeasuredPosition,
+            DisturbanceKindFile::JointTorque => DisturbanceKindSpec::JointTorque,
         };
-        plant
-            .add_disturbance(Disturbance { kind, amplitude: d.amplitude, start_s: d.start_s, end_s: d.end_s })
-            .map_err(|e| ScenarioError::OutOfRange {
-                file: source.to_owned(),
-                key: "plant.disturbance".into(),
-                value: format!("{} entries", p.disturbance.len()),
-                expected: e.to_string(),
-            })?;
+        disturbances.push(DisturbanceSpec {
+            kind,
+            amplitude: d.amplitude,
+            start_s: d.start_s,
+            end_s: d.end_s,
+        });
     }
+    let plant = PlantSpec {
+        actuation: match p.actuation {
+            ActuationFile::Voltage => ActuationSpec::Voltage,
+            ActuationFile::Torque => ActuationSpec::Torque,
+        },
+        substeps: p.substeps,
+        end_stops: p.end_stops,
+        coulomb_smoothing_rad_s: p.coulomb_smoothing_rad_s,
+        km_nm_per_a: p.km_nm_per_a,
+        kb_v_s_per_rad: p.kb_v_s_per_rad,
+        resistance_ohm: p.resistance_ohm,
+        inductance_h: p.inductance_h,
+        v_max_volts: p.v_max_volts,
+        torque_limit_motor_nm: p.torque_limit_motor_nm,
+        disturbances,
+    };
     Ok(Scenario {
         name: f.name,
         description: f.description,
         source: source.to_owned(),
         duration_s: f.duration_s,
-        plant,
+        reference,
         controller,
+        plant,
         branch,
+        q0,
         overrides: Vec::new(),
     })
 }

@@ -1,6 +1,6 @@
 //! Scenario files: every built-in one loads, and bad ones are rejected with the key named.
 
-use sim::Scenario;
+use scenario::Scenario;
 
 const GOOD: &str = include_str!("../../scenarios/D.toml");
 
@@ -10,7 +10,7 @@ fn error(text: &str) -> String {
 
 #[test]
 fn every_built_in_scenario_loads() {
-    for (name, _, _) in sim::scenario::BUILT_IN {
+    for (name, _, _) in scenario::BUILT_IN {
         let s = Scenario::load(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(s.name, name);
     }
@@ -42,7 +42,7 @@ fn unknown_keys_wrong_types_and_bad_values_are_named() {
 fn overrides_apply_and_bad_ones_are_named() {
     let s = Scenario::load("D", &["controller.gamma=30".into(), "controller.reading=model".into()]).unwrap();
     assert_eq!(s.controller.gamma, 30.0);
-    assert_eq!(s.controller.reading, controller::Reading::Model);
+    assert_eq!(s.controller.reading, scenario::ReadingSpec::Model);
     let e = Scenario::load("D", &["controller.gama=30".into()]).unwrap_err().to_string();
     assert!(e.contains("gama"), "{e}");
     let e = Scenario::load("D", &["controller.gamma=-3".into()]).unwrap_err().to_string();

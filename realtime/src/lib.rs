@@ -1,0 +1,19 @@
+//! Real-time plumbing shared by the plant and controller loops.
+//!
+//! - [`clock`], CLOCK_MONOTONIC in nanoseconds (one clock for every process on the machine);
+//! - [`schedule`], the absolute-deadline loop (`clock_nanosleep` with `TIMER_ABSTIME`) that
+//!   counts every missed period and skips to the next deadline without drifting;
+//! - [`signals`], SIGINT/SIGTERM as a flag the loops poll;
+//! - [`options`], SCHED_FIFO, CPU pinning, mlockall and timer slack, each reported as in force
+//!   or refused (and why), never silently ignored.
+
+#![warn(missing_docs)]
+
+pub mod clock;
+pub mod options;
+pub mod schedule;
+pub mod signals;
+
+pub use clock::monotonic_ns;
+pub use options::{RtOptions, RtReport};
+pub use schedule::{Schedule, Wake};
