@@ -38,6 +38,7 @@ fn bench(c: &mut Criterion) {
     let q = ArmGeometry::PUMA560.inverse(&circle.at(0.0).pos, IkBranch::default()).unwrap()
         + Vector3::repeat(0.01);
     let input = ControllerInput {
+        time_s: 0.0,
         q,
         qd: Vector3::new(0.1, -0.2, 0.3),
         x: ArmGeometry::PUMA560.forward(&q).unwrap(),

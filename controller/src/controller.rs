@@ -1,7 +1,8 @@
 //! The direct adaptive fuzzy controller: configure once, then [`Controller::step`] every period.
 //!
 //! Per period:
-//! 1. the reference at the controller's own time `t = cycles * period`;
+//! 1. the reference at the plant time of the sample (so that skipped periods do not shift the
+//!    trajectory);
 //! 2. the errors: joint space `e = q_d - q`; task space `E = X_d - X`, mapped to the joints
 //!    through the controller's own (possibly wrong) Jacobian, `e = Jhat^-1 E`,
 //!    `edot = Jhat^-1 Edot` (the `Jdot` term dropped), where `X` is measured (`sensor`
@@ -111,6 +112,8 @@ impl ControllerConfig {
 /// What the controller reads each period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControllerInput {
+    /// Plant time of the sample (s): the reference is evaluated there.
+    pub time_s: f64,
     /// Measured joint angles (rad).
     pub q: Vector3,
     /// Measured joint speeds (rad/s).
@@ -140,7 +143,7 @@ impl StepFlags {
 /// What the controller produces each period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ControllerOutput {
-    /// Controller time of this period (s).
+    /// Plant time of the sample this period answered (s).
     pub time_s: f64,
     /// Command per joint (V or N m, joint sense).
     pub effort: Vector3,
@@ -206,10 +209,15 @@ impl Controller {
 
     /// One control period.
     pub fn step(&mut self, input: &ControllerInput) -> ControllerOutput {
-        let time_s = self.cycles as f64 * self.config.period_s;
+        let time_s = input.time_s;
         self.cycles += 1;
+        let mut out = ControllerOutput { time_s, effort: self.last_effort, ..Default::default() };
+        if !time_s.is_finite() {
+            out.flags.non_finite_input = true;
+            return out;
+        }
         let reference = self.config.reference.at(time_s);
-        let mut out = ControllerOutput { time_s, reference, effort: self.last_effort, ..Default::default() };
+        out.reference = reference;
         let finite = [input.q, input.qd].iter().all(|v| v.iter().all(|x| x.is_finite()))
             && (self.config.reading == Reading::Model
                 || [input.x, input.xd].iter().all(|v| v.iter().all(|x| x.is_finite())));

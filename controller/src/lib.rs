@@ -18,6 +18,7 @@ mod error;
 pub mod fuzzy;
 pub mod lyapunov;
 pub mod reference;
+pub mod runner;
 pub mod setup;
 
 pub use adaptation::{AdaptationOptions, Law};

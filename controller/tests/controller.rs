@@ -98,7 +98,7 @@ fn one_joint_law_step_matches_the_hand_computation() {
     // At t = 0 the reference is q0 at rest; measure an offset and a speed.
     let q = Vector3::new(0.0 - 0.01, 0.5 + 0.02, -1.0 - 0.03);
     let qd = Vector3::new(0.2, -0.1, 0.5);
-    let out = c.step(&ControllerInput { q, qd, ..Default::default() });
+    let out = c.step(&ControllerInput { time_s: 0.0, q, qd, ..Default::default() });
     let e = Vector3::new(0.01, -0.02, 0.03);
     let edot = -qd;
     assert!((out.e - e).norm() < 1e-12 && (out.edot - edot).norm() < 1e-12);
@@ -126,7 +126,7 @@ fn the_task_space_laws_map_errors_through_the_model_jacobian() {
     let q = arm.inverse(&circle().at(0.0).pos, IkBranch::default()).unwrap();
     // Put the wrist 1 cm off the circle in x, at rest.
     let x = arm.forward(&q).unwrap() - Vector3::new(0.01, 0.0, 0.0);
-    let input = ControllerInput { q, qd: Vector3::zeros(), x, xd: Vector3::zeros() };
+    let input = ControllerInput { time_s: 0.0, q, qd: Vector3::zeros(), x, xd: Vector3::zeros() };
     let reference = circle().at(0.0);
     let big_e = reference.pos - x;
     let big_edot = reference.vel;
@@ -165,8 +165,13 @@ fn the_model_reading_uses_the_wrong_kinematics() {
     .unwrap();
     let q = Vector3::new(0.3, 0.9, 0.5);
     // A sensor position that is ignored under the model reading.
-    let out =
-        c.step(&ControllerInput { q, qd: Vector3::zeros(), x: Vector3::repeat(9.0), xd: Vector3::zeros() });
+    let out = c.step(&ControllerInput {
+        time_s: 0.0,
+        q,
+        qd: Vector3::zeros(),
+        x: Vector3::repeat(9.0),
+        xd: Vector3::zeros(),
+    });
     let wrong = ArmGeometry::PUMA560.scaled(factors).unwrap().forward(&q).unwrap();
     assert!((out.x_used - wrong).norm() < 1e-12);
     assert!((out.task_error - (circle().at(0.0).pos - wrong)).norm() < 1e-12);
@@ -196,7 +201,7 @@ fn options_project_leak_and_freeze() {
         ..config(Law::Joint)
     })
     .unwrap();
-    c.step(&ControllerInput { q: Vector3::new(0.001, 0.5, -1.0), ..Default::default() });
+    c.step(&ControllerInput { time_s: 0.0, q: Vector3::new(0.001, 0.5, -1.0), ..Default::default() });
     assert_eq!(c.theta(), &[fuzzy::theta0(); 3]);
 }
 
@@ -205,9 +210,10 @@ fn a_non_finite_input_holds_the_last_command_and_flags_it() {
     let mut c = Controller::new(config(Law::Improved)).unwrap();
     let q = ArmGeometry::PUMA560.inverse(&circle().at(0.0).pos, IkBranch::default()).unwrap();
     let x = ArmGeometry::PUMA560.forward(&q).unwrap() - Vector3::new(0.02, 0.0, 0.0);
-    let good = c.step(&ControllerInput { q, qd: Vector3::zeros(), x, xd: Vector3::zeros() });
+    let good = c.step(&ControllerInput { time_s: 0.0, q, qd: Vector3::zeros(), x, xd: Vector3::zeros() });
     let theta = *c.theta();
     let bad = c.step(&ControllerInput {
+        time_s: 0.0,
         q: Vector3::new(f64::NAN, 0.0, 0.0),
         qd: Vector3::zeros(),
         x,
@@ -217,6 +223,7 @@ fn a_non_finite_input_holds_the_last_command_and_flags_it() {
     assert_eq!(bad.effort, good.effort);
     assert_eq!(c.theta(), &theta, "no adaptation on a bad sample");
     let inf_x = c.step(&ControllerInput {
+        time_s: 0.0,
         q,
         qd: Vector3::zeros(),
         x: Vector3::repeat(f64::INFINITY),

@@ -71,6 +71,7 @@ fn step_does_not_allocate() {
         let t = k as f64 * 1e-3;
         let q = q0 + Vector3::new(0.01 * t.sin(), 0.02 * t.cos(), -0.01);
         let input = ControllerInput {
+            time_s: t,
             q,
             qd: Vector3::new(0.1, 0.0, -0.1),
             x: ArmGeometry::PUMA560.forward(&q).unwrap(),
@@ -79,7 +80,7 @@ fn step_does_not_allocate() {
         for c in controllers.iter_mut() {
             checksum += c.step(&input).effort.sum();
             if k % 100 == 0 {
-                c.step(&ControllerInput { q: Vector3::repeat(f64::NAN), ..input });
+                c.step(&ControllerInput { time_s: 0.0, q: Vector3::repeat(f64::NAN), ..input });
             }
         }
     }

@@ -13,6 +13,7 @@
 
 pub mod disturbance;
 pub mod dynamics;
+pub mod emulator;
 mod error;
 pub mod friction;
 pub mod integrator;

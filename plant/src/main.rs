@@ -1,9 +1,14 @@
 //! `puma-plant`: the PUMA 560 emulator's command line.
 
-use anyhow::Context;
-use clap::{Parser, Subcommand};
+use anyhow::{Context, bail};
+use clap::{Args, Parser, Subcommand};
+use plant::PlantConfig;
+use plant::emulator::{Emulator, EmulatorSettings};
+use realtime::{RtOptions, signals};
 use std::io::{self, BufWriter};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use wire::{Channels, Role};
 
 /// PUMA 560 plant: arm dynamics (first three joints, wrist locked), gears, friction and motors.
 #[derive(Parser)]
@@ -30,6 +35,51 @@ enum Command {
     ///
     /// Example: echo '{"q":[0,0,0],"qd":[0,0,0],"qdd":[0,0,0]}' | puma-plant model
     Model,
+    /// Run the emulator: publish state at a fixed rate on <ns>/state, apply <ns>/command.
+    ///
+    /// Real time by default: absolute 1 kHz deadlines, the newest command applied at each tick
+    /// (zero-order hold), the brake on when no fresh command arrives within the timeout.
+    /// With --lockstep the plant advances only when the command for its last state arrives.
+    /// SIGINT/SIGTERM end the run cleanly; --out DIR receives plant.json.
+    Run(RunArgs),
+}
+
+/// Options of `puma-plant run`.
+#[derive(Args)]
+struct RunArgs {
+    /// Scenario: A, B, C, D, E, D-torque, or a TOML file.
+    #[arg(long, default_value = "D")]
+    scenario: String,
+    /// iceoryx2 namespace: services are <ns>/state, <ns>/command, ...
+    #[arg(long, default_value = "puma")]
+    ns: String,
+    /// Lockstep with the controller instead of real time.
+    #[arg(long)]
+    lockstep: bool,
+    /// Stop after this many seconds of plant time (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Brake when no fresh command arrives for this long (ms).
+    #[arg(long, default_value_t = 5.0)]
+    command_timeout_ms: f64,
+    /// SCHED_FIFO priority (1-99).
+    #[arg(long)]
+    fifo: Option<i32>,
+    /// Pin to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Lock all memory (mlockall).
+    #[arg(long)]
+    mlock: bool,
+    /// Fail if a real-time option is refused (default: say so and go on).
+    #[arg(long)]
+    strict: bool,
+    /// Override a scenario key (repeatable), e.g. --set plant.substeps=8.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Folder for plant.json (counters and real-time options in force).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -54,5 +104,68 @@ fn run() -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Run(args) => run_emulator(args),
     }
+}
+
+fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
+    signals::install();
+    if !(args.command_timeout_ms.is_finite() && args.command_timeout_ms > 0.0) {
+        bail!("--command-timeout-ms {}: expected a positive number", args.command_timeout_ms);
+    }
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration {d}: expected a positive number of seconds");
+    }
+    let scenario = scenario::Scenario::load(&args.scenario, &args.set)?;
+    let config =
+        PlantConfig::from_scenario(&scenario).with_context(|| format!("scenario {}", scenario.source))?;
+    let period_ns = (config.period_s * 1e9).round() as u64;
+    let rt = RtOptions { fifo: args.fifo, cpu: args.cpu, mlock: args.mlock, strict: args.strict }
+        .apply()
+        .map_err(anyhow::Error::msg)?;
+    for (what, state) in [("SCHED_FIFO", &rt.fifo), ("CPU pinning", &rt.cpu), ("mlockall", &rt.mlock)] {
+        if state.starts_with("refused") {
+            eprintln!("puma-plant: {what} {state}; going on without it (use --strict to fail instead)");
+        }
+    }
+    let channels = Channels::open(&args.ns, Role::Plant)?;
+    let settings = EmulatorSettings {
+        period_ns,
+        command_timeout_ns: (args.command_timeout_ms * 1e6) as u64,
+        lockstep: args.lockstep,
+        max_ticks: args.duration.map(|d| (d / config.period_s).round() as u64 + 1),
+        lockstep_timeout_ns: 10_000_000_000,
+    };
+    let mut emulator = Emulator::new(&channels, config, settings).map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "puma-plant: scenario {} on namespace `{}`, {}, period {} us",
+        scenario.name,
+        args.ns,
+        if args.lockstep { "lockstep" } else { "real time" },
+        period_ns / 1000
+    );
+    let result = if args.lockstep {
+        let notifier = channels.state_ready_notifier()?;
+        let listener = channels.command_ready_listener()?;
+        emulator.run_lockstep(&notifier, &listener)
+    } else {
+        emulator.run_realtime()
+    };
+    emulator.publish_shutdown().ok();
+    let report = emulator.report();
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let json = serde_json::json!({ "scenario": scenario.name, "rt_options": rt, "report": report });
+        let path = dir.join("plant.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    eprintln!(
+        "puma-plant: {} ticks, {} without a fresh command, {} commands rejected",
+        report.ticks, report.stale_command_ticks, report.rejected_commands
+    );
+    result.map_err(anyhow::Error::msg)?;
+    Ok(ExitCode::SUCCESS)
 }

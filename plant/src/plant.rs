@@ -145,6 +145,9 @@ pub struct PlantSample {
     pub motor_voltage_v: Vector3,
     /// Torque the drive applies at the joint (N m), before friction.
     pub joint_torque_nm: Vector3,
+    /// The command in force over the tick that ended here, after the drive's saturation
+    /// (joint sense, V or N m).
+    pub applied_effort: Vector3,
     /// The command in force was clamped at the drive's limit.
     pub saturated: [bool; 3],
     /// The joint sits on an end stop.
@@ -343,6 +346,7 @@ impl Plant {
             motor_current_a: i.component_mul(&self.gear_sign),
             motor_voltage_v: voltage,
             joint_torque_nm: torque,
+            applied_effort: self.applied,
             saturated: self.saturated,
             at_end_stop: self.at_end_stop,
             braked: self.brake,

@@ -8,7 +8,7 @@
 
 use crate::run::TraceRow;
 use crate::setup::Scenario;
-use controller::{CirclePhase, Controller, Law, Reading, Reference};
+use controller::{CirclePhase, Law, Reading, Reference};
 use kinematics::Vector3;
 use plant::{EffortKind, PlantError};
 use serde::Serialize;
@@ -112,7 +112,8 @@ pub struct Summary {
     pub plant_error: Option<String>,
 }
 
-fn stats(values: impl Iterator<Item = (f64, f64)> + Clone, steady_from: f64) -> ErrorStats {
+/// RMS, maximum and maximum from `steady_from` on, of `(time, value)` pairs.
+pub fn stats(values: impl Iterator<Item = (f64, f64)> + Clone, steady_from: f64) -> ErrorStats {
     let (mut sum, mut n, mut max, mut steady) = (0.0, 0usize, 0.0f64, 0.0f64);
     for (t, v) in values {
         sum += v * v;
@@ -145,12 +146,12 @@ fn max_abs(trace: &[TraceRow], f: impl Fn(&TraceRow) -> Vector3) -> MaxAbs {
 pub fn summarise(
     scenario: &Scenario,
     trace: &[TraceRow],
-    controller: &Controller,
+    theta_final: [[f64; 9]; 3],
     failure: Option<&PlantError>,
     duration_s: f64,
     wall_time_s: f64,
 ) -> Summary {
-    let cfg = controller.config();
+    let cfg = &scenario.controller;
     let task_space = cfg.law != Law::Joint;
     let simulated_s = trace.last().map_or(0.0, |r| r.t + cfg.period_s);
     let steady_from = simulated_s - STEADY_WINDOW_S;
@@ -164,7 +165,6 @@ pub fn summarise(
     let saturation_fraction =
         std::array::from_fn(|j| trace.iter().filter(|r| r.saturated[j]).count() as f64 / n);
     let steady: Vec<&TraceRow> = trace.iter().filter(|r| r.t >= steady_from).collect();
-    let theta_final = *controller.theta();
 
     let mut reasons = Vec::new();
     if let Some(e) = failure {

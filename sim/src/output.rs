@@ -51,10 +51,16 @@ pub fn write_run(dir: &Path, result: &RunResult, task_space: bool) -> anyhow::Re
     let path = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&result.summary)?;
     std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
-    let path = dir.join("trace.csv");
-    let mut w = BufWriter::new(File::create(&path).with_context(|| format!("writing {}", path.display()))?);
+    write_trace(&dir.join("trace.csv"), &result.trace, task_space)
+}
+
+/// Writes a trace as CSV, one row per period; numbers in Rust's shortest round-trip form, so
+/// two traces compare exactly.
+pub fn write_trace(path: &Path, trace: &[TraceRow], task_space: bool) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let mut w = BufWriter::new(File::create(path).with_context(|| format!("writing {}", path.display()))?);
     writeln!(w, "{}", trace_header(task_space))?;
-    for r in &result.trace {
+    for r in trace {
         write_row(&mut w, r)?;
     }
     w.flush()?;

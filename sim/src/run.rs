@@ -86,7 +86,13 @@ pub fn run(
     let started = Instant::now();
     let mut sample = plant.sample();
     for k in 0..periods {
-        let input = ControllerInput { q: sample.q_measured, qd: sample.qd, x: sample.x, xd: sample.xd };
+        let input = ControllerInput {
+            time_s: sample.time_s,
+            q: sample.q_measured,
+            qd: sample.qd,
+            x: sample.x,
+            xd: sample.xd,
+        };
         let out = controller.step(&input);
         let q_ref = if task_space {
             truth.inverse(&out.reference.pos, scenario.branch).unwrap_or(Vector3::repeat(f64::NAN))
@@ -112,7 +118,7 @@ pub fn run(
         };
         match plant.tick(&out.effort) {
             Ok(next) => {
-                row.applied = Vector3::from_fn(|j, _| scenario.plant.actuators[j].saturate(out.effort[j]).0);
+                row.applied = next.applied_effort;
                 row.torque = next.joint_torque_nm;
                 row.saturated = next.saturated;
                 sample = next;
@@ -130,6 +136,6 @@ pub fn run(
     }
     let wall_time_s = started.elapsed().as_secs_f64();
     let summary =
-        metrics::summarise(scenario, &trace, &controller, failure.as_ref(), duration_s, wall_time_s);
+        metrics::summarise(scenario, &trace, *controller.theta(), failure.as_ref(), duration_s, wall_time_s);
     Ok(RunResult { trace, summary })
 }

@@ -157,6 +157,8 @@ impl Channels {
         if !valid_namespace(ns) {
             return Err(WireError::BadNamespace(ns.to_owned()));
         }
+        // iceoryx2 warns on every start that no config file exists; the defaults are intended.
+        set_log_level(LogLevel::Error);
         cleanup_dead_nodes(ns);
         let node_name = format!("{ns}/{}", role.name());
         let node = NodeBuilder::new()

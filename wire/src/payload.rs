@@ -56,8 +56,9 @@ pub enum CommandMode {
 pub struct StateV1 {
     /// Sequence number, one per tick, from 0.
     pub seq: u64,
-    /// Plant time of this state (ns since the plant's start).
-    pub plant_time_ns: u64,
+    /// Plant time of this state (s since the plant's start): `seq * period`, the same f64 the
+    /// offline simulator uses, so lockstep runs match it bit for bit.
+    pub plant_time_s: f64,
     /// Start of tick 0 (CLOCK_MONOTONIC ns): the epoch the controller phase-locks to.
     pub tick_epoch_ns: u64,
     /// Tick period (ns).
@@ -98,8 +99,8 @@ pub struct StateV1 {
     pub rejected_commands: u64,
     /// Fault and status bits ([`faults`]).
     pub faults: u32,
-    /// Padding, always 0.
-    pub reserved: u32,
+    /// Bit `j` set: joint `j + 1`'s drive was at its limit over the tick.
+    pub saturated_joints: u32,
 }
 
 /// One controller command.
@@ -185,7 +186,7 @@ impl StateV1 {
     pub const fn empty() -> Self {
         Self {
             seq: 0,
-            plant_time_ns: 0,
+            plant_time_s: 0.0,
             tick_epoch_ns: 0,
             period_ns: 0,
             deadline_ns: 0,
@@ -206,7 +207,7 @@ impl StateV1 {
             stale_command_ticks: 0,
             rejected_commands: 0,
             faults: 0,
-            reserved: 0,
+            saturated_joints: 0,
         }
     }
 

@@ -1,0 +1,176 @@
+//! `puma-controller`: the adaptive fuzzy controller as a 1 kHz process.
+
+use anyhow::{Context, bail};
+use clap::{Args, Parser, Subcommand};
+use controller::runner::{Runner, RunnerSettings};
+use controller::{Controller, ControllerConfig};
+use realtime::{RtOptions, signals};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use wire::payload::EffortKindWire;
+use wire::{Channels, Role};
+
+/// The paper's adaptive fuzzy controller of the PUMA 560, at 1 kHz over iceoryx2.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the control loop: read <ns>/state, publish <ns>/command and <ns>/telemetry.
+    ///
+    /// Real time by default: absolute deadlines phase-locked to the plant's tick epoch plus
+    /// --offset-us; every missed period counted and skipped. With --lockstep it answers each
+    /// state as it arrives. SIGINT/SIGTERM end the run cleanly; --out DIR receives
+    /// controller.json.
+    Run(RunArgs),
+}
+
+/// Options of `puma-controller run`.
+#[derive(Args)]
+struct RunArgs {
+    /// Scenario: A, B, C, D, E, D-torque, or a TOML file.
+    #[arg(long, default_value = "D")]
+    scenario: String,
+    /// iceoryx2 namespace.
+    #[arg(long, default_value = "puma")]
+    ns: String,
+    /// Lockstep with the plant instead of real time.
+    #[arg(long)]
+    lockstep: bool,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Wake this long after each plant tick (us).
+    #[arg(long, default_value_t = 200)]
+    offset_us: u64,
+    /// Declare the plant lost after this many periods without a fresh state.
+    #[arg(long, default_value_t = 3)]
+    state_timeout_periods: u64,
+    /// Give up when no plant publishes within this long at start (s).
+    #[arg(long, default_value_t = 30.0)]
+    startup_timeout: f64,
+    /// Artificial compute load per cycle (us of busy work), for overload tests.
+    #[arg(long, default_value_t = 0)]
+    extra_load_us: u64,
+    /// SCHED_FIFO priority (1-99).
+    #[arg(long)]
+    fifo: Option<i32>,
+    /// Pin to this CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Lock all memory (mlockall).
+    #[arg(long)]
+    mlock: bool,
+    /// Fail if a real-time option is refused.
+    #[arg(long)]
+    strict: bool,
+    /// Where X comes from: sensor or model (overrides the scenario).
+    #[arg(long)]
+    reading: Option<String>,
+    /// Override a scenario key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Folder for controller.json.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let Command::Run(args) = Cli::parse().command;
+    match run(args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("puma-controller: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: RunArgs) -> anyhow::Result<()> {
+    signals::install();
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        bail!("--duration {d}: expected a positive number of seconds");
+    }
+    if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
+        bail!("--startup-timeout {}: expected a positive number of seconds", args.startup_timeout);
+    }
+    if args.state_timeout_periods == 0 {
+        bail!("--state-timeout-periods must be at least 1");
+    }
+    let mut overrides = args.set.clone();
+    if let Some(r) = &args.reading {
+        overrides.push(format!("controller.reading={r}"));
+    }
+    let scenario = scenario::Scenario::load(&args.scenario, &overrides)?;
+    let config = ControllerConfig::from_scenario(&scenario)
+        .with_context(|| format!("scenario {}", scenario.source))?;
+    let period_s = config.period_s;
+    if args.offset_us * 1000 >= (period_s * 1e9) as u64 {
+        bail!(
+            "--offset-us {}: must be shorter than the period ({} us)",
+            args.offset_us,
+            (period_s * 1e6) as u64
+        );
+    }
+    let controller = Controller::new(config)?;
+    let rt = RtOptions { fifo: args.fifo, cpu: args.cpu, mlock: args.mlock, strict: args.strict }
+        .apply()
+        .map_err(anyhow::Error::msg)?;
+    for (what, state) in [("SCHED_FIFO", &rt.fifo), ("CPU pinning", &rt.cpu), ("mlockall", &rt.mlock)] {
+        if state.starts_with("refused") {
+            eprintln!("puma-controller: {what} {state}; going on without it (use --strict to fail instead)");
+        }
+    }
+    let channels = Channels::open(&args.ns, Role::Controller)?;
+    let kind = match scenario.plant.actuation {
+        scenario::ActuationSpec::Voltage => EffortKindWire::Voltage,
+        scenario::ActuationSpec::Torque => EffortKindWire::Torque,
+    };
+    let settings = RunnerSettings {
+        offset_ns: args.offset_us * 1000,
+        state_timeout_periods: args.state_timeout_periods,
+        lockstep: args.lockstep,
+        max_cycles: args.duration.map(|d| (d / period_s).round() as u64),
+        startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
+        kind,
+        extra_load_ns: args.extra_load_us * 1000,
+    };
+    let mut runner = Runner::new(&channels, controller, settings)?;
+    eprintln!(
+        "puma-controller: scenario {} on namespace `{}`, {}",
+        scenario.name,
+        args.ns,
+        if args.lockstep { "lockstep" } else { "real time" }
+    );
+    let result = if args.lockstep {
+        let listener = channels.state_ready_listener()?;
+        let notifier = channels.command_ready_notifier()?;
+        runner.run_lockstep(&listener, &notifier)
+    } else {
+        runner.run_realtime()
+    };
+    let report = runner.report();
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let json = serde_json::json!({
+            "scenario": scenario.name,
+            "rt_options": rt,
+            "report": report,
+            "offset_us": args.offset_us,
+        });
+        let path = dir.join("controller.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    eprintln!(
+        "puma-controller: {} cycles, {} deadline misses, {} periods skipped, {} without a fresh state",
+        report.cycles, report.deadline_misses, report.skipped_periods, report.stale_state_cycles
+    );
+    result.map_err(anyhow::Error::msg)
+}

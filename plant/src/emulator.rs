@@ -1,0 +1,315 @@
+//! `puma-plant run`: the emulator on the wall clock, or in lockstep with the controller.
+//!
+//! Real time: a fixed-rate loop on absolute deadlines. At tick `k` the plant integrates the
+//! period that ends now with the command in force (zero-order hold), publishes the state, and
+//! takes the newest command for the next period. A command therefore acts one period after the
+//! state it answers was sampled, as in a cyclic drive protocol. Without a fresh command for
+//! `command_timeout`, the plant brakes, flags `COMMAND_LOST` and keeps publishing.
+//!
+//! Lockstep: the plant publishes state `k`, notifies, and advances only when the command that
+//! answers state `k` has arrived; the trio then reproduces the offline simulator exactly.
+
+use crate::motor::EffortKind;
+use crate::plant::{Plant, PlantConfig, PlantSample};
+use kinematics::Vector3;
+use realtime::{Schedule, monotonic_ns, signals};
+use wire::channels::Ipc;
+use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, faults};
+use wire::{Channels, WireError};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+
+/// How the emulator runs.
+#[derive(Debug, Clone)]
+pub struct EmulatorSettings {
+    /// Tick period (ns).
+    pub period_ns: u64,
+    /// Brake when no fresh command arrived for this long (ns).
+    pub command_timeout_ns: u64,
+    /// Lockstep instead of real time.
+    pub lockstep: bool,
+    /// Stop after this many ticks (None: until SIGINT/SIGTERM).
+    pub max_ticks: Option<u64>,
+    /// Lockstep: give up waiting for a command after this long (ns).
+    pub lockstep_timeout_ns: u64,
+}
+
+/// Counters of a finished run.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct EmulatorReport {
+    /// Ticks published.
+    pub ticks: u64,
+    /// Ticks without a fresh command.
+    pub stale_command_ticks: u64,
+    /// Commands rejected (non-finite, wrong unit, absurd).
+    pub rejected_commands: u64,
+    /// Ticks spent braked for lack of commands.
+    pub command_lost_ticks: u64,
+    /// Periods the schedule skipped.
+    pub skipped_periods: u64,
+}
+
+/// The loop's state: the plant, its ports, and the command in force.
+pub struct Emulator {
+    plant: Plant,
+    publisher: Publisher<Ipc, StateV1, ()>,
+    subscriber: Subscriber<Ipc, CommandV1, ()>,
+    kinds: [EffortKind; 3],
+    limits: [f64; 3],
+    settings: EmulatorSettings,
+    epoch_ns: u64,
+    seq: u64,
+    effort: Vector3,
+    command: Option<CommandV1>,
+    command_applied_ns: u64,
+    last_fresh_ns: u64,
+    report: EmulatorReport,
+    faults: u32,
+}
+
+impl Emulator {
+    /// Opens the ports on `channels`; fails if another plant owns the state channel.
+    pub fn new(channels: &Channels, config: PlantConfig, settings: EmulatorSettings) -> Result<Self, String> {
+        let plant = Plant::new(config).map_err(|e| e.to_string())?;
+        let publisher = channels.state_publisher().map_err(|e: WireError| e.to_string())?;
+        let subscriber = channels.command_subscriber(16).map_err(|e| e.to_string())?;
+        let kinds = plant.effort_kinds();
+        let limits = plant.config().actuators.map(|a| a.limit());
+        Ok(Self {
+            plant,
+            publisher,
+            subscriber,
+            kinds,
+            limits,
+            settings,
+            epoch_ns: 0,
+            seq: 0,
+            effort: Vector3::zeros(),
+            command: None,
+            command_applied_ns: 0,
+            last_fresh_ns: 0,
+            report: EmulatorReport::default(),
+            faults: faults::BRAKED,
+        })
+    }
+
+    /// The counters so far.
+    pub fn report(&self) -> EmulatorReport {
+        self.report
+    }
+
+    /// Sets the tick epoch (CLOCK_MONOTONIC ns of tick 0).
+    pub fn set_epoch(&mut self, epoch_ns: u64) {
+        self.epoch_ns = epoch_ns;
+        self.last_fresh_ns = epoch_ns;
+    }
+
+    fn wire_kind(&self) -> u32 {
+        match self.kinds[0] {
+            EffortKind::Voltage => EffortKindWire::Voltage as u32,
+            EffortKind::Torque => EffortKindWire::Torque as u32,
+        }
+    }
+
+    /// Whether a command may be applied: finite, in this plant's unit, not absurd (more than
+    /// ten times the drive limit means a broken sender, not a saturating controller).
+    fn acceptable(&self, c: &CommandV1) -> bool {
+        c.kind == self.wire_kind()
+            && (c.mode == CommandMode::Run as u32 || c.mode == CommandMode::Hold as u32)
+            && c.effort.iter().zip(self.limits).all(|(e, l)| e.is_finite() && e.abs() <= 10.0 * l)
+    }
+
+    /// Drains the command subscriber; the newest acceptable command becomes the one in force.
+    /// Returns whether a fresh one arrived.
+    fn take_commands(&mut self, now_ns: u64) -> bool {
+        let mut fresh = false;
+        while let Ok(Some(sample)) = self.subscriber.receive() {
+            let c = *sample;
+            if self.acceptable(&c) {
+                self.command = Some(c);
+                fresh = true;
+            } else {
+                self.report.rejected_commands += 1;
+                self.faults |= faults::COMMAND_REJECTED;
+            }
+        }
+        if fresh {
+            self.last_fresh_ns = now_ns;
+            self.command_applied_ns = now_ns;
+        }
+        fresh
+    }
+
+    /// Chooses the effort and brake for the coming period from the command in force.
+    fn arm_command(&mut self, now_ns: u64) {
+        let lost = now_ns.saturating_sub(self.last_fresh_ns) > self.settings.command_timeout_ns;
+        let hold = match self.command {
+            Some(c) if !lost => c.mode == CommandMode::Hold as u32,
+            _ => true,
+        };
+        if lost && self.command.is_some() {
+            self.faults |= faults::COMMAND_LOST;
+            self.report.command_lost_ticks += 1;
+        }
+        match (hold, self.command) {
+            (false, Some(c)) => {
+                self.effort = Vector3::from(c.effort);
+                if self.plant.brake().iter().any(|&b| b) {
+                    self.plant.set_brake([false; 3]);
+                }
+            }
+            _ => {
+                self.effort = Vector3::zeros();
+                if !self.plant.brake().iter().all(|&b| b) {
+                    self.plant.set_brake([true; 3]);
+                }
+            }
+        }
+    }
+
+    /// Integrates one period with the effort in force. A diverged step is rejected (the state is
+    /// held) and flagged.
+    fn integrate(&mut self) -> PlantSample {
+        match self.plant.tick(&self.effort) {
+            Ok(s) => s,
+            Err(_) => {
+                self.faults |= faults::DIVERGED;
+                self.plant.sample()
+            }
+        }
+    }
+
+    /// Publishes the current state as tick `seq`.
+    fn publish(
+        &mut self,
+        sample: &PlantSample,
+        deadline_ns: u64,
+        sampled_ns: u64,
+        extra_faults: u32,
+    ) -> Result<(), String> {
+        let mut f = self.faults | extra_faults;
+        if sample.saturated.iter().any(|&s| s) {
+            f |= faults::SATURATED;
+        }
+        if sample.at_end_stop.iter().any(|&s| s) {
+            f |= faults::END_STOP;
+        }
+        if sample.braked.iter().any(|&s| s) {
+            f |= faults::BRAKED;
+        }
+        let c = self.command;
+        let state = StateV1 {
+            seq: self.seq,
+            plant_time_s: sample.time_s,
+            tick_epoch_ns: self.epoch_ns,
+            period_ns: self.settings.period_ns,
+            deadline_ns,
+            sampled_ns,
+            publish_ns: 0,
+            q: sample.q_measured.into(),
+            qd: sample.qd.into(),
+            x: sample.x.into(),
+            xd: sample.xd.into(),
+            q_true: sample.q.into(),
+            motor_current_a: sample.motor_current_a.into(),
+            motor_voltage_v: sample.motor_voltage_v.into(),
+            joint_torque_nm: sample.joint_torque_nm.into(),
+            applied_effort: sample.applied_effort.into(),
+            command_seq: c.map_or(u64::MAX, |c| c.seq),
+            command_applied_ns: self.command_applied_ns,
+            command_state_sampled_ns: c.map_or(0, |c| c.state_sampled_ns),
+            stale_command_ticks: self.report.stale_command_ticks,
+            rejected_commands: self.report.rejected_commands,
+            faults: f,
+            saturated_joints: sample
+                .saturated
+                .iter()
+                .enumerate()
+                .fold(0, |m, (j, &s)| m | (u32::from(s) << j)),
+        };
+        let loan = self.publisher.loan_uninit().map_err(|e| format!("loaning a state sample: {e:?}"))?;
+        let mut sample = loan.write_payload(state);
+        sample.payload_mut().publish_ns = monotonic_ns();
+        sample.send().map_err(|e| format!("sending a state sample: {e:?}"))?;
+        self.seq += 1;
+        self.report.ticks = self.seq;
+        // COMMAND_REJECTED and DIVERGED are reported once per event.
+        self.faults &= !(faults::COMMAND_REJECTED | faults::DIVERGED | faults::COMMAND_LOST);
+        Ok(())
+    }
+
+    /// One real-time tick at `deadline_ns`, woken at `wake_ns`: integrate the period that ends
+    /// now (none before tick 0), publish the state, take the newest command for the next period.
+    pub fn tick(&mut self, deadline_ns: u64, wake_ns: u64) -> Result<(), String> {
+        let sample = if self.seq == 0 { self.plant.sample() } else { self.integrate() };
+        self.publish(&sample, deadline_ns, wake_ns, 0)?;
+        let now = monotonic_ns();
+        if !self.take_commands(now) && self.seq > 1 {
+            self.report.stale_command_ticks += 1;
+        }
+        self.arm_command(now);
+        Ok(())
+    }
+
+    /// Publishes a final state flagged `SHUTDOWN` (an orderly end, not a fault).
+    pub fn publish_shutdown(&mut self) -> Result<(), String> {
+        let now = monotonic_ns();
+        let sample = self.plant.sample();
+        self.publish(&sample, now, now, faults::SHUTDOWN)
+    }
+
+    /// Lockstep: publish state `k`, wait for the command answering it, integrate, repeat.
+    pub fn run_lockstep(&mut self, notifier: &Notifier<Ipc>, listener: &Listener<Ipc>) -> Result<(), String> {
+        let timeout = std::time::Duration::from_nanos(self.settings.lockstep_timeout_ns);
+        let mut sample = self.plant.sample();
+        loop {
+            let now = monotonic_ns();
+            self.publish(&sample, now, now, 0)?;
+            notifier.notify().map_err(|e| format!("notifying state_ready: {e:?}"))?;
+            if self.settings.max_ticks.is_some_and(|m| self.seq >= m) || signals::termination_requested() {
+                return Ok(());
+            }
+            let answered = self.seq - 1;
+            let waited_since = monotonic_ns();
+            loop {
+                let now = monotonic_ns();
+                self.take_commands(now);
+                if self.command.is_some_and(|c| c.state_seq == answered) {
+                    break;
+                }
+                if signals::termination_requested() {
+                    return Ok(());
+                }
+                if now - waited_since > self.settings.lockstep_timeout_ns {
+                    return Err(format!("lockstep: no command answered state {answered} within {timeout:?}"));
+                }
+                let _ = listener.timed_wait_one(std::time::Duration::from_millis(10));
+            }
+            self.last_fresh_ns = monotonic_ns();
+            self.arm_command(self.last_fresh_ns);
+            sample = self.integrate();
+        }
+    }
+
+    /// Real time: ticks on absolute deadlines until the tick budget or a signal.
+    pub fn run_realtime(&mut self) -> Result<(), String> {
+        let epoch = monotonic_ns() + 2 * self.settings.period_ns;
+        self.set_epoch(epoch);
+        let mut schedule = Schedule::new(epoch, self.settings.period_ns);
+        while let Some(wake) = schedule.wait() {
+            if self.settings.max_ticks.is_some_and(|m| self.seq >= m) {
+                break;
+            }
+            // Physics does not wait: periods the schedule skipped are integrated, unpublished.
+            for _ in 0..wake.skipped {
+                self.integrate();
+            }
+            self.tick(wake.deadline_ns, wake.wake_ns)?;
+        }
+        self.report.skipped_periods = schedule.skipped_total();
+        Ok(())
+    }
+}
