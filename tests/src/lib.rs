@@ -1,0 +1,144 @@
+//! Helpers for the trio's tests: the workspace's binaries, a namespace per test, and child
+//! processes that are always reaped (a watchdog kills what outlives its time).
+
+#![warn(missing_docs)]
+
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+/// The folder of the workspace's binaries (`target/<profile>`), next to the test executable.
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent().and_then(|deps| deps.parent()).expect("target/<profile>/deps/<test>").to_path_buf()
+}
+
+/// A binary of the workspace, by name; panics with a hint when it is not built.
+pub fn bin(name: &str) -> PathBuf {
+    let path = bin_dir().join(name);
+    assert!(
+        path.exists(),
+        "{} is not built: run `cargo build --release` (or `cargo test --workspace --release`)",
+        path.display()
+    );
+    path
+}
+
+/// The repository's root.
+pub fn repo_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the repository").to_path_buf()
+}
+
+/// A namespace no other test (or run) uses.
+pub fn namespace(test: &str) -> String {
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    format!("t{}-{test}-{nanos}", std::process::id())
+}
+
+/// A fresh output folder under the system's temporary folder.
+pub fn out_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(namespace(test));
+    std::fs::create_dir_all(&dir).expect("temporary folder");
+    dir
+}
+
+/// A child process that is killed when dropped, so a failing test leaves nothing behind.
+pub struct Proc {
+    /// Its name, for messages.
+    pub name: String,
+    child: Option<Child>,
+}
+
+impl Proc {
+    /// Starts `program` with `args`, stdout and stderr to `log` (a file path).
+    pub fn start(name: &str, program: &PathBuf, args: &[&str], log: &PathBuf) -> Self {
+        let file = std::fs::File::create(log).expect("log file");
+        let err = file.try_clone().expect("log file");
+        let child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(file)
+            .stderr(err)
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting {}: {e}", program.display()));
+        Self { name: name.to_owned(), child: Some(child) }
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> i32 {
+        self.child.as_ref().map_or(0, |c| c.id() as i32)
+    }
+
+    /// Sends a signal.
+    pub fn signal(&self, sig: i32) {
+        if let Some(c) = &self.child {
+            // SAFETY: kill(2) with a pid we own.
+            unsafe { libc_kill(c.id() as i32, sig) };
+        }
+    }
+
+    /// Waits for the exit, at most `timeout`; then kills it and panics.
+    pub fn wait(&mut self, timeout: Duration) -> ExitStatus {
+        let until = Instant::now() + timeout;
+        let child = self.child.as_mut().expect("not yet waited for");
+        loop {
+            if let Some(status) = child.try_wait().expect("try_wait") {
+                self.child = None;
+                return status;
+            }
+            if Instant::now() > until {
+                let _ = child.kill();
+                let _ = child.wait();
+                self.child = None;
+                panic!("{} did not exit within {timeout:?} (watchdog killed it)", self.name);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+unsafe extern "C" {
+    #[link_name = "kill"]
+    fn libc_kill(pid: i32, sig: i32) -> i32;
+}
+
+/// SIGINT.
+pub const SIGINT: i32 = 2;
+/// SIGKILL.
+pub const SIGKILL: i32 = 9;
+
+/// Reads a JSON file.
+pub fn read_json(path: &PathBuf) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("parsing {}: {e}", path.display()))
+}
+
+/// Names of the iceoryx2 nodes of namespace `ns` (alive or dead) still registered.
+pub fn nodes_of(ns: &str) -> Vec<String> {
+    use iceoryx2::node::NodeView;
+    use iceoryx2::prelude::*;
+    let prefix = format!("{ns}/");
+    let mut names = Vec::new();
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let name = match &state {
+            NodeState::Alive(v) => v.details().as_ref().map(|d| d.name().as_str().to_owned()),
+            NodeState::Dead(v) => v.details().as_ref().map(|d| d.name().as_str().to_owned()),
+            _ => None,
+        };
+        if let Some(n) = name.filter(|n| n.starts_with(&prefix)) {
+            names.push(n);
+        }
+        CallbackProgression::Continue
+    });
+    names
+}

@@ -1,0 +1,81 @@
+//! The real loop bodies do not allocate: plant tick (physics, command drain, state loan and
+//! send) and controller cycle (state drain, step, command and telemetry send), over iceoryx2
+//! 0.9.3, for thousands of cycles after warm-up, counted by a global allocator.
+
+use controller::runner::{Runner, RunnerSettings};
+use controller::{Controller, ControllerConfig};
+use plant::PlantConfig;
+use plant::emulator::{Emulator, EmulatorSettings};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use wire::payload::EffortKindWire;
+use wire::{Channels, Role};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn plant_and_controller_loop_bodies_do_not_allocate() {
+    let ns = system_tests::namespace("noalloc");
+    let scenario = scenario::Scenario::load("D", &[]).unwrap();
+    let plant_channels = Channels::open(&ns, Role::Plant).unwrap();
+    let controller_channels = Channels::open(&ns, Role::Controller).unwrap();
+    let monitor_channels = Channels::open(&ns, Role::Monitor).unwrap();
+    let watcher = monitor_channels.state_subscriber(16).unwrap();
+    let settings = EmulatorSettings {
+        period_ns: 1_000_000,
+        command_timeout_ns: 5_000_000_000,
+        lockstep: false,
+        max_ticks: None,
+        lockstep_timeout_ns: 1_000_000_000,
+    };
+    let mut emulator =
+        Emulator::new(&plant_channels, PlantConfig::from_scenario(&scenario).unwrap(), settings).unwrap();
+    let controller = Controller::new(ControllerConfig::from_scenario(&scenario).unwrap()).unwrap();
+    let runner_settings = RunnerSettings {
+        offset_ns: 0,
+        state_timeout_periods: 3,
+        lockstep: false,
+        max_cycles: None,
+        startup_timeout_ns: 1_000_000_000,
+        kind: EffortKindWire::Voltage,
+        extra_load_ns: 0,
+    };
+    let mut runner = Runner::new(&controller_channels, controller, runner_settings).unwrap();
+    emulator.set_epoch(realtime::monotonic_ns());
+    let mut step = |n: usize| {
+        for _ in 0..n {
+            let now = realtime::monotonic_ns();
+            emulator.tick(now, now).unwrap();
+            let now = realtime::monotonic_ns();
+            runner.cycle(now, now, 0).unwrap();
+            while let Ok(Some(s)) = watcher.receive() {
+                std::hint::black_box(s.seq);
+            }
+        }
+    };
+    step(200);
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    step(5000);
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
+    assert!(runner.report().cycles >= 5200 && emulator.report().ticks >= 5200);
+    assert_eq!(runner.report().stale_state_cycles, 0, "every cycle had a fresh state");
+}

@@ -1,0 +1,167 @@
+//! The trio end to end. Each test uses its own namespace and output folder, and a watchdog on
+//! every process; none asserts a timing figure (this machine stalls for milliseconds at random).
+
+use std::time::Duration;
+use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root};
+
+/// Starts monitor, plant and controller on `ns`; returns them in that order.
+fn start_trio(ns: &str, out: &std::path::Path, extra: &[&str], loop_extra: &[&str]) -> (Proc, Proc, Proc) {
+    let o = out.to_str().unwrap();
+    let mut margs = vec!["--ns", ns, "--out", o, "--quiet"];
+    margs.extend_from_slice(extra);
+    let monitor = Proc::start("monitor", &bin("puma-monitor"), &margs, &out.join("monitor.log"));
+    std::thread::sleep(Duration::from_millis(300));
+    let mut pargs = vec!["run", "--ns", ns, "--out", o];
+    pargs.extend_from_slice(loop_extra);
+    let plant = Proc::start("plant", &bin("puma-plant"), &pargs, &out.join("plant.log"));
+    let mut cargs = vec!["run", "--ns", ns, "--out", o];
+    cargs.extend_from_slice(loop_extra);
+    let controller = Proc::start("controller", &bin("puma-controller"), &cargs, &out.join("controller.log"));
+    (monitor, plant, controller)
+}
+
+#[test]
+fn the_lockstep_trio_equals_the_offline_simulator_sample_for_sample() {
+    let ns = namespace("lockstep");
+    let out = out_dir("lockstep");
+    let (mut monitor, mut plant, mut controller) =
+        start_trio(&ns, &out, &["--mode", "lockstep"], &["--lockstep", "--duration", "3"]);
+    assert!(
+        plant.wait(Duration::from_secs(60)).success(),
+        "plant failed: see {}",
+        out.join("plant.log").display()
+    );
+    assert!(controller.wait(Duration::from_secs(60)).success());
+    monitor.signal(SIGINT);
+    assert!(monitor.wait(Duration::from_secs(30)).success());
+
+    let sim_out = out.join("sim");
+    let status = std::process::Command::new(bin("puma-sim"))
+        .args(["run", "D", "--duration", "3", "--no-figures", "--out"])
+        .arg(&sim_out)
+        .output()
+        .unwrap();
+    assert!(status.status.success());
+    let trio = std::fs::read_to_string(out.join("trace.csv")).unwrap();
+    let offline = std::fs::read_to_string(sim_out.join("trace.csv")).unwrap();
+    let (trio, offline): (Vec<&str>, Vec<&str>) = (trio.lines().collect(), offline.lines().collect());
+    assert_eq!(trio[0], offline[0], "same columns");
+    assert_eq!(trio.len(), 3001, "3000 periods and the header");
+    assert_eq!(trio.len(), offline.len());
+    for (k, (a, b)) in trio.iter().zip(&offline).enumerate() {
+        assert_eq!(a, b, "row {k} differs (every number is printed in shortest round-trip form)");
+    }
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["mode"], "lockstep");
+    assert_eq!(summary["monitor"]["lost_samples"], 0);
+}
+
+#[test]
+fn a_realtime_trio_tracks_the_circle_and_reports_the_full_schema() {
+    let ns = namespace("realtime");
+    let out = out_dir("realtime");
+    let (mut monitor, mut plant, mut controller) = start_trio(&ns, &out, &[], &[]);
+    std::thread::sleep(Duration::from_secs(4));
+    controller.signal(SIGINT);
+    plant.signal(SIGINT);
+    assert!(controller.wait(Duration::from_secs(20)).success());
+    assert!(plant.wait(Duration::from_secs(20)).success());
+    monitor.signal(SIGINT);
+    assert!(monitor.wait(Duration::from_secs(30)).success());
+    let s = read_json(&out.join("summary.json"));
+    for key in [
+        "scenario",
+        "mode",
+        "duration_s",
+        "rt_options",
+        "controller",
+        "plant",
+        "latency",
+        "monitor",
+        "tracking",
+        "faults",
+    ] {
+        assert!(!s[key].is_null(), "summary lacks {key}: {s}");
+    }
+    for key in ["cycles", "deadline_misses", "skipped_periods"] {
+        assert!(s["controller"][key].is_u64(), "controller.{key}");
+    }
+    for block in ["wake_latency_us", "compute_us", "state_age_us"] {
+        for p in ["p50", "p99", "p999", "max"] {
+            assert!(s["controller"][block][p].is_f64(), "controller.{block}.{p}");
+        }
+    }
+    assert!(s["plant"]["ticks"].as_u64().unwrap() > 2000);
+    assert!(s["plant"]["stale_command_ticks"].is_u64());
+    assert!(s["plant"]["tick_latency_us"]["p99"].is_f64());
+    assert!(s["latency"]["sensor_to_actuator_us"]["p50"].is_f64());
+    assert!(s["monitor"]["samples"].as_u64().unwrap() > 6000);
+    assert!(s["monitor"]["lost_samples"].is_u64());
+    for name in [
+        "controller_wake_latency",
+        "controller_compute",
+        "controller_state_age",
+        "plant_tick_latency",
+        "sensor_to_actuator",
+    ] {
+        let text = std::fs::read_to_string(out.join(format!("{name}.hgrm"))).unwrap();
+        assert!(text.contains("Percentile") && text.contains("#[Max"), "{name}.hgrm");
+    }
+    // Generous: the offline run of D reaches 4.4 mm after 4 s from a 44 mm transient; the trio
+    // adds one period of delay. Within 5 cm means the loop closed and stayed closed.
+    let e = &s["tracking"]["task_error_m"];
+    assert!(e["steady_max"].as_f64().unwrap() < 0.05, "task error {e}");
+    assert_eq!(s["tracking"]["stable"], true, "{}", s["tracking"]["stability"]);
+    assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
+}
+
+#[test]
+fn a_second_controller_on_the_same_namespace_is_refused() {
+    let ns = namespace("second");
+    let out = out_dir("second");
+    let o = out.to_str().unwrap();
+    let mut first = Proc::start(
+        "controller",
+        &bin("puma-controller"),
+        &["run", "--ns", &ns, "--startup-timeout", "20"],
+        &out.join("first.log"),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let mut second = Proc::start(
+        "second",
+        &bin("puma-controller"),
+        &["run", "--ns", &ns, "--out", o],
+        &out.join("second.log"),
+    );
+    let status = second.wait(Duration::from_secs(20));
+    assert!(!status.success());
+    let log = std::fs::read_to_string(out.join("second.log")).unwrap();
+    assert!(log.contains("already has its publisher") && log.contains(&ns), "{log}");
+    first.signal(SIGINT);
+    first.wait(Duration::from_secs(20));
+}
+
+#[test]
+fn run_sh_leaves_a_complete_folder_and_nothing_behind() {
+    let ns = namespace("runsh");
+    let out = out_dir("runsh");
+    let status = std::process::Command::new(repo_root().join("run.sh"))
+        .args(["--duration", "2", "--ns", &ns, "--out"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    for f in ["summary.json", "trace.csv", "plant.json", "controller.json", "controller_wake_latency.hgrm"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let s = read_json(&out.join("summary.json"));
+    assert!(s["controller"]["cycles"].as_u64().unwrap() > 1000);
+    assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
+    let ps = std::process::Command::new("pgrep").args(["-f", &ns]).output().unwrap();
+    assert!(ps.stdout.is_empty(), "processes left: {}", String::from_utf8_lossy(&ps.stdout));
+    // A bad option is refused with a message and a non-zero exit.
+    let bad =
+        std::process::Command::new(repo_root().join("run.sh")).args(["--duration", "-3"]).output().unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--duration"));
+}
