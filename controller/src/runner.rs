@@ -75,6 +75,7 @@ pub struct Runner {
     plant_lost: bool,
     plant_shut_down: bool,
     last_effort: [f64; 3],
+    last_time_s: f64,
     report: RunnerReport,
 }
 
@@ -120,6 +121,7 @@ impl Runner {
             plant_lost: false,
             plant_shut_down: false,
             last_effort: [0.0; 3],
+            last_time_s: 0.0,
             report: RunnerReport::default(),
         })
     }
@@ -203,6 +205,7 @@ impl Runner {
                 command.state_sampled_ns = s.sampled_ns;
                 command.state_publish_ns = s.publish_ns;
                 self.last_effort = command.effort;
+                self.last_time_s = out.time_s;
                 tel.state_seq = s.seq;
                 tel.state_sampled_ns = s.sampled_ns;
                 tel.time_s = out.time_s;
@@ -213,12 +216,18 @@ impl Runner {
                 tel.edot = out.edot.into();
             }
             other => {
+                // A held cycle reports the time of the last state it had.
+                tel.time_s = self.last_time_s;
                 if other.is_some() {
                     self.plant_shut_down = true;
                 }
                 self.report.stale_state_cycles += 1;
                 self.stale_run += 1;
-                if self.stale_run >= self.settings.state_timeout_periods && !self.plant_shut_down {
+                // Lost means it was there: not before the first state was used.
+                if self.stale_run >= self.settings.state_timeout_periods
+                    && !self.plant_shut_down
+                    && self.last_seq.is_some()
+                {
                     if !self.plant_lost {
                         self.report.plant_lost_events += 1;
                     }
