@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use controller::runner::{Runner, RunnerSettings};
 use controller::{Controller, ControllerConfig};
-use realtime::{RtOptions, signals};
+use realtime::{RtArgs, signals};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wire::payload::EffortKindWire;
@@ -56,18 +56,9 @@ struct RunArgs {
     /// Artificial compute load per cycle (us of busy work), for overload tests.
     #[arg(long, default_value_t = 0)]
     extra_load_us: u64,
-    /// SCHED_FIFO priority (1-99).
-    #[arg(long)]
-    fifo: Option<i32>,
-    /// Pin to this CPU.
-    #[arg(long)]
-    cpu: Option<usize>,
-    /// Lock all memory (mlockall).
-    #[arg(long)]
-    mlock: bool,
-    /// Fail if a real-time option is refused.
-    #[arg(long)]
-    strict: bool,
+    /// Real-time options.
+    #[command(flatten)]
+    rt: RtArgs,
     /// Where X comes from: sensor or model (overrides the scenario).
     #[arg(long)]
     reading: Option<String>,
@@ -119,14 +110,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         );
     }
     let controller = Controller::new(config)?;
-    let rt = RtOptions { fifo: args.fifo, cpu: args.cpu, mlock: args.mlock, strict: args.strict }
-        .apply()
-        .map_err(anyhow::Error::msg)?;
-    for (what, state) in [("SCHED_FIFO", &rt.fifo), ("CPU pinning", &rt.cpu), ("mlockall", &rt.mlock)] {
-        if state.starts_with("refused") {
-            eprintln!("puma-controller: {what} {state}; going on without it (use --strict to fail instead)");
-        }
-    }
+    let rt = args.rt.apply("puma-controller").map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
     let kind = match scenario.plant.actuation {
         scenario::ActuationSpec::Voltage => EffortKindWire::Voltage,

@@ -68,6 +68,7 @@ pub struct Emulator {
     last_fresh_ns: u64,
     report: EmulatorReport,
     faults: u32,
+    last_published: StateV1,
 }
 
 impl Emulator {
@@ -93,6 +94,7 @@ impl Emulator {
             last_fresh_ns: 0,
             report: EmulatorReport::default(),
             faults: faults::BRAKED,
+            last_published: StateV1::empty(),
         })
     }
 
@@ -230,14 +232,21 @@ impl Emulator {
                 .enumerate()
                 .fold(0, |m, (j, &s)| m | (u32::from(s) << j)),
         };
-        let loan = self.publisher.loan_uninit().map_err(|e| format!("loaning a state sample: {e:?}"))?;
-        let mut sample = loan.write_payload(state);
-        sample.payload_mut().publish_ns = monotonic_ns();
-        sample.send().map_err(|e| format!("sending a state sample: {e:?}"))?;
+        self.send(state)?;
         self.seq += 1;
         self.report.ticks = self.seq;
         // COMMAND_REJECTED and DIVERGED are reported once per event.
         self.faults &= !(faults::COMMAND_REJECTED | faults::DIVERGED | faults::COMMAND_LOST);
+        Ok(())
+    }
+
+    /// Loans, fills and sends one state sample, stamping its publish time.
+    fn send(&mut self, state: StateV1) -> Result<(), String> {
+        let loan = self.publisher.loan_uninit().map_err(|e| format!("loaning a state sample: {e:?}"))?;
+        let mut sample = loan.write_payload(state);
+        sample.payload_mut().publish_ns = monotonic_ns();
+        self.last_published = *sample.payload();
+        sample.send().map_err(|e| format!("sending a state sample: {e:?}"))?;
         Ok(())
     }
 
@@ -274,6 +283,7 @@ impl Emulator {
             }
             let answered = self.seq - 1;
             let waited_since = monotonic_ns();
+            let mut resent_at = waited_since;
             loop {
                 let now = monotonic_ns();
                 self.take_commands(now);
@@ -285,6 +295,13 @@ impl Emulator {
                 }
                 if now - waited_since > self.settings.lockstep_timeout_ns {
                     return Err(format!("lockstep: no command answered state {answered} within {timeout:?}"));
+                }
+                // A controller that subscribed after the state went out never saw it (the
+                // channel keeps no history): send the same state again every 50 ms.
+                if now - resent_at > 50_000_000 {
+                    resent_at = now;
+                    self.send(self.last_published)?;
+                    notifier.notify().map_err(|e| format!("notifying state_ready: {e:?}"))?;
                 }
                 let _ = listener.timed_wait_one(std::time::Duration::from_millis(10));
             }

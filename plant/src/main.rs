@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
-use realtime::{RtOptions, signals};
+use realtime::{RtArgs, signals};
 use std::io::{self, BufWriter};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -62,18 +62,9 @@ struct RunArgs {
     /// Brake when no fresh command arrives for this long (ms).
     #[arg(long, default_value_t = 5.0)]
     command_timeout_ms: f64,
-    /// SCHED_FIFO priority (1-99).
-    #[arg(long)]
-    fifo: Option<i32>,
-    /// Pin to this CPU.
-    #[arg(long)]
-    cpu: Option<usize>,
-    /// Lock all memory (mlockall).
-    #[arg(long)]
-    mlock: bool,
-    /// Fail if a real-time option is refused (default: say so and go on).
-    #[arg(long)]
-    strict: bool,
+    /// Real-time options.
+    #[command(flatten)]
+    rt: RtArgs,
     /// Override a scenario key (repeatable), e.g. --set plant.substeps=8.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -122,14 +113,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     let config =
         PlantConfig::from_scenario(&scenario).with_context(|| format!("scenario {}", scenario.source))?;
     let period_ns = (config.period_s * 1e9).round() as u64;
-    let rt = RtOptions { fifo: args.fifo, cpu: args.cpu, mlock: args.mlock, strict: args.strict }
-        .apply()
-        .map_err(anyhow::Error::msg)?;
-    for (what, state) in [("SCHED_FIFO", &rt.fifo), ("CPU pinning", &rt.cpu), ("mlockall", &rt.mlock)] {
-        if state.starts_with("refused") {
-            eprintln!("puma-plant: {what} {state}; going on without it (use --strict to fail instead)");
-        }
-    }
+    let rt = args.rt.apply("puma-plant").map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Plant)?;
     let settings = EmulatorSettings {
         period_ns,

@@ -9,11 +9,12 @@
 
 #![warn(missing_docs)]
 
+pub mod alloc_counter;
 pub mod clock;
 pub mod options;
 pub mod schedule;
 pub mod signals;
 
 pub use clock::monotonic_ns;
-pub use options::{RtOptions, RtReport};
+pub use options::{RtArgs, RtOptions, RtReport};
 pub use schedule::{Schedule, Wake};

@@ -91,3 +91,36 @@ impl RtOptions {
         Ok(report)
     }
 }
+
+/// The real-time options as command-line arguments, shared by the loop processes.
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct RtArgs {
+    /// SCHED_FIFO priority (1-99).
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Pin to this CPU.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// Lock all memory (mlockall).
+    #[arg(long)]
+    pub mlock: bool,
+    /// Fail if a real-time option is refused (default: say so and go on).
+    #[arg(long)]
+    pub strict: bool,
+}
+
+impl RtArgs {
+    /// Applies the options; every refusal is said on stderr, prefixed with `process`.
+    pub fn apply(&self, process: &str) -> Result<RtReport, String> {
+        let report =
+            RtOptions { fifo: self.fifo, cpu: self.cpu, mlock: self.mlock, strict: self.strict }.apply()?;
+        for (what, state) in
+            [("SCHED_FIFO", &report.fifo), ("CPU pinning", &report.cpu), ("mlockall", &report.mlock)]
+        {
+            if state.starts_with("refused") {
+                eprintln!("{process}: {what} {state}; going on without it (use --strict to fail instead)");
+            }
+        }
+        Ok(report)
+    }
+}

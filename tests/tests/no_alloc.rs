@@ -6,30 +6,12 @@ use controller::runner::{Runner, RunnerSettings};
 use controller::{Controller, ControllerConfig};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use realtime::alloc_counter::{CountingAllocator, allocations};
 use wire::payload::EffortKindWire;
 use wire::{Channels, Role};
 
-struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn plant_and_controller_loop_bodies_do_not_allocate() {
@@ -72,9 +54,9 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
         }
     };
     step(200);
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     step(5000);
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
     assert!(runner.report().cycles >= 5200 && emulator.report().ticks >= 5200);
     assert_eq!(runner.report().stale_state_cycles, 0, "every cycle had a fresh state");
