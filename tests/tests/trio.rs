@@ -1,8 +1,17 @@
 //! The trio end to end. Each test uses its own namespace and output folder, and a watchdog on
 //! every process; none asserts a timing figure (this machine stalls for milliseconds at random).
 
+use std::sync::Mutex;
 use std::time::Duration;
 use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root};
+
+/// The trio tests take turns: a lockstep run keeps both cores busy, which would starve a
+/// real-time run beside it on a 2-core machine.
+static ONE_TRIO_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn take_turn() -> std::sync::MutexGuard<'static, ()> {
+    ONE_TRIO_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
 
 /// Starts monitor, plant and controller on `ns`; returns them in that order.
 fn start_trio(ns: &str, out: &std::path::Path, extra: &[&str], loop_extra: &[&str]) -> (Proc, Proc, Proc) {
@@ -22,6 +31,7 @@ fn start_trio(ns: &str, out: &std::path::Path, extra: &[&str], loop_extra: &[&st
 
 #[test]
 fn the_lockstep_trio_equals_the_offline_simulator_sample_for_sample() {
+    let _turn = take_turn();
     let ns = namespace("lockstep");
     let out = out_dir("lockstep");
     let (mut monitor, mut plant, mut controller) =
@@ -58,10 +68,11 @@ fn the_lockstep_trio_equals_the_offline_simulator_sample_for_sample() {
 
 #[test]
 fn a_realtime_trio_tracks_the_circle_and_reports_the_full_schema() {
+    let _turn = take_turn();
     let ns = namespace("realtime");
     let out = out_dir("realtime");
     let (mut monitor, mut plant, mut controller) = start_trio(&ns, &out, &[], &[]);
-    std::thread::sleep(Duration::from_secs(4));
+    std::thread::sleep(Duration::from_secs(6));
     controller.signal(SIGINT);
     plant.signal(SIGINT);
     assert!(controller.wait(Duration::from_secs(20)).success());
@@ -107,16 +118,20 @@ fn a_realtime_trio_tracks_the_circle_and_reports_the_full_schema() {
         let text = std::fs::read_to_string(out.join(format!("{name}.hgrm"))).unwrap();
         assert!(text.contains("Percentile") && text.contains("#[Max"), "{name}.hgrm");
     }
-    // Generous: the offline run of D reaches 4.4 mm after 4 s from a 44 mm transient; the trio
-    // adds one period of delay. Within 5 cm means the loop closed and stayed closed.
+    // Generous, for a loaded 2-core machine that stalls for tens of milliseconds: the offline
+    // run of D is at 0.2 mm after 6 s (9 mm RMS); the trio adds one period of delay, and a stall
+    // brakes the arm while the circle moves on at 0.64 m/s. An open loop, or an arm left
+    // braked, is off by 0.1 to 0.4 m.
     let e = &s["tracking"]["task_error_m"];
-    assert!(e["steady_max"].as_f64().unwrap() < 0.05, "task error {e}");
+    assert!(e["steady_max"].as_f64().unwrap() < 0.1, "task error {e}");
+    assert!(e["rms"].as_f64().unwrap() < 0.05, "task error {e}");
     assert_eq!(s["tracking"]["stable"], true, "{}", s["tracking"]["stability"]);
     assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
 }
 
 #[test]
 fn a_second_controller_on_the_same_namespace_is_refused() {
+    let _turn = take_turn();
     let ns = namespace("second");
     let out = out_dir("second");
     let o = out.to_str().unwrap();
@@ -143,6 +158,7 @@ fn a_second_controller_on_the_same_namespace_is_refused() {
 
 #[test]
 fn run_sh_leaves_a_complete_folder_and_nothing_behind() {
+    let _turn = take_turn();
     let ns = namespace("runsh");
     let out = out_dir("runsh");
     let status = std::process::Command::new(repo_root().join("run.sh"))
