@@ -67,8 +67,12 @@ pub struct Recorder {
     branch: IkBranch,
     /// Controller wake latency (ns).
     pub wake: Histogram<u64>,
-    /// Controller compute time, drain to publish-ready (ns).
+    /// Controller drain of the state subscriber, wake to drained (ns).
+    pub drain: Histogram<u64>,
+    /// Controller compute time, drained to command ready (ns).
     pub compute: Histogram<u64>,
+    /// Controller publish of command and telemetry, ready to sent (ns).
+    pub publish: Histogram<u64>,
     /// Age of the state at the controller's drain (ns).
     pub state_age: Histogram<u64>,
     /// Plant tick wake latency (ns).
@@ -108,7 +112,9 @@ impl Recorder {
         Self {
             branch,
             wake: hgrm::new_histogram(),
+            drain: hgrm::new_histogram(),
             compute: hgrm::new_histogram(),
+            publish: hgrm::new_histogram(),
             state_age: hgrm::new_histogram(),
             tick: hgrm::new_histogram(),
             sensor_to_actuator: hgrm::new_histogram(),
@@ -183,8 +189,14 @@ impl Recorder {
         if t.wake_ns >= t.deadline_ns {
             let _ = self.wake.record_correct(t.wake_ns - t.deadline_ns, self.period_ns);
         }
+        if t.drained_ns >= t.wake_ns {
+            let _ = self.drain.record(t.drained_ns - t.wake_ns);
+        }
         if t.computed_ns >= t.drained_ns {
             let _ = self.compute.record(t.computed_ns - t.drained_ns);
+        }
+        if t.published_ns >= t.computed_ns {
+            let _ = self.publish.record(t.published_ns - t.computed_ns);
         }
         if t.state_seq != u64::MAX && t.drained_ns >= t.state_sampled_ns {
             let _ = self.state_age.record(t.drained_ns - t.state_sampled_ns);

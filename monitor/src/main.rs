@@ -144,7 +144,9 @@ fn run(cli: Cli) -> Result<()> {
     );
     for (name, h) in [
         ("controller_wake_latency", &rec.wake),
+        ("controller_drain", &rec.drain),
         ("controller_compute", &rec.compute),
+        ("controller_publish", &rec.publish),
         ("controller_state_age", &rec.state_age),
         ("plant_tick_latency", &rec.tick),
         ("sensor_to_actuator", &rec.sensor_to_actuator),
@@ -170,7 +172,9 @@ fn run(cli: Cli) -> Result<()> {
             "rejected_states": ctrl["report"]["rejected_states"],
             "offset_us": ctrl["offset_us"],
             "wake_latency_us": hgrm::percentiles(&rec.wake),
+            "drain_us": hgrm::percentiles(&rec.drain),
             "compute_us": hgrm::percentiles(&rec.compute),
+            "publish_us": hgrm::percentiles(&rec.publish),
             "state_age_us": hgrm::percentiles(&rec.state_age),
         },
         "plant": {
