@@ -1,0 +1,100 @@
+#!/usr/bin/env bash
+# Latency benchmark: the trio beside the machine's own limits, measured in the same run.
+#
+#   ./bench.sh [--duration S] [--repeat N] [--rt] [--stress] [--out DIR]
+#
+# Each repetition runs, in turn, at 1 kHz with the same scheduling settings:
+#   (a) cyclictest (Debian's rt-tests, installed if missing), one thread, 1000 us interval;
+#   (b) a raw iceoryx2 ping-pong between two processes with the state sample's payload, and the
+#       same over our own state channel, each busy-polling and event-woken;
+#   (c) the trio, real-time mode, scenario D (./run.sh).
+# --repeat N alternates a, b, c, a, b, c, ... so that drift in the machine hits all alike.
+# --rt: SCHED_FIFO 80 (controller 81), mlockall, one CPU per side, for every run alike.
+# --stress: stress-ng (installed if missing) loads CPU 0 and 256 MB of memory during every run.
+# Writes DIR/bench.json, DIR/table.md, DIR/percentiles.png, and every run's files in DIR/rep-N.
+set -uo pipefail
+cd "$(dirname "$0")"
+
+duration=30 repeat=1 rt=0 stress=0 out=""
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
+while [ $# -gt 0 ]; do
+    case "$1" in
+        --duration) duration=${2:?--duration needs a value}; shift 2 ;;
+        --repeat) repeat=${2:?--repeat needs a value}; shift 2 ;;
+        --out) out=${2:?--out needs a value}; shift 2 ;;
+        --rt) rt=1; shift ;;
+        --stress) stress=1; shift ;;
+        -h|--help) usage; exit 0 ;;
+        *) echo "bench.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
+    esac
+done
+[[ "$duration" =~ ^[0-9]+$ ]] && [ "$duration" -ge 1 ] || { echo "bench.sh: --duration '$duration': expected whole seconds >= 1" >&2; exit 2; }
+[[ "$repeat" =~ ^[0-9]+$ ]] && [ "$repeat" -ge 1 ] || { echo "bench.sh: --repeat '$repeat': expected a whole number >= 1" >&2; exit 2; }
+out=${out:-out/bench-$(date +%Y%m%d-%H%M%S)}
+mkdir -p "$out" || { echo "bench.sh: cannot create $out" >&2; exit 2; }
+
+install() {  # install Debian packages whose command is missing
+    local cmd=$1 pkg=$2
+    command -v "$cmd" >/dev/null 2>&1 && return 0
+    echo "bench.sh: installing $pkg (for $cmd)" >&2
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "$pkg"; } >/dev/null 2>&1
+    command -v "$cmd" >/dev/null 2>&1 || { echo "bench.sh: could not install $pkg" >&2; exit 1; }
+}
+install cyclictest rt-tests
+[ "$stress" = 1 ] && install stress-ng stress-ng
+
+echo "bench.sh: building (release)" >&2
+cargo build --release -q -p bench -p plant -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
+bin=target/release
+
+cyc_rt=() ping_rt=() run_rt=()
+if [ "$rt" = 1 ]; then
+    cyc_rt=(-p 80 -m -a 1)
+    ping_rt=(--fifo 80 --mlock --cpu 0 --pong-cpu 1)
+    run_rt=(--rt)
+fi
+
+stress_pid=""
+start_stress() {
+    [ "$stress" = 1 ] || return 0
+    stress-ng --cpu 1 --vm 1 --vm-bytes 256M --taskset 0 --timeout $((duration + 30)) >/dev/null 2>&1 &
+    stress_pid=$!
+    sleep 0.5
+}
+stop_stress() {
+    [ -n "$stress_pid" ] || return 0
+    kill "$stress_pid" 2>/dev/null; wait "$stress_pid" 2>/dev/null; stress_pid=""
+    pkill -f "stress-ng --cpu 1 --vm 1" 2>/dev/null || true
+}
+trap 'stop_stress; echo "bench.sh: interrupted" >&2; exit 130' INT TERM
+
+fail() { stop_stress; echo "bench.sh: $*" >&2; exit 1; }
+for k in $(seq "$repeat"); do
+    d="$out/rep-$k"
+    mkdir -p "$d"
+    echo "bench.sh: repetition $k/$repeat: (a) cyclictest, ${duration} s" >&2
+    start_stress
+    cyclictest -t1 -i1000 -D "${duration}" -q -h 100000 --histfile="$d/cyclictest.hist" "${cyc_rt[@]}" >"$d/cyclictest.log" 2>&1 \
+        || fail "cyclictest failed (see $d/cyclictest.log)"
+    stop_stress
+    "$bin/puma-bench" cyclictest --histfile "$d/cyclictest.hist" --out "$d/cyclictest.json" || fail "reading cyclictest's histogram"
+    for channel in raw ours; do
+        for wake in busy event; do
+            echo "bench.sh: repetition $k/$repeat: (b) ping-pong, $channel channel, $wake, ${duration} s" >&2
+            start_stress
+            "$bin/puma-bench" pingpong --channel "$channel" --wake "$wake" --duration "$duration" "${ping_rt[@]}" \
+                --out "$d/ipc-$channel-$wake.json" 2>"$d/ipc-$channel-$wake.log" || { stop_stress; fail "ping-pong $channel $wake failed (see $d/ipc-$channel-$wake.log)"; }
+            stop_stress
+        done
+    done
+    echo "bench.sh: repetition $k/$repeat: (c) the trio, scenario D, ${duration} s" >&2
+    start_stress
+    ./run.sh --scenario D --duration "$duration" "${run_rt[@]}" --out "$d/trio" 2>"$d/trio.log" || { stop_stress; fail "the trio failed (see $d/trio.log)"; }
+    stop_stress
+done
+
+settings=$(printf '{"duration_s": %s, "repeat": %s, "rt": %s, "stress": %s, "period_us": 1000}' \
+    "$duration" "$repeat" "$([ "$rt" = 1 ] && echo true || echo false)" "$([ "$stress" = 1 ] && echo true || echo false)")
+"$bin/puma-bench" report --dir "$out" --settings "$settings" > "$out/table.md.log" || fail "the report failed"
+cat "$out/table.md" >&2
+echo "bench.sh: wrote $out/bench.json, $out/table.md, $out/percentiles.png" >&2

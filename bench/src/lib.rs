@@ -1,0 +1,9 @@
+//! The latency benchmark's parts: [`pingpong`] (the transport's own latency), [`cyclictest`]
+//! (the kernel's wake-up latency, from Debian's rt-tests) and [`report`] (bench.json, the
+//! percentile plot and the README table, the trio set beside both).
+
+#![warn(missing_docs)]
+
+pub mod cyclictest;
+pub mod pingpong;
+pub mod report;

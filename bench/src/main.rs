@@ -1,0 +1,149 @@
+//! `puma-bench`: the latency benchmark's tools (`bench.sh` drives them).
+
+use anyhow::{Context, Result};
+use bench::pingpong::{self, Channel, Wake};
+use clap::{Parser, Subcommand};
+use realtime::RtArgs;
+use serde_json::json;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Latency benchmark tools: a raw iceoryx2 ping-pong, cyclictest's histogram as .hgrm, and the
+/// report that sets the trio beside both. `./bench.sh` runs them all in turn.
+#[derive(Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Ping-pong between two processes at 1 kHz with the state sample's payload; writes
+    /// OUT (JSON: one-way and round-trip percentiles) and OUT with .hgrm (one-way).
+    Pingpong {
+        /// Plain iceoryx2 services, or the trio's own state and command channels.
+        #[arg(long, value_enum)]
+        channel: Channel,
+        /// Busy-polling, or woken by iceoryx2 events.
+        #[arg(long, value_enum)]
+        wake: Wake,
+        /// Seconds of pings (one per millisecond).
+        #[arg(long, default_value_t = 10.0)]
+        duration: f64,
+        /// Result file (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// CPU of the pong process.
+        #[arg(long)]
+        pong_cpu: Option<usize>,
+        /// Real-time options of the ping process.
+        #[command(flatten)]
+        rt: RtArgs,
+    },
+    /// The pong side (started by pingpong).
+    #[command(hide = true)]
+    Pong {
+        #[arg(long)]
+        ns: String,
+        #[arg(long, value_enum)]
+        channel: Channel,
+        #[arg(long, value_enum)]
+        wake: Wake,
+        #[arg(long)]
+        cpu: Option<usize>,
+    },
+    /// Converts a cyclictest --histfile into OUT (JSON percentiles) and OUT with .hgrm.
+    Cyclictest {
+        /// cyclictest's histogram file (one thread).
+        #[arg(long)]
+        histfile: PathBuf,
+        /// Result file (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// The interval cyclictest ran at (us).
+        #[arg(long, default_value_t = 1000)]
+        interval_us: u64,
+    },
+    /// Writes bench.json, percentiles.png and table.md from a benchmark folder.
+    Report {
+        /// The folder with rep-1, rep-2, ...
+        #[arg(long)]
+        dir: PathBuf,
+        /// Settings to record (JSON text).
+        #[arg(long, default_value = "{}")]
+        settings: String,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("puma-bench: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn write(out: &PathBuf, value: serde_json::Value, hgrm: &hdrhistogram::Histogram<u64>) -> Result<()> {
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(out, serde_json::to_string_pretty(&value)? + "\n")
+        .with_context(|| format!("writing {}", out.display()))?;
+    let h = out.with_extension("hgrm");
+    std::fs::write(&h, monitor::hgrm::percentile_distribution(hgrm))
+        .with_context(|| format!("writing {}", h.display()))?;
+    Ok(())
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Pingpong { channel, wake, duration, out, pong_cpu, rt } => {
+            anyhow::ensure!(
+                duration.is_finite() && duration > 0.0,
+                "--duration {duration}: expected a positive number"
+            );
+            let ns = format!("bench-{}", std::process::id());
+            let count = (duration * 1000.0).round() as u64;
+            let (r, report) = pingpong::run(&ns, channel, wake, 1_000_000, count, pong_cpu, &rt)?;
+            let value = json!({
+                "channel": pingpong::channel_name(channel),
+                "wake": pingpong::wake_name(wake),
+                "pings": count,
+                "missing": r.missing,
+                "one_way_us": monitor::hgrm::percentiles(&r.one_way),
+                "round_trip_us": monitor::hgrm::percentiles(&r.round_trip),
+                "rt_options": report,
+            });
+            write(&out, value, &r.one_way)
+        }
+        Command::Pong { ns, channel, wake, cpu } => {
+            if cpu.is_some() {
+                RtArgs { cpu, ..Default::default() }.apply("puma-bench pong").map_err(anyhow::Error::msg)?;
+            }
+            pingpong::pong(&ns, channel, wake)
+        }
+        Command::Cyclictest { histfile, out, interval_us } => {
+            let text = std::fs::read_to_string(&histfile)
+                .with_context(|| format!("reading {}", histfile.display()))?;
+            let c = bench::cyclictest::parse(&text, interval_us)?;
+            let value = json!({
+                "cycles": c.latency.len(),
+                "latency_us": monitor::hgrm::percentiles(&c.latency),
+                "over_one_period": c.over_one_period,
+                "overflows": c.overflows,
+                "interval_us": interval_us,
+            });
+            write(&out, value, &c.latency)
+        }
+        Command::Report { dir, settings } => {
+            let settings: serde_json::Value =
+                serde_json::from_str(&settings).context("--settings is not JSON")?;
+            let bench = bench::report::report(&dir, settings)?;
+            print!("{}", bench::report::table(&bench));
+            Ok(())
+        }
+    }
+}

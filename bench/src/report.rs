@@ -1,0 +1,386 @@
+//! `bench.json`, the percentile plot and the README table, from a benchmark folder:
+//! `DIR/rep-N/{cyclictest.json, ipc-*.json, trio/summary.json}` and their `.hgrm` files.
+
+use anyhow::{Context, Result, anyhow, bail};
+use plotters::prelude::*;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+/// The percentiles every comparison uses.
+const PCTS: [&str; 4] = ["p50", "p99", "p999", "max"];
+
+fn read(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// What this machine is.
+pub fn machine(fifo_in_force: bool) -> Value {
+    let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default().trim().to_owned();
+    let cpuinfo = read("/proc/cpuinfo");
+    let model = cpuinfo
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.split(':').nth(1))
+        .unwrap_or("")
+        .trim();
+    let version = read("/proc/sys/kernel/version");
+    let preempt_debug = read("/sys/kernel/debug/sched/preempt");
+    let cmdline = read("/proc/cmdline");
+    let preempt = if version.contains("PREEMPT_RT") {
+        "PREEMPT_RT".to_owned()
+    } else if !preempt_debug.is_empty() {
+        format!("{} (dynamic; active in parentheses)", preempt_debug)
+    } else if let Some(p) = cmdline.split_whitespace().find(|w| w.starts_with("preempt=")) {
+        format!(
+            "{p} (kernel command line; {})",
+            if version.contains("PREEMPT_DYNAMIC") { "PREEMPT_DYNAMIC" } else { "static" }
+        )
+    } else if version.contains("PREEMPT_DYNAMIC") {
+        "PREEMPT_DYNAMIC, mode not readable".to_owned()
+    } else {
+        "not PREEMPT_RT".to_owned()
+    };
+    json!({
+        "kernel": read("/proc/sys/kernel/osrelease"),
+        "kernel_version": version,
+        "preemption": preempt,
+        "cores": std::thread::available_parallelism().map_or(0, |n| n.get()),
+        "cpu": model,
+        "hypervisor": cpuinfo.contains(" hypervisor"),
+        "sched_fifo_in_force": fifo_in_force,
+    })
+}
+
+struct Rep {
+    dir: PathBuf,
+    cyclictest: Value,
+    ipc: Vec<(String, Value)>,
+    trio: Value,
+}
+
+fn reps(dir: &Path) -> Result<Vec<Rep>> {
+    let mut out = Vec::new();
+    let mut k = 1;
+    loop {
+        let rep = dir.join(format!("rep-{k}"));
+        if !rep.is_dir() {
+            break;
+        }
+        let mut ipc = Vec::new();
+        for name in ["raw-busy", "ours-busy", "raw-event", "ours-event"] {
+            let p = rep.join(format!("ipc-{name}.json"));
+            if p.exists() {
+                ipc.push((name.replace('-', "_"), read(&p)?));
+            }
+        }
+        out.push(Rep {
+            cyclictest: read(&rep.join("cyclictest.json"))?,
+            trio: read(&rep.join("trio").join("summary.json"))?,
+            ipc,
+            dir: rep,
+        });
+        k += 1;
+    }
+    if out.is_empty() {
+        bail!("no rep-1 folder in {}", dir.display());
+    }
+    Ok(out)
+}
+
+fn ipc_of<'a>(rep: &'a Rep, name: &str) -> Option<&'a Value> {
+    rep.ipc.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+}
+
+fn per_100k(count: f64, cycles: f64) -> f64 {
+    if cycles > 0.0 { count * 1e5 / cycles } else { f64::NAN }
+}
+
+/// Builds the report; returns `bench.json`'s value.
+pub fn report(dir: &Path, settings: Value) -> Result<Value> {
+    let reps = reps(dir)?;
+    let mut runs = Vec::new();
+    // Per repetition: the figures side by side.
+    for (k, r) in reps.iter().enumerate() {
+        let c = &r.trio["controller"];
+        let cycles = f(&c["cycles"]);
+        let breakdown = json!({
+            "wake_up": c["wake_latency_us"],
+            "drain": c["drain_us"],
+            "compute": c["compute_us"],
+            "publish": c["publish_us"],
+            "state_age_at_drain": c["state_age_us"],
+            "plant_tick_to_command_applied": r.trio["latency"]["sensor_to_actuator_us"],
+        });
+        runs.push(json!({
+            "rep": k + 1,
+            "cyclictest": r.cyclictest,
+            "ipc": r.ipc.iter().map(|(n, v)| (n.clone(), v.clone())).collect::<serde_json::Map<_, _>>(),
+            "trio": {
+                "cycles": c["cycles"],
+                "deadline_misses": c["deadline_misses"],
+                "deadline_misses_per_100k": per_100k(f(&c["deadline_misses"]), cycles),
+                "skipped_periods": c["skipped_periods"],
+                "wake_latency_us": c["wake_latency_us"],
+                "compute_us": c["compute_us"],
+                "sensor_to_actuator_us": r.trio["latency"]["sensor_to_actuator_us"],
+                "rt_options": r.trio["rt_options"],
+                "breakdown_us": breakdown,
+            },
+        }));
+    }
+    // Ratios, ours over the reference, pair by pair, then the median.
+    let mut ratios = serde_json::Map::new();
+    let mut ratio = |name: String, pairs: Vec<(f64, f64)>| {
+        let r: Vec<f64> = pairs.iter().map(|(ours, reference)| ours / reference).collect();
+        ratios.insert(
+            name,
+            json!({ "pairs": pairs.iter().map(|(o, r)| json!([o, r])).collect::<Vec<_>>(), "ratios": r, "median": median(r.clone()) }),
+        );
+    };
+    for p in PCTS {
+        ratio(
+            format!("wake_latency_{p}"),
+            reps.iter()
+                .map(|r| (f(&r.trio["controller"]["wake_latency_us"][p]), f(&r.cyclictest["latency_us"][p])))
+                .collect(),
+        );
+    }
+    for wake in ["busy", "event"] {
+        for p in PCTS {
+            let pairs: Vec<(f64, f64)> = reps
+                .iter()
+                .filter_map(|r| {
+                    Some((
+                        f(&ipc_of(r, &format!("ours_{wake}"))?["one_way_us"][p]),
+                        f(&ipc_of(r, &format!("raw_{wake}"))?["one_way_us"][p]),
+                    ))
+                })
+                .collect();
+            if !pairs.is_empty() {
+                ratio(format!("one_way_{wake}_{p}"), pairs);
+            }
+        }
+    }
+    let misses =
+        |r: &Rep| per_100k(f(&r.trio["controller"]["deadline_misses"]), f(&r.trio["controller"]["cycles"]));
+    let over = |r: &Rep| per_100k(f(&r.cyclictest["over_one_period"]), f(&r.cyclictest["cycles"]));
+    ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(r), over(r))).collect());
+
+    // Side by side: the median over repetitions of each figure.
+    let med = |get: &dyn Fn(&Rep) -> f64| median(reps.iter().map(get).collect());
+    let block = |get: &dyn Fn(&Rep, &str) -> f64| {
+        PCTS.iter().map(|p| (p.to_string(), json!(med(&|r| get(r, p))))).collect::<serde_json::Map<_, _>>()
+    };
+    let ipc_block =
+        |name: &'static str| block(&move |r, p| ipc_of(r, name).map_or(f64::NAN, |v| f(&v["one_way_us"][p])));
+    let side = json!({
+        "wake_latency_us": {
+            "cyclictest": block(&|r, p| f(&r.cyclictest["latency_us"][p])),
+            "controller": block(&|r, p| f(&r.trio["controller"]["wake_latency_us"][p])),
+        },
+        "one_way_latency_us": {
+            "raw_busy": ipc_block("raw_busy"),
+            "ours_busy": ipc_block("ours_busy"),
+            "raw_event": ipc_block("raw_event"),
+            "ours_event": ipc_block("ours_event"),
+        },
+        "controller_compute_us": block(&|r, p| f(&r.trio["controller"]["compute_us"][p])),
+        "sensor_to_actuator_us": block(&|r, p| f(&r.trio["latency"]["sensor_to_actuator_us"][p])),
+        "deadline_misses_per_100k": { "controller": med(&misses), "cyclictest_over_one_period": med(&over) },
+    });
+    let r = |name: &str| ratios.get(name).and_then(|v| v["median"].as_f64());
+    let period_us = 1000.0;
+    let goal = |text: &str, measured: Option<f64>, limit: f64| json!({ "goal": text, "measured": measured, "limit": limit, "met": measured.map(|m| m <= limit) });
+    let goals = vec![
+        goal("controller wake latency p99 / cyclictest p99 <= 1.1", r("wake_latency_p99"), 1.1),
+        goal(
+            "deadline misses per 100k - cyclictest over-one-period per 100k <= 0",
+            med(&misses).zip(med(&over)).map(|(a, b)| a - b),
+            0.0,
+        ),
+        goal(
+            "state channel one-way p50, reader awake (busy) / raw ping-pong p50 <= 1.2",
+            r("one_way_busy_p50"),
+            1.2,
+        ),
+        goal(
+            "state channel one-way p99, reader awake (busy) / raw ping-pong p99 <= 1.2",
+            r("one_way_busy_p99"),
+            1.2,
+        ),
+        goal(
+            "controller compute p99.9 < 5 us",
+            med(&|r| f(&r.trio["controller"]["compute_us"]["p999"])),
+            5.0,
+        ),
+        goal(
+            "sensor-to-actuator p99 <= one period + 100 us",
+            med(&|r| f(&r.trio["latency"]["sensor_to_actuator_us"]["p99"])),
+            period_us + 100.0,
+        ),
+    ];
+    let fifo = reps
+        .iter()
+        .all(|r| r.trio["rt_options"]["controller"]["fifo"].as_str().is_some_and(|s| s.starts_with("on")));
+    let bench = json!({
+        "machine": machine(fifo),
+        "settings": settings,
+        "side_by_side": side,
+        "ratios": ratios,
+        "goals": goals,
+        "runs": runs,
+    });
+    std::fs::write(dir.join("bench.json"), serde_json::to_string_pretty(&bench)? + "\n")
+        .context("writing bench.json")?;
+    plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
+    std::fs::write(dir.join("table.md"), table(&bench)).context("writing table.md")?;
+    Ok(bench)
+}
+
+/// Parses a `.hgrm` into (percentile, value in us) points.
+fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .filter(|l| !l.trim_start().starts_with('#'))
+        .filter_map(|l| {
+            let mut c = l.split_whitespace();
+            let value: f64 = c.next()?.parse().ok()?;
+            let pct: f64 = c.next()?.parse().ok()?;
+            Some((pct, value))
+        })
+        .collect()
+}
+
+fn plot(dir: &Path, rep: &Path) -> Result<()> {
+    let curves = [
+        ("cyclictest wake-up", rep.join("cyclictest.hgrm")),
+        ("controller wake-up", rep.join("trio").join("controller_wake_latency.hgrm")),
+        ("raw iceoryx2 one-way, busy", rep.join("ipc-raw-busy.hgrm")),
+        ("state channel one-way, busy", rep.join("ipc-ours-busy.hgrm")),
+        ("raw iceoryx2 one-way, event", rep.join("ipc-raw-event.hgrm")),
+        ("state channel one-way, event", rep.join("ipc-ours-event.hgrm")),
+        ("sensor to actuator", rep.join("trio").join("sensor_to_actuator.hgrm")),
+    ];
+    let colors = [RED, BLUE, GREEN, MAGENTA, CYAN, RGBColor(255, 127, 14), BLACK];
+    let path = dir.join("percentiles.png");
+    let root = BitMapBackend::new(&path, (1100, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Latency by percentile (first repetition)", ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d((1.0f64..1e6).log_scale(), (0.1f64..1e5).log_scale())
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("percentile (1/(1-p): 10 = 90 %, 100 = 99 %, 1000 = 99.9 %)")
+        .y_desc("latency (us)")
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    for ((label, file), color) in curves.iter().zip(colors) {
+        let pts: Vec<(f64, f64)> = hgrm_points(file)
+            .into_iter()
+            .map(|(p, v)| ((1.0 / (1.0 - p.min(0.999_999))).max(1.0), v.max(0.1)))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(|e| anyhow!("{e}"))?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}"))?;
+    Ok(())
+}
+
+fn fmt(v: &Value) -> String {
+    match v.as_f64() {
+        Some(x) if x.is_finite() && x >= 100.0 => format!("{x:.0}"),
+        Some(x) if x.is_finite() => format!("{x:.2}"),
+        _ => "-".into(),
+    }
+}
+
+/// The README table.
+pub fn table(bench: &Value) -> String {
+    let m = &bench["machine"];
+    let s = &bench["side_by_side"];
+    let r = &bench["ratios"];
+    let mut out = format!(
+        "Machine: {} cores, {}, kernel {} ({}), hypervisor: {}, SCHED_FIFO in force: {}. Settings: {}.\n\n",
+        m["cores"],
+        m["cpu"].as_str().unwrap_or("?"),
+        m["kernel"].as_str().unwrap_or("?"),
+        m["preemption"].as_str().unwrap_or("?"),
+        m["hypervisor"],
+        m["sched_fifo_in_force"],
+        bench["settings"]
+    );
+    out += "| figure (us unless said) | p50 | p99 | p99.9 | max | ratio p50 / p99 / p99.9 / max (median over pairs) |\n";
+    out += "| --- | --- | --- | --- | --- | --- |\n";
+    let row = |name: &str, block: &Value, ratio_prefix: Option<&str>| {
+        let ratios = ratio_prefix.map_or("".to_string(), |pre| {
+            PCTS.iter().map(|p| fmt(&r[format!("{pre}_{p}")]["median"])).collect::<Vec<_>>().join(" / ")
+        });
+        format!(
+            "| {name} | {} | {} | {} | {} | {ratios} |\n",
+            fmt(&block["p50"]),
+            fmt(&block["p99"]),
+            fmt(&block["p999"]),
+            fmt(&block["max"])
+        )
+    };
+    out += &row("cyclictest wake-up (the kernel's limit)", &s["wake_latency_us"]["cyclictest"], None);
+    out += &row("controller wake-up", &s["wake_latency_us"]["controller"], Some("wake_latency"));
+    out += &row("raw iceoryx2 one-way, busy-polling", &s["one_way_latency_us"]["raw_busy"], None);
+    out += &row(
+        "state channel one-way, busy-polling",
+        &s["one_way_latency_us"]["ours_busy"],
+        Some("one_way_busy"),
+    );
+    out += &row("raw iceoryx2 one-way, event-woken", &s["one_way_latency_us"]["raw_event"], None);
+    out += &row(
+        "state channel one-way, event-woken",
+        &s["one_way_latency_us"]["ours_event"],
+        Some("one_way_event"),
+    );
+    out += &row("controller compute", &s["controller_compute_us"], None);
+    out += &row("sensor to actuator", &s["sensor_to_actuator_us"], None);
+    let d = &s["deadline_misses_per_100k"];
+    out += &format!(
+        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {}.\n\n",
+        fmt(&d["controller"]),
+        fmt(&d["cyclictest_over_one_period"])
+    );
+    out += "| goal | measured | met |\n| --- | --- | --- |\n";
+    for g in bench["goals"].as_array().into_iter().flatten() {
+        out +=
+            &format!("| {} | {} | {} |\n", g["goal"].as_str().unwrap_or(""), fmt(&g["measured"]), g["met"]);
+    }
+    out
+}
