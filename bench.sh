@@ -41,6 +41,8 @@ install() {  # install Debian packages whose command is missing
     command -v "$cmd" >/dev/null 2>&1 || { echo "bench.sh: could not install $pkg" >&2; exit 1; }
 }
 install cyclictest rt-tests
+# The preemption model is read from debugfs; mount it if it is not (root only; harmless if refused).
+[ -r /sys/kernel/debug/sched/preempt ] || mount -t debugfs none /sys/kernel/debug 2>/dev/null || true
 [ "$stress" = 1 ] && install stress-ng stress-ng
 
 echo "bench.sh: building (release)" >&2

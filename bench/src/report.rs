@@ -41,19 +41,32 @@ pub fn machine(fifo_in_force: bool) -> Value {
     let version = read("/proc/sys/kernel/version");
     let preempt_debug = read("/sys/kernel/debug/sched/preempt");
     let cmdline = read("/proc/cmdline");
-    let preempt = if version.contains("PREEMPT_RT") {
+    // The kernel's build configuration says which preemption model a dynamic kernel boots
+    // with, and HZ; debugfs (closed in some sandboxes) would say which one is active now.
+    let config = std::process::Command::new("zcat")
+        .arg("/proc/config.gz")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    let set = |key: &str| config.lines().any(|l| l == format!("{key}=y"));
+    let hz = config.lines().find_map(|l| l.strip_prefix("CONFIG_HZ=")).unwrap_or("?").to_owned();
+    let default_model = ["NONE", "VOLUNTARY", "PREEMPT"]
+        .into_iter()
+        .find(|m| set(&format!("CONFIG_PREEMPT_{m}")) || (*m == "PREEMPT" && set("CONFIG_PREEMPT")))
+        .map(|m| m.to_lowercase());
+    let preempt = if version.contains("PREEMPT_RT") || set("CONFIG_PREEMPT_RT") {
         "PREEMPT_RT".to_owned()
     } else if !preempt_debug.is_empty() {
-        format!("{} (dynamic; active in parentheses)", preempt_debug)
+        format!("{preempt_debug} (dynamic; the active one in parentheses), HZ {hz}")
     } else if let Some(p) = cmdline.split_whitespace().find(|w| w.starts_with("preempt=")) {
+        format!("{p} (kernel command line), HZ {hz}")
+    } else if let Some(m) = default_model {
+        let dynamic = if version.contains("PREEMPT_DYNAMIC") { "PREEMPT_DYNAMIC, " } else { "" };
         format!(
-            "{p} (kernel command line; {})",
-            if version.contains("PREEMPT_DYNAMIC") { "PREEMPT_DYNAMIC" } else { "static" }
+            "{dynamic}{m} (the build's default; no preempt= on the command line), HZ {hz}, not PREEMPT_RT"
         )
-    } else if version.contains("PREEMPT_DYNAMIC") {
-        "PREEMPT_DYNAMIC, mode not readable".to_owned()
     } else {
-        "not PREEMPT_RT".to_owned()
+        "unknown (no /proc/config.gz, no debugfs), not PREEMPT_RT".to_owned()
     };
     json!({
         "kernel": read("/proc/sys/kernel/osrelease"),
