@@ -33,6 +33,7 @@ fi
 out=${out:-out/run-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out" || { echo "run.sh: cannot create $out" >&2; exit 2; }
 
+command -v cargo >/dev/null 2>&1 || { echo "run.sh: cargo not found on PATH; install the Rust toolchain (rustup) first" >&2; exit 1; }
 echo "run.sh: building (release)" >&2
 if ! cargo build --release -q -p plant -p controller -p monitor; then
     echo "run.sh: the build failed" >&2; exit 1

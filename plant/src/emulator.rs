@@ -93,7 +93,8 @@ impl Emulator {
             command_applied_ns: 0,
             last_fresh_ns: 0,
             report: EmulatorReport::default(),
-            faults: faults::BRAKED,
+            // Event bits only; BRAKED, SATURATED and END_STOP come from the sample itself.
+            faults: 0,
             last_published: StateV1::empty(),
         })
     }

@@ -142,3 +142,57 @@ pub fn nodes_of(ns: &str) -> Vec<String> {
     });
     names
 }
+
+/// Test-only peers that speak the wire contract from inside the test process: a fake plant
+/// or a fake controller (each the one publisher of its channel), and a probe that watches.
+pub mod peers {
+    use iceoryx2::port::publisher::Publisher;
+    use iceoryx2::port::subscriber::Subscriber;
+    use wire::channels::Ipc;
+    use wire::payload::{CommandV1, StateV1, TelemetryV1};
+    use wire::{Channels, Role};
+
+    /// The test's own ports on a namespace.
+    pub struct Peer {
+        /// The channels (keeps the node alive).
+        pub channels: Channels,
+    }
+
+    impl Peer {
+        /// Opens namespace `ns` as a probe.
+        pub fn open(ns: &str) -> Self {
+            Self { channels: Channels::open(ns, Role::Probe).expect("opening the namespace") }
+        }
+
+        /// A state publisher (the test plays the plant).
+        pub fn state_publisher(&self) -> Publisher<Ipc, StateV1, ()> {
+            self.channels.state_publisher().expect("state publisher")
+        }
+
+        /// A command publisher (the test plays the controller).
+        pub fn command_publisher(&self) -> Publisher<Ipc, CommandV1, ()> {
+            self.channels.command_publisher().expect("command publisher")
+        }
+
+        /// A state subscriber with a large buffer.
+        pub fn states(&self) -> Subscriber<Ipc, StateV1, ()> {
+            self.channels.state_subscriber(wire::channels::MAX_BUFFER).expect("state subscriber")
+        }
+
+        /// A telemetry subscriber with a large buffer.
+        pub fn telemetry(&self) -> Subscriber<Ipc, TelemetryV1, ()> {
+            self.channels.telemetry_subscriber(wire::channels::MAX_BUFFER).expect("telemetry subscriber")
+        }
+    }
+
+    /// Everything waiting on a subscriber.
+    pub fn drain<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy>(
+        sub: &Subscriber<Ipc, T, ()>,
+    ) -> Vec<T> {
+        let mut out = Vec::new();
+        while let Ok(Some(s)) = sub.receive() {
+            out.push(*s);
+        }
+        out
+    }
+}

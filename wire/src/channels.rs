@@ -69,7 +69,7 @@ pub enum WireError {
     },
     /// A service exists with another payload schema or settings.
     #[error(
-        "service `{service}` exists with another payload schema or settings (a peer built from another version?): {reason}"
+        "payload schema mismatch on service `{service}`: it exists with another payload type or settings (a peer built from another version of the contract?): {reason}"
     )]
     Incompatible {
         /// Service name.
@@ -133,6 +133,28 @@ fn valid_namespace(ns: &str) -> bool {
     !ns.is_empty() && ns.len() <= 64 && ns.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
+/// Says so when iceoryx2's files belong to another user: only their owner may open the
+/// channels (iceoryx2 creates them owner-only), which is what keeps other users from writing
+/// commands to the robot.
+fn owner_hint() -> String {
+    use std::os::unix::fs::MetadataExt;
+    let root = Config::global_config().global.root_path().to_string();
+    match std::fs::metadata(&root) {
+        // SAFETY: geteuid has no preconditions.
+        Ok(m) if m.uid() != unsafe { libc_geteuid() } => format!(
+            " (the iceoryx2 resources in {root} belong to uid {}, and only their owner may open them; \
+             run as that user)",
+            m.uid()
+        ),
+        _ => String::new(),
+    }
+}
+
+unsafe extern "C" {
+    #[link_name = "geteuid"]
+    fn libc_geteuid() -> u32;
+}
+
 /// Removes the resources of dead nodes (crashed processes) of namespace `ns`. Returns how many
 /// were cleaned.
 pub fn cleanup_dead_nodes(ns: &str) -> usize {
@@ -166,7 +188,10 @@ impl Channels {
             // The loops handle SIGINT/SIGTERM themselves (see `realtime::signals`).
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
-            .map_err(|e| WireError::Node { name: node_name.clone(), reason: format!("{e:?}") })?;
+            .map_err(|e| WireError::Node {
+                name: node_name.clone(),
+                reason: format!("{e:?}{}", owner_hint()),
+            })?;
         let state = Self::pubsub::<StateV1>(&node, ns, "state")?;
         let command = Self::pubsub::<CommandV1>(&node, ns, "command")?;
         let telemetry = Self::pubsub::<TelemetryV1>(&node, ns, "telemetry")?;
@@ -175,7 +200,10 @@ impl Channels {
         Ok(Self { ns: ns.to_owned(), node, state, command, telemetry, state_ready, command_ready })
     }
 
-    fn pubsub<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+    /// Opens (or creates) channel `<ns>/<channel>` for payload `T` with the trio's limits.
+    /// A peer whose `T` has another type name or layout than the existing service's is refused
+    /// with [`WireError::Incompatible`], which names the schema mismatch.
+    pub fn pubsub<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         node: &Node<Ipc>,
         ns: &str,
         channel: &str,
