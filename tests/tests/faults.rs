@@ -123,8 +123,10 @@ fn controller_killed_plant_brakes_flags_and_a_new_controller_takes_over() {
         "the new controller drives the arm: {braked} of the last 100 states braked or without commands"
     );
     assert!(
-        tail.windows(2).all(|w| w[1].command_seq > w[0].command_seq || w[1].command_seq == w[0].command_seq),
-        "commands flow"
+        tail[99].command_seq > tail[0].command_seq + 50,
+        "commands flow: {} then {}",
+        tail[0].command_seq,
+        tail[99].command_seq
     );
 }
 
