@@ -406,7 +406,7 @@ fn overload_counts_every_missed_period_and_keeps_the_grid() {
     // No drift: every deadline is on the grid epoch + offset + k period.
     let offset = 200_000;
     assert!(
-        seen.iter().all(|t| (t.deadline_ns - epoch - offset) % 1_000_000 == 0),
+        seen.iter().all(|t| (t.deadline_ns - epoch - offset).is_multiple_of(1_000_000)),
         "deadlines stay on the grid"
     );
     // The plant's stale ticks match the periods the controller skipped (give or take start and end).
