@@ -122,6 +122,10 @@ pub struct ControllerInput {
     pub x: Vector3,
     /// Measured wrist-centre velocity (m/s); used under the `sensor` reading only.
     pub xd: Vector3,
+    /// Hold the adaptation this period: the plant reports that it is not following the
+    /// commands (braked, or without commands), so the error is not the controller's to learn
+    /// from. Without this, a braked arm winds the rule centres up without bound.
+    pub hold_adaptation: bool,
 }
 
 /// Why a period's output is a held one.
@@ -262,7 +266,7 @@ impl Controller {
                 _ => e * p12 + edot * p22,
             };
         }
-        let adapting = w.norm() >= self.config.options.dead_zone;
+        let adapting = !input.hold_adaptation && w.norm() >= self.config.options.dead_zone;
         for i in 0..3 {
             let eps = fuzzy::firing(out.e[i], out.edot[i], self.config.a_rad, self.config.b_rad_s);
             out.effort[i] = fuzzy::output(&self.theta[i], &eps);

@@ -193,6 +193,7 @@ impl Runner {
                     qd: Vector3::from(s.qd),
                     x: Vector3::from(s.x),
                     xd: Vector3::from(s.xd),
+                    hold_adaptation: s.faults & (faults::BRAKED | faults::COMMAND_LOST) != 0,
                 };
                 let out = self.controller.step(&input);
                 if out.flags.held() {

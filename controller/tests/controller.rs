@@ -126,7 +126,14 @@ fn the_task_space_laws_map_errors_through_the_model_jacobian() {
     let q = arm.inverse(&circle().at(0.0).pos, IkBranch::default()).unwrap();
     // Put the wrist 1 cm off the circle in x, at rest.
     let x = arm.forward(&q).unwrap() - Vector3::new(0.01, 0.0, 0.0);
-    let input = ControllerInput { time_s: 0.0, q, qd: Vector3::zeros(), x, xd: Vector3::zeros() };
+    let input = ControllerInput {
+        time_s: 0.0,
+        q,
+        qd: Vector3::zeros(),
+        x,
+        xd: Vector3::zeros(),
+        hold_adaptation: false,
+    };
     let reference = circle().at(0.0);
     let big_e = reference.pos - x;
     let big_edot = reference.vel;
@@ -171,6 +178,7 @@ fn the_model_reading_uses_the_wrong_kinematics() {
         qd: Vector3::zeros(),
         x: Vector3::repeat(9.0),
         xd: Vector3::zeros(),
+        hold_adaptation: false,
     });
     let wrong = ArmGeometry::PUMA560.scaled(factors).unwrap().forward(&q).unwrap();
     assert!((out.x_used - wrong).norm() < 1e-12);
@@ -210,7 +218,14 @@ fn a_non_finite_input_holds_the_last_command_and_flags_it() {
     let mut c = Controller::new(config(Law::Improved)).unwrap();
     let q = ArmGeometry::PUMA560.inverse(&circle().at(0.0).pos, IkBranch::default()).unwrap();
     let x = ArmGeometry::PUMA560.forward(&q).unwrap() - Vector3::new(0.02, 0.0, 0.0);
-    let good = c.step(&ControllerInput { time_s: 0.0, q, qd: Vector3::zeros(), x, xd: Vector3::zeros() });
+    let good = c.step(&ControllerInput {
+        time_s: 0.0,
+        q,
+        qd: Vector3::zeros(),
+        x,
+        xd: Vector3::zeros(),
+        hold_adaptation: false,
+    });
     let theta = *c.theta();
     let bad = c.step(&ControllerInput {
         time_s: 0.0,
@@ -218,6 +233,7 @@ fn a_non_finite_input_holds_the_last_command_and_flags_it() {
         qd: Vector3::zeros(),
         x,
         xd: Vector3::zeros(),
+        hold_adaptation: false,
     });
     assert!(bad.flags.non_finite_input && bad.flags.held());
     assert_eq!(bad.effort, good.effort);
@@ -228,6 +244,7 @@ fn a_non_finite_input_holds_the_last_command_and_flags_it() {
         qd: Vector3::zeros(),
         x: Vector3::repeat(f64::INFINITY),
         xd: Vector3::zeros(),
+        hold_adaptation: false,
     });
     assert!(inf_x.flags.non_finite_input);
     assert!(!good.flags.held());
@@ -243,4 +260,21 @@ fn bad_configuration_is_named() {
         err(ControllerConfig { dh_factors: LengthFactors::uniform(0.0), ..config(Law::Improved) })
             .contains("a2")
     );
+}
+
+#[test]
+fn hold_adaptation_freezes_the_rule_centres_but_not_the_output() {
+    let mut c = Controller::new(config(Law::Joint)).unwrap();
+    let input = |hold| ControllerInput {
+        time_s: 0.0,
+        q: Vector3::new(-0.02, 0.52, -1.03),
+        qd: Vector3::new(0.1, 0.0, -0.1),
+        hold_adaptation: hold,
+        ..Default::default()
+    };
+    let held = c.step(&input(true));
+    assert_eq!(c.theta(), &[fuzzy::theta0(); 3], "no update while the plant is not following");
+    assert!(held.effort.norm() > 0.0, "the controller still computes its command");
+    c.step(&input(false));
+    assert_ne!(c.theta()[0], fuzzy::theta0(), "and adapts again once it is");
 }

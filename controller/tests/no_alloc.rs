@@ -58,6 +58,7 @@ fn step_does_not_allocate() {
             qd: Vector3::new(0.1, 0.0, -0.1),
             x: ArmGeometry::PUMA560.forward(&q).unwrap(),
             xd: Vector3::zeros(),
+            hold_adaptation: k % 7 == 0,
         };
         for c in controllers.iter_mut() {
             checksum += c.step(&input).effort.sum();

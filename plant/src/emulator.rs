@@ -22,6 +22,10 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 
+/// A command beyond this many times the drive's limit is rejected as absurd rather than
+/// saturated (40 kV for the 40 V drives).
+pub const ABSURD_FACTOR: f64 = 1000.0;
+
 /// How the emulator runs.
 #[derive(Debug, Clone)]
 pub struct EmulatorSettings {
@@ -117,12 +121,13 @@ impl Emulator {
         }
     }
 
-    /// Whether a command may be applied: finite, in this plant's unit, not absurd (more than
-    /// ten times the drive limit means a broken sender, not a saturating controller).
+    /// Whether a command may be applied: finite, in this plant's unit, and not absurd. A
+    /// command beyond the drive's limit is a controller pushing hard and is saturated by the
+    /// drive; one beyond [`ABSURD_FACTOR`] times the limit can only come from a broken sender.
     fn acceptable(&self, c: &CommandV1) -> bool {
         c.kind == self.wire_kind()
             && (c.mode == CommandMode::Run as u32 || c.mode == CommandMode::Hold as u32)
-            && c.effort.iter().zip(self.limits).all(|(e, l)| e.is_finite() && e.abs() <= 10.0 * l)
+            && c.effort.iter().zip(self.limits).all(|(e, l)| e.is_finite() && e.abs() <= ABSURD_FACTOR * l)
     }
 
     /// Drains the command subscriber; the newest acceptable command becomes the one in force.

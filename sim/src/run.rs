@@ -92,6 +92,7 @@ pub fn run(
             qd: sample.qd,
             x: sample.x,
             xd: sample.xd,
+            hold_adaptation: sample.braked.iter().any(|&b| b),
         };
         let out = controller.step(&input);
         let q_ref = if task_space {
