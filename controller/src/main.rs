@@ -132,6 +132,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         args.ns,
         if args.lockstep { "lockstep" } else { "real time" }
     );
+    let rss_start = realtime::memory::resident_kb();
     let result = if args.lockstep {
         let listener = channels.state_ready_listener()?;
         let notifier = channels.command_ready_notifier()?;
@@ -147,6 +148,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             "rt_options": rt,
             "report": report,
             "offset_us": args.offset_us,
+            "resident_kb": { "start": rss_start, "end": realtime::memory::resident_kb() },
         });
         let path = dir.join("controller.json");
         std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")

@@ -103,7 +103,7 @@ fn run(cli: Cli) -> Result<()> {
             break;
         }
         if rss_start_kb.is_none() && rec.samples() > 0 {
-            rss_start_kb = resident_kb();
+            rss_start_kb = realtime::memory::resident_kb();
         }
         if Instant::now() >= next_status {
             next_status += Duration::from_secs(1);
@@ -127,7 +127,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    let rss_end_kb = resident_kb();
+    let rss_end_kb = realtime::memory::resident_kb();
 
     let task_space = scenario.controller.law != Law::Joint;
     let rows = rec.rows(task_space);
@@ -192,6 +192,13 @@ fn run(cli: Cli) -> Result<()> {
             "plant_restarts": rec.plant_restarts(),
             "resident_kb": { "start": rss_start_kb, "end": rss_end_kb },
         },
+        // Resident memory at the start of the loop and at its end: flat for the loop processes.
+        // The monitor's grows by design: it keeps every sample for trace.csv.
+        "memory_kb": {
+            "plant": plant["resident_kb"],
+            "controller": ctrl["resident_kb"],
+            "monitor": { "start": rss_start_kb, "end": rss_end_kb },
+        },
         "tracking": tracking,
         "faults": rec.faults(),
     });
@@ -207,11 +214,4 @@ fn run(cli: Cli) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Resident memory of this process (kB), from /proc/self/status.
-fn resident_kb() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmRSS:"))?;
-    line.split_whitespace().nth(1)?.parse().ok()
 }

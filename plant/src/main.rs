@@ -130,6 +130,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         if args.lockstep { "lockstep" } else { "real time" },
         period_ns / 1000
     );
+    let rss_start = realtime::memory::resident_kb();
     let result = if args.lockstep {
         let notifier = channels.state_ready_notifier()?;
         let listener = channels.command_ready_listener()?;
@@ -141,7 +142,8 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     let report = emulator.report();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let json = serde_json::json!({ "scenario": scenario.name, "rt_options": rt, "report": report });
+        let rss = serde_json::json!({ "start": rss_start, "end": realtime::memory::resident_kb() });
+        let json = serde_json::json!({ "scenario": scenario.name, "rt_options": rt, "report": report, "resident_kb": rss });
         let path = dir.join("plant.json");
         std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
             .with_context(|| format!("writing {}", path.display()))?;

@@ -11,6 +11,7 @@
 
 pub mod alloc_counter;
 pub mod clock;
+pub mod memory;
 pub mod options;
 pub mod schedule;
 pub mod signals;
