@@ -247,18 +247,17 @@ impl Controller {
             let big_e = reference.pos - x;
             let big_edot = reference.vel - xd;
             out.task_error = big_e;
-            let Some(lu) = Some(j_hat.lu()).filter(|lu| lu.is_invertible()) else {
+            // `solve` is `None` for a singular Jacobian; a nearly singular one can still
+            // overflow, which counts as singular too.
+            let lu = j_hat.lu();
+            let solved = lu
+                .solve(&big_e)
+                .zip(lu.solve(&big_edot))
+                .filter(|(e, edot)| e.iter().chain(edot.iter()).all(|x| x.is_finite()));
+            let Some((e, edot)) = solved else {
                 out.flags.singular_jacobian = true;
                 return out;
             };
-            let (Some(e), Some(edot)) = (lu.solve(&big_e), lu.solve(&big_edot)) else {
-                out.flags.singular_jacobian = true;
-                return out;
-            };
-            if !(e.iter().chain(edot.iter()).all(|x| x.is_finite())) {
-                out.flags.singular_jacobian = true;
-                return out;
-            }
             out.e = e;
             out.edot = edot;
             w = match self.config.law {

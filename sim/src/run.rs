@@ -6,7 +6,7 @@
 
 use crate::metrics::{self, Summary};
 use crate::setup::Scenario;
-use controller::{Controller, ControllerInput, Law, Reading, fuzzy::RULES};
+use controller::{Controller, ControllerInput, Law, fuzzy::RULES};
 use kinematics::{ArmGeometry, Vector3};
 use plant::{Plant, PlantError};
 use std::time::Instant;
@@ -104,11 +104,7 @@ pub fn run(
             t: out.time_s,
             reference: out.reference.pos,
             x_true: sample.x,
-            x_used: if scenario.controller.reading == Reading::Model || !task_space {
-                out.x_used
-            } else {
-                sample.x
-            },
+            x_used: out.x_used,
             q: sample.q,
             q_ref,
             applied: Vector3::zeros(),
