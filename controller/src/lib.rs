@@ -1,28 +1,13 @@
-//! The direct adaptive fuzzy controller of the paper (Adaptive Fuzzy Control of Puma Robot
-//! Manipulator in Task Space with Unknown Dynamic and Uncertain Kinematic), made precise:
+//! The trio's controller node: the [`afc`] core in a fixed-rate 1 kHz loop over iceoryx2.
 //!
-//! - [`fuzzy`], the nine-rule fuzzy system of one joint (eqs. 4-5, Table 1);
-//! - [`lyapunov`], `P` and `p_n` from `k1`, `k2`, `Q` (eqs. 10, 15);
-//! - [`adaptation`], the update laws (eqs. 18 and 37) and options beyond the paper;
-//! - [`reference`], the joint trajectory and the circle (eq. 21);
-//! - [`controller`], configure once, then `step` every period.
-//!
-//! It depends on the kinematics only, never on the plant's dynamics: the paper's "unknown
-//! dynamics" is a fact of the crate graph.
+//! A thin layer. The controller is `afc::Controller`; the loop's logic (acquire, lock, stale,
+//! lost, re-acquire, bad samples, holding the adaptation while the plant is braked) is
+//! `afc::link::Link`, pure and unit-tested; the wire contract is the `wire` crate. What is
+//! left here is I/O: draining the state subscriber, sleeping to absolute deadlines, publishing
+//! commands and telemetry, and mapping between the wire's payloads and the core's types.
 
 #![warn(missing_docs)]
 
-pub mod adaptation;
-pub mod controller;
-mod error;
-pub mod fuzzy;
-pub mod lyapunov;
-pub mod reference;
-pub mod runner;
-pub mod setup;
+pub mod node;
 
-pub use adaptation::{AdaptationOptions, Law};
-pub use controller::{Controller, ControllerConfig, ControllerInput, ControllerOutput, Reading, StepFlags};
-pub use error::ControllerError;
-pub use lyapunov::Lyapunov;
-pub use reference::{CirclePhase, RefPoint, Reference};
+pub use node::{Node, NodeError, NodeReport, NodeSettings};

@@ -1,10 +1,11 @@
 //! `puma-controller`: the adaptive fuzzy controller as a 1 kHz process.
 
+use afc::Controller;
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
-use controller::runner::{Runner, RunnerSettings};
-use controller::{Controller, ControllerConfig};
+use controller::{Node, NodeSettings};
 use realtime::{RtArgs, signals};
+use scenario::{Actuation, DriveView, Scenario};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use wire::payload::EffortKindWire;
@@ -98,10 +99,9 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(r) = &args.reading {
         overrides.push(format!("controller.reading={r}"));
     }
-    let scenario = scenario::Scenario::load(&args.scenario, &overrides)?;
-    let config = ControllerConfig::from_scenario(&scenario)
-        .with_context(|| format!("scenario {}", scenario.source))?;
-    let period_s = config.period_s;
+    // The controller reads its own sections; of the plant's, only the unit of its commands.
+    let scenario = Scenario::<DriveView>::load(&args.scenario, &overrides)?;
+    let period_s = scenario.controller.period_s;
     if args.offset_us * 1000 >= (period_s * 1e9) as u64 {
         bail!(
             "--offset-us {}: must be shorter than the period ({} us)",
@@ -109,23 +109,23 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             (period_s * 1e6) as u64
         );
     }
-    let controller = Controller::new(config)?;
+    let controller =
+        Controller::new(scenario.controller).with_context(|| format!("scenario {}", scenario.source))?;
     let rt = args.rt.apply("puma-controller").map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
     let kind = match scenario.plant.actuation {
-        scenario::ActuationSpec::Voltage => EffortKindWire::Voltage,
-        scenario::ActuationSpec::Torque => EffortKindWire::Torque,
+        Actuation::Voltage => EffortKindWire::Voltage,
+        Actuation::Torque => EffortKindWire::Torque,
     };
-    let settings = RunnerSettings {
+    let settings = NodeSettings {
         offset_ns: args.offset_us * 1000,
         state_timeout_periods: args.state_timeout_periods,
-        lockstep: args.lockstep,
         max_cycles: args.duration.map(|d| (d / period_s).round() as u64),
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
         kind,
         extra_load_ns: args.extra_load_us * 1000,
     };
-    let mut runner = Runner::new(&channels, controller, settings)?;
+    let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
     eprintln!(
         "puma-controller: scenario {} on namespace `{}`, {}",
         scenario.name,
@@ -136,11 +136,11 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let result = if args.lockstep {
         let listener = channels.state_ready_listener()?;
         let notifier = channels.command_ready_notifier()?;
-        runner.run_lockstep(&listener, &notifier)
+        node.run_lockstep(&listener, &notifier)
     } else {
-        runner.run_realtime()
+        node.run_realtime()
     };
-    let report = runner.report();
+    let report = node.report();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let json = serde_json::json!({
@@ -154,9 +154,10 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    let c = report.link;
     eprintln!(
         "puma-controller: {} cycles, {} deadline misses, {} periods skipped, {} without a fresh state",
-        report.cycles, report.deadline_misses, report.skipped_periods, report.stale_state_cycles
+        c.cycles, c.deadline_misses, c.skipped_periods, c.stale_state_cycles
     );
-    result.map_err(anyhow::Error::msg)
+    result.map_err(anyhow::Error::from)
 }

@@ -6,9 +6,9 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
-    let _ = scenario::Scenario::parse("fuzz.toml", text, &[]);
+    let _ = scenario::Scenario::<plant::PlantConfig>::parse("fuzz.toml", text, &[]);
     // The first line, used as an override, exercises the key=value path too.
     if let Some(line) = text.lines().next() {
-        let _ = scenario::Scenario::parse("fuzz.toml", include_str!("../../scenarios/D.toml"), &[line.to_owned()]);
+        let _ = scenario::Scenario::<plant::PlantConfig>::parse("fuzz.toml", include_str!("../../scenarios/D.toml"), &[line.to_owned()]);
     }
 });

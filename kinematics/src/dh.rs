@@ -2,8 +2,9 @@
 //! model is built from.
 
 use crate::error::{KinematicsError, check_finite};
+use crate::math::sin_cos;
+use core::f64::consts::FRAC_PI_2;
 use nalgebra::Matrix4;
-use std::f64::consts::FRAC_PI_2;
 
 /// One link in standard DH form: `A = Rz(q) Tz(d) Tx(a) Rx(alpha)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,8 +32,8 @@ pub const PEDESTAL_M: f64 = 0.67183;
 
 /// Homogeneous transform of one standard DH link at joint angle `q_rad`.
 pub fn dh_transform(link: &DhLink, q_rad: f64) -> Matrix4<f64> {
-    let (s, c) = q_rad.sin_cos();
-    let (sa, ca) = link.alpha_rad.sin_cos();
+    let (s, c) = sin_cos(q_rad);
+    let (sa, ca) = sin_cos(link.alpha_rad);
     Matrix4::new(
         c,
         -s * ca,

@@ -7,6 +7,7 @@
 
 use crate::dh::ArmGeometry;
 use crate::error::{KinematicsError, check_finite};
+use crate::math::sin_cos;
 use crate::{Matrix3, Vector3};
 
 /// The trigonometry of one joint configuration, computed once and shared by the position, the
@@ -36,9 +37,9 @@ impl ArmGeometry {
     /// As [`ArmGeometry::at`], for a `q` the caller has already checked to be finite.
     /// A non-finite `q` gives non-finite outputs, never a panic.
     pub fn at_unchecked(&self, q: &Vector3) -> ArmState {
-        let (s1, c1) = q[0].sin_cos();
-        let (s2, c2) = q[1].sin_cos();
-        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        let (s1, c1) = sin_cos(q[0]);
+        let (s2, c2) = sin_cos(q[1]);
+        let (s23, c23) = sin_cos(q[1] + q[2]);
         let ArmGeometry { a2_m: a2, a3_m: a3, d3_m: d3, d4_m: d4 } = *self;
         ArmState {
             s1,

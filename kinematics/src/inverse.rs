@@ -17,7 +17,8 @@ use crate::Vector3;
 use crate::dh::ArmGeometry;
 use crate::error::{KinematicsError, check_finite};
 use crate::forward::ArmState;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use crate::math::{acos, atan2, cos, hypot, sin, sqrt};
+use core::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// Which side of the shoulder the wrist centre is on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -67,7 +68,7 @@ impl Default for IkBranch {
 impl ArmGeometry {
     /// Forearm length from elbow to wrist centre, and its angle from link 3's x axis.
     fn forearm(&self) -> (f64, f64) {
-        (self.a3_m.hypot(self.d4_m), self.d4_m.atan2(self.a3_m))
+        (hypot(self.a3_m, self.d4_m), atan2(self.d4_m, self.a3_m))
     }
 
     /// Joint angles that put the wrist centre at `x` (m, shoulder frame) on `branch`.
@@ -75,9 +76,9 @@ impl ArmGeometry {
         check_finite("position", x.as_slice())?;
         let ArmGeometry { a2_m: a2, d3_m: d3, .. } = *self;
         let (l3, phi) = self.forearm();
-        let radial = x.x.hypot(x.y);
+        let radial = hypot(x.x, x.y);
         let reach_sq = radial * radial - d3 * d3;
-        let r_abs = reach_sq.max(0.0).sqrt();
+        let r_abs = sqrt(reach_sq.max(0.0));
         let r = match branch.arm {
             ArmBranch::Right => r_abs,
             ArmBranch::Left => -r_abs,
@@ -92,9 +93,9 @@ impl ArmGeometry {
             (ArmBranch::Right, ElbowBranch::Up) | (ArmBranch::Left, ElbowBranch::Down) => -1.0,
             (ArmBranch::Right, ElbowBranch::Down) | (ArmBranch::Left, ElbowBranch::Up) => 1.0,
         };
-        let beta = beta_sign * elbow_cos.acos();
-        let q1 = wrap_pi(x.y.atan2(x.x) - (-d3).atan2(r));
-        let q2 = wrap_pi(x.z.atan2(r) - (l3 * beta.sin()).atan2(a2 + l3 * beta.cos()));
+        let beta = beta_sign * acos(elbow_cos);
+        let q1 = wrap_pi(atan2(x.y, x.x) - atan2(-d3, r));
+        let q2 = wrap_pi(atan2(x.z, r) - atan2(l3 * sin(beta), a2 + l3 * cos(beta)));
         let q2 = if q2 < -FRAC_PI_2 { q2 + TAU } else { q2 };
         Ok(Vector3::new(q1, q2, beta - phi))
     }
@@ -104,7 +105,7 @@ impl ArmGeometry {
         let state: ArmState = self.at(q)?;
         let (_, phi) = self.forearm();
         let arm = if state.reach() >= 0.0 { ArmBranch::Right } else { ArmBranch::Left };
-        let sin_beta = (q[2] + phi).sin();
+        let sin_beta = sin(q[2] + phi);
         let elbow_up = match arm {
             ArmBranch::Right => sin_beta < 0.0,
             ArmBranch::Left => sin_beta > 0.0,
@@ -116,6 +117,7 @@ impl ArmGeometry {
 
 /// `angle` wrapped into (-pi, pi].
 fn wrap_pi(angle: f64) -> f64 {
-    let w = angle.rem_euclid(TAU);
+    let r = angle % TAU;
+    let w = if r < 0.0 { r + TAU } else { r };
     if w > PI { w - TAU } else { w }
 }

@@ -7,10 +7,16 @@
 //! measured from the shoulder axis, and the pedestal height [`PEDESTAL_M`] is a constant offset
 //! that is documented, not modelled. The end point is the wrist centre, `T3 * [0, 0, d4]`.
 //!
+//! `no_std` and allocation-free: the trigonometry goes through `libm`, so a host and a
+//! microcontroller compute the same bits.
+//!
 //! This crate is all the controller may know about the robot. The dynamics live in the
 //! `plant` crate, which the controller does not depend on.
 
+#![no_std]
 #![warn(missing_docs)]
+
+mod math;
 
 mod dh;
 mod error;

@@ -3,7 +3,6 @@
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use controller::Law;
 use monitor::{Recorder, hgrm};
 use realtime::signals;
 use serde_json::json;
@@ -129,7 +128,7 @@ fn run(cli: Cli) -> Result<()> {
     }
     let rss_end_kb = realtime::memory::resident_kb();
 
-    let task_space = scenario.controller.law != Law::Joint;
+    let task_space = scenario.controller.law.is_task_space();
     let rows = rec.rows(task_space);
     sim::output::write_trace(&cli.out.join("trace.csv"), &rows, task_space)?;
     let theta_final = rec.last_telemetry().map_or([[0.0; 9]; 3], |t| t.theta);

@@ -1,7 +1,8 @@
 //! Disturbances that scenarios inject into the plant over a time window.
 
 /// Where a disturbance acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum DisturbanceKind {
     /// Added to the joint positions the plant reports (a sensor fault; the arm does not move).
     MeasuredPosition,
@@ -9,8 +10,9 @@ pub enum DisturbanceKind {
     JointTorque,
 }
 
-/// An additive disturbance, active for `start_s <= t < end_s`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// An additive disturbance, active for `start_s <= t < end_s` (a `[[plant.disturbance]]`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Disturbance {
     /// Where it acts.
     pub kind: DisturbanceKind,

@@ -82,7 +82,7 @@ impl Emulator {
         let publisher = channels.state_publisher().map_err(|e: WireError| e.to_string())?;
         let subscriber = channels.command_subscriber(16).map_err(|e| e.to_string())?;
         let kinds = plant.effort_kinds();
-        let limits = plant.config().actuators.map(|a| a.limit());
+        let limits = plant.actuators().map(|a| a.limit());
         Ok(Self {
             plant,
             publisher,

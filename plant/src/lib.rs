@@ -21,7 +21,6 @@ pub mod model_tool;
 pub mod motor;
 pub mod params;
 pub mod plant;
-mod setup;
 
 pub use disturbance::{Disturbance, DisturbanceKind};
 pub use dynamics::Dynamics;

@@ -109,9 +109,8 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     {
         bail!("--duration {d}: expected a positive number of seconds");
     }
-    let scenario = scenario::Scenario::load(&args.scenario, &args.set)?;
-    let config =
-        PlantConfig::from_scenario(&scenario).with_context(|| format!("scenario {}", scenario.source))?;
+    let scenario = scenario::Scenario::<PlantConfig>::load(&args.scenario, &args.set)?;
+    let config = scenario.plant.clone();
     let period_ns = (config.period_s * 1e9).round() as u64;
     let rt = args.rt.apply("puma-plant").map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Plant)?;

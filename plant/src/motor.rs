@@ -20,8 +20,9 @@
 
 use crate::error::PlantError;
 
-/// Armature constants of one motor.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Armature constants of one motor (a scenario file's `[plant.motor]`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MotorConstants {
     /// Torque constant `Km` (N m / A).
     pub km_nm_per_a: f64,
@@ -70,8 +71,9 @@ pub enum Actuator {
     },
 }
 
-/// Which unit a command is in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// Which unit a command is in: how the joints are driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum EffortKind {
     /// Volts.
     Voltage,
@@ -137,7 +139,7 @@ impl Actuator {
             && !(limit_nm.is_finite() && *limit_nm > 0.0)
         {
             return Err(PlantError::Config {
-                key: "torque_limit_nm",
+                key: "torque_limit_motor_nm",
                 value: *limit_nm,
                 expected: "finite and > 0",
             });
@@ -193,6 +195,6 @@ mod tests {
         let err = Actuator::Voltage(m).validate().unwrap_err();
         assert!(err.to_string().contains("motor.inductance_h"), "{err}");
         let t = Actuator::Torque { limit_nm: f64::NAN, motor: MotorConstants::ASSUMED };
-        assert!(t.validate().unwrap_err().to_string().contains("torque_limit_nm"));
+        assert!(t.validate().unwrap_err().to_string().contains("torque_limit_motor_nm"));
     }
 }

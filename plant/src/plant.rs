@@ -13,7 +13,9 @@ use crate::dynamics::Dynamics;
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
 use crate::integrator::rk4_step;
-use crate::motor::{Actuator, EffortKind, MotorConstants, current_rate, joint_torque};
+use crate::motor::{
+    Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, current_rate, joint_torque,
+};
 use crate::params::{DRIVES, JOINT_LIMITS_RAD};
 use kinematics::{ArmGeometry, Vector3};
 use nalgebra::SVector;
@@ -24,25 +26,41 @@ pub const MAX_DISTURBANCES: usize = 8;
 /// The emulator's state vector: `q` (rad), `qd` (rad/s), armature current (A, joint sense).
 type State = SVector<f64, 9>;
 
-/// Everything that defines a plant run.
-#[derive(Debug, Clone, PartialEq)]
+/// Everything that defines a plant run: a scenario file's `[plant]` section (the start `q0`
+/// and the period are set by the scenario, not written in it). Checked once, by [`Plant::new`].
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PlantConfig {
-    /// Control period: the length of one tick (s).
-    pub period_s: f64,
+    /// How the joints are driven (and so the unit of the commands).
+    pub actuation: EffortKind,
     /// RK4 sub-steps per tick.
     pub substeps: u32,
-    /// Drive of each joint.
-    pub actuators: [Actuator; 3],
-    /// End stops `[low, high]` (rad) per joint; `None` lets the joint turn without end.
-    pub end_stops: [Option<[f64; 2]>; 3],
+    /// End stops on, per joint, at the joint limits of `params/puma560_params.json`; off lets
+    /// the joint turn without end.
+    pub end_stops: [bool; 3],
     /// Coulomb-friction smoothing speed (rad/s), see [`crate::friction`].
     pub coulomb_smoothing_rad_s: f64,
-    /// Scenario disturbances.
+    /// Motor-side torque limit of the ideal torque drives (N m); the joint-side limit is
+    /// `|G|` times this. Unused by voltage drives.
+    pub torque_limit_motor_nm: f64,
+    /// The armature constants of every motor (assumptions, see [`crate::motor`]).
+    pub motor: MotorConstants,
+    /// Scenario disturbances (`[[plant.disturbance]]`).
+    #[serde(default, rename = "disturbance")]
     pub disturbances: heapless::Vec<Disturbance, MAX_DISTURBANCES>,
+    /// Control period: the length of one tick (s).
+    #[serde(skip, default = "default_period_s")]
+    pub period_s: f64,
     /// Initial joint angles (rad).
+    #[serde(skip)]
     pub q0: Vector3,
     /// Initial joint speeds (rad/s).
+    #[serde(skip)]
     pub qd0: Vector3,
+}
+
+fn default_period_s() -> f64 {
+    1e-3
 }
 
 impl PlantConfig {
@@ -50,12 +68,14 @@ impl PlantConfig {
     /// every end stop on, starting at rest at `q0`.
     pub fn puma560_voltage(q0: Vector3) -> Self {
         Self {
-            period_s: 1e-3,
+            actuation: EffortKind::Voltage,
             substeps: 4,
-            actuators: [Actuator::Voltage(MotorConstants::ASSUMED); 3],
-            end_stops: JOINT_LIMITS_RAD.map(Some),
+            end_stops: [true; 3],
             coulomb_smoothing_rad_s: DEFAULT_SMOOTHING_RAD_S,
+            torque_limit_motor_nm: DEFAULT_MOTOR_TORQUE_LIMIT_NM,
+            motor: MotorConstants::ASSUMED,
             disturbances: heapless::Vec::new(),
+            period_s: default_period_s(),
             q0,
             qd0: Vector3::zeros(),
         }
@@ -63,10 +83,7 @@ impl PlantConfig {
 
     /// As [`PlantConfig::puma560_voltage`], with ideal torque drives at their default limits.
     pub fn puma560_torque(q0: Vector3) -> Self {
-        Self {
-            actuators: std::array::from_fn(|j| Actuator::torque_default(DRIVES[j].gear_ratio)),
-            ..Self::puma560_voltage(q0)
-        }
+        Self { actuation: EffortKind::Torque, ..Self::puma560_voltage(q0) }
     }
 
     /// Adds a disturbance; fails when the fixed list is full.
@@ -76,7 +93,24 @@ impl PlantConfig {
             .map_err(|_| PlantError::CapacityExceeded { what: "disturbances", capacity: MAX_DISTURBANCES })
     }
 
-    fn validate(&self) -> Result<(), PlantError> {
+    /// The drive of each joint.
+    pub fn actuators(&self) -> [Actuator; 3] {
+        core::array::from_fn(|j| match self.actuation {
+            EffortKind::Voltage => Actuator::Voltage(self.motor),
+            EffortKind::Torque => Actuator::Torque {
+                limit_nm: self.torque_limit_motor_nm * DRIVES[j].gear_ratio.abs(),
+                motor: self.motor,
+            },
+        })
+    }
+
+    /// The end stops `[low, high]` (rad) of each joint, `None` where off.
+    pub fn end_stop_limits(&self) -> [Option<[f64; 2]>; 3] {
+        core::array::from_fn(|j| self.end_stops[j].then_some(JOINT_LIMITS_RAD[j]))
+    }
+
+    /// Every range check of the plant, in one place; [`Plant::new`] calls it.
+    pub fn validate(&self) -> Result<(), PlantError> {
         let range = |key, value: f64, ok: bool, expected| {
             if ok { Ok(()) } else { Err(PlantError::Config { key, value, expected }) }
         };
@@ -90,12 +124,13 @@ impl PlantConfig {
         range("substeps", n, (1..=1000).contains(&self.substeps), "1 to 1000")?;
         let v = self.coulomb_smoothing_rad_s;
         range("coulomb_smoothing_rad_s", v, v.is_finite() && v > 0.0, "finite and > 0")?;
-        for a in &self.actuators {
+        let t = self.torque_limit_motor_nm;
+        range("torque_limit_motor_nm", t, t.is_finite() && t > 0.0, "finite and > 0")?;
+        for a in &self.actuators() {
             a.validate()?;
         }
-        for (j, stop) in self.end_stops.iter().enumerate() {
+        for (j, stop) in self.end_stop_limits().iter().enumerate() {
             if let Some([lo, hi]) = *stop {
-                range("end_stops", lo, lo.is_finite() && hi.is_finite() && lo < hi, "finite, low < high")?;
                 let q = self.q0[j];
                 range("q0", q, (lo..=hi).contains(&q), "inside the joint's end stops")?;
             }
@@ -121,6 +156,20 @@ impl PlantConfig {
             }
         }
         Ok(())
+    }
+}
+
+impl scenario::PlantSection for PlantConfig {
+    fn check(&mut self, q0: Vector3) -> Result<(), scenario::SectionError> {
+        self.q0 = q0;
+        self.validate().map_err(|e| match e {
+            PlantError::Config { key, value, expected } => scenario::SectionError {
+                key: key.to_owned(),
+                value: format!("{value}"),
+                expected: expected.to_owned(),
+            },
+            other => scenario::SectionError { key: "".into(), value: "".into(), expected: other.to_string() },
+        })
     }
 }
 
@@ -160,6 +209,8 @@ pub struct PlantSample {
 #[derive(Debug, Clone)]
 pub struct Plant {
     config: PlantConfig,
+    actuators: [Actuator; 3],
+    end_stops: [Option<[f64; 2]>; 3],
     dynamics: Dynamics,
     geometry: ArmGeometry,
     gear_abs: Vector3,
@@ -183,6 +234,8 @@ impl Plant {
         x.fixed_rows_mut::<3>(0).copy_from(&config.q0);
         x.fixed_rows_mut::<3>(3).copy_from(&config.qd0);
         Ok(Self {
+            actuators: config.actuators(),
+            end_stops: config.end_stop_limits(),
             dynamics,
             geometry: ArmGeometry::PUMA560,
             gear_abs: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.abs()),
@@ -220,7 +273,12 @@ impl Plant {
 
     /// The unit of each joint's command.
     pub fn effort_kinds(&self) -> [EffortKind; 3] {
-        self.config.actuators.map(|a| a.kind())
+        self.actuators.map(|a| a.kind())
+    }
+
+    /// The drive of each joint.
+    pub fn actuators(&self) -> &[Actuator; 3] {
+        &self.actuators
     }
 
     /// Engages (true) or releases (false) the brake on each joint. Engaging stops the joint
@@ -247,7 +305,7 @@ impl Plant {
             return Err(PlantError::NonFinite { what: "effort", joint: j + 1, value: effort[j] });
         }
         for j in 0..3 {
-            (self.applied[j], self.saturated[j]) = self.config.actuators[j].saturate(effort[j]);
+            (self.applied[j], self.saturated[j]) = self.actuators[j].saturate(effort[j]);
         }
         let h = self.config.period_s / f64::from(self.config.substeps);
         let mut x = self.x;
@@ -263,7 +321,7 @@ impl Plant {
         }
         // An ideal torque drive has no electrical state: record the current it takes.
         for j in 0..3 {
-            if let Actuator::Torque { motor, .. } = self.config.actuators[j] {
+            if let Actuator::Torque { motor, .. } = self.actuators[j] {
                 x[6 + j] = self.applied[j] / (self.gear_abs[j] * motor.km_nm_per_a);
             }
         }
@@ -280,7 +338,7 @@ impl Plant {
         let mut tau = *push;
         let mut di = Vector3::zeros();
         for j in 0..3 {
-            match &self.config.actuators[j] {
+            match &self.actuators[j] {
                 Actuator::Voltage(m) => {
                     let i = s[6 + j];
                     tau[j] += joint_torque(m, self.gear_abs[j], i);
@@ -300,7 +358,7 @@ impl Plant {
     fn apply_end_stops(&mut self, x: &mut State) {
         for j in 0..3 {
             self.at_end_stop[j] = false;
-            if let Some([lo, hi]) = self.config.end_stops[j] {
+            if let Some([lo, hi]) = self.end_stops[j] {
                 if x[j] <= lo {
                     x[j] = lo;
                     x[3 + j] = x[3 + j].max(0.0);
@@ -328,7 +386,7 @@ impl Plant {
         let mut voltage = Vector3::zeros();
         let mut torque = Vector3::zeros();
         for j in 0..3 {
-            match &self.config.actuators[j] {
+            match &self.actuators[j] {
                 Actuator::Voltage(m) => {
                     voltage[j] = self.gear_sign[j] * self.applied[j];
                     torque[j] = joint_torque(m, self.gear_abs[j], i[j]);

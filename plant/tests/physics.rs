@@ -5,7 +5,7 @@ use kinematics::{Matrix3, Vector3};
 use nalgebra::SVector;
 use plant::friction::Friction;
 use plant::integrator::rk4_step;
-use plant::{Actuator, Dynamics, Plant, PlantConfig};
+use plant::{Dynamics, Plant, PlantConfig};
 
 /// A deterministic spread of configurations, velocities and accelerations.
 fn samples() -> impl Iterator<Item = (Vector3, Vector3, Vector3)> {
@@ -126,7 +126,7 @@ fn energy_is_conserved_in_free_motion_without_friction() {
 fn friction_drains_energy_in_free_motion() {
     let mut config = PlantConfig::puma560_torque(Vector3::new(0.3, 0.8, -1.2));
     config.qd0 = Vector3::new(1.5, -2.0, 3.0);
-    config.end_stops = [None; 3];
+    config.end_stops = [false; 3];
     let mut plant = Plant::new(config).unwrap();
     let dynamics = *plant.dynamics();
     let s = plant.sample();
@@ -148,7 +148,7 @@ fn run_with_substeps(substeps: u32) -> SVector<f64, 6> {
     let mut config = PlantConfig::puma560_voltage(Vector3::new(0.2, 1.0, -1.0));
     config.qd0 = Vector3::new(0.5, 0.4, 0.8);
     config.substeps = substeps;
-    config.end_stops = [None; 3];
+    config.end_stops = [false; 3];
     let mut plant = Plant::new(config).unwrap();
     let mut s = plant.sample();
     for k in 0..200 {
@@ -177,7 +177,7 @@ fn voltage_motor_reaches_its_hand_computed_steady_speed() {
     let mut plant = Plant::new(PlantConfig::puma560_voltage(Vector3::new(0.0, 1.0, -1.0))).unwrap();
     plant.set_brake([false, true, true]);
     let mut config_stops = plant.config().end_stops;
-    config_stops[0] = None;
+    config_stops[0] = false;
     let mut config = plant.config().clone();
     config.end_stops = config_stops;
     let mut plant = Plant::new(config).unwrap();
@@ -230,7 +230,7 @@ fn end_stops_stop_the_joint_and_say_so() {
     assert!(s.at_end_stop[1]);
     // Without the stop the same fall goes through it.
     let mut config = PlantConfig::puma560_voltage(q0);
-    config.end_stops[1] = None;
+    config.end_stops[1] = false;
     let mut free = Plant::new(config).unwrap();
     for _ in 0..3000 {
         s = free.tick(&Vector3::zeros()).unwrap();
@@ -307,8 +307,11 @@ fn bad_configuration_is_named() {
     let c = PlantConfig::puma560_voltage(Vector3::new(0.0, 5.0, 0.0));
     assert!(Plant::new(c).unwrap_err().to_string().contains("q0"));
     let mut c = PlantConfig::puma560_voltage(q0);
-    c.actuators[1] = Actuator::Torque { limit_nm: -1.0, motor: plant::MotorConstants::ASSUMED };
-    assert!(Plant::new(c).unwrap_err().to_string().contains("torque_limit_nm"));
+    c.torque_limit_motor_nm = -1.0;
+    assert!(Plant::new(c).unwrap_err().to_string().contains("torque_limit_motor_nm"));
+    let mut c = PlantConfig::puma560_torque(q0);
+    c.motor.resistance_ohm = f64::NAN;
+    assert!(Plant::new(c).unwrap_err().to_string().contains("motor.resistance_ohm"));
     let mut c = PlantConfig::puma560_voltage(q0);
     let d = plant::Disturbance {
         kind: plant::DisturbanceKind::JointTorque,

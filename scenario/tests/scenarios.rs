@@ -1,6 +1,12 @@
-//! Scenario files: every built-in one loads, and bad ones are rejected with the key named.
+//! Scenario files: every built-in one loads, and bad ones are rejected with the file and the
+//! key named, whichever component owns the key.
 
-use scenario::Scenario;
+use plant::PlantConfig;
+
+/// The whole file, the plant's section checked by the plant.
+type Scenario = scenario::Scenario<PlantConfig>;
+/// The file as the controller reads it: the plant's section reduced to its unit.
+type ControllerView = scenario::Scenario<scenario::DriveView>;
 
 const GOOD: &str = include_str!("../../scenarios/D.toml");
 
@@ -9,10 +15,19 @@ fn error(text: &str) -> String {
 }
 
 #[test]
-fn every_built_in_scenario_loads() {
+fn every_built_in_scenario_loads_in_both_views() {
     for (name, _, _) in scenario::BUILT_IN {
         let s = Scenario::load(name, &[]).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(s.name, name);
+        assert_eq!(s.plant.q0, s.q0, "the plant starts where the scenario says");
+        let c = ControllerView::load(name, &[]).unwrap();
+        assert_eq!((c.controller, c.reference, c.q0), (s.controller, s.reference, s.q0));
+        let unit = if s.plant.actuation == plant::EffortKind::Voltage {
+            scenario::Actuation::Voltage
+        } else {
+            scenario::Actuation::Torque
+        };
+        assert_eq!(c.plant.actuation, unit);
     }
 }
 
@@ -25,11 +40,17 @@ fn unknown_keys_wrong_types_and_bad_values_are_named() {
         (GOOD.replace("k1 = 20.0", "k1 = nan"), "controller.k1"),
         (GOOD.replace("q = [[200000.0, 0.0], [0.0, 50.0]]", "q = [[1.0, 2.0], [2.0, 1.0]]"), "controller.q"),
         (GOOD.replace("radius_m = 0.203", "radius_m = 2.0"), "reference"),
+        (GOOD.replace("radius_m = 0.203", "radius_m = -0.2"), "reference.radius_m"),
         (GOOD.replace("substeps = 4", "substeps = 0"), "plant.substeps"),
-        (GOOD.replace("v_max_volts = 40.0", "v_max_volts = 0.0"), "plant.v_max_volts"),
+        (GOOD.replace("v_max_volts = 40.0", "v_max_volts = 0.0"), "plant.motor.v_max_volts"),
         (GOOD.replace("dh_factors = [1.5, 1.5, 1.5, 1.5]", "dh_factors = [1.5, 1.5, 1.5]"), "dh_factors"),
+        (
+            GOOD.replace("dh_factors = [1.5, 1.5, 1.5, 1.5]", "dh_factors = [1.5, 1.5, 1.5, 11]"),
+            "controller.dh_factors",
+        ),
         (GOOD.replace("law = \"improved\"", "law = \"joint\""), "controller.law"),
         (GOOD.replace("[plant]", "[plant]\ncolour = 1"), "colour"),
+        (GOOD.replace("start_branch = \"left_up\"", ""), "start_branch"),
         (GOOD.replace("name = \"D\"", "name = "), "bad.toml"),
     ];
     for (text, key) in cases {
@@ -42,13 +63,19 @@ fn unknown_keys_wrong_types_and_bad_values_are_named() {
 fn overrides_apply_and_bad_ones_are_named() {
     let s = Scenario::load("D", &["controller.gamma=30".into(), "controller.reading=model".into()]).unwrap();
     assert_eq!(s.controller.gamma, 30.0);
-    assert_eq!(s.controller.reading, scenario::ReadingSpec::Model);
+    assert_eq!(s.controller.reading, afc::Reading::Model);
+    // An optional key the file leaves out can be set too: the schema decides, not a list.
+    let s = Scenario::load("D", &["controller.sigma=0.5".into(), "plant.motor.inductance_h=0.001".into()])
+        .unwrap();
+    assert_eq!((s.controller.sigma, s.plant.motor.inductance_h), (0.5, 0.001));
     let e = Scenario::load("D", &["controller.gama=30".into()]).unwrap_err().to_string();
     assert!(e.contains("gama"), "{e}");
     let e = Scenario::load("D", &["controller.gamma=-3".into()]).unwrap_err().to_string();
     assert!(e.contains("controller.gamma"), "{e}");
     let e = Scenario::load("D", &["gamma".into()]).unwrap_err().to_string();
     assert!(e.contains("key=value"), "{e}");
+    let e = Scenario::load("D", &["controler.gamma=3".into()]).unwrap_err().to_string();
+    assert!(e.contains("no table `controler`"), "{e}");
 }
 
 #[test]

@@ -225,7 +225,7 @@ pub fn draw_all(
         )?;
     } else {
         let zero: [Series; 3] = std::array::from_fn(|j| {
-            series(trace, format!("joint {}", j + 1), |r| r.theta[j][controller::fuzzy::ZERO_RULE])
+            series(trace, format!("joint {}", j + 1), |r| r.theta[j][afc::fuzzy::ZERO_RULE])
         });
         line_chart(
             &out("theta_zero.png"),

@@ -2,7 +2,6 @@
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
-use controller::Law;
 use plant::EffortKind;
 use sim::{Scenario, figures, output, sweep};
 use std::io::Write;
@@ -108,12 +107,11 @@ fn run() -> Result<()> {
             })
             .map_err(anyhow::Error::msg)?;
             eprintln!();
-            let task_space = scenario.controller.law != Law::Joint;
+            let task_space = scenario.controller.law.is_task_space();
             output::write_run(&out, &result, task_space)?;
             if !no_figures {
-                let unit =
-                    if scenario.plant.actuators[0].kind() == EffortKind::Voltage { "V" } else { "N m" };
-                let model = scenario.controller.reading == controller::Reading::Model;
+                let unit = if scenario.plant.actuation == EffortKind::Voltage { "V" } else { "N m" };
+                let model = scenario.controller.reading == afc::Reading::Model;
                 figures::draw_all(&out, &result.trace, task_space, model, unit)
                     .context("drawing the figures")?;
             }

@@ -8,7 +8,7 @@
 
 use crate::run::TraceRow;
 use crate::setup::Scenario;
-use controller::{CirclePhase, Law, Reading, Reference};
+use afc::{CirclePhase, Lyapunov, Reading, Reference};
 use kinematics::Vector3;
 use plant::{EffortKind, PlantError};
 use serde::Serialize;
@@ -152,14 +152,14 @@ pub fn summarise(
     wall_time_s: f64,
 ) -> Summary {
     let cfg = &scenario.controller;
-    let task_space = cfg.law != Law::Joint;
+    let task_space = cfg.law.is_task_space();
     let simulated_s = trace.last().map_or(0.0, |r| r.t + cfg.period_s);
     let steady_from = simulated_s - STEADY_WINDOW_S;
     let task = task_space.then(|| stats(trace.iter().map(|r| (r.t, r.task_error().norm())), steady_from));
     let task_model = (task_space && cfg.reading == Reading::Model)
         .then(|| stats(trace.iter().map(|r| (r.t, r.task_error_model().norm())), steady_from));
     let joint = per_joint(trace, steady_from, TraceRow::joint_error);
-    let voltage = scenario.plant.actuators.map(|a| a.kind() == EffortKind::Voltage);
+    let voltage = [scenario.plant.actuation == EffortKind::Voltage; 3];
     let voltage_v = max_abs(trace, |r| Vector3::from_fn(|j, _| if voltage[j] { r.applied[j] } else { 0.0 }));
     let n = trace.len().max(1) as f64;
     let saturation_fraction =
@@ -197,22 +197,16 @@ pub fn summarise(
         reasons.push(format!("rule centres diverged (max |theta| = {theta_max:.3e})"));
     }
     let stable = reasons.is_empty();
-    let lyap = &cfg.lyapunov;
+    // The configuration was checked at load: the solve cannot fail here.
+    let p_n = Lyapunov::solve(cfg.k1, cfg.k2, cfg.q).map_or([f64::NAN; 2], |l| l.p_n());
     Summary {
         scenario: scenario.name.clone(),
         source: scenario.source.clone(),
-        reading: match cfg.reading {
-            Reading::Sensor => "sensor",
-            Reading::Model => "model",
-        },
-        law: match cfg.law {
-            Law::Joint => "joint",
-            Law::InverseJacobian => "inverse_jacobian",
-            Law::Improved => "improved",
-        },
-        phase: match cfg.reference {
+        reading: cfg.reading.name(),
+        law: cfg.law.name(),
+        phase: match scenario.reference {
             Reference::Circle { phase: CirclePhase::Paper, .. } => Some("paper"),
-            Reference::Circle { phase: CirclePhase::Smoothed { .. }, .. } => Some("smoothed"),
+            Reference::Circle { phase: CirclePhase::Smoothed, .. } => Some("smoothed"),
             Reference::JointCosine { .. } => None,
         },
         overrides: scenario.overrides.clone(),
@@ -229,10 +223,10 @@ pub fn summarise(
         saturation_fraction,
         theta_final,
         gamma: cfg.gamma,
-        q: lyap.q,
-        gamma_q: lyap.q.map(|row| row.map(|x| x * cfg.gamma)),
-        p_n: lyap.p_n(),
-        dh_factors: cfg.dh_factors.to_array(),
+        q: cfg.q,
+        gamma_q: cfg.q.map(|row| row.map(|x| x * cfg.gamma)),
+        p_n,
+        dh_factors: cfg.dh_factors,
         wall_time_s,
         realtime_factor: simulated_s / wall_time_s.max(1e-9),
         plant_error: failure.map(|e| e.to_string()),

@@ -1,12 +1,13 @@
 //! The offline simulator: the same controller and plant code as the real-time trio, in one
 //! process, in lockstep, much faster than real time.
 //!
-//! Period `k`: the controller reads the plant's sample at `t_k` and computes `u_k`; the plant
-//! holds `u_k` over `[t_k, t_k+1)` (the trio in lockstep mode does exactly this).
+//! Period `k`: the controller reads the plant's sample at `t_k` and computes `u_k`, with the
+//! reference at `t_k` and `dt = t_k - t_k-1` (the nominal period at `k = 0`); the plant holds
+//! `u_k` over `[t_k, t_k+1)`. The trio in lockstep mode does exactly this (`afc::link`).
 
 use crate::metrics::{self, Summary};
 use crate::setup::Scenario;
-use controller::{Controller, ControllerInput, Law, fuzzy::RULES};
+use afc::{Controller, Input, fuzzy::RULES};
 use kinematics::{ArmGeometry, Vector3};
 use plant::{Plant, PlantError};
 use std::time::Instant;
@@ -77,17 +78,22 @@ pub fn run(
     let duration_s = duration_s.unwrap_or(scenario.duration_s);
     let mut plant = Plant::new(scenario.plant.clone()).map_err(|e| format!("{}: {e}", scenario.source))?;
     let mut controller =
-        Controller::new(scenario.controller.clone()).map_err(|e| format!("{}: {e}", scenario.source))?;
+        Controller::new(scenario.controller).map_err(|e| format!("{}: {e}", scenario.source))?;
     let periods = (duration_s / scenario.controller.period_s).round() as usize;
-    let task_space = scenario.controller.law != Law::Joint;
+    let task_space = scenario.controller.law.is_task_space();
     let truth = ArmGeometry::PUMA560;
     let mut trace = Vec::with_capacity(periods);
     let mut failure: Option<PlantError> = None;
     let started = Instant::now();
     let mut sample = plant.sample();
+    let mut last_time_s: Option<f64> = None;
     for k in 0..periods {
-        let input = ControllerInput {
-            time_s: sample.time_s,
+        let dt_s = last_time_s.map_or(scenario.controller.period_s, |t| sample.time_s - t);
+        last_time_s = Some(sample.time_s);
+        let reference = scenario.reference.at(sample.time_s);
+        let input = Input {
+            dt_s,
+            reference,
             q: sample.q_measured,
             qd: sample.qd,
             x: sample.x,
@@ -96,13 +102,13 @@ pub fn run(
         };
         let out = controller.step(&input);
         let q_ref = if task_space {
-            truth.inverse(&out.reference.pos, scenario.branch).unwrap_or(Vector3::repeat(f64::NAN))
+            truth.inverse(&reference.pos, scenario.branch).unwrap_or(Vector3::repeat(f64::NAN))
         } else {
-            out.reference.pos
+            reference.pos
         };
         let mut row = TraceRow {
-            t: out.time_s,
-            reference: out.reference.pos,
+            t: sample.time_s,
+            reference: reference.pos,
             x_true: sample.x,
             x_used: out.x_used,
             q: sample.q,
@@ -128,7 +134,7 @@ pub fn run(
         }
         trace.push(row);
         if k % 1000 == 999 {
-            progress(out.time_s);
+            progress(row.t);
         }
     }
     let wall_time_s = started.elapsed().as_secs_f64();

@@ -84,7 +84,7 @@ pub fn sweep(
                     if index >= trials {
                         break;
                     }
-                    let trial_scenario = scenario.with_dh_factors(factors[index]);
+                    let trial_scenario = scenario.with_dh_factors(factors[index].to_array());
                     match run::run(&trial_scenario, None, |_| {}) {
                         Ok(result) => {
                             let steady = result.summary.task_error_m.map_or(f64::NAN, |e| e.steady_max);

@@ -71,7 +71,7 @@ fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters()
     assert!(during.len() > 300, "the controller kept its timing: {} cycles in 0.5 s", during.len());
     let held: Vec<&TelemetryV1> = during.iter().filter(|t| t.flags & faults::PLANT_LOST != 0).collect();
     assert!(held.iter().all(|t| t.theta == last_good.theta), "no adaptation while the plant is lost");
-    let theta0 = controller::fuzzy::theta0();
+    let theta0 = afc::fuzzy::theta0();
     assert_ne!(last_good.theta[0], theta0, "the parameters had adapted");
 
     let mut p2 = plant(&ns, &out, "plant2.log", &[]);
@@ -186,7 +186,7 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
     let publisher = fake_plant.state_publisher();
     let tel = fake_plant.telemetry();
     let mut c = controller(&ns, &out, "controller.log", &[]);
-    let spec = scenario::Scenario::load("D", &[]).unwrap();
+    let spec = scenario::Scenario::<plant::PlantConfig>::load("D", &[]).unwrap();
     let q: [f64; 3] = spec.q0.into();
     let x: [f64; 3] = kinematics::ArmGeometry::PUMA560.forward(&spec.q0).unwrap().into();
     let epoch = realtime::monotonic_ns();

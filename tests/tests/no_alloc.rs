@@ -2,8 +2,8 @@
 //! send) and controller cycle (state drain, step, command and telemetry send), over iceoryx2
 //! 0.9.3, for thousands of cycles after warm-up, counted by a global allocator.
 
-use controller::runner::{Runner, RunnerSettings};
-use controller::{Controller, ControllerConfig};
+use afc::Controller;
+use controller::{Node, NodeSettings};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
 use realtime::alloc_counter::{CountingAllocator, allocations};
@@ -16,7 +16,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 #[test]
 fn plant_and_controller_loop_bodies_do_not_allocate() {
     let ns = system_tests::namespace("noalloc");
-    let scenario = scenario::Scenario::load("D", &[]).unwrap();
+    let scenario = scenario::Scenario::<PlantConfig>::load("D", &[]).unwrap();
     let plant_channels = Channels::open(&ns, Role::Plant).unwrap();
     let controller_channels = Channels::open(&ns, Role::Controller).unwrap();
     let monitor_channels = Channels::open(&ns, Role::Monitor).unwrap();
@@ -28,19 +28,17 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
         max_ticks: None,
         lockstep_timeout_ns: 1_000_000_000,
     };
-    let mut emulator =
-        Emulator::new(&plant_channels, PlantConfig::from_scenario(&scenario).unwrap(), settings).unwrap();
-    let controller = Controller::new(ControllerConfig::from_scenario(&scenario).unwrap()).unwrap();
-    let runner_settings = RunnerSettings {
+    let mut emulator = Emulator::new(&plant_channels, scenario.plant.clone(), settings).unwrap();
+    let controller = Controller::new(scenario.controller).unwrap();
+    let node_settings = NodeSettings {
         offset_ns: 0,
         state_timeout_periods: 3,
-        lockstep: false,
         max_cycles: None,
         startup_timeout_ns: 1_000_000_000,
         kind: EffortKindWire::Voltage,
         extra_load_ns: 0,
     };
-    let mut runner = Runner::new(&controller_channels, controller, runner_settings).unwrap();
+    let mut runner = Node::new(&controller_channels, controller, scenario.reference, node_settings).unwrap();
     emulator.set_epoch(realtime::monotonic_ns());
     let mut step = |n: usize| {
         for _ in 0..n {
@@ -58,6 +56,6 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     step(5000);
     let after = allocations();
     assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
-    assert!(runner.report().cycles >= 5200 && emulator.report().ticks >= 5200);
-    assert_eq!(runner.report().stale_state_cycles, 0, "every cycle had a fresh state");
+    assert!(runner.report().link.cycles >= 5200 && emulator.report().ticks >= 5200);
+    assert_eq!(runner.report().link.stale_state_cycles, 0, "every cycle had a fresh state");
 }

@@ -5,7 +5,7 @@
 //! `p12 = q11 / (2 k2)`, `p22 = (q22 + 2 p12) / (2 k1)`, `p11 = k1 p12 + k2 p22 - q12`.
 //! `P` is linear in `Q`, so only `gamma * Q` shapes the adaptation; both are reported.
 
-use crate::error::ControllerError;
+use crate::error::ConfigError;
 
 /// The solved Lyapunov equation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,22 +22,22 @@ pub struct Lyapunov {
 
 impl Lyapunov {
     /// Solves for `P`; `k1`, `k2` must be positive (Lambda Hurwitz) and `Q` positive definite.
-    pub fn solve(k1: f64, k2: f64, q: [[f64; 2]; 2]) -> Result<Self, ControllerError> {
+    pub fn solve(k1: f64, k2: f64, q: [[f64; 2]; 2]) -> Result<Self, ConfigError> {
         for (key, value) in [("k1", k1), ("k2", k2)] {
             if !(value.is_finite() && value > 0.0) {
-                return Err(ControllerError::OutOfRange { key, value, expected: "finite and > 0" });
+                return Err(ConfigError::OutOfRange { key, value, expected: "finite and > 0" });
             }
         }
         let [[q11, q12], [q21, q22]] = q;
         if ![q11, q12, q21, q22].iter().all(|x| x.is_finite()) || q12 != q21 {
-            return Err(ControllerError::OutOfRange {
+            return Err(ConfigError::OutOfRange {
                 key: "q",
                 value: q12,
                 expected: "a finite symmetric 2x2 matrix",
             });
         }
         if !(q11 > 0.0 && q11 * q22 - q12 * q12 > 0.0) {
-            return Err(ControllerError::OutOfRange {
+            return Err(ConfigError::OutOfRange {
                 key: "q",
                 value: q11 * q22 - q12 * q12,
                 expected: "positive definite (q11 > 0, det > 0)",

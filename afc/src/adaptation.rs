@@ -17,6 +17,8 @@ use crate::fuzzy::{Firing, Theta};
 
 /// Which update law drives the rule centres.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(rename_all = "snake_case"))]
+#[repr(u32)]
 pub enum Law {
     /// Joint space, eq. (18).
     Joint,
@@ -24,6 +26,22 @@ pub enum Law {
     InverseJacobian,
     /// The improved task-space law, eq. (37): `w = Jhat^T (p12 E + p22 Edot)`.
     Improved,
+}
+
+impl Law {
+    /// Whether the law works in task space (its reference is a wrist-centre position).
+    pub fn is_task_space(self) -> bool {
+        self != Self::Joint
+    }
+
+    /// The name used in scenario files and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Joint => "joint",
+            Self::InverseJacobian => "inverse_jacobian",
+            Self::Improved => "improved",
+        }
+    }
 }
 
 /// Robustness options of the update (all off by default).

@@ -1,0 +1,304 @@
+//! The controller's lifecycle: configure once ([`Controller::new`]), then [`Controller::step`]
+//! every period; [`Controller::reset`], [`Controller::snapshot`] and [`Controller::restore`]
+//! for a bumpless hand-over and for learning that survives a restart.
+//!
+//! Per step:
+//! 1. the errors: joint space `e = q_d - q`; task space `E = X_d - X`, mapped to the joints
+//!    through the controller's own (possibly wrong) Jacobian, `e = Jhat^-1 E`,
+//!    `edot = Jhat^-1 Edot` (the `Jdot` term dropped), where `X` is measured (`sensor`
+//!    reading) or computed from `q` with the wrong model (`model` reading);
+//! 2. per joint, `u_i = theta_i^T eps(e_i, edot_i)` (eq. 4);
+//! 3. the adaptation law of [`crate::adaptation`], integrated over the measured `dt`.
+//!
+//! `step` never allocates, never panics, makes no system call and runs in bounded time (no
+//! loop depends on the data). A non-finite input, a stale one (`dt <= 0`), or a Jacobian that
+//! cannot be inverted holds the previous effort, skips the adaptation, and says so in
+//! [`Output::flags`].
+
+use crate::adaptation::{self, AdaptationOptions, Law};
+use crate::config::{Config, Reading};
+use crate::error::{ConfigError, RestoreError};
+use crate::fuzzy::{self, RULES, Theta};
+use crate::lyapunov::Lyapunov;
+use crate::reference::RefPoint;
+use kinematics::{ArmGeometry, LengthFactors, Matrix3, Vector3};
+
+/// What the host gives the controller each period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Input {
+    /// Measured time since the sample of the previous step (s); the nominal period when there
+    /// was none. `dt <= 0` (the same sample again) or non-finite: a stale input, held.
+    pub dt_s: f64,
+    /// The reference: joint angles (rad) for the joint law, the wrist-centre position (m) for
+    /// the task-space laws; with its velocity. The acceleration is not used by the paper's law.
+    pub reference: RefPoint,
+    /// Measured joint angles (rad).
+    pub q: Vector3,
+    /// Measured joint speeds (rad/s).
+    pub qd: Vector3,
+    /// Measured wrist-centre position (m); used by the task-space laws under `sensor` only.
+    pub x: Vector3,
+    /// Measured wrist-centre velocity (m/s); likewise.
+    pub xd: Vector3,
+    /// Hold the adaptation this period: the plant says it is not following the commands
+    /// (braked, or without commands), so the error is not the controller's to learn from.
+    /// Without this, a braked arm winds the rule centres up without bound.
+    pub hold_adaptation: bool,
+}
+
+/// What happened in a step: a bit set, so that C hosts read the same word.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct Flags(pub u32);
+
+impl Flags {
+    /// A measured value or the reference was NaN or infinite: effort held.
+    pub const NON_FINITE_INPUT: u32 = 1 << 0;
+    /// `Jhat` could not be inverted: effort held.
+    pub const SINGULAR_JACOBIAN: u32 = 1 << 1;
+    /// `dt <= 0` or non-finite, a sample already used: effort held.
+    pub const STALE_INPUT: u32 = 1 << 2;
+    /// `dt` was longer than `max_dt_s`; the adaptation integrated `max_dt_s`.
+    pub const DT_CLAMPED: u32 = 1 << 3;
+    /// The host asked to hold the adaptation; the effort was computed.
+    pub const ADAPTATION_HELD: u32 = 1 << 4;
+    /// The flags that mean the effort is the previous one.
+    pub const HELD: u32 = Self::NON_FINITE_INPUT | Self::SINGULAR_JACOBIAN | Self::STALE_INPUT;
+
+    /// Whether the effort was held instead of computed.
+    pub fn held(self) -> bool {
+        self.0 & Self::HELD != 0
+    }
+
+    /// Whether every bit of `flag` is set.
+    pub fn contains(self, flag: u32) -> bool {
+        self.0 & flag == flag
+    }
+}
+
+/// What the controller produces each period.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Output {
+    /// Command per joint (V or N m, joint sense).
+    pub effort: Vector3,
+    /// The position `X` the controller used (task space; its model's under `model`).
+    pub x_used: Vector3,
+    /// Task-space error `E = X_d - X` in the controller's coordinates (zero in joint space).
+    pub task_error: Vector3,
+    /// Joint error fed to the fuzzy systems (rad).
+    pub e: Vector3,
+    /// Joint error rate fed to the fuzzy systems (rad/s).
+    pub edot: Vector3,
+    /// What happened.
+    pub flags: Flags,
+}
+
+/// Format version of [`Snapshot`]; bumped when its meaning changes.
+pub const SNAPSHOT_VERSION: u32 = 1;
+
+/// The learned state of a controller: enough to resume it elsewhere or after a restart.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(deny_unknown_fields))]
+pub struct Snapshot {
+    /// [`SNAPSHOT_VERSION`] when taken.
+    pub version: u32,
+    /// The law of the controller it was taken from.
+    pub law: Law,
+    /// Rule centres of the three joints.
+    pub theta: [Theta; 3],
+    /// Steps taken.
+    pub cycles: u64,
+    /// The last effort (V or N m): a restored controller holds it until its first step.
+    pub last_effort: [f64; 3],
+}
+
+/// The controller.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    config: Config,
+    model: ArmGeometry,
+    lyapunov: Lyapunov,
+    options: AdaptationOptions,
+    theta0: Theta,
+    theta: [Theta; 3],
+    cycles: u64,
+    last_effort: Vector3,
+}
+
+impl Controller {
+    /// Configure: checks every setting, solves `P`, builds the kinematic model. Off the
+    /// real-time path; the only place a configuration can fail.
+    pub fn new(config: Config) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let lyapunov = Lyapunov::solve(config.k1, config.k2, config.q)?;
+        let model = ArmGeometry::PUMA560.scaled(LengthFactors::from_array(config.dh_factors))?;
+        let theta0 = fuzzy::theta0().map(|t| t * config.theta0_scale);
+        Ok(Self {
+            model,
+            lyapunov,
+            options: AdaptationOptions {
+                projection_bound: config.projection_bound,
+                sigma: config.sigma,
+                dead_zone: config.dead_zone,
+            },
+            theta0,
+            theta: [theta0; 3],
+            cycles: 0,
+            last_effort: Vector3::zeros(),
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// The solved Lyapunov equation (`P`, `p_n`).
+    pub fn lyapunov(&self) -> &Lyapunov {
+        &self.lyapunov
+    }
+
+    /// The controller's own kinematic model.
+    pub fn model(&self) -> &ArmGeometry {
+        &self.model
+    }
+
+    /// The current rule centres of each joint.
+    pub fn theta(&self) -> &[Theta; 3] {
+        &self.theta
+    }
+
+    /// The initial rule centres (Table 1 times `theta0_scale`), the same for every joint.
+    pub fn theta0(&self) -> &Theta {
+        &self.theta0
+    }
+
+    /// Steps taken.
+    pub fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// Back to the configured start: `theta0`, no steps, zero effort.
+    pub fn reset(&mut self) {
+        self.theta = [self.theta0; 3];
+        self.cycles = 0;
+        self.last_effort = Vector3::zeros();
+    }
+
+    /// The learned state, to restore here or in another controller of the same law.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            version: SNAPSHOT_VERSION,
+            law: self.config.law,
+            theta: self.theta,
+            cycles: self.cycles,
+            last_effort: self.last_effort.into(),
+        }
+    }
+
+    /// Resumes from a snapshot; refuses one of another version or law, or with a non-finite
+    /// value, and then changes nothing.
+    pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), RestoreError> {
+        if snapshot.version != SNAPSHOT_VERSION {
+            return Err(RestoreError::Version { found: snapshot.version, expected: SNAPSHOT_VERSION });
+        }
+        if snapshot.law != self.config.law {
+            return Err(RestoreError::Law { found: snapshot.law, expected: self.config.law });
+        }
+        for (joint, theta) in snapshot.theta.iter().enumerate() {
+            if let Some(index) = theta.iter().position(|t| !t.is_finite()) {
+                return Err(RestoreError::NonFinite { joint, index });
+            }
+        }
+        if let Some(joint) = snapshot.last_effort.iter().position(|v| !v.is_finite()) {
+            return Err(RestoreError::NonFinite { joint, index: RULES });
+        }
+        self.theta = snapshot.theta;
+        self.cycles = snapshot.cycles;
+        self.last_effort = Vector3::from(snapshot.last_effort);
+        Ok(())
+    }
+
+    /// One control period. Never allocates, never panics.
+    pub fn step(&mut self, input: &Input) -> Output {
+        self.cycles += 1;
+        let mut out = Output { effort: self.last_effort, ..Default::default() };
+        let task_space = self.config.law.is_task_space();
+        let finite = |v: &Vector3| v.iter().all(|x| x.is_finite());
+        if !(input.dt_s.is_finite() && input.dt_s > 0.0) {
+            out.flags.0 |= Flags::STALE_INPUT;
+            return out;
+        }
+        let measured_x = task_space && self.config.reading == Reading::Sensor;
+        if ![input.reference.pos, input.reference.vel, input.q, input.qd].iter().all(finite)
+            || (measured_x && !(finite(&input.x) && finite(&input.xd)))
+        {
+            out.flags.0 |= Flags::NON_FINITE_INPUT;
+            return out;
+        }
+        let dt = if input.dt_s > self.config.max_dt_s {
+            out.flags.0 |= Flags::DT_CLAMPED;
+            self.config.max_dt_s
+        } else {
+            input.dt_s
+        };
+        let reference = &input.reference;
+        let [p12, p22] = self.lyapunov.p_n();
+        // The per-joint errors and the scalar each joint's adaptation follows.
+        let w: Vector3;
+        if task_space {
+            let arm = self.model.at_unchecked(&input.q);
+            let j_hat: Matrix3 = arm.jacobian();
+            let (x, xd) = match self.config.reading {
+                Reading::Sensor => (input.x, input.xd),
+                Reading::Model => (arm.position(), j_hat * input.qd),
+            };
+            out.x_used = x;
+            let big_e = reference.pos - x;
+            let big_edot = reference.vel - xd;
+            out.task_error = big_e;
+            // `solve` is `None` for a singular Jacobian; a nearly singular one can still
+            // overflow, which counts as singular too.
+            let lu = j_hat.lu();
+            let solved = lu
+                .solve(&big_e)
+                .zip(lu.solve(&big_edot))
+                .filter(|(e, edot)| e.iter().chain(edot.iter()).all(|x| x.is_finite()));
+            let Some((e, edot)) = solved else {
+                out.flags.0 |= Flags::SINGULAR_JACOBIAN;
+                return out;
+            };
+            out.e = e;
+            out.edot = edot;
+            w = match self.config.law {
+                Law::Improved => j_hat.transpose() * (big_e * p12 + big_edot * p22),
+                _ => e * p12 + edot * p22,
+            };
+        } else {
+            out.e = reference.pos - input.q;
+            out.edot = reference.vel - input.qd;
+            w = out.e * p12 + out.edot * p22;
+        }
+        if input.hold_adaptation {
+            out.flags.0 |= Flags::ADAPTATION_HELD;
+        }
+        let adapting = !input.hold_adaptation && w.norm() >= self.options.dead_zone;
+        for i in 0..3 {
+            let eps = fuzzy::firing(out.e[i], out.edot[i], self.config.a_rad, self.config.b_rad_s);
+            out.effort[i] = fuzzy::output(&self.theta[i], &eps);
+            if self.config.adapt[i] && adapting {
+                adaptation::update(
+                    &mut self.theta[i],
+                    &self.theta0,
+                    &eps,
+                    w[i],
+                    self.config.gamma,
+                    dt,
+                    &self.options,
+                );
+            }
+        }
+        self.last_effort = out.effort;
+        out
+    }
+}

@@ -1,0 +1,56 @@
+//! The direct adaptive fuzzy controller of the paper (Adaptive Fuzzy Control of Puma Robot
+//! Manipulator in Task Space with Unknown Dynamic and Uncertain Kinematic), as a core that
+//! any real-time loop can embed: `no_std`, no `alloc`, no system calls.
+//!
+//! - [`fuzzy`], the nine-rule fuzzy system of one joint (eqs. 4-5, Table 1);
+//! - [`lyapunov`], `P` and `p_n` from `k1`, `k2`, `Q` (eqs. 10, 15);
+//! - [`adaptation`], the update laws (eqs. 18 and 37) and options beyond the paper;
+//! - [`reference`], the joint trajectory and the circle (eq. 21), for hosts that want them;
+//! - [`config`], the one configuration, validated once, with the paper's presets;
+//! - [`controller`], the lifecycle: [`Controller::new`] (configure, may fail), then
+//!   [`Controller::step`] every period (never fails, never allocates), with
+//!   [`Controller::reset`], [`Controller::snapshot`] and [`Controller::restore`];
+//! - [`link`], the pure logic of a controller's link to its plant (acquire, lock, stale, lost,
+//!   re-acquire), with no I/O and no clock: times and samples in, commands out.
+//!
+//! It depends on the kinematics only, never on the plant's dynamics: the paper's "unknown
+//! dynamics" is a fact of the crate graph.
+//!
+//! ```
+//! use afc::{Config, Controller, Input};
+//! use afc::reference::Reference;
+//! use kinematics::{ArmGeometry, IkBranch};
+//!
+//! // Configure once, off the real-time path: every range check and the Lyapunov solve.
+//! let mut controller = Controller::new(Config::paper_d()).expect("the paper's preset is valid");
+//! let circle = Reference::paper_circle();
+//! // The arm at rest on the circle's start.
+//! let q = ArmGeometry::PUMA560.inverse(&circle.at(0.0).pos, IkBranch::LEFT_UP).unwrap();
+//! let x = ArmGeometry::PUMA560.forward(&q).unwrap();
+//! // Then once per period: the measured dt, the caller's reference, the measured state.
+//! let input = Input { dt_s: 1e-3, reference: circle.at(0.001), q, x, ..Input::default() };
+//! let output = controller.step(&input);
+//! assert!(!output.flags.held());
+//! assert!(output.effort.iter().all(|v| v.is_finite()));
+//! ```
+
+#![no_std]
+#![warn(missing_docs)]
+
+pub mod adaptation;
+pub mod config;
+pub mod controller;
+mod error;
+pub mod fuzzy;
+pub mod link;
+pub mod lyapunov;
+mod math;
+pub mod reference;
+
+pub use adaptation::{AdaptationOptions, Law};
+pub use config::{Config, Reading};
+pub use controller::{Controller, Flags, Input, Output, Snapshot};
+pub use error::{ConfigError, RestoreError};
+pub use kinematics::{Matrix3, Vector3};
+pub use lyapunov::Lyapunov;
+pub use reference::{CirclePhase, RefPoint, Reference};

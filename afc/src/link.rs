@@ -1,0 +1,404 @@
+//! The controller's link to its plant, as pure logic: no I/O, no clock, no allocation. A host
+//! (the trio's iceoryx2 node, the C ABI, a test) passes in every sample it received and the
+//! cycle's times; it gets back the command to send and what happened.
+//!
+//! The states, per cycle:
+//!
+//! | state | when | command |
+//! | --- | --- | --- |
+//! | waiting | no sample used yet | hold (zero effort) |
+//! | tracking | a fresh sample this cycle | run: the controller's step |
+//! | stale | no fresh sample, fewer than `lost_after_periods` cycles in a row | run: the last effort again |
+//! | lost | `lost_after_periods` cycles or more without a fresh sample | hold, [`LinkFlags::PLANT_LOST`] |
+//! | shut down | the plant said it stops | hold |
+//!
+//! A sample from another tick epoch is a restarted plant: the link re-acquires it (an
+//! [`Event::Acquired`]) and the controller keeps its rule centres. A sample that is not
+//! physically plausible is rejected and counted. While the plant says it is braked or without
+//! commands, the controller's adaptation is held (it would wind up against the brake).
+
+use crate::controller::{Controller, Output};
+use crate::reference::{RefPoint, Reference};
+use kinematics::Vector3;
+
+/// Largest joint angle accepted (rad). Joint 1 may turn without end (the paper's circle goes
+/// round the waist axis once every 2 s), so this only catches garbage: a million radians is a
+/// day of turning at half a turn per second.
+pub const MAX_ANGLE_RAD: f64 = 1e6;
+/// Largest joint speed accepted (rad/s): twenty times the circle's.
+pub const MAX_SPEED_RAD_S: f64 = 100.0;
+/// Largest wrist-centre coordinate (m) or speed (m/s) accepted: the arm reaches under 1 m.
+pub const MAX_TASK: f64 = 10.0;
+
+/// One state sample as the plant sent it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantSample {
+    /// Sequence number within the plant's run.
+    pub seq: u64,
+    /// The plant's tick epoch (ns): a new one is a restarted plant.
+    pub tick_epoch_ns: u64,
+    /// The plant's tick period (ns).
+    pub period_ns: u64,
+    /// When the state was sampled (ns, the host's monotonic clock).
+    pub sampled_ns: u64,
+    /// When it was published (ns).
+    pub publish_ns: u64,
+    /// Plant time of the sample (s): the reference is evaluated there.
+    pub time_s: f64,
+    /// Joint angles (rad).
+    pub q: [f64; 3],
+    /// Joint speeds (rad/s).
+    pub qd: [f64; 3],
+    /// Wrist-centre position (m).
+    pub x: [f64; 3],
+    /// Wrist-centre velocity (m/s).
+    pub xd: [f64; 3],
+    /// The plant is braked or without commands: not following them.
+    pub not_following: bool,
+    /// The plant is shutting down: its last sample.
+    pub shutting_down: bool,
+}
+
+impl PlantSample {
+    /// Whether the sample is physically plausible (finite and within generous bounds).
+    pub fn plausible(&self) -> bool {
+        let finite = |v: &[f64; 3]| v.iter().all(|x| x.is_finite());
+        self.time_s.is_finite()
+            && [self.q, self.qd, self.x, self.xd].iter().all(finite)
+            && self.q.iter().all(|v| v.abs() < MAX_ANGLE_RAD)
+            && self.qd.iter().all(|v| v.abs() < MAX_SPEED_RAD_S)
+            && self.x.iter().chain(&self.xd).all(|v| v.abs() < MAX_TASK)
+    }
+}
+
+/// What [`Link::offer`] did with a sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offer {
+    /// Kept as the newest; the next cycle uses it unless a newer one comes.
+    Accepted,
+    /// Not finite or out of bounds: rejected and counted.
+    Implausible,
+    /// Another tick period than the controller's: rejected and counted.
+    WrongPeriod,
+    /// Not newer than the sample last used: ignored.
+    Old,
+}
+
+/// Settings of the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LinkSettings {
+    /// The control period (ns); samples of another period are rejected.
+    pub period_ns: u64,
+    /// The plant is lost after this many cycles in a row without a fresh sample (>= 1).
+    pub lost_after_periods: u64,
+}
+
+/// The cycle's times (ns, the host's monotonic clock).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Timing {
+    /// The cycle's deadline.
+    pub deadline_ns: u64,
+    /// When the host woke for it.
+    pub wake_ns: u64,
+    /// Periods the host skipped before this one (overruns).
+    pub skipped: u64,
+}
+
+/// Whether the command drives the arm or asks the plant to hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Apply the effort.
+    Run,
+    /// Hold (brake); the effort is zero.
+    Hold,
+}
+
+/// The sample a command answers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Answered {
+    /// Its sequence number.
+    pub seq: u64,
+    /// When it was sampled (ns).
+    pub sampled_ns: u64,
+    /// When it was published (ns).
+    pub publish_ns: u64,
+}
+
+/// What changed in the link this cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Event {
+    /// A plant was acquired: the first, or a restarted one (a new tick epoch).
+    Acquired {
+        /// Its tick epoch (ns).
+        tick_epoch_ns: u64,
+        /// Its tick period (ns).
+        period_ns: u64,
+        /// Whether a plant had been acquired before (the rule centres were kept).
+        reacquired: bool,
+    },
+    /// No fresh sample for `lost_after_periods` cycles.
+    Lost,
+    /// The plant said it stops.
+    ShutDown,
+}
+
+/// The link's fault bits; the same bit positions as the wire contract's.
+pub struct LinkFlags;
+
+impl LinkFlags {
+    /// No fresh sample for `lost_after_periods` cycles: holding.
+    pub const PLANT_LOST: u32 = 1 << 8;
+    /// A sample was rejected since the last cycle.
+    pub const STATE_REJECTED: u32 = 1 << 9;
+    /// The controller held its effort (see [`crate::Flags`]).
+    pub const OUTPUT_HELD: u32 = 1 << 10;
+    /// The host woke a whole period or more after the deadline.
+    pub const LATE: u32 = 1 << 11;
+}
+
+/// What to send this cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cycle {
+    /// Run or hold.
+    pub mode: Mode,
+    /// The effort (V or N m, joint sense); zero when holding.
+    pub effort: [f64; 3],
+    /// The sample the command answers, if the controller stepped on a fresh one.
+    pub answered: Option<Answered>,
+    /// Plant time of the sample answered, or of the last one when none was fresh (s).
+    pub time_s: f64,
+    /// The reference at `time_s`, when the controller stepped.
+    pub reference: RefPoint,
+    /// The controller's output, when it stepped.
+    pub output: Option<Output>,
+    /// [`LinkFlags`] bits.
+    pub flags: u32,
+    /// What changed, if anything.
+    pub event: Option<Event>,
+}
+
+/// Counters of the link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct LinkCounters {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Cycles whose command was published after the next period had begun.
+    pub deadline_misses: u64,
+    /// Periods skipped by overruns.
+    pub skipped_periods: u64,
+    /// Cycles without a fresh sample.
+    pub stale_state_cycles: u64,
+    /// Samples rejected (implausible, or of another period).
+    pub rejected_states: u64,
+    /// Times the plant was lost.
+    pub plant_lost_events: u64,
+    /// Times a plant was (re-)acquired.
+    pub acquisitions: u64,
+}
+
+/// Where the link stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkState {
+    /// No sample used yet.
+    Waiting,
+    /// The last cycle had a fresh sample.
+    Tracking,
+    /// The last cycle had none, but the plant is not lost yet.
+    Stale,
+    /// Lost: too many cycles without a fresh sample.
+    Lost,
+    /// The plant said it stops.
+    ShutDown,
+}
+
+/// The link's state machine.
+#[derive(Debug, Clone)]
+pub struct Link {
+    settings: LinkSettings,
+    pending: Option<PlantSample>,
+    rejected_since_cycle: bool,
+    epoch_ns: Option<u64>,
+    last_seq: Option<u64>,
+    last_time_s: f64,
+    last_effort: [f64; 3],
+    stale_run: u64,
+    lost: bool,
+    shut_down: bool,
+    counters: LinkCounters,
+}
+
+impl Link {
+    /// A link waiting for its first sample. `lost_after_periods` of 0 counts as 1.
+    pub fn new(settings: LinkSettings) -> Self {
+        Self {
+            settings: LinkSettings { lost_after_periods: settings.lost_after_periods.max(1), ..settings },
+            pending: None,
+            rejected_since_cycle: false,
+            epoch_ns: None,
+            last_seq: None,
+            last_time_s: 0.0,
+            last_effort: [0.0; 3],
+            stale_run: 0,
+            lost: false,
+            shut_down: false,
+            counters: LinkCounters::default(),
+        }
+    }
+
+    /// Offers a received sample; call it for every sample drained since the last cycle.
+    pub fn offer(&mut self, s: &PlantSample) -> Offer {
+        if !s.plausible() {
+            self.counters.rejected_states += 1;
+            self.rejected_since_cycle = true;
+            return Offer::Implausible;
+        }
+        if s.period_ns != self.settings.period_ns {
+            self.counters.rejected_states += 1;
+            self.rejected_since_cycle = true;
+            return Offer::WrongPeriod;
+        }
+        // A restarted plant counts from 0 again: a new epoch is a new stream.
+        let new_stream = self.epoch_ns != Some(s.tick_epoch_ns);
+        if new_stream || self.last_seq.is_none_or(|l| s.seq > l) {
+            self.pending = Some(*s);
+            Offer::Accepted
+        } else {
+            Offer::Old
+        }
+    }
+
+    /// The tick epoch and period of the sample waiting for the next cycle, if it is from a
+    /// plant that runs: what a real-time host locks its schedule onto.
+    pub fn pending_plant(&self) -> Option<(u64, u64)> {
+        self.pending.filter(|s| !s.shutting_down).map(|s| (s.tick_epoch_ns, s.period_ns))
+    }
+
+    /// One cycle: steps the controller on the newest sample offered, or holds.
+    pub fn cycle(&mut self, controller: &mut Controller, reference: &Reference, timing: Timing) -> Cycle {
+        let mut cycle = Cycle {
+            mode: Mode::Hold,
+            effort: [0.0; 3],
+            answered: None,
+            time_s: self.last_time_s,
+            reference: RefPoint::default(),
+            output: None,
+            flags: 0,
+            event: None,
+        };
+        if core::mem::take(&mut self.rejected_since_cycle) {
+            cycle.flags |= LinkFlags::STATE_REJECTED;
+        }
+        match self.pending.take() {
+            Some(s) if !s.shutting_down => {
+                // The first sample of a stream has no predecessor: the nominal period.
+                let dt_s = if self.epoch_ns != Some(s.tick_epoch_ns) {
+                    cycle.event = Some(Event::Acquired {
+                        tick_epoch_ns: s.tick_epoch_ns,
+                        period_ns: s.period_ns,
+                        reacquired: self.counters.acquisitions > 0,
+                    });
+                    self.epoch_ns = Some(s.tick_epoch_ns);
+                    self.counters.acquisitions += 1;
+                    controller.config().period_s
+                } else {
+                    s.time_s - self.last_time_s
+                };
+                self.lost = false;
+                self.shut_down = false;
+                self.stale_run = 0;
+                self.last_seq = Some(s.seq);
+                self.last_time_s = s.time_s;
+                cycle.reference = reference.at(s.time_s);
+                let out = controller.step(&crate::Input {
+                    dt_s,
+                    reference: cycle.reference,
+                    q: Vector3::from(s.q),
+                    qd: Vector3::from(s.qd),
+                    x: Vector3::from(s.x),
+                    xd: Vector3::from(s.xd),
+                    hold_adaptation: s.not_following,
+                });
+                if out.flags.held() {
+                    cycle.flags |= LinkFlags::OUTPUT_HELD;
+                }
+                cycle.mode = Mode::Run;
+                cycle.effort = out.effort.into();
+                cycle.answered =
+                    Some(Answered { seq: s.seq, sampled_ns: s.sampled_ns, publish_ns: s.publish_ns });
+                cycle.time_s = s.time_s;
+                cycle.output = Some(out);
+                self.last_effort = cycle.effort;
+            }
+            other => {
+                if other.is_some() && !self.shut_down {
+                    self.shut_down = true;
+                    cycle.event = Some(Event::ShutDown);
+                }
+                self.counters.stale_state_cycles += 1;
+                self.stale_run += 1;
+                // Lost means it was there: not before the first sample was used.
+                if self.stale_run >= self.settings.lost_after_periods
+                    && !self.shut_down
+                    && self.last_seq.is_some()
+                {
+                    if !self.lost {
+                        self.counters.plant_lost_events += 1;
+                        cycle.event = Some(Event::Lost);
+                    }
+                    self.lost = true;
+                }
+                if self.lost {
+                    cycle.flags |= LinkFlags::PLANT_LOST;
+                } else if !self.shut_down && self.last_seq.is_some() {
+                    // A late or missing sample: the last effort again, up to the timeout.
+                    cycle.mode = Mode::Run;
+                    cycle.effort = self.last_effort;
+                }
+            }
+        }
+        if timing.wake_ns.saturating_sub(timing.deadline_ns) >= self.settings.period_ns {
+            cycle.flags |= LinkFlags::LATE;
+        }
+        self.counters.cycles += 1;
+        self.counters.skipped_periods += timing.skipped;
+        cycle
+    }
+
+    /// Records when the cycle's command went out: after the next period began, a deadline miss.
+    pub fn published(&mut self, deadline_ns: u64, published_ns: u64) {
+        if published_ns > deadline_ns.saturating_add(self.settings.period_ns) {
+            self.counters.deadline_misses += 1;
+        }
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> LinkCounters {
+        self.counters
+    }
+
+    /// Where the link stands after the last cycle.
+    pub fn state(&self) -> LinkState {
+        if self.shut_down {
+            LinkState::ShutDown
+        } else if self.lost {
+            LinkState::Lost
+        } else if self.last_seq.is_none() {
+            LinkState::Waiting
+        } else if self.stale_run > 0 {
+            LinkState::Stale
+        } else {
+            LinkState::Tracking
+        }
+    }
+
+    /// The tick epoch of the plant followed, once one was acquired.
+    pub fn epoch_ns(&self) -> Option<u64> {
+        self.epoch_ns
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> LinkSettings {
+        self.settings
+    }
+}

@@ -1,0 +1,355 @@
+//! `puma-controller run`: the controller in a fixed-rate 1 kHz loop over iceoryx2.
+//!
+//! Real time: absolute deadlines (`clock_nanosleep`, `TIMER_ABSTIME`) phase-locked to the
+//! plant's tick epoch plus an offset. Each cycle drains the state subscriber into the link,
+//! runs the link's cycle (the controller's step, or a hold), and publishes a command and a
+//! telemetry sample. Overruns: every missed period is counted and skipped, never drifting.
+//! A restarted plant (a new tick epoch) is locked onto again, the rule centres kept.
+//!
+//! Lockstep: it waits for each state, answers it, and notifies the plant.
+
+use afc::link::{Event, Link, LinkCounters, LinkFlags, LinkSettings, Mode, PlantSample, Timing};
+use afc::{Controller, Reference};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{ReceiveError, SendError};
+use realtime::{Schedule, monotonic_ns, signals};
+use wire::channels::Ipc;
+use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV1, faults};
+use wire::{Channels, WireError};
+
+/// How the loop runs.
+#[derive(Debug, Clone)]
+pub struct NodeSettings {
+    /// Wake this long after each plant tick (ns).
+    pub offset_ns: u64,
+    /// Declare the plant lost after this many periods without a fresh state.
+    pub state_timeout_periods: u64,
+    /// Stop after this many cycles (None: until SIGINT/SIGTERM).
+    pub max_cycles: Option<u64>,
+    /// Give up if no plant publishes within this long at start (ns).
+    pub startup_timeout_ns: u64,
+    /// Unit of the commands.
+    pub kind: EffortKindWire,
+    /// Artificial compute load per cycle (ns of busy work), for overload tests.
+    pub extra_load_ns: u64,
+}
+
+/// What can stop the node.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// Opening the ports failed.
+    #[error(transparent)]
+    Wire(#[from] WireError),
+    /// Publishing a command or telemetry failed.
+    #[error("sending {what}: {error:?}")]
+    Send {
+        /// `a command` or `telemetry`.
+        what: &'static str,
+        /// iceoryx2's error.
+        error: SendError,
+    },
+    /// Notifying the plant in lockstep failed.
+    #[error("notifying command_ready: {0:?}")]
+    Notify(NotifierNotifyError),
+    /// No plant published within the start-up timeout.
+    #[error("no plant published state within {timeout_s} s (is puma-plant{} running on this namespace?)", if *.lockstep { " --lockstep" } else { "" })]
+    NoPlant {
+        /// The timeout (s).
+        timeout_s: u64,
+        /// Whether the node was in lockstep.
+        lockstep: bool,
+    },
+    /// The plant ticks at another period than the controller's.
+    #[error("the plant ticks every {plant_ns} ns, the controller's period is {controller_ns} ns")]
+    PeriodMismatch {
+        /// The plant's period.
+        plant_ns: u64,
+        /// The controller's.
+        controller_ns: u64,
+    },
+    /// SIGINT or SIGTERM before a plant was found.
+    #[error("interrupted while waiting for a plant")]
+    Interrupted,
+}
+
+/// Counters of a run: the link's, and the node's own.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct NodeReport {
+    /// The link's counters.
+    #[serde(flatten)]
+    pub link: LinkCounters,
+    /// Errors from the state subscriber.
+    pub receive_errors: u64,
+}
+
+/// The node: the core, the link logic, and the ports.
+pub struct Node {
+    controller: Controller,
+    reference: Reference,
+    link: Link,
+    commands: Publisher<Ipc, CommandV1, ()>,
+    telemetry: Publisher<Ipc, TelemetryV1, ()>,
+    states: Subscriber<Ipc, StateV1, ()>,
+    settings: NodeSettings,
+    period_ns: u64,
+    receive_errors: u64,
+    plant_shut_down: bool,
+}
+
+/// The core's view of a state sample.
+pub fn plant_sample(s: &StateV1) -> PlantSample {
+    PlantSample {
+        seq: s.seq,
+        tick_epoch_ns: s.tick_epoch_ns,
+        period_ns: s.period_ns,
+        sampled_ns: s.sampled_ns,
+        publish_ns: s.publish_ns,
+        time_s: s.plant_time_s,
+        q: s.q,
+        qd: s.qd,
+        x: s.x,
+        xd: s.xd,
+        not_following: s.faults & (faults::BRAKED | faults::COMMAND_LOST) != 0,
+        shutting_down: s.faults & faults::SHUTDOWN != 0,
+    }
+}
+
+/// The link's fault bits are the wire's (checked by a test); this keeps only those.
+fn wire_flags(link_flags: u32) -> u32 {
+    link_flags
+        & (LinkFlags::PLANT_LOST | LinkFlags::STATE_REJECTED | LinkFlags::OUTPUT_HELD | LinkFlags::LATE)
+}
+
+impl Node {
+    /// Opens the ports; fails if another controller owns the command channel.
+    pub fn new(
+        channels: &Channels,
+        controller: Controller,
+        reference: Reference,
+        settings: NodeSettings,
+    ) -> Result<Self, NodeError> {
+        let commands = channels.command_publisher()?;
+        let telemetry = channels.telemetry_publisher()?;
+        let states = channels.state_subscriber(8)?;
+        let period_ns = (controller.config().period_s * 1e9).round() as u64;
+        let link = Link::new(LinkSettings { period_ns, lost_after_periods: settings.state_timeout_periods });
+        Ok(Self {
+            controller,
+            reference,
+            link,
+            commands,
+            telemetry,
+            states,
+            settings,
+            period_ns,
+            receive_errors: 0,
+            plant_shut_down: false,
+        })
+    }
+
+    /// The counters so far.
+    pub fn report(&self) -> NodeReport {
+        NodeReport { link: self.link.counters(), receive_errors: self.receive_errors }
+    }
+
+    /// The controller (its adapted parameters).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Drains the state subscriber into the link.
+    fn drain(&mut self) {
+        loop {
+            match self.states.receive() {
+                Ok(Some(sample)) => {
+                    self.link.offer(&plant_sample(&sample));
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    self.receive_error(e);
+                    break;
+                }
+            }
+        }
+    }
+
+    fn receive_error(&mut self, e: ReceiveError) {
+        self.receive_errors += 1;
+        if self.receive_errors < 5 {
+            eprintln!("puma-controller: receiving state: {e:?}");
+        }
+    }
+
+    /// One cycle: drain, the link's cycle, publish command and telemetry.
+    pub fn cycle(&mut self, deadline_ns: u64, wake_ns: u64, skipped: u64) -> Result<(), NodeError> {
+        self.drain();
+        let drained_ns = monotonic_ns();
+        let timing = Timing { deadline_ns, wake_ns, skipped };
+        let cycle = self.link.cycle(&mut self.controller, &self.reference, timing);
+        match cycle.event {
+            Some(Event::Acquired { reacquired: true, .. }) => {
+                eprintln!("puma-controller: re-acquired a plant (new tick epoch); adaptive parameters kept");
+            }
+            Some(Event::ShutDown) => self.plant_shut_down = true,
+            _ => {}
+        }
+        if cycle.mode == Mode::Run && cycle.answered.is_some() {
+            busy_wait(self.settings.extra_load_ns);
+        }
+        let counters = self.link.counters();
+        let mut command = CommandV1::hold(counters.cycles - 1, self.settings.kind, 0);
+        let mut tel = TelemetryV1::empty();
+        if cycle.mode == Mode::Run {
+            command.mode = CommandMode::Run as u32;
+            command.effort = cycle.effort;
+        }
+        if let Some(a) = cycle.answered {
+            command.state_seq = a.seq;
+            command.state_sampled_ns = a.sampled_ns;
+            command.state_publish_ns = a.publish_ns;
+            tel.state_seq = a.seq;
+            tel.state_sampled_ns = a.sampled_ns;
+        }
+        if let Some(out) = cycle.output {
+            tel.reference = cycle.reference.pos.into();
+            tel.x_used = out.x_used.into();
+            tel.task_error = out.task_error.into();
+            tel.e = out.e.into();
+            tel.edot = out.edot.into();
+        }
+        tel.time_s = cycle.time_s;
+        let flags = wire_flags(cycle.flags);
+        let computed_ns = monotonic_ns();
+        command.flags = flags;
+        command.publish_ns = computed_ns;
+        self.commands.send_copy(command).map_err(|error| NodeError::Send { what: "a command", error })?;
+        let published_ns = monotonic_ns();
+        self.link.published(deadline_ns, published_ns);
+        let counters = self.link.counters();
+        tel.cycle = command.seq;
+        tel.deadline_ns = deadline_ns;
+        tel.wake_ns = wake_ns;
+        tel.drained_ns = drained_ns;
+        tel.computed_ns = computed_ns;
+        tel.published_ns = published_ns;
+        tel.effort = command.effort;
+        tel.theta = *self.controller.theta();
+        tel.late_cycles = counters.deadline_misses;
+        tel.skipped_periods = counters.skipped_periods;
+        tel.stale_state_cycles = counters.stale_state_cycles;
+        tel.rejected_states = counters.rejected_states;
+        tel.flags = flags;
+        self.telemetry.send_copy(tel).map_err(|error| NodeError::Send { what: "telemetry", error })?;
+        Ok(())
+    }
+
+    /// Waits until a plant publishes; returns its epoch and period.
+    fn acquire(&mut self) -> Result<(u64, u64), NodeError> {
+        let started = monotonic_ns();
+        loop {
+            if signals::termination_requested() {
+                return Err(NodeError::Interrupted);
+            }
+            while let Ok(Some(sample)) = self.states.receive() {
+                let s = plant_sample(&sample);
+                if s.plausible() && !s.shutting_down && s.period_ns != self.period_ns {
+                    return Err(NodeError::PeriodMismatch {
+                        plant_ns: s.period_ns,
+                        controller_ns: self.period_ns,
+                    });
+                }
+                self.link.offer(&s);
+            }
+            if let Some(plant) = self.link.pending_plant() {
+                return Ok(plant);
+            }
+            if monotonic_ns() - started > self.settings.startup_timeout_ns {
+                return Err(NodeError::NoPlant {
+                    timeout_s: self.settings.startup_timeout_ns / 1_000_000_000,
+                    lockstep: false,
+                });
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+
+    /// Real time: phase-locked cycles until the cycle budget or a signal.
+    pub fn run_realtime(&mut self) -> Result<(), NodeError> {
+        let (epoch, period) = self.acquire()?;
+        let mut schedule = Schedule::new(epoch + self.settings.offset_ns, period);
+        let mut locked_epoch = epoch;
+        while let Some(wake) = schedule.wait() {
+            if self.settings.max_cycles.is_some_and(|m| self.link.counters().cycles >= m) {
+                break;
+            }
+            self.cycle(wake.deadline_ns, wake.wake_ns, wake.skipped)?;
+            // A restarted plant has a new epoch: lock onto it.
+            if let Some(e) = self.link.epoch_ns()
+                && e != locked_epoch
+            {
+                locked_epoch = e;
+                schedule = Schedule::new(locked_epoch + self.settings.offset_ns, period);
+            }
+        }
+        Ok(())
+    }
+
+    /// Lockstep: answer each state as it arrives.
+    pub fn run_lockstep(
+        &mut self,
+        listener: &Listener<Ipc>,
+        notifier: &Notifier<Ipc>,
+    ) -> Result<(), NodeError> {
+        let started = monotonic_ns();
+        loop {
+            if signals::termination_requested()
+                || self.settings.max_cycles.is_some_and(|m| self.link.counters().cycles >= m)
+            {
+                return Ok(());
+            }
+            if self.states.has_samples().unwrap_or(false) {
+                let now = monotonic_ns();
+                self.cycle(now, now, 0)?;
+                notifier.notify().map_err(NodeError::Notify)?;
+                if self.plant_shut_down {
+                    return Ok(());
+                }
+                continue;
+            }
+            if self.link.epoch_ns().is_none() && monotonic_ns() - started > self.settings.startup_timeout_ns {
+                return Err(NodeError::NoPlant {
+                    timeout_s: self.settings.startup_timeout_ns / 1_000_000_000,
+                    lockstep: true,
+                });
+            }
+            let _ = listener.timed_wait_one(std::time::Duration::from_millis(10));
+        }
+    }
+}
+
+/// Spins for `ns` nanoseconds (the overload test's artificial compute load).
+fn busy_wait(ns: u64) {
+    if ns == 0 {
+        return;
+    }
+    let until = monotonic_ns() + ns;
+    while monotonic_ns() < until {
+        std::hint::spin_loop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_link_flags_are_the_wire_flags() {
+        assert_eq!(LinkFlags::PLANT_LOST, faults::PLANT_LOST);
+        assert_eq!(LinkFlags::STATE_REJECTED, faults::STATE_REJECTED);
+        assert_eq!(LinkFlags::OUTPUT_HELD, faults::OUTPUT_HELD);
+        assert_eq!(LinkFlags::LATE, faults::LATE);
+    }
+}
