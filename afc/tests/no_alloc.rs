@@ -65,7 +65,7 @@ fn step_and_link_cycle_do_not_allocate() {
         if k % 13 == 0 {
             s.q[0] = f64::NAN;
         }
-        if k % 10 != 0 {
+        if !k.is_multiple_of(10) {
             link.offer(&s);
         }
         let deadline_ns = 1 + k * 1_000_000;

@@ -1,0 +1,236 @@
+//! The C ABI called as a C host calls it: configuration errors named, null pointers refused,
+//! presets equal to the core's, snapshot and restore, the link, and no allocation in the
+//! real-time calls (afc_step, afc_reference_at, afc_link_offer, afc_link_cycle).
+
+use afc::*;
+use realtime::alloc_counter::{CountingAllocator, allocations};
+use std::ffi::{CStr, CString};
+use std::ptr::{null, null_mut};
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+use afc_status::*;
+
+fn last_error() -> String {
+    // SAFETY: afc_last_error returns a NUL-terminated string.
+    unsafe { CStr::from_ptr(afc_last_error()) }.to_string_lossy().into_owned()
+}
+
+fn preset(p: afc_preset) -> afc_config {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: a valid out pointer.
+    assert_eq!(unsafe { afc_config_preset(p as u32, c.as_mut_ptr()) }, AFC_STATUS_OK);
+    // SAFETY: filled above.
+    unsafe { c.assume_init() }
+}
+
+fn scenario_d() -> *mut afc_controller {
+    let mut h = null_mut();
+    // SAFETY: a static scenario text and a valid out pointer.
+    let status = unsafe { afc_controller_from_scenario(afc_builtin_scenario(c"D".as_ptr()), &mut h) };
+    assert_eq!(status, AFC_STATUS_OK, "{}", last_error());
+    h
+}
+
+#[test]
+fn the_flag_bits_are_the_core_s() {
+    assert_eq!(AFC_FLAG_NON_FINITE_INPUT, afc_core::Flags::NON_FINITE_INPUT);
+    assert_eq!(AFC_FLAG_SINGULAR_JACOBIAN, afc_core::Flags::SINGULAR_JACOBIAN);
+    assert_eq!(AFC_FLAG_STALE_INPUT, afc_core::Flags::STALE_INPUT);
+    assert_eq!(AFC_FLAG_DT_CLAMPED, afc_core::Flags::DT_CLAMPED);
+    assert_eq!(AFC_FLAG_ADAPTATION_HELD, afc_core::Flags::ADAPTATION_HELD);
+    assert_eq!(AFC_FLAG_HELD, afc_core::Flags::HELD);
+    assert_eq!(AFC_LINK_PLANT_LOST, afc_core::link::LinkFlags::PLANT_LOST);
+    assert_eq!(AFC_LINK_STATE_REJECTED, afc_core::link::LinkFlags::STATE_REJECTED);
+    assert_eq!(AFC_LINK_OUTPUT_HELD, afc_core::link::LinkFlags::OUTPUT_HELD);
+    assert_eq!(AFC_LINK_LATE, afc_core::link::LinkFlags::LATE);
+}
+
+#[test]
+fn presets_and_scenarios_configure_the_same_controller() {
+    let d = scenario_d();
+    let mut from_scenario = std::mem::MaybeUninit::uninit();
+    // SAFETY: a live handle and a valid out pointer.
+    assert_eq!(unsafe { afc_controller_config(d, from_scenario.as_mut_ptr()) }, AFC_STATUS_OK);
+    // SAFETY: filled above.
+    assert_eq!(unsafe { from_scenario.assume_init() }, preset(afc_preset::AFC_PRESET_D));
+    // SAFETY: live handle, freed once.
+    unsafe { afc_controller_free(d) };
+}
+
+#[test]
+fn bad_configuration_is_named_and_nothing_is_created() {
+    let mut h = null_mut();
+    let mut c = preset(afc_preset::AFC_PRESET_D);
+    c.gamma = -1.0;
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { afc_controller_new(&c, &mut h) }, AFC_STATUS_CONFIG);
+    assert!(h.is_null() && last_error().contains("`gamma` = -1"), "{}", last_error());
+    let mut c = preset(afc_preset::AFC_PRESET_D);
+    c.law = 7;
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { afc_controller_new(&c, &mut h) }, AFC_STATUS_BAD_ENUM);
+    assert!(last_error().contains("law = 7"), "{}", last_error());
+    let mut c = preset(afc_preset::AFC_PRESET_D);
+    c.projection_bound = f64::NAN;
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { afc_controller_new(&c, &mut h) }, AFC_STATUS_CONFIG, "NaN is not `none`");
+    // SAFETY: a valid out pointer.
+    assert_eq!(unsafe { afc_config_preset(9, &mut c) }, AFC_STATUS_BAD_ENUM);
+    let text =
+        CString::new(include_str!("../../../scenarios/D.toml").replace("k1 = 20.0", "k1 = -20.0")).unwrap();
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { afc_controller_from_scenario(text.as_ptr(), &mut h) }, AFC_STATUS_SCENARIO);
+    assert!(last_error().contains("controller.k1"), "{}", last_error());
+    let mut p = null_mut();
+    let text =
+        CString::new(include_str!("../../../scenarios/D.toml").replace("substeps = 4", "substeps = 0"))
+            .unwrap();
+    // SAFETY: valid pointers.
+    assert_eq!(unsafe { afc_plant_from_scenario(text.as_ptr(), &mut p) }, AFC_STATUS_SCENARIO);
+    assert!(p.is_null() && last_error().contains("plant.substeps"), "{}", last_error());
+    // SAFETY: null name.
+    assert!(unsafe { afc_builtin_scenario(null()) }.is_null());
+    // SAFETY: a NUL-terminated name.
+    assert!(unsafe { afc_builtin_scenario(c"Z".as_ptr()) }.is_null());
+    // SAFETY: afc_status_name returns a static string.
+    assert_eq!(unsafe { CStr::from_ptr(afc_status_name(AFC_STATUS_CONFIG as u32)) }, c"AFC_STATUS_CONFIG");
+}
+
+#[test]
+fn null_pointers_are_refused_not_dereferenced() {
+    let d = scenario_d();
+    let input = afc_input::default();
+    let mut out = afc_output::default();
+    // SAFETY: null pointers are part of the contract.
+    unsafe {
+        assert_eq!(afc_step(null_mut(), &input, &mut out), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_step(d, null(), &mut out), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_step(d, &input, null_mut()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_controller_new(null(), &mut null_mut()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_controller_from_scenario(null(), &mut null_mut()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_reset(null_mut()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_restore(d, null()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_plant_tick(null_mut(), null(), null_mut()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_link_offer(null_mut(), null()), u32::MAX);
+        afc_controller_free(null_mut());
+        afc_plant_free(null_mut());
+        afc_link_free(null_mut());
+        // A controller from a C struct has no reference generator.
+        let mut h = null_mut();
+        assert_eq!(afc_controller_new(&preset(afc_preset::AFC_PRESET_A), &mut h), AFC_STATUS_OK);
+        let mut r = afc_reference_point::default();
+        assert_eq!(afc_reference_at(h, 0.0, &mut r), AFC_STATUS_NO_REFERENCE);
+        afc_controller_free(h);
+        afc_controller_free(d);
+    }
+}
+
+#[test]
+fn snapshot_restore_and_reset_through_the_abi() {
+    let (a, b) = (scenario_d(), scenario_d());
+    let mut r = afc_reference_point::default();
+    // SAFETY: live handles and valid pointers throughout.
+    unsafe {
+        afc_reference_at(a, 0.0, &mut r);
+        let input = afc_input {
+            dt_s: 1e-3,
+            ref_pos: r.pos,
+            ref_vel: r.vel,
+            q: [-2.4, 0.84, 0.59],
+            x: [0.01, 0.2, 0.4],
+            ..Default::default()
+        };
+        let mut out = afc_output::default();
+        for _ in 0..20 {
+            assert_eq!(afc_step(a, &input, &mut out), AFC_STATUS_OK);
+        }
+        let mut snap = std::mem::zeroed::<afc_snapshot>();
+        afc_snapshot_take(a, &mut snap);
+        assert_eq!(snap.cycles, 20);
+        assert_eq!(afc_restore(b, &snap), AFC_STATUS_OK);
+        let (mut oa, mut ob) = (afc_output::default(), afc_output::default());
+        afc_step(a, &input, &mut oa);
+        afc_step(b, &input, &mut ob);
+        assert_eq!(oa, ob, "restored: the same bits");
+        let mut bad = snap;
+        bad.theta[0][0] = f64::INFINITY;
+        assert_eq!(afc_restore(b, &bad), AFC_STATUS_RESTORE);
+        assert!(last_error().contains("non-finite"), "{}", last_error());
+        assert_eq!(afc_reset(a), AFC_STATUS_OK);
+        afc_snapshot_take(a, &mut snap);
+        assert_eq!((snap.cycles, snap.theta[0], snap.last_effort), (0, afc_core::fuzzy::theta0(), [0.0; 3]));
+        let stale = afc_input { dt_s: 0.0, ..input };
+        afc_step(a, &stale, &mut out);
+        assert_ne!(out.flags & AFC_FLAG_STALE_INPUT, 0);
+        afc_controller_free(a);
+        afc_controller_free(b);
+    }
+}
+
+#[test]
+fn the_real_time_calls_do_not_allocate() {
+    let controller = scenario_d();
+    let linked = scenario_d();
+    let toml = CString::new(include_str!("../../../scenarios/D.toml")).unwrap();
+    let mut plant = null_mut();
+    let mut link = null_mut();
+    // SAFETY: live handles and valid pointers throughout.
+    unsafe {
+        assert_eq!(afc_plant_from_scenario(toml.as_ptr(), &mut plant), AFC_STATUS_OK);
+        assert_eq!(afc_link_new(1_000_000, 3, &mut link), AFC_STATUS_OK);
+        let mut state = afc_plant_state::default();
+        afc_plant_sample(plant, &mut state);
+        let mut cycle = afc_cycle::default();
+        let mut run = |k: u64, state: &mut afc_plant_state| {
+            let mut r = afc_reference_point::default();
+            assert_eq!(afc_reference_at(controller, state.time_s, &mut r), AFC_STATUS_OK);
+            let input = afc_input {
+                dt_s: 1e-3,
+                ref_pos: r.pos,
+                ref_vel: r.vel,
+                ref_acc: r.acc,
+                q: state.q_measured,
+                qd: state.qd,
+                x: state.x,
+                xd: state.xd,
+                hold_adaptation: state.braked,
+            };
+            let mut out = afc_output::default();
+            assert_eq!(afc_step(controller, &input, &mut out), AFC_STATUS_OK);
+            let sample = afc_link_sample {
+                seq: k,
+                tick_epoch_ns: 1,
+                period_ns: 1_000_000,
+                time_s: state.time_s,
+                q: state.q_measured,
+                qd: state.qd,
+                x: state.x,
+                xd: state.xd,
+                ..Default::default()
+            };
+            if !k.is_multiple_of(10) {
+                afc_link_offer(link, &sample);
+            }
+            let deadline = 1 + k * 1_000_000;
+            assert_eq!(afc_link_cycle(link, linked, deadline, deadline, 0, &mut cycle), AFC_STATUS_OK);
+            afc_link_published(link, deadline, deadline + 1000);
+            assert_eq!(afc_plant_tick(plant, out.effort.as_ptr(), state), AFC_STATUS_OK);
+        };
+        for k in 0..200 {
+            run(k, &mut state);
+        }
+        let before = allocations();
+        for k in 200..5200 {
+            run(k, &mut state);
+        }
+        let after = allocations();
+        assert_eq!(after - before, 0, "{} allocations in 5000 ABI cycles", after - before);
+        assert!(state.time_s > 5.0 && cycle.mode == afc_mode::AFC_MODE_RUN as u32);
+        afc_plant_free(plant);
+        afc_link_free(link);
+        afc_controller_free(controller);
+        afc_controller_free(linked);
+    }
+}
