@@ -3,17 +3,20 @@
 # summary (JSON), histograms (.hgrm), trace (CSV) and the processes' logs in an output folder.
 #
 #   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--rt] [--lockstep] [--ns NAME] [--reading sensor|model]
+#            [--plant rust|c]
 #
 # --rt: SCHED_FIFO (plant 80, controller 81), mlockall, plant on CPU 0 and controller on CPU 1.
 #       An option the OS refuses is reported and the run goes on.
 # --lockstep: the plant advances only when the controller has answered; deterministic, equal
 #       to `puma-sim run` sample for sample; --duration is then simulated time.
+# --plant c: the plant side is examples/c/plant_bridge.c (the wire contract spoken from C,
+#       built here with cc) instead of puma-plant.
 # Exit status: 0 when every process succeeded; otherwise 1, naming the process that failed.
 set -uo pipefail
 cd "$(dirname "$0")"
 
-scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading=""
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; }
+scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading="" plant_kind=rust
+usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --scenario) scenario=${2:?--scenario needs a value}; shift 2 ;;
@@ -21,6 +24,7 @@ while [ $# -gt 0 ]; do
         --out) out=${2:?--out needs a value}; shift 2 ;;
         --ns) ns=${2:?--ns needs a value}; shift 2 ;;
         --reading) reading=${2:?--reading needs a value}; shift 2 ;;
+        --plant) plant_kind=${2:?--plant needs rust or c}; shift 2 ;;
         --rt) rt=1; shift ;;
         --lockstep) lockstep=1; shift ;;
         -h|--help) usage; exit 0 ;;
@@ -30,6 +34,10 @@ done
 if ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || [ "$(awk "BEGIN{print ($duration > 0)}")" != 1 ]; then
     echo "run.sh: --duration '$duration': expected a positive number of seconds" >&2; exit 2
 fi
+case "$plant_kind" in
+    rust|c) ;;
+    *) echo "run.sh: --plant '$plant_kind': expected rust or c" >&2; exit 2 ;;
+esac
 out=${out:-out/run-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out" || { echo "run.sh: cannot create $out" >&2; exit 2; }
 
@@ -42,6 +50,15 @@ bin=target/release
 for b in puma-plant puma-controller puma-monitor; do
     [ -x "$bin/$b" ] || { echo "run.sh: missing binary $bin/$b" >&2; exit 1; }
 done
+plant_cmd=("$bin/puma-plant" run)
+if [ "$plant_kind" = c ]; then
+    command -v cc >/dev/null 2>&1 || { echo "run.sh: --plant c needs a C compiler (cc)" >&2; exit 1; }
+    if ! cargo build --release -q -p afc-ffi \
+        || ! cc -O2 examples/c/plant_bridge.c -Iafc/ffi/include "$bin/libafc.a" -lm -lpthread -ldl -o "$bin/plant_bridge"; then
+        echo "run.sh: building the C plant bridge failed" >&2; exit 1
+    fi
+    plant_cmd=("$bin/plant_bridge")
+fi
 
 common=(--scenario "$scenario" --ns "$ns")
 extra=()
@@ -78,11 +95,11 @@ trap on_signal INT TERM
 "$bin/puma-monitor" "${common[@]}" "${extra[@]}" --out "$out" --mode "$mode" 2>"$out/monitor.log" &
 pid[monitor]=$!
 sleep 0.3
-"$bin/puma-plant" run "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" 2>"$out/plant.log" &
+"${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" 2>"$out/plant.log" &
 pid[plant]=$!
 "$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" 2>"$out/controller.log" &
 pid[controller]=$!
-echo "run.sh: scenario $scenario, $mode, ${duration} s, namespace $ns; monitor log: $out/monitor.log" >&2
+echo "run.sh: scenario $scenario, $mode, ${duration} s, namespace $ns, plant: ${plant_cmd[0]##*/}; monitor log: $out/monitor.log" >&2
 
 if [ "$lockstep" = 1 ]; then
     wait "${pid[plant]}" "${pid[controller]}" 2>/dev/null

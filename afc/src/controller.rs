@@ -111,7 +111,30 @@ pub struct Snapshot {
     pub last_effort: [f64; 3],
 }
 
-/// The controller.
+/// The controller: configure with [`Controller::new`], then [`Controller::step`] every period.
+///
+/// ```
+/// use afc::{Config, Controller, Input};
+/// use afc::reference::Reference;
+/// use kinematics::{ArmGeometry, IkBranch};
+///
+/// // Configure once, off the real-time path: every range check and the Lyapunov solve.
+/// let mut controller = Controller::new(Config::paper_d()).expect("the paper's preset is valid");
+/// let circle = Reference::paper_circle();
+/// // The arm at rest on the circle's start.
+/// let q = ArmGeometry::PUMA560.inverse(&circle.at(0.0).pos, IkBranch::LEFT_UP).unwrap();
+/// let x = ArmGeometry::PUMA560.forward(&q).unwrap();
+/// // Then once per period: the measured dt, the caller's reference, the measured state.
+/// let input = Input { dt_s: 1e-3, reference: circle.at(0.001), q, x, ..Input::default() };
+/// let output = controller.step(&input);
+/// assert!(!output.flags.held());
+/// assert!(output.effort.iter().all(|v| v.is_finite()));
+/// // The learned state, for a bumpless hand-over or a restart.
+/// let saved = controller.snapshot();
+/// controller.reset();
+/// controller.restore(&saved).expect("same law, finite values");
+/// assert_eq!(controller.snapshot(), saved);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Controller {
     config: Config,

@@ -18,9 +18,38 @@ use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, faults};
 use wire::{Channels, WireError};
 
 use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{LoanError, SendError};
+
+/// What can stop the emulator's loop.
+#[derive(Debug, thiserror::Error)]
+pub enum EmulatorError {
+    /// The plant's configuration was refused.
+    #[error(transparent)]
+    Config(#[from] crate::PlantError),
+    /// Opening the ports failed.
+    #[error(transparent)]
+    Wire(#[from] WireError),
+    /// No sample could be loaned to publish the state.
+    #[error("loaning a state sample: {0:?}")]
+    Loan(LoanError),
+    /// Publishing the state failed.
+    #[error("sending a state sample: {0:?}")]
+    Send(SendError),
+    /// Notifying the controller in lockstep failed.
+    #[error("notifying state_ready: {0:?}")]
+    Notify(NotifierNotifyError),
+    /// Lockstep: no command answered the state in time.
+    #[error("lockstep: no command answered state {state_seq} within {timeout_ms} ms")]
+    LockstepTimeout {
+        /// The state waiting for its answer.
+        state_seq: u64,
+        /// How long it waited.
+        timeout_ms: u64,
+    },
+}
 
 /// A command beyond this many times the drive's limit is rejected as absurd rather than
 /// saturated (40 kV for the 40 V drives).
@@ -77,10 +106,14 @@ pub struct Emulator {
 
 impl Emulator {
     /// Opens the ports on `channels`; fails if another plant owns the state channel.
-    pub fn new(channels: &Channels, config: PlantConfig, settings: EmulatorSettings) -> Result<Self, String> {
-        let plant = Plant::new(config).map_err(|e| e.to_string())?;
-        let publisher = channels.state_publisher().map_err(|e: WireError| e.to_string())?;
-        let subscriber = channels.command_subscriber(16).map_err(|e| e.to_string())?;
+    pub fn new(
+        channels: &Channels,
+        config: PlantConfig,
+        settings: EmulatorSettings,
+    ) -> Result<Self, EmulatorError> {
+        let plant = Plant::new(config)?;
+        let publisher = channels.state_publisher()?;
+        let subscriber = channels.command_subscriber(16)?;
         let kinds = plant.effort_kinds();
         let limits = plant.actuators().map(|a| a.limit());
         Ok(Self {
@@ -197,7 +230,7 @@ impl Emulator {
         deadline_ns: u64,
         sampled_ns: u64,
         extra_faults: u32,
-    ) -> Result<(), String> {
+    ) -> Result<(), EmulatorError> {
         let mut f = self.faults | extra_faults;
         if sample.saturated.iter().any(|&s| s) {
             f |= faults::SATURATED;
@@ -247,18 +280,18 @@ impl Emulator {
     }
 
     /// Loans, fills and sends one state sample, stamping its publish time.
-    fn send(&mut self, state: StateV1) -> Result<(), String> {
-        let loan = self.publisher.loan_uninit().map_err(|e| format!("loaning a state sample: {e:?}"))?;
+    fn send(&mut self, state: StateV1) -> Result<(), EmulatorError> {
+        let loan = self.publisher.loan_uninit().map_err(EmulatorError::Loan)?;
         let mut sample = loan.write_payload(state);
         sample.payload_mut().publish_ns = monotonic_ns();
         self.last_published = *sample.payload();
-        sample.send().map_err(|e| format!("sending a state sample: {e:?}"))?;
+        sample.send().map_err(EmulatorError::Send)?;
         Ok(())
     }
 
     /// One real-time tick at `deadline_ns`, woken at `wake_ns`: integrate the period that ends
     /// now (none before tick 0), publish the state, take the newest command for the next period.
-    pub fn tick(&mut self, deadline_ns: u64, wake_ns: u64) -> Result<(), String> {
+    pub fn tick(&mut self, deadline_ns: u64, wake_ns: u64) -> Result<(), EmulatorError> {
         let sample = if self.seq == 0 { self.plant.sample() } else { self.integrate() };
         self.publish(&sample, deadline_ns, wake_ns, 0)?;
         let now = monotonic_ns();
@@ -270,20 +303,23 @@ impl Emulator {
     }
 
     /// Publishes a final state flagged `SHUTDOWN` (an orderly end, not a fault).
-    pub fn publish_shutdown(&mut self) -> Result<(), String> {
+    pub fn publish_shutdown(&mut self) -> Result<(), EmulatorError> {
         let now = monotonic_ns();
         let sample = self.plant.sample();
         self.publish(&sample, now, now, faults::SHUTDOWN)
     }
 
     /// Lockstep: publish state `k`, wait for the command answering it, integrate, repeat.
-    pub fn run_lockstep(&mut self, notifier: &Notifier<Ipc>, listener: &Listener<Ipc>) -> Result<(), String> {
-        let timeout = std::time::Duration::from_nanos(self.settings.lockstep_timeout_ns);
+    pub fn run_lockstep(
+        &mut self,
+        notifier: &Notifier<Ipc>,
+        listener: &Listener<Ipc>,
+    ) -> Result<(), EmulatorError> {
         let mut sample = self.plant.sample();
         loop {
             let now = monotonic_ns();
             self.publish(&sample, now, now, 0)?;
-            notifier.notify().map_err(|e| format!("notifying state_ready: {e:?}"))?;
+            notifier.notify().map_err(EmulatorError::Notify)?;
             if self.settings.max_ticks.is_some_and(|m| self.seq >= m) || signals::termination_requested() {
                 return Ok(());
             }
@@ -300,14 +336,17 @@ impl Emulator {
                     return Ok(());
                 }
                 if now - waited_since > self.settings.lockstep_timeout_ns {
-                    return Err(format!("lockstep: no command answered state {answered} within {timeout:?}"));
+                    return Err(EmulatorError::LockstepTimeout {
+                        state_seq: answered,
+                        timeout_ms: self.settings.lockstep_timeout_ns / 1_000_000,
+                    });
                 }
                 // A controller that subscribed after the state went out never saw it (the
                 // channel keeps no history): send the same state again every 50 ms.
                 if now - resent_at > 50_000_000 {
                     resent_at = now;
                     self.send(self.last_published)?;
-                    notifier.notify().map_err(|e| format!("notifying state_ready: {e:?}"))?;
+                    notifier.notify().map_err(EmulatorError::Notify)?;
                 }
                 let _ = listener.timed_wait_one(std::time::Duration::from_millis(10));
             }
@@ -318,7 +357,7 @@ impl Emulator {
     }
 
     /// Real time: ticks on absolute deadlines until the tick budget or a signal.
-    pub fn run_realtime(&mut self) -> Result<(), String> {
+    pub fn run_realtime(&mut self) -> Result<(), EmulatorError> {
         let epoch = monotonic_ns() + 2 * self.settings.period_ns;
         self.set_epoch(epoch);
         let mut schedule = Schedule::new(epoch, self.settings.period_ns);

@@ -121,7 +121,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         max_ticks: args.duration.map(|d| (d / config.period_s).round() as u64 + 1),
         lockstep_timeout_ns: 10_000_000_000,
     };
-    let mut emulator = Emulator::new(&channels, config, settings).map_err(anyhow::Error::msg)?;
+    let mut emulator = Emulator::new(&channels, config, settings)?;
     eprintln!(
         "puma-plant: scenario {} on namespace `{}`, {}, period {} us",
         scenario.name,
@@ -151,6 +151,6 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         "puma-plant: {} ticks, {} without a fresh command, {} commands rejected",
         report.ticks, report.stale_command_ticks, report.rejected_commands
     );
-    result.map_err(anyhow::Error::msg)?;
+    result?;
     Ok(ExitCode::SUCCESS)
 }

@@ -196,3 +196,32 @@ pub mod peers {
         out
     }
 }
+
+/// `examples/c/plant_bridge.c`, built once per test run: `libafc.a` by cargo (a no-op when
+/// fresh), then the README's `cc` line, into the binaries' folder. Panics with the compiler's
+/// output when it fails.
+pub fn c_plant_bridge() -> &'static std::path::Path {
+    static BRIDGE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BRIDGE.get_or_init(|| {
+        let dir = bin_dir();
+        let release = dir.file_name().is_some_and(|n| n == "release");
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut build = Command::new(cargo);
+        build.args(["build", "-q", "-p", "afc-ffi"]).current_dir(repo_root());
+        if release {
+            build.arg("--release");
+        }
+        assert!(build.status().expect("cargo runs").success(), "cargo build -p afc-ffi failed");
+        let out = dir.join("plant_bridge");
+        let cc = Command::new("cc")
+            .args(["-O2", "-Wall", "-Wextra", "-Werror", "examples/c/plant_bridge.c", "-Iafc/ffi/include"])
+            .arg(dir.join("libafc.a"))
+            .args(["-lm", "-lpthread", "-ldl", "-o"])
+            .arg(&out)
+            .current_dir(repo_root())
+            .output()
+            .expect("cc runs (a C compiler is needed)");
+        assert!(cc.status.success(), "cc failed on plant_bridge.c:\n{}", String::from_utf8_lossy(&cc.stderr));
+        out
+    })
+}

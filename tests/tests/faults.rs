@@ -158,7 +158,9 @@ fn a_stalled_monitor_loses_only_its_own_samples() {
     assert!(lost > 1000, "the monitor's own losses are counted: {lost}");
     let ticks = s["plant"]["ticks"].as_f64().unwrap();
     let stale = s["plant"]["stale_command_ticks"].as_f64().unwrap();
-    assert!(stale < 0.05 * ticks, "the loop is unaffected: {stale} stale command ticks of {ticks}");
+    // A loop blocked by the stalled monitor would go without commands for the whole 5.5 s of
+    // its 7.5 s (about 70 % of the ticks); a loaded 2-core machine alone costs a few percent.
+    assert!(stale < 0.25 * ticks, "the loop is unaffected: {stale} stale command ticks of {ticks}");
     assert_eq!(s["plant"]["rejected_commands"], 0);
 }
 

@@ -13,16 +13,35 @@ fn take_turn() -> std::sync::MutexGuard<'static, ()> {
     ONE_TRIO_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
-/// Starts monitor, plant and controller on `ns`; returns them in that order.
-fn start_trio(ns: &str, out: &std::path::Path, extra: &[&str], loop_extra: &[&str]) -> (Proc, Proc, Proc) {
+/// Which program plays the plant.
+#[derive(Clone, Copy)]
+enum PlantSide {
+    /// `puma-plant run`.
+    Rust,
+    /// `examples/c/plant_bridge.c`, the wire contract spoken from C.
+    CBridge,
+}
+
+/// Starts monitor, plant (of `side`) and controller on `ns`; returns them in that order.
+fn start_trio_with(
+    side: PlantSide,
+    ns: &str,
+    out: &std::path::Path,
+    extra: &[&str],
+    loop_extra: &[&str],
+) -> (Proc, Proc, Proc) {
     let o = out.to_str().unwrap();
     let mut margs = vec!["--ns", ns, "--out", o, "--quiet"];
     margs.extend_from_slice(extra);
     let monitor = Proc::start("monitor", &bin("puma-monitor"), &margs, &out.join("monitor.log"));
     std::thread::sleep(Duration::from_millis(300));
-    let mut pargs = vec!["run", "--ns", ns, "--out", o];
+    let (program, mut pargs) = match side {
+        PlantSide::Rust => (bin("puma-plant"), vec!["run"]),
+        PlantSide::CBridge => (system_tests::c_plant_bridge().to_path_buf(), vec![]),
+    };
+    pargs.extend_from_slice(&["--ns", ns, "--out", o]);
     pargs.extend_from_slice(loop_extra);
-    let plant = Proc::start("plant", &bin("puma-plant"), &pargs, &out.join("plant.log"));
+    let plant = Proc::start("plant", &program, &pargs, &out.join("plant.log"));
     let mut cargs = vec!["run", "--ns", ns, "--out", o];
     cargs.extend_from_slice(loop_extra);
     let controller = Proc::start("controller", &bin("puma-controller"), &cargs, &out.join("controller.log"));
@@ -31,11 +50,20 @@ fn start_trio(ns: &str, out: &std::path::Path, extra: &[&str], loop_extra: &[&st
 
 #[test]
 fn the_lockstep_trio_equals_the_offline_simulator_sample_for_sample() {
+    lockstep_equals_the_simulator(PlantSide::Rust, "lockstep");
+}
+
+#[test]
+fn the_lockstep_trio_with_the_c_drive_bridge_equals_the_offline_simulator() {
+    lockstep_equals_the_simulator(PlantSide::CBridge, "c-lockstep");
+}
+
+fn lockstep_equals_the_simulator(side: PlantSide, name: &str) {
     let _turn = take_turn();
-    let ns = namespace("lockstep");
-    let out = out_dir("lockstep");
+    let ns = namespace(name);
+    let out = out_dir(name);
     let (mut monitor, mut plant, mut controller) =
-        start_trio(&ns, &out, &["--mode", "lockstep"], &["--lockstep", "--duration", "3"]);
+        start_trio_with(side, &ns, &out, &["--mode", "lockstep"], &["--lockstep", "--duration", "3"]);
     assert!(
         plant.wait(Duration::from_secs(60)).success(),
         "plant failed: see {}",
@@ -68,10 +96,20 @@ fn the_lockstep_trio_equals_the_offline_simulator_sample_for_sample() {
 
 #[test]
 fn a_realtime_trio_tracks_the_circle_and_reports_the_full_schema() {
+    realtime_tracks_and_reports(PlantSide::Rust, "realtime");
+}
+
+#[test]
+fn a_realtime_trio_with_the_c_drive_bridge_tracks_and_reports_the_full_schema() {
+    let s = realtime_tracks_and_reports(PlantSide::CBridge, "c-realtime");
+    assert_eq!(s["plant"]["rejected_commands"], 0);
+}
+
+fn realtime_tracks_and_reports(side: PlantSide, name: &str) -> serde_json::Value {
     let _turn = take_turn();
-    let ns = namespace("realtime");
-    let out = out_dir("realtime");
-    let (mut monitor, mut plant, mut controller) = start_trio(&ns, &out, &[], &[]);
+    let ns = namespace(name);
+    let out = out_dir(name);
+    let (mut monitor, mut plant, mut controller) = start_trio_with(side, &ns, &out, &[], &[]);
     std::thread::sleep(Duration::from_secs(6));
     controller.signal(SIGINT);
     plant.signal(SIGINT);
@@ -126,6 +164,29 @@ fn a_realtime_trio_tracks_the_circle_and_reports_the_full_schema() {
     assert!(e["steady_max"].as_f64().unwrap() < 0.1, "task error {e}");
     assert!(e["rms"].as_f64().unwrap() < 0.05, "task error {e}");
     assert_eq!(s["tracking"]["stable"], true, "{}", s["tracking"]["stability"]);
+    assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
+    s
+}
+
+#[test]
+fn a_second_plant_on_the_same_namespace_is_refused_from_c_too() {
+    let _turn = take_turn();
+    let ns = namespace("second-plant");
+    let out = out_dir("second-plant");
+    let bridge = system_tests::c_plant_bridge();
+    let mut first = Proc::start("first", &bridge.to_path_buf(), &["--ns", &ns], &out.join("first.log"));
+    std::thread::sleep(Duration::from_millis(500));
+    let mut second = Proc::start("second", &bridge.to_path_buf(), &["--ns", &ns], &out.join("second.log"));
+    assert!(!second.wait(Duration::from_secs(20)).success());
+    let log = std::fs::read_to_string(out.join("second.log")).unwrap();
+    assert!(log.contains("PUMA_STATUS_PUBLISHER_TAKEN") && log.contains(&ns), "{log}");
+    // And a Rust plant after the C one: the same rule, the same message.
+    let mut rust = Proc::start("rust", &bin("puma-plant"), &["run", "--ns", &ns], &out.join("rust.log"));
+    assert!(!rust.wait(Duration::from_secs(20)).success());
+    let log = std::fs::read_to_string(out.join("rust.log")).unwrap();
+    assert!(log.contains("already has its publisher"), "{log}");
+    first.signal(SIGINT);
+    assert!(first.wait(Duration::from_secs(20)).success(), "the bridge stops cleanly on SIGINT");
     assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
 }
 

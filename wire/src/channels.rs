@@ -9,12 +9,20 @@
 //! a stalled monitor loses samples (and counts the gaps) but never blocks the loop.
 
 use crate::payload::{CommandV1, StateV1, TelemetryV1};
+use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::notifier::NotifierCreateError;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 /// Largest subscriber buffer a channel offers (samples).
@@ -51,7 +59,8 @@ impl Role {
     }
 }
 
-/// What can go wrong on the wire.
+/// What can go wrong on the wire. Each variant carries iceoryx2's own error, typed, so that a
+/// caller matches on what happened rather than on a message.
 #[derive(Debug, thiserror::Error)]
 pub enum WireError {
     /// The namespace is not a valid iceoryx2 name.
@@ -60,30 +69,40 @@ pub enum WireError {
     )]
     BadNamespace(String),
     /// The node could not be created.
-    #[error("creating the iceoryx2 node `{name}`: {reason}")]
+    #[error("creating the iceoryx2 node `{name}`: {error:?}{hint}")]
     Node {
         /// Node name.
         name: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        error: NodeCreationFailure,
+        /// Why, when it can be told (another user's resources).
+        hint: String,
     },
     /// A service exists with another payload schema or settings.
     #[error(
-        "payload schema mismatch on service `{service}`: it exists with another payload type or settings (a peer built from another version of the contract?): {reason}"
+        "payload schema mismatch on service `{service}`: it exists with another payload type or settings (a peer built from another version of the contract?): {error:?}"
     )]
     Incompatible {
         /// Service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        error: PublishSubscribeOpenError,
     },
-    /// A service could not be opened or created.
-    #[error("opening service `{service}`: {reason}")]
+    /// A publish-subscribe service could not be opened or created.
+    #[error("opening service `{service}`: {error:?}")]
     Service {
         /// Service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        error: PublishSubscribeOpenOrCreateError,
+    },
+    /// An event service could not be opened or created.
+    #[error("opening event service `{service}`: {error:?}")]
+    Event {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        error: EventOpenOrCreateError,
     },
     /// The channel already has its publisher: another plant or controller runs on this namespace.
     #[error(
@@ -97,13 +116,37 @@ pub enum WireError {
         /// The namespace.
         ns: String,
     },
-    /// A port could not be created.
-    #[error("creating a port on `{service}`: {reason}")]
-    Port {
+    /// A publisher could not be created.
+    #[error("creating a publisher on `{service}`: {error:?}")]
+    Publisher {
         /// Service name.
         service: String,
-        /// iceoryx2's reason.
-        reason: String,
+        /// iceoryx2's error.
+        error: PublisherCreateError,
+    },
+    /// A subscriber could not be created.
+    #[error("creating a subscriber on `{service}`: {error:?}")]
+    Subscriber {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        error: SubscriberCreateError,
+    },
+    /// A notifier could not be created.
+    #[error("creating a notifier on `{service}`: {error:?}")]
+    Notifier {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        error: NotifierCreateError,
+    },
+    /// A listener could not be created.
+    #[error("creating a listener on `{service}`: {error:?}")]
+    Listener {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        error: ListenerCreateError,
     },
 }
 
@@ -188,10 +231,7 @@ impl Channels {
             // The loops handle SIGINT/SIGTERM themselves (see `realtime::signals`).
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
-            .map_err(|e| WireError::Node {
-                name: node_name.clone(),
-                reason: format!("{e:?}{}", owner_hint()),
-            })?;
+            .map_err(|error| WireError::Node { name: node_name.clone(), error, hint: owner_hint() })?;
         let state = Self::pubsub::<StateV1>(&node, ns, "state")?;
         let command = Self::pubsub::<CommandV1>(&node, ns, "command")?;
         let telemetry = Self::pubsub::<TelemetryV1>(&node, ns, "telemetry")?;
@@ -219,13 +259,17 @@ impl Channels {
             .history_size(0)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| {
-                let reason = format!("{e:?}");
+            .map_err(|error| {
+                use PublishSubscribeOpenError::*;
                 let service = name.to_string();
-                if reason.contains("Incompatible") {
-                    WireError::Incompatible { service, reason }
-                } else {
-                    WireError::Service { service, reason }
+                match error {
+                    PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                        e @ (IncompatibleTypes
+                        | IncompatibleMessagingPattern
+                        | IncompatibleAttributes
+                        | IncompatibleOverflowBehavior),
+                    ) => WireError::Incompatible { service, error: e },
+                    error => WireError::Service { service, error },
                 }
             })
     }
@@ -238,7 +282,7 @@ impl Channels {
             .max_listeners(2)
             .max_nodes(MAX_NODES)
             .open_or_create()
-            .map_err(|e| WireError::Service { service: name.to_string(), reason: format!("{e:?}") })
+            .map_err(|error| WireError::Event { service: name.to_string(), error })
     }
 
     /// The namespace.
@@ -257,7 +301,7 @@ impl Channels {
             PublisherCreateError::ExceedsMaxSupportedPublishers => {
                 WireError::PublisherTaken { service, who, ns: self.ns.clone() }
             }
-            other => WireError::Port { service, reason: format!("{other:?}") },
+            error => WireError::Publisher { service, error },
         })
     }
 
@@ -267,9 +311,11 @@ impl Channels {
         channel: &str,
         buffer: usize,
     ) -> Result<Subscriber<Ipc, T, ()>, WireError> {
-        factory.subscriber_builder().buffer_size(buffer.clamp(1, MAX_BUFFER)).create().map_err(|e| {
-            WireError::Port { service: format!("{}/{channel}", self.ns), reason: format!("{e:?}") }
-        })
+        factory
+            .subscriber_builder()
+            .buffer_size(buffer.clamp(1, MAX_BUFFER))
+            .create()
+            .map_err(|error| WireError::Subscriber { service: format!("{}/{channel}", self.ns), error })
     }
 
     /// The state publisher (the plant's).
@@ -303,17 +349,15 @@ impl Channels {
     }
 
     fn notifier(&self, f: &event::PortFactory<Ipc>, channel: &str) -> Result<Notifier<Ipc>, WireError> {
-        f.notifier_builder().create().map_err(|e| WireError::Port {
-            service: format!("{}/{channel}", self.ns),
-            reason: format!("{e:?}"),
-        })
+        f.notifier_builder()
+            .create()
+            .map_err(|error| WireError::Notifier { service: format!("{}/{channel}", self.ns), error })
     }
 
     fn listener(&self, f: &event::PortFactory<Ipc>, channel: &str) -> Result<Listener<Ipc>, WireError> {
-        f.listener_builder().create().map_err(|e| WireError::Port {
-            service: format!("{}/{channel}", self.ns),
-            reason: format!("{e:?}"),
-        })
+        f.listener_builder()
+            .create()
+            .map_err(|error| WireError::Listener { service: format!("{}/{channel}", self.ns), error })
     }
 
     /// Lockstep: notifier of "a new state is published" (the plant's).

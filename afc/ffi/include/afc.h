@@ -41,6 +41,163 @@
 // The host woke a whole period or more late.
 #define AFC_LINK_LATE (1 << 11)
 
+// Version of the payload schema: the `V1` of `puma::StateV1` and `puma::CommandV1`, the type
+// names iceoryx2 compares when a peer opens a service.
+#define PUMA_SCHEMA_VERSION 1
+
+// Plant: no fresh command within the command timeout; the brake is on.
+#define PUMA_FAULT_COMMAND_LOST (1 << 0)
+
+// Plant: a command was rejected (non-finite, wrong unit, or absurd); the last good one is held.
+#define PUMA_FAULT_COMMAND_REJECTED (1 << 1)
+
+// Plant: a drive is at its limit.
+#define PUMA_FAULT_SATURATED (1 << 2)
+
+// Plant: a joint is on an end stop.
+#define PUMA_FAULT_END_STOP (1 << 3)
+
+// Plant: the brake is engaged.
+#define PUMA_FAULT_BRAKED (1 << 4)
+
+// Plant: the integration diverged; the last good state is held.
+#define PUMA_FAULT_DIVERGED (1 << 5)
+
+// Either side: the sender's last sample (an orderly shutdown, not a fault).
+#define PUMA_FAULT_SHUTDOWN (1 << 6)
+
+// Controller: no fresh state within the state timeout; hold commands are sent.
+#define PUMA_FAULT_PLANT_LOST (1 << 8)
+
+// Controller: a state was rejected (non-finite or implausible).
+#define PUMA_FAULT_STATE_REJECTED (1 << 9)
+
+// Controller: the output was held (singular Jacobian or a bad input).
+#define PUMA_FAULT_OUTPUT_HELD (1 << 10)
+
+// Controller: the cycle woke a whole period or more after its deadline.
+#define PUMA_FAULT_LATE (1 << 11)
+
+// `puma_command_v1.kind`: volts, joint sense.
+#define PUMA_EFFORT_VOLTAGE 0
+
+// `puma_command_v1.kind`: newton metres at the joint.
+#define PUMA_EFFORT_TORQUE 1
+
+// `puma_command_v1.mode`: apply the effort.
+#define PUMA_MODE_RUN 0
+
+// `puma_command_v1.mode`: hold the joints (brake); the effort is ignored.
+#define PUMA_MODE_HOLD 1
+
+// `command_seq`, `state_seq`: none.
+#define PUMA_SEQ_NONE UINT64_MAX
+
+// `sizeof(puma_state_v1)`.
+#define PUMA_STATE_V1_SIZE 320
+
+// `_Alignof(puma_state_v1)`.
+#define PUMA_STATE_V1_ALIGN 8
+
+// Offset of `plant_time_s`.
+#define PUMA_STATE_V1_OFFSET_PLANT_TIME_S 8
+
+// Offset of `tick_epoch_ns`.
+#define PUMA_STATE_V1_OFFSET_TICK_EPOCH_NS 16
+
+// Offset of `period_ns`.
+#define PUMA_STATE_V1_OFFSET_PERIOD_NS 24
+
+// Offset of `deadline_ns`.
+#define PUMA_STATE_V1_OFFSET_DEADLINE_NS 32
+
+// Offset of `sampled_ns`.
+#define PUMA_STATE_V1_OFFSET_SAMPLED_NS 40
+
+// Offset of `publish_ns`.
+#define PUMA_STATE_V1_OFFSET_PUBLISH_NS 48
+
+// Offset of `q`.
+#define PUMA_STATE_V1_OFFSET_Q 56
+
+// Offset of `qd`.
+#define PUMA_STATE_V1_OFFSET_QD 80
+
+// Offset of `x`.
+#define PUMA_STATE_V1_OFFSET_X 104
+
+// Offset of `xd`.
+#define PUMA_STATE_V1_OFFSET_XD 128
+
+// Offset of `q_true`.
+#define PUMA_STATE_V1_OFFSET_Q_TRUE 152
+
+// Offset of `motor_current_a`.
+#define PUMA_STATE_V1_OFFSET_MOTOR_CURRENT_A 176
+
+// Offset of `motor_voltage_v`.
+#define PUMA_STATE_V1_OFFSET_MOTOR_VOLTAGE_V 200
+
+// Offset of `joint_torque_nm`.
+#define PUMA_STATE_V1_OFFSET_JOINT_TORQUE_NM 224
+
+// Offset of `applied_effort`.
+#define PUMA_STATE_V1_OFFSET_APPLIED_EFFORT 248
+
+// Offset of `command_seq`.
+#define PUMA_STATE_V1_OFFSET_COMMAND_SEQ 272
+
+// Offset of `command_applied_ns`.
+#define PUMA_STATE_V1_OFFSET_COMMAND_APPLIED_NS 280
+
+// Offset of `command_state_sampled_ns`.
+#define PUMA_STATE_V1_OFFSET_COMMAND_STATE_SAMPLED_NS 288
+
+// Offset of `stale_command_ticks`.
+#define PUMA_STATE_V1_OFFSET_STALE_COMMAND_TICKS 296
+
+// Offset of `rejected_commands`.
+#define PUMA_STATE_V1_OFFSET_REJECTED_COMMANDS 304
+
+// Offset of `faults`.
+#define PUMA_STATE_V1_OFFSET_FAULTS 312
+
+// Offset of `saturated_joints`.
+#define PUMA_STATE_V1_OFFSET_SATURATED_JOINTS 316
+
+// `sizeof(puma_command_v1)`.
+#define PUMA_COMMAND_V1_SIZE 80
+
+// `_Alignof(puma_command_v1)`.
+#define PUMA_COMMAND_V1_ALIGN 8
+
+// Offset of `state_seq`.
+#define PUMA_COMMAND_V1_OFFSET_STATE_SEQ 8
+
+// Offset of `state_sampled_ns`.
+#define PUMA_COMMAND_V1_OFFSET_STATE_SAMPLED_NS 16
+
+// Offset of `state_publish_ns`.
+#define PUMA_COMMAND_V1_OFFSET_STATE_PUBLISH_NS 24
+
+// Offset of `publish_ns`.
+#define PUMA_COMMAND_V1_OFFSET_PUBLISH_NS 32
+
+// Offset of `effort`.
+#define PUMA_COMMAND_V1_OFFSET_EFFORT 40
+
+// Offset of `kind`.
+#define PUMA_COMMAND_V1_OFFSET_KIND 64
+
+// Offset of `mode`.
+#define PUMA_COMMAND_V1_OFFSET_MODE 68
+
+// Offset of `flags`.
+#define PUMA_COMMAND_V1_OFFSET_FLAGS 72
+
+// Offset of `reserved`.
+#define PUMA_COMMAND_V1_OFFSET_RESERVED 76
+
 // What a call did.
 enum afc_status
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
@@ -71,6 +228,47 @@ enum afc_status
 typedef enum afc_status afc_status;
 #else
 typedef uint32_t afc_status;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+// What a wire call did.
+enum puma_status
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // Done (a sample sent, or taken).
+  PUMA_STATUS_OK = 0,
+  // Nothing to take: no new sample, or no event before the timeout.
+  PUMA_STATUS_EMPTY = 1,
+  // A pointer argument was null.
+  PUMA_STATUS_NULL_POINTER = 2,
+  // The namespace is not a valid name (letters, digits, '_', '-').
+  PUMA_STATUS_BAD_NAMESPACE = 3,
+  // The channel already has its publisher: another plant (or controller) runs on this namespace.
+  PUMA_STATUS_PUBLISHER_TAKEN = 4,
+  // A service exists with another payload schema: a peer built from another contract version.
+  PUMA_STATUS_INCOMPATIBLE = 5,
+  // The node, a service or a port could not be opened (`puma_last_error` says which and why).
+  PUMA_STATUS_OPEN = 6,
+  // Sending failed.
+  PUMA_STATUS_SEND = 7,
+  // Receiving failed.
+  PUMA_STATUS_RECEIVE = 8,
+  // Notifying or waiting on an event failed.
+  PUMA_STATUS_EVENT = 9,
+  // The call is not for this role (a plant cannot publish commands).
+  PUMA_STATUS_WRONG_ROLE = 10,
+  // An enumeration argument had no such value.
+  PUMA_STATUS_BAD_ENUM = 11,
+  // A bug: a Rust panic, caught at the boundary.
+  PUMA_STATUS_PANIC = 12,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum puma_status puma_status;
+#else
+typedef uint32_t puma_status;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
@@ -179,6 +377,25 @@ typedef uint32_t afc_mode;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+// The side a program takes on a namespace.
+enum puma_role
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  // Publishes `<ns>/state`, takes `<ns>/command`; notifies `state_ready`, waits on `command_ready`.
+  PUMA_ROLE_PLANT = 0,
+  // Publishes `<ns>/command`, takes `<ns>/state`; notifies `command_ready`, waits on `state_ready`.
+  PUMA_ROLE_CONTROLLER = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum puma_role puma_role;
+#else
+typedef uint32_t puma_role;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 // A configured controller (opaque), with the scenario's reference when made from one.
 typedef struct afc_controller afc_controller;
 
@@ -187,6 +404,9 @@ typedef struct afc_link afc_link;
 
 // The emulator (opaque): the robot's stand-in for examples.
 typedef struct afc_plant afc_plant;
+
+// A namespace opened in a role (opaque).
+typedef struct puma_wire puma_wire;
 
 // The controller's configuration (`afc::Config`; the scenario file's `[controller]` keys).
 typedef struct {
@@ -354,11 +574,101 @@ typedef struct {
   double applied_effort[3];
   // Joint torque of the drives (N m).
   double joint_torque_nm[3];
+  // Armature current, motor side (A).
+  double motor_current_a[3];
+  // Applied armature voltage, motor side (V); zero for torque drives.
+  double motor_voltage_v[3];
   // Bit `j`: joint `j + 1` braked.
   uint32_t braked;
   // Bit `j`: joint `j + 1`'s drive at its limit.
   uint32_t saturated;
+  // Bit `j`: joint `j + 1` on an end stop.
+  uint32_t at_end_stop;
 } afc_plant_state;
+
+// What the emulator's drives take.
+typedef struct {
+  // `PUMA_EFFORT_VOLTAGE` or `PUMA_EFFORT_TORQUE`: the unit of the commands.
+  uint32_t effort_kind;
+  // The drives' limits (V or N m at the joint): commands beyond are saturated.
+  double effort_limit[3];
+  // The tick period (s).
+  double period_s;
+} afc_drives;
+
+// One plant tick (`wire::StateV1`): the sensors, the drives, and the command in force.
+typedef struct {
+  // Sequence number, one per tick, from 0.
+  uint64_t seq;
+  // Plant time (s since the plant's start): `seq * period`.
+  double plant_time_s;
+  // Start of tick 0 (CLOCK_MONOTONIC ns): the epoch the controller phase-locks to.
+  uint64_t tick_epoch_ns;
+  // Tick period (ns).
+  uint64_t period_ns;
+  // When this tick was due (CLOCK_MONOTONIC ns).
+  uint64_t deadline_ns;
+  // When the plant woke for it; the state is sampled then.
+  uint64_t sampled_ns;
+  // When it was published (set by `puma_publish_state`).
+  uint64_t publish_ns;
+  // Measured joint angles (rad), as the encoders report them.
+  double q[3];
+  // Joint speeds (rad/s).
+  double qd[3];
+  // Wrist-centre position (m, shoulder frame).
+  double x[3];
+  // Wrist-centre velocity (m/s).
+  double xd[3];
+  // Emulators only: the true joint angles (rad).
+  double q_true[3];
+  // Armature current, motor side (A).
+  double motor_current_a[3];
+  // Applied armature voltage, motor side (V).
+  double motor_voltage_v[3];
+  // Torque the drives apply at the joints (N m).
+  double joint_torque_nm[3];
+  // Effort applied over the tick that ends at this state (joint sense, V or N m).
+  double applied_effort[3];
+  // Sequence number of the command in force over that tick (`PUMA_SEQ_NONE`: none yet).
+  uint64_t command_seq;
+  // When the plant took that command (CLOCK_MONOTONIC ns).
+  uint64_t command_applied_ns;
+  // When the state that command answered was sampled.
+  uint64_t command_state_sampled_ns;
+  // Cumulative ticks without a fresh command.
+  uint64_t stale_command_ticks;
+  // Cumulative commands rejected.
+  uint64_t rejected_commands;
+  // `PUMA_FAULT_*` bits.
+  uint32_t faults;
+  // Bit `j`: joint `j + 1`'s drive was at its limit over the tick.
+  uint32_t saturated_joints;
+} puma_state_v1;
+
+// One controller command (`wire::CommandV1`).
+typedef struct {
+  // Sequence number, one per controller cycle.
+  uint64_t seq;
+  // Sequence number of the state it answers (`PUMA_SEQ_NONE`: none).
+  uint64_t state_seq;
+  // When that state was sampled (CLOCK_MONOTONIC ns).
+  uint64_t state_sampled_ns;
+  // When that state was published.
+  uint64_t state_publish_ns;
+  // When this command was published.
+  uint64_t publish_ns;
+  // Effort per joint (joint sense).
+  double effort[3];
+  // `PUMA_EFFORT_VOLTAGE` or `PUMA_EFFORT_TORQUE`.
+  uint32_t kind;
+  // `PUMA_MODE_RUN` or `PUMA_MODE_HOLD`.
+  uint32_t mode;
+  // `PUMA_FAULT_*` bits (the controller's).
+  uint32_t flags;
+  // Padding, always 0.
+  uint32_t reserved;
+} puma_command_v1;
 
 #ifdef __cplusplus
 extern "C" {
@@ -507,8 +817,122 @@ afc_status afc_plant_sample(const afc_plant *plant, afc_plant_state *out);
 // or writable.
 afc_status afc_plant_tick(afc_plant *plant, const double *effort, afc_plant_state *out);
 
+// The emulator's unit of command, drive limits and period.
+//
+// # Safety
+// `plant` is null or a live handle; `out` is null or writable.
+afc_status afc_plant_drives(const afc_plant *plant, afc_drives *out);
+
+// Engages (bit set) or releases the brake of each joint; engaging stops the joint at once.
+//
+// # Safety
+// `plant` is null or a live handle.
+afc_status afc_plant_set_brake(afc_plant *plant, uint32_t joints);
+
+// The message of the last error on this thread (the same store as `afc_last_error`).
+const char *puma_last_error(void);
+
+// The name of a status, e.g. "PUMA_STATUS_PUBLISHER_TAKEN" (a static string).
+const char *puma_status_name(uint32_t status);
+
+// Opens namespace `ns` as the plant or the controller: cleans the dead nodes of the namespace
+// first, then creates the ports. A second plant (or controller) on the same namespace is
+// refused with `PUMA_STATUS_PUBLISHER_TAKEN`. On success `*out` is a handle for
+// `puma_wire_close`; nothing allocates after this call.
+//
+// # Safety
+// `ns` is null or a NUL-terminated string; `out` is null or writable.
+puma_status puma_wire_open(const char *ns, uint32_t role, puma_wire **out);
+
+// Closes the namespace: the ports and the node go; the other side sees this one gone.
+//
+// # Safety
+// `wire` is null or a handle from `puma_wire_open`, not used afterwards.
+void puma_wire_close(puma_wire *wire);
+
+// Plant: publishes a state; `publish_ns` is stamped with CLOCK_MONOTONIC as it goes out.
+// Allocation-free.
+//
+// # Safety
+// `wire` is null or a live handle; `state` is null or points to a `puma_state_v1`.
+puma_status puma_publish_state(puma_wire *wire, const puma_state_v1 *state);
+
+// Plant: takes the oldest command not yet taken into `*out`; `PUMA_STATUS_EMPTY` when there is
+// none. Call it until empty to drain, and keep the newest you accept. Allocation-free.
+//
+// # Safety
+// `wire` is null or a live handle; `out` is null or writable.
+puma_status puma_receive_command(puma_wire *wire, puma_command_v1 *out);
+
+// Controller: publishes a command; `publish_ns` is stamped as it goes out. Allocation-free.
+//
+// # Safety
+// `wire` is null or a live handle; `command` is null or points to a `puma_command_v1`.
+puma_status puma_publish_command(puma_wire *wire, const puma_command_v1 *command);
+
+// Controller: takes the oldest state not yet taken; `PUMA_STATUS_EMPTY` when there is none.
+//
+// # Safety
+// `wire` is null or a live handle; `out` is null or writable.
+puma_status puma_receive_state(puma_wire *wire, puma_state_v1 *out);
+
+// Lockstep: tells the other side a sample is out (the plant notifies `state_ready`, the
+// controller `command_ready`).
+//
+// # Safety
+// `wire` is null or a live handle.
+puma_status puma_notify(puma_wire *wire);
+
+// Lockstep: sleeps until the other side notifies, or `timeout_ns` passes
+// (`PUMA_STATUS_EMPTY`). The plant waits on `command_ready`, the controller on `state_ready`.
+//
+// # Safety
+// `wire` is null or a live handle.
+puma_status puma_wait(puma_wire *wire, uint64_t timeout_ns);
+
 #ifdef __cplusplus
 }  // extern "C"
 #endif  // __cplusplus
 
 #endif  /* AFC_H */
+
+/* The layout of the wire payloads, checked by the C compiler against the numbers above (which
+ * the Rust side checks against wire::StateV1 and wire::CommandV1 at compile time). */
+#if !defined(__cplusplus)
+#include <stddef.h>
+_Static_assert(sizeof(puma_state_v1) == PUMA_STATE_V1_SIZE, "puma_state_v1 size");
+_Static_assert(_Alignof(puma_state_v1) == PUMA_STATE_V1_ALIGN, "puma_state_v1 alignment");
+_Static_assert(offsetof(puma_state_v1, plant_time_s) == PUMA_STATE_V1_OFFSET_PLANT_TIME_S, "puma_state_v1.plant_time_s");
+_Static_assert(offsetof(puma_state_v1, tick_epoch_ns) == PUMA_STATE_V1_OFFSET_TICK_EPOCH_NS, "puma_state_v1.tick_epoch_ns");
+_Static_assert(offsetof(puma_state_v1, period_ns) == PUMA_STATE_V1_OFFSET_PERIOD_NS, "puma_state_v1.period_ns");
+_Static_assert(offsetof(puma_state_v1, deadline_ns) == PUMA_STATE_V1_OFFSET_DEADLINE_NS, "puma_state_v1.deadline_ns");
+_Static_assert(offsetof(puma_state_v1, sampled_ns) == PUMA_STATE_V1_OFFSET_SAMPLED_NS, "puma_state_v1.sampled_ns");
+_Static_assert(offsetof(puma_state_v1, publish_ns) == PUMA_STATE_V1_OFFSET_PUBLISH_NS, "puma_state_v1.publish_ns");
+_Static_assert(offsetof(puma_state_v1, q) == PUMA_STATE_V1_OFFSET_Q, "puma_state_v1.q");
+_Static_assert(offsetof(puma_state_v1, qd) == PUMA_STATE_V1_OFFSET_QD, "puma_state_v1.qd");
+_Static_assert(offsetof(puma_state_v1, x) == PUMA_STATE_V1_OFFSET_X, "puma_state_v1.x");
+_Static_assert(offsetof(puma_state_v1, xd) == PUMA_STATE_V1_OFFSET_XD, "puma_state_v1.xd");
+_Static_assert(offsetof(puma_state_v1, q_true) == PUMA_STATE_V1_OFFSET_Q_TRUE, "puma_state_v1.q_true");
+_Static_assert(offsetof(puma_state_v1, motor_current_a) == PUMA_STATE_V1_OFFSET_MOTOR_CURRENT_A, "puma_state_v1.motor_current_a");
+_Static_assert(offsetof(puma_state_v1, motor_voltage_v) == PUMA_STATE_V1_OFFSET_MOTOR_VOLTAGE_V, "puma_state_v1.motor_voltage_v");
+_Static_assert(offsetof(puma_state_v1, joint_torque_nm) == PUMA_STATE_V1_OFFSET_JOINT_TORQUE_NM, "puma_state_v1.joint_torque_nm");
+_Static_assert(offsetof(puma_state_v1, applied_effort) == PUMA_STATE_V1_OFFSET_APPLIED_EFFORT, "puma_state_v1.applied_effort");
+_Static_assert(offsetof(puma_state_v1, command_seq) == PUMA_STATE_V1_OFFSET_COMMAND_SEQ, "puma_state_v1.command_seq");
+_Static_assert(offsetof(puma_state_v1, command_applied_ns) == PUMA_STATE_V1_OFFSET_COMMAND_APPLIED_NS, "puma_state_v1.command_applied_ns");
+_Static_assert(offsetof(puma_state_v1, command_state_sampled_ns) == PUMA_STATE_V1_OFFSET_COMMAND_STATE_SAMPLED_NS, "puma_state_v1.command_state_sampled_ns");
+_Static_assert(offsetof(puma_state_v1, stale_command_ticks) == PUMA_STATE_V1_OFFSET_STALE_COMMAND_TICKS, "puma_state_v1.stale_command_ticks");
+_Static_assert(offsetof(puma_state_v1, rejected_commands) == PUMA_STATE_V1_OFFSET_REJECTED_COMMANDS, "puma_state_v1.rejected_commands");
+_Static_assert(offsetof(puma_state_v1, faults) == PUMA_STATE_V1_OFFSET_FAULTS, "puma_state_v1.faults");
+_Static_assert(offsetof(puma_state_v1, saturated_joints) == PUMA_STATE_V1_OFFSET_SATURATED_JOINTS, "puma_state_v1.saturated_joints");
+_Static_assert(sizeof(puma_command_v1) == PUMA_COMMAND_V1_SIZE, "puma_command_v1 size");
+_Static_assert(_Alignof(puma_command_v1) == PUMA_COMMAND_V1_ALIGN, "puma_command_v1 alignment");
+_Static_assert(offsetof(puma_command_v1, state_seq) == PUMA_COMMAND_V1_OFFSET_STATE_SEQ, "puma_command_v1.state_seq");
+_Static_assert(offsetof(puma_command_v1, state_sampled_ns) == PUMA_COMMAND_V1_OFFSET_STATE_SAMPLED_NS, "puma_command_v1.state_sampled_ns");
+_Static_assert(offsetof(puma_command_v1, state_publish_ns) == PUMA_COMMAND_V1_OFFSET_STATE_PUBLISH_NS, "puma_command_v1.state_publish_ns");
+_Static_assert(offsetof(puma_command_v1, publish_ns) == PUMA_COMMAND_V1_OFFSET_PUBLISH_NS, "puma_command_v1.publish_ns");
+_Static_assert(offsetof(puma_command_v1, effort) == PUMA_COMMAND_V1_OFFSET_EFFORT, "puma_command_v1.effort");
+_Static_assert(offsetof(puma_command_v1, kind) == PUMA_COMMAND_V1_OFFSET_KIND, "puma_command_v1.kind");
+_Static_assert(offsetof(puma_command_v1, mode) == PUMA_COMMAND_V1_OFFSET_MODE, "puma_command_v1.mode");
+_Static_assert(offsetof(puma_command_v1, flags) == PUMA_COMMAND_V1_OFFSET_FLAGS, "puma_command_v1.flags");
+_Static_assert(offsetof(puma_command_v1, reserved) == PUMA_COMMAND_V1_OFFSET_RESERVED, "puma_command_v1.reserved");
+#endif

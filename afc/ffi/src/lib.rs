@@ -20,6 +20,9 @@
 // The C names are the ABI.
 #![allow(non_camel_case_types)]
 
+mod wire;
+pub use wire::*;
+
 use afc_core::link::{Event, Link, LinkSettings, Mode, Offer, PlantSample, Timing};
 use afc_core::{Config, Controller, Input, Law, Reading, RefPoint, Reference, Snapshot, Vector3};
 use plant::{Plant, PlantConfig};
@@ -232,10 +235,28 @@ pub struct afc_plant_state {
     pub applied_effort: [f64; 3],
     /// Joint torque of the drives (N m).
     pub joint_torque_nm: [f64; 3],
+    /// Armature current, motor side (A).
+    pub motor_current_a: [f64; 3],
+    /// Applied armature voltage, motor side (V); zero for torque drives.
+    pub motor_voltage_v: [f64; 3],
     /// Bit `j`: joint `j + 1` braked.
     pub braked: u32,
     /// Bit `j`: joint `j + 1`'s drive at its limit.
     pub saturated: u32,
+    /// Bit `j`: joint `j + 1` on an end stop.
+    pub at_end_stop: u32,
+}
+
+/// What the emulator's drives take.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct afc_drives {
+    /// `PUMA_EFFORT_VOLTAGE` or `PUMA_EFFORT_TORQUE`: the unit of the commands.
+    pub effort_kind: u32,
+    /// The drives' limits (V or N m at the joint): commands beyond are saturated.
+    pub effort_limit: [f64; 3],
+    /// The tick period (s).
+    pub period_s: f64,
 }
 
 /// A plant sample as a host received it, for the link.
@@ -345,10 +366,16 @@ thread_local! {
     static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
 }
 
-fn fail(status: afc_status, message: impl std::fmt::Display) -> afc_status {
+/// Records `message` as this thread's last error and returns `status` (error paths only: it
+/// allocates).
+fn fail_with<S>(status: S, message: impl std::fmt::Display) -> S {
     let text = CString::new(message.to_string().replace('\0', " ")).unwrap_or_default();
     LAST_ERROR.with(|e| *e.borrow_mut() = text);
     status
+}
+
+fn fail(status: afc_status, message: impl std::fmt::Display) -> afc_status {
+    fail_with(status, message)
 }
 
 /// Runs `f`, turning a panic into [`afc_status::AFC_STATUS_PANIC`].
@@ -924,8 +951,11 @@ fn plant_state(s: &plant::PlantSample) -> afc_plant_state {
         xd: s.xd.into(),
         applied_effort: s.applied_effort.into(),
         joint_torque_nm: s.joint_torque_nm.into(),
+        motor_current_a: s.motor_current_a.into(),
+        motor_voltage_v: s.motor_voltage_v.into(),
         braked: bits(s.braked),
         saturated: bits(s.saturated),
+        at_end_stop: bits(s.at_end_stop),
     }
 }
 
@@ -972,4 +1002,37 @@ pub unsafe extern "C" fn afc_plant_tick(
         Ok(Err(e)) => fail(AFC_STATUS_PLANT, e),
         Err(_) => AFC_STATUS_PANIC,
     }
+}
+
+/// The emulator's unit of command, drive limits and period.
+///
+/// # Safety
+/// `plant` is null or a live handle; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_plant_drives(plant: *const afc_plant, out: *mut afc_drives) -> afc_status {
+    // SAFETY: the caller's contract.
+    let (Some(p), Some(out)) = (unsafe { (plant.as_ref(), out.as_mut()) }) else {
+        return AFC_STATUS_NULL_POINTER;
+    };
+    *out = afc_drives {
+        effort_kind: match p.plant.config().actuation {
+            plant::EffortKind::Voltage => PUMA_EFFORT_VOLTAGE,
+            plant::EffortKind::Torque => PUMA_EFFORT_TORQUE,
+        },
+        effort_limit: p.plant.actuators().map(|a| a.limit()),
+        period_s: p.plant.config().period_s,
+    };
+    AFC_STATUS_OK
+}
+
+/// Engages (bit set) or releases the brake of each joint; engaging stops the joint at once.
+///
+/// # Safety
+/// `plant` is null or a live handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_plant_set_brake(plant: *mut afc_plant, joints: u32) -> afc_status {
+    // SAFETY: the caller's contract.
+    let Some(p) = (unsafe { plant.as_mut() }) else { return AFC_STATUS_NULL_POINTER };
+    p.plant.set_brake(core::array::from_fn(|j| joints & (1 << j) != 0));
+    AFC_STATUS_OK
 }

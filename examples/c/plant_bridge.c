@@ -1,0 +1,411 @@
+/*
+ * A drive bridge in C: the robot's side of the trio's wire contract, as a C or C++ drive or
+ * EtherCAT process would speak it. It plays the plant exactly as `puma-plant run` does: a
+ * 1 kHz loop on absolute deadlines (clock_nanosleep, TIMER_ABSTIME); at tick k it integrates
+ * the period that ends now with the command in force, publishes the state on <ns>/state, and
+ * takes the newest acceptable command from <ns>/command for the next period; without a fresh
+ * command for the timeout it brakes and flags PUMA_FAULT_COMMAND_LOST. With --lockstep it
+ * advances only when the command answering its last state has arrived.
+ *
+ * The physics is the PUMA 560 emulator through the afc C ABI: the stand-in for real drives.
+ * Replace afc_plant_* with your drives' read and write, and the rest stays.
+ *
+ * Build (from the repository's root, after `cargo build --release -p afc-ffi`):
+ *   cc -O2 examples/c/plant_bridge.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o plant_bridge
+ * Run, beside `puma-controller run` and `puma-monitor` on the same namespace:
+ *   ./plant_bridge --scenario D --ns puma [--lockstep --duration 10] [--out DIR]
+ *                  [--command-timeout-ms 5] [--fifo 80] [--mlock] [--cpu 0]
+ */
+#define _GNU_SOURCE
+#include "afc.h"
+
+#include <errno.h>
+#include <math.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <time.h>
+
+/* A command beyond this many times the drive's limit is rejected as absurd, not saturated. */
+#define ABSURD_FACTOR 1000.0
+/* Lockstep: re-send the state this often while waiting (the channel keeps no history). */
+#define RESEND_NS 50000000ull
+
+static volatile sig_atomic_t stop_requested = 0;
+static void on_signal(int sig) { (void)sig; stop_requested = 1; }
+
+static uint64_t now_ns(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec;
+}
+
+static void sleep_until(uint64_t t) {
+    struct timespec ts = {(time_t)(t / 1000000000ull), (long)(t % 1000000000ull)};
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, NULL); /* EINTR: the caller re-checks */
+}
+
+/* Absolute deadlines epoch + k period; a late wake-up skips the missed periods and counts them. */
+typedef struct {
+    uint64_t epoch_ns, period_ns, next, skipped_total;
+} schedule;
+
+static schedule schedule_new(uint64_t epoch_ns, uint64_t period_ns) {
+    uint64_t now = now_ns();
+    schedule s = {epoch_ns, period_ns, 0, 0};
+    if (now > epoch_ns) s.next = (now - epoch_ns + period_ns - 1) / period_ns;
+    return s;
+}
+
+/* Returns 0 once a stop was requested. */
+static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64_t *skipped) {
+    uint64_t now = now_ns();
+    uint64_t late = now > s->epoch_ns ? (now - s->epoch_ns) / s->period_ns : 0;
+    *skipped = 0;
+    if (late > s->next) {
+        *skipped = late - s->next;
+        s->next = late;
+    }
+    *deadline = s->epoch_ns + s->next * s->period_ns;
+    while (now_ns() < *deadline) {
+        if (stop_requested) return 0;
+        sleep_until(*deadline);
+    }
+    if (stop_requested) return 0;
+    *wake = now_ns();
+    s->skipped_total += *skipped;
+    s->next++;
+    return 1;
+}
+
+typedef struct {
+    uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, skipped_periods;
+} report;
+
+typedef struct {
+    afc_plant *plant;
+    puma_wire *wire;
+    afc_drives drives;
+    uint64_t period_ns, command_timeout_ns, epoch_ns, seq;
+    double effort[3];
+    int have_command;
+    puma_command_v1 command;
+    uint64_t command_applied_ns, last_fresh_ns;
+    uint32_t faults, brake;
+    puma_state_v1 last_published;
+    report r;
+} bridge;
+
+/* Finite, in this plant's unit, a known mode, and not absurd. */
+static int acceptable(const bridge *b, const puma_command_v1 *c) {
+    if (c->kind != b->drives.effort_kind || (c->mode != PUMA_MODE_RUN && c->mode != PUMA_MODE_HOLD)) return 0;
+    for (int j = 0; j < 3; j++) {
+        if (!isfinite(c->effort[j]) || fabs(c->effort[j]) > ABSURD_FACTOR * b->drives.effort_limit[j]) return 0;
+    }
+    return 1;
+}
+
+/* Drains <ns>/command; the newest acceptable command is the one in force. Whether one came. */
+static int take_commands(bridge *b, uint64_t now) {
+    int fresh = 0;
+    puma_command_v1 c;
+    while (puma_receive_command(b->wire, &c) == PUMA_STATUS_OK) {
+        if (acceptable(b, &c)) {
+            b->command = c;
+            b->have_command = 1;
+            fresh = 1;
+        } else {
+            b->r.rejected_commands++;
+            b->faults |= PUMA_FAULT_COMMAND_REJECTED;
+        }
+    }
+    if (fresh) {
+        b->last_fresh_ns = now;
+        b->command_applied_ns = now;
+    }
+    return fresh;
+}
+
+static void set_brake(bridge *b, uint32_t joints) {
+    afc_plant_set_brake(b->plant, joints);
+    b->brake = joints;
+}
+
+/* The effort and the brake for the coming period, from the command in force. */
+static void arm_command(bridge *b, uint64_t now) {
+    int lost = (now > b->last_fresh_ns ? now - b->last_fresh_ns : 0) > b->command_timeout_ns;
+    int hold = (b->have_command && !lost) ? b->command.mode == PUMA_MODE_HOLD : 1;
+    if (lost && b->have_command) {
+        b->faults |= PUMA_FAULT_COMMAND_LOST;
+        b->r.command_lost_ticks++;
+    }
+    if (!hold) {
+        memcpy(b->effort, b->command.effort, sizeof b->effort);
+        if (b->brake != 0) set_brake(b, 0);
+    } else {
+        memset(b->effort, 0, sizeof b->effort);
+        if (b->brake != 7) set_brake(b, 7);
+    }
+}
+
+/* One period with the effort in force; a diverged step is refused (state held) and flagged. */
+static afc_plant_state integrate(bridge *b) {
+    afc_plant_state s;
+    if (afc_plant_tick(b->plant, b->effort, &s) != AFC_STATUS_OK) {
+        b->faults |= PUMA_FAULT_DIVERGED;
+        afc_plant_sample(b->plant, &s);
+    }
+    return s;
+}
+
+static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint64_t sampled, uint32_t extra) {
+    puma_state_v1 st;
+    memset(&st, 0, sizeof st);
+    uint32_t f = b->faults | extra;
+    if (s->saturated) f |= PUMA_FAULT_SATURATED;
+    if (s->at_end_stop) f |= PUMA_FAULT_END_STOP;
+    if (s->braked) f |= PUMA_FAULT_BRAKED;
+    st.seq = b->seq;
+    st.plant_time_s = s->time_s;
+    st.tick_epoch_ns = b->epoch_ns;
+    st.period_ns = b->period_ns;
+    st.deadline_ns = deadline;
+    st.sampled_ns = sampled;
+    memcpy(st.q, s->q_measured, sizeof st.q);
+    memcpy(st.qd, s->qd, sizeof st.qd);
+    memcpy(st.x, s->x, sizeof st.x);
+    memcpy(st.xd, s->xd, sizeof st.xd);
+    memcpy(st.q_true, s->q, sizeof st.q_true);
+    memcpy(st.motor_current_a, s->motor_current_a, sizeof st.motor_current_a);
+    memcpy(st.motor_voltage_v, s->motor_voltage_v, sizeof st.motor_voltage_v);
+    memcpy(st.joint_torque_nm, s->joint_torque_nm, sizeof st.joint_torque_nm);
+    memcpy(st.applied_effort, s->applied_effort, sizeof st.applied_effort);
+    st.command_seq = b->have_command ? b->command.seq : PUMA_SEQ_NONE;
+    st.command_applied_ns = b->command_applied_ns;
+    st.command_state_sampled_ns = b->have_command ? b->command.state_sampled_ns : 0;
+    st.stale_command_ticks = b->r.stale_command_ticks;
+    st.rejected_commands = b->r.rejected_commands;
+    st.faults = f;
+    st.saturated_joints = s->saturated;
+    puma_status status = puma_publish_state(b->wire, &st);
+    if (status != PUMA_STATUS_OK) {
+        fprintf(stderr, "plant_bridge: %s: %s\n", puma_status_name(status), puma_last_error());
+        return 0;
+    }
+    b->last_published = st;
+    b->seq++;
+    b->r.ticks = b->seq;
+    /* COMMAND_REJECTED, DIVERGED and COMMAND_LOST are reported once per event. */
+    b->faults &= ~(PUMA_FAULT_COMMAND_REJECTED | PUMA_FAULT_DIVERGED | PUMA_FAULT_COMMAND_LOST);
+    return 1;
+}
+
+/* One real-time tick: integrate the period that ends now (none before tick 0), publish,
+ * take the newest command for the next period. */
+static int tick(bridge *b, uint64_t deadline, uint64_t wake) {
+    afc_plant_state s;
+    if (b->seq == 0) afc_plant_sample(b->plant, &s);
+    else s = integrate(b);
+    if (!publish(b, &s, deadline, wake, 0)) return 0;
+    uint64_t now = now_ns();
+    if (!take_commands(b, now) && b->seq > 1) b->r.stale_command_ticks++;
+    arm_command(b, now);
+    return 1;
+}
+
+static int run_realtime(bridge *b, uint64_t max_ticks) {
+    b->epoch_ns = now_ns() + 2 * b->period_ns;
+    b->last_fresh_ns = b->epoch_ns;
+    schedule sch = schedule_new(b->epoch_ns, b->period_ns);
+    uint64_t deadline, wake, skipped;
+    int ok = 1;
+    while (ok && schedule_wait(&sch, &deadline, &wake, &skipped)) {
+        if (max_ticks && b->seq >= max_ticks) break;
+        for (uint64_t k = 0; k < skipped; k++) integrate(b); /* physics does not wait */
+        ok = tick(b, deadline, wake);
+    }
+    b->r.skipped_periods = sch.skipped_total;
+    return ok;
+}
+
+static int run_lockstep(bridge *b, uint64_t max_ticks, uint64_t timeout_ns) {
+    afc_plant_state s;
+    afc_plant_sample(b->plant, &s);
+    for (;;) {
+        uint64_t now = now_ns();
+        if (!publish(b, &s, now, now, 0) || puma_notify(b->wire) != PUMA_STATUS_OK) return 0;
+        if ((max_ticks && b->seq >= max_ticks) || stop_requested) return 1;
+        uint64_t answered = b->seq - 1, waited_since = now_ns(), resent_at = waited_since;
+        for (;;) {
+            now = now_ns();
+            take_commands(b, now);
+            if (b->have_command && b->command.state_seq == answered) break;
+            if (stop_requested) return 1;
+            if (now - waited_since > timeout_ns) {
+                fprintf(stderr, "plant_bridge: lockstep: no command answered state %llu within %llu ms\n",
+                        (unsigned long long)answered, (unsigned long long)(timeout_ns / 1000000));
+                return 0;
+            }
+            if (now - resent_at > RESEND_NS) {
+                resent_at = now;
+                puma_publish_state(b->wire, &b->last_published);
+                puma_notify(b->wire);
+            }
+            puma_wait(b->wire, 10000000ull);
+        }
+        b->last_fresh_ns = now_ns();
+        arm_command(b, b->last_fresh_ns);
+        s = integrate(b);
+    }
+}
+
+static long resident_kb(void) {
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    long kb = 0;
+    while (f && fgets(line, sizeof line, f)) {
+        if (sscanf(line, "VmRSS: %ld kB", &kb) == 1) break;
+    }
+    if (f) fclose(f);
+    return kb;
+}
+
+static char *read_file(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (text && fread(text, 1, (size_t)n, f) == (size_t)n) text[n] = 0;
+    else { free(text); text = NULL; }
+    fclose(f);
+    return text;
+}
+
+static void usage(void) {
+    fprintf(stderr,
+            "usage: plant_bridge [--scenario A|B|C|D|E|D-torque|FILE] [--ns NAME] [--lockstep] [--duration S]\n"
+            "                    [--out DIR] [--command-timeout-ms MS] [--fifo PRIO] [--mlock] [--cpu N]\n");
+}
+
+int main(int argc, char **argv) {
+    const char *scenario = "D", *ns = "puma", *out = NULL;
+    int lockstep = 0, mlock = 0, fifo = 0, cpu = -1;
+    double duration = 0.0, timeout_ms = 5.0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (!strcmp(a, "--lockstep")) lockstep = 1;
+        else if (!strcmp(a, "--mlock")) mlock = 1;
+        else if (!strcmp(a, "-h") || !strcmp(a, "--help")) { usage(); return 0; }
+        else if (v && !strcmp(a, "--scenario")) { scenario = v; i++; }
+        else if (v && !strcmp(a, "--ns")) { ns = v; i++; }
+        else if (v && !strcmp(a, "--out")) { out = v; i++; }
+        else if (v && !strcmp(a, "--duration")) { duration = atof(v); i++; }
+        else if (v && !strcmp(a, "--command-timeout-ms")) { timeout_ms = atof(v); i++; }
+        else if (v && !strcmp(a, "--fifo")) { fifo = atoi(v); i++; }
+        else if (v && !strcmp(a, "--cpu")) { cpu = atoi(v); i++; }
+        else { fprintf(stderr, "plant_bridge: unknown or incomplete option `%s`\n", a); usage(); return 2; }
+    }
+    if (duration < 0.0 || !(timeout_ms > 0.0)) {
+        fprintf(stderr, "plant_bridge: --duration and --command-timeout-ms must be positive\n");
+        return 2;
+    }
+
+    /* Configure: everything that may fail or allocate, before the loop. */
+    const char *toml = afc_builtin_scenario(scenario);
+    char *file = NULL;
+    if (toml == NULL) {
+        file = read_file(scenario);
+        if (file == NULL) {
+            fprintf(stderr, "plant_bridge: unknown scenario `%s`: not a built-in name nor a readable file\n", scenario);
+            return 2;
+        }
+        toml = file;
+    }
+    bridge b;
+    memset(&b, 0, sizeof b);
+    afc_status st = afc_plant_from_scenario(toml, &b.plant);
+    if (st != AFC_STATUS_OK) {
+        fprintf(stderr, "plant_bridge: scenario %s: %s\n", scenario, afc_last_error());
+        return 1;
+    }
+    afc_plant_drives(b.plant, &b.drives);
+    b.period_ns = (uint64_t)llround(b.drives.period_s * 1e9);
+    b.command_timeout_ns = (uint64_t)(timeout_ms * 1e6);
+    uint64_t max_ticks = duration > 0.0 ? (uint64_t)llround(duration / b.drives.period_s) + 1 : 0;
+
+    char timer_slack[64] = "1 ns", fifo_s[96] = "off", cpu_s[96] = "off", mlock_s[96] = "off";
+    if (prctl(PR_SET_TIMERSLACK, 1UL) != 0) snprintf(timer_slack, sizeof timer_slack, "refused: %s", strerror(errno));
+    if (mlock) {
+        if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) snprintf(mlock_s, sizeof mlock_s, "on");
+        else snprintf(mlock_s, sizeof mlock_s, "refused: %s", strerror(errno));
+    }
+    if (cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(cpu, &set);
+        if (sched_setaffinity(0, sizeof set, &set) == 0) snprintf(cpu_s, sizeof cpu_s, "on cpu %d", cpu);
+        else snprintf(cpu_s, sizeof cpu_s, "refused: %s", strerror(errno));
+    }
+    if (fifo) {
+        struct sched_param p = {.sched_priority = fifo};
+        if (sched_setscheduler(0, SCHED_FIFO, &p) == 0) snprintf(fifo_s, sizeof fifo_s, "on, priority %d", fifo);
+        else snprintf(fifo_s, sizeof fifo_s, "refused: %s", strerror(errno));
+    }
+
+    puma_status ws = puma_wire_open(ns, PUMA_ROLE_PLANT, &b.wire);
+    if (ws != PUMA_STATUS_OK) {
+        fprintf(stderr, "plant_bridge: %s: %s\n", puma_status_name(ws), puma_last_error());
+        afc_plant_free(b.plant);
+        return 1;
+    }
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal; /* no SA_RESTART: clock_nanosleep returns at once */
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+    fprintf(stderr, "plant_bridge: scenario %s on namespace `%s`, %s, period %llu us\n", scenario, ns,
+            lockstep ? "lockstep" : "real time", (unsigned long long)(b.period_ns / 1000));
+
+    long rss_start = resident_kb();
+    int ok = lockstep ? run_lockstep(&b, max_ticks, 10000000000ull) : run_realtime(&b, max_ticks);
+    /* An orderly end: a last state flagged SHUTDOWN. */
+    afc_plant_state s;
+    afc_plant_sample(b.plant, &s);
+    uint64_t now = now_ns();
+    publish(&b, &s, now, now, PUMA_FAULT_SHUTDOWN);
+    long rss_end = resident_kb();
+    if (out) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/plant.json", out);
+        FILE *f = fopen(path, "w");
+        if (!f) {
+            fprintf(stderr, "plant_bridge: writing %s: %s\n", path, strerror(errno));
+            ok = 0;
+        } else {
+            fprintf(f,
+                    "{\n  \"scenario\": \"%s\",\n  \"bridge\": \"examples/c/plant_bridge.c\",\n"
+                    "  \"rt_options\": {\"fifo\": \"%s\", \"cpu\": \"%s\", \"mlock\": \"%s\", \"timer_slack\": \"%s\"},\n"
+                    "  \"report\": {\"ticks\": %llu, \"stale_command_ticks\": %llu, \"rejected_commands\": %llu, "
+                    "\"command_lost_ticks\": %llu, \"skipped_periods\": %llu},\n"
+                    "  \"resident_kb\": {\"start\": %ld, \"end\": %ld}\n}\n",
+                    scenario, fifo_s, cpu_s, mlock_s, timer_slack, (unsigned long long)b.r.ticks,
+                    (unsigned long long)b.r.stale_command_ticks, (unsigned long long)b.r.rejected_commands,
+                    (unsigned long long)b.r.command_lost_ticks, (unsigned long long)b.r.skipped_periods,
+                    rss_start, rss_end);
+            fclose(f);
+        }
+    }
+    fprintf(stderr, "plant_bridge: %llu ticks, %llu without a fresh command, %llu commands rejected\n",
+            (unsigned long long)b.r.ticks, (unsigned long long)b.r.stale_command_ticks,
+            (unsigned long long)b.r.rejected_commands);
+    puma_wire_close(b.wire);
+    afc_plant_free(b.plant);
+    free(file);
+    return ok ? 0 : 1;
+}
