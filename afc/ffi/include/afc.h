@@ -884,7 +884,9 @@ puma_status puma_receive_state(puma_wire *wire, puma_state_v1 *out);
 puma_status puma_notify(puma_wire *wire);
 
 // Lockstep: sleeps until the other side notifies, or `timeout_ns` passes
-// (`PUMA_STATUS_EMPTY`). The plant waits on `command_ready`, the controller on `state_ready`.
+// (`PUMA_STATUS_EMPTY`); 0 only looks. The plant waits on `command_ready`, the controller on
+// `state_ready`. Not for the real-time path: iceoryx2 0.9.3's timed wait allocates once per
+// call (measured by the tests).
 //
 // # Safety
 // `wire` is null or a live handle.

@@ -352,6 +352,35 @@ pub struct puma_wire {
     _channels: Channels,
 }
 
+/// Sends one sample; allocation-free on success.
+fn send<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend>(
+    publisher: &Pub<T>,
+    value: T,
+    what: &str,
+) -> puma_status {
+    match publisher.send_copy(value) {
+        Ok(_) => PUMA_STATUS_OK,
+        Err(e) => fail_with(PUMA_STATUS_SEND, format!("sending {what}: {e:?}")),
+    }
+}
+
+/// Takes the oldest sample not yet taken into `out`, converted to its C mirror.
+fn take<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend, C>(
+    subscriber: &Sub<T>,
+    out: &mut C,
+    mirror: impl Fn(T) -> C,
+    what: &str,
+) -> puma_status {
+    match subscriber.receive() {
+        Ok(Some(sample)) => {
+            *out = mirror(*sample);
+            PUMA_STATUS_OK
+        }
+        Ok(None) => PUMA_STATUS_EMPTY,
+        Err(e) => fail_with(PUMA_STATUS_RECEIVE, format!("receiving {what}: {e:?}")),
+    }
+}
+
 fn wire_status(e: &WireError) -> puma_status {
     match e {
         WireError::BadNamespace(_) => PUMA_STATUS_BAD_NAMESPACE,
@@ -484,10 +513,7 @@ pub unsafe extern "C" fn puma_publish_state(
     // SAFETY: the same layout, checked at compile time above.
     let mut s: StateV1 = unsafe { std::mem::transmute::<puma_state_v1, StateV1>(*state) };
     s.publish_ns = realtime::monotonic_ns();
-    match states.send_copy(s) {
-        Ok(_) => PUMA_STATUS_OK,
-        Err(e) => fail_with(PUMA_STATUS_SEND, format!("sending a state: {e:?}")),
-    }
+    send(states, s, "a state")
 }
 
 /// Plant: takes the oldest command not yet taken into `*out`; `PUMA_STATUS_EMPTY` when there is
@@ -505,15 +531,8 @@ pub unsafe extern "C" fn puma_receive_command(
         return PUMA_STATUS_NULL_POINTER;
     };
     let Ports::Plant { commands, .. } = &w.ports else { return PUMA_STATUS_WRONG_ROLE };
-    match commands.receive() {
-        Ok(Some(sample)) => {
-            // SAFETY: the same layout, checked at compile time above.
-            *out = unsafe { std::mem::transmute::<CommandV1, puma_command_v1>(*sample) };
-            PUMA_STATUS_OK
-        }
-        Ok(None) => PUMA_STATUS_EMPTY,
-        Err(e) => fail_with(PUMA_STATUS_RECEIVE, format!("receiving a command: {e:?}")),
-    }
+    // SAFETY: the same layout, checked at compile time above.
+    take(commands, out, |c| unsafe { std::mem::transmute::<CommandV1, puma_command_v1>(c) }, "a command")
 }
 
 /// Controller: publishes a command; `publish_ns` is stamped as it goes out. Allocation-free.
@@ -533,10 +552,7 @@ pub unsafe extern "C" fn puma_publish_command(
     // SAFETY: the same layout, checked at compile time above.
     let mut c: CommandV1 = unsafe { std::mem::transmute::<puma_command_v1, CommandV1>(*command) };
     c.publish_ns = realtime::monotonic_ns();
-    match commands.send_copy(c) {
-        Ok(_) => PUMA_STATUS_OK,
-        Err(e) => fail_with(PUMA_STATUS_SEND, format!("sending a command: {e:?}")),
-    }
+    send(commands, c, "a command")
 }
 
 /// Controller: takes the oldest state not yet taken; `PUMA_STATUS_EMPTY` when there is none.
@@ -550,15 +566,8 @@ pub unsafe extern "C" fn puma_receive_state(wire: *mut puma_wire, out: *mut puma
         return PUMA_STATUS_NULL_POINTER;
     };
     let Ports::Controller { states, .. } = &w.ports else { return PUMA_STATUS_WRONG_ROLE };
-    match states.receive() {
-        Ok(Some(sample)) => {
-            // SAFETY: the same layout, checked at compile time above.
-            *out = unsafe { std::mem::transmute::<StateV1, puma_state_v1>(*sample) };
-            PUMA_STATUS_OK
-        }
-        Ok(None) => PUMA_STATUS_EMPTY,
-        Err(e) => fail_with(PUMA_STATUS_RECEIVE, format!("receiving a state: {e:?}")),
-    }
+    // SAFETY: the same layout, checked at compile time above.
+    take(states, out, |s| unsafe { std::mem::transmute::<StateV1, puma_state_v1>(s) }, "a state")
 }
 
 /// Lockstep: tells the other side a sample is out (the plant notifies `state_ready`, the
@@ -577,7 +586,9 @@ pub unsafe extern "C" fn puma_notify(wire: *mut puma_wire) -> puma_status {
 }
 
 /// Lockstep: sleeps until the other side notifies, or `timeout_ns` passes
-/// (`PUMA_STATUS_EMPTY`). The plant waits on `command_ready`, the controller on `state_ready`.
+/// (`PUMA_STATUS_EMPTY`); 0 only looks. The plant waits on `command_ready`, the controller on
+/// `state_ready`. Not for the real-time path: iceoryx2 0.9.3's timed wait allocates once per
+/// call (measured by the tests).
 ///
 /// # Safety
 /// `wire` is null or a live handle.
@@ -585,7 +596,13 @@ pub unsafe extern "C" fn puma_notify(wire: *mut puma_wire) -> puma_status {
 pub unsafe extern "C" fn puma_wait(wire: *mut puma_wire, timeout_ns: u64) -> puma_status {
     // SAFETY: the caller's contract.
     let Some(w) = (unsafe { wire.as_mut() }) else { return PUMA_STATUS_NULL_POINTER };
-    match w.listener.timed_wait_one(std::time::Duration::from_nanos(timeout_ns)) {
+    // A zero timeout only looks: iceoryx2's timed wait would not return on it.
+    let event = if timeout_ns == 0 {
+        w.listener.try_wait_one()
+    } else {
+        w.listener.timed_wait_one(std::time::Duration::from_nanos(timeout_ns))
+    };
+    match event {
         Ok(Some(_)) => PUMA_STATUS_OK,
         Ok(None) => PUMA_STATUS_EMPTY,
         Err(e) => fail_with(PUMA_STATUS_EVENT, format!("waiting: {e:?}")),
