@@ -69,6 +69,11 @@ struct RunArgs {
     /// Folder for controller.json.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Resume from this learned state (the monitor keeps it in <out>/theta_snapshot.json). A
+    /// missing, corrupt or mismatched file (another law, a non-finite value) is refused with a
+    /// message, and the controller starts from theta0.
+    #[arg(long, value_name = "FILE")]
+    restore: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -78,6 +83,38 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("puma-controller: {e:#}");
             ExitCode::FAILURE
+        }
+    }
+}
+
+/// What `--restore` did, for the log and controller.json.
+#[derive(serde::Serialize)]
+struct Restored {
+    from: String,
+    ok: bool,
+    /// Cycles the snapshot had run.
+    cycles: Option<u64>,
+    /// Why it was refused.
+    refused: Option<String>,
+}
+
+/// Restores the learned state from `path`, or says why not and leaves theta0.
+fn restore(controller: &mut Controller, path: &std::path::Path) -> Restored {
+    let from = path.display().to_string();
+    let snapshot = std::fs::read_to_string(path)
+        .map_err(|e| format!("reading it: {e}"))
+        .and_then(|text| {
+            serde_json::from_str::<afc::Snapshot>(&text).map_err(|e| format!("not a snapshot: {e}"))
+        })
+        .and_then(|s| controller.restore(&s).map(|()| s).map_err(|e| e.to_string()));
+    match snapshot {
+        Ok(s) => {
+            eprintln!("puma-controller: restored the learned state of {from} ({} cycles)", s.cycles);
+            Restored { from, ok: true, cycles: Some(s.cycles), refused: None }
+        }
+        Err(why) => {
+            eprintln!("puma-controller: --restore {from} refused: {why}; starting from theta0");
+            Restored { from, ok: false, cycles: None, refused: Some(why) }
         }
     }
 }
@@ -109,8 +146,9 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             (period_s * 1e6) as u64
         );
     }
-    let controller =
+    let mut controller =
         Controller::new(scenario.controller).with_context(|| format!("scenario {}", scenario.source))?;
+    let restored = args.restore.as_deref().map(|path| restore(&mut controller, path));
     let rt = args.rt.apply("puma-controller").map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
     let kind = match scenario.plant.actuation {
@@ -148,6 +186,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             "rt_options": rt,
             "report": report,
             "offset_us": args.offset_us,
+            "restored": restored,
             "resident_kb": { "start": rss_start, "end": realtime::memory::resident_kb() },
         });
         let path = dir.join("controller.json");

@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod hgrm;
+pub mod snapshot;
 
 use hdrhistogram::Histogram;
 use kinematics::{ArmGeometry, IkBranch, Vector3};

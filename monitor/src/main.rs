@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use monitor::{Recorder, hgrm};
+use monitor::{Recorder, hgrm, snapshot};
 use realtime::signals;
 use serde_json::json;
 use std::path::PathBuf;
@@ -12,6 +12,9 @@ use std::time::{Duration, Instant};
 use wire::{Channels, Role};
 
 /// Watch the trio on namespace --ns without writing into its loop.
+///
+/// About once a second it also keeps the controller's learned state in
+/// <out>/theta_snapshot.json (atomically), for `puma-controller run --restore`.
 #[derive(Parser)]
 #[command(version, about, long_about = None)]
 struct Cli {
@@ -65,6 +68,16 @@ fn read_report(path: &std::path::Path) -> serde_json::Value {
     }
 }
 
+/// Keeps the controller's newest learned state on disk; a failure is said, not fatal.
+fn save_snapshot(cli: &Cli, law: afc::Law, rec: &Recorder) {
+    if let Some(t) = rec.last_telemetry() {
+        let path = cli.out.join(snapshot::FILE_NAME);
+        if let Err(e) = snapshot::write_atomically(&path, &snapshot::of_telemetry(law, t)) {
+            eprintln!("puma-monitor: writing {}: {e}", path.display());
+        }
+    }
+}
+
 fn run(cli: Cli) -> Result<()> {
     signals::install();
     let mut overrides = cli.set.clone();
@@ -74,7 +87,7 @@ fn run(cli: Cli) -> Result<()> {
     let scenario = sim::Scenario::load(&cli.scenario, &overrides)?;
     std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
     // Reports of an earlier run in the same folder must not be mistaken for this run's.
-    for name in ["plant.json", "controller.json", "summary.json"] {
+    for name in ["plant.json", "controller.json", "summary.json", snapshot::FILE_NAME] {
         let _ = std::fs::remove_file(cli.out.join(name));
     }
     let channels = Channels::open(&cli.ns, Role::Monitor)?;
@@ -106,6 +119,7 @@ fn run(cli: Cli) -> Result<()> {
         }
         if Instant::now() >= next_status {
             next_status += Duration::from_secs(1);
+            save_snapshot(&cli, scenario.controller.law, &rec);
             if !cli.quiet {
                 let w = hgrm::percentiles(&rec.wake);
                 let misses = rec.last_telemetry().map_or(0, |t| t.late_cycles);
@@ -127,6 +141,7 @@ fn run(cli: Cli) -> Result<()> {
         std::thread::sleep(Duration::from_millis(1));
     }
     let rss_end_kb = realtime::memory::resident_kb();
+    save_snapshot(&cli, scenario.controller.law, &rec);
 
     let task_space = scenario.controller.law.is_task_space();
     let rows = rec.rows(task_space);
