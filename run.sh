@@ -92,13 +92,34 @@ interrupted=0
 on_signal() { interrupted=1; echo "run.sh: interrupted; stopping the trio" >&2; stop controller plant; stop monitor; }
 trap on_signal INT TERM
 
-"$bin/puma-monitor" "${common[@]}" "${extra[@]}" --out "$out" --mode "$mode" 2>"$out/monitor.log" &
+# Each process says "<name>: ready" on stdout once its ports are open; wait for that instead of
+# sleeping for a guessed time.
+wait_ready() {  # name, log: 20 s at most
+    local name=$1 log=$2
+    for _ in $(seq 400); do
+        grep -q ': ready$' "$log" 2>/dev/null && return 0
+        if ! kill -0 "${pid[$name]}" 2>/dev/null; then
+            echo "run.sh: $name exited before it was ready; its log: $log" >&2
+            tail -n 20 "$log" >&2
+            return 1
+        fi
+        [ "$interrupted" = 1 ] && return 1
+        sleep 0.05
+    done
+    echo "run.sh: $name did not say it was ready within 20 s; its log: $log" >&2
+    return 1
+}
+start_failed() { stop controller plant; stop monitor; exit 1; }
+
+"$bin/puma-monitor" "${common[@]}" "${extra[@]}" --out "$out" --mode "$mode" >"$out/monitor.log" 2>&1 &
 pid[monitor]=$!
-sleep 0.3
-"${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" 2>"$out/plant.log" &
+wait_ready monitor "$out/monitor.log" || start_failed
+"${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" >"$out/plant.log" 2>&1 &
 pid[plant]=$!
-"$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" 2>"$out/controller.log" &
+wait_ready plant "$out/plant.log" || start_failed
+"$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" >"$out/controller.log" 2>&1 &
 pid[controller]=$!
+wait_ready controller "$out/controller.log" || start_failed
 echo "run.sh: scenario $scenario, $mode, ${duration} s, namespace $ns, plant: ${plant_cmd[0]##*/}; monitor log: $out/monitor.log" >&2
 
 if [ "$lockstep" = 1 ]; then

@@ -75,8 +75,11 @@ pub struct Config {
 
 /// 1 kHz.
 pub const DEFAULT_PERIOD_S: f64 = 1e-3;
-/// Five periods: the plant emulator brakes after 5 ms without a command anyway.
-pub const DEFAULT_MAX_DT_S: f64 = 5e-3;
+/// Two periods: one skipped cycle is integrated exactly; after a longer stall (a hypervisor
+/// pausing the host for milliseconds) one forward-Euler step over the whole gap, at the large
+/// error the stall left, would jump the rule centres, so the step adapts over two periods and
+/// says so.
+pub const DEFAULT_MAX_DT_S: f64 = 2e-3;
 
 #[cfg(feature = "serde")]
 fn default_period_s() -> f64 {
@@ -158,9 +161,9 @@ impl Config {
         Self { dh_factors, ..self }
     }
 
-    /// With another nominal period (s); the longest integrated `dt` stays five periods.
+    /// With another nominal period (s); the longest integrated `dt` stays two periods.
     pub const fn with_period(self, period_s: f64) -> Self {
-        Self { period_s, max_dt_s: 5.0 * period_s, ..self }
+        Self { period_s, max_dt_s: 2.0 * period_s, ..self }
     }
 
     /// With the options beyond the paper.

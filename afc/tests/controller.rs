@@ -121,12 +121,12 @@ fn the_adaptation_integrates_the_measured_dt() {
     let (one, two) = (change(1e-3), change(2e-3));
     assert!(one.abs() > 1e-6);
     assert!((two - 2.0 * one).abs() < 1e-15 * two.abs().max(1.0), "{two} vs 2 x {one}");
-    // Longer than max_dt_s (5 ms): integrated over 5 ms, and flagged.
+    // Longer than max_dt_s (2 ms): integrated over 2 ms, and flagged.
     let mut c = Controller::new(config(Law::Joint)).unwrap();
     let out = c.step(&joint_input(0.5));
     assert!(out.flags.contains(Flags::DT_CLAMPED) && !out.flags.held());
     let clamped = c.theta()[0][ZERO_RULE + 1] - theta0[ZERO_RULE + 1];
-    assert!((clamped - change(5e-3)).abs() < 1e-15, "{clamped}");
+    assert!((clamped - change(2e-3)).abs() < 1e-15, "{clamped}");
 }
 
 #[test]

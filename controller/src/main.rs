@@ -164,6 +164,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         extra_load_ns: args.extra_load_us * 1000,
     };
     let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
+    realtime::ready("puma-controller");
     eprintln!(
         "puma-controller: scenario {} on namespace `{}`, {}",
         scenario.name,

@@ -364,6 +364,9 @@ int main(int argc, char **argv) {
         afc_plant_free(b.plant);
         return 1;
     }
+    /* Readiness, for a supervisor: the ports are open. */
+    printf("plant_bridge: ready\n");
+    fflush(stdout);
     struct sigaction sa;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = on_signal; /* no SA_RESTART: clock_nanosleep returns at once */

@@ -95,6 +95,7 @@ fn run(cli: Cli) -> Result<()> {
     let states = channels.state_subscriber(buffer)?;
     let commands = channels.command_subscriber(buffer)?;
     let telemetry = channels.telemetry_subscriber(buffer)?;
+    realtime::ready("puma-monitor");
     let period_ns = (scenario.controller.period_s * 1e9).round() as u64;
     let mut rec = Recorder::new(scenario.branch, period_ns);
     let started = Instant::now();

@@ -122,6 +122,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         lockstep_timeout_ns: 10_000_000_000,
     };
     let mut emulator = Emulator::new(&channels, config, settings)?;
+    realtime::ready("puma-plant");
     eprintln!(
         "puma-plant: scenario {} on namespace `{}`, {}, period {} us",
         scenario.name,

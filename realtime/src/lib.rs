@@ -19,3 +19,13 @@ pub mod signals;
 pub use clock::monotonic_ns;
 pub use options::{RtArgs, RtOptions, RtReport};
 pub use schedule::{Schedule, Wake};
+
+/// Tells a supervisor (`run.sh`, a test, systemd's `ExecStartPost` or a launch file) that the
+/// process's ports are open: one line, `<process>: ready`, on stdout, flushed. Waiting for it
+/// replaces guessed start-up sleeps.
+pub fn ready(process: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{process}: ready");
+    let _ = out.flush();
+}

@@ -48,6 +48,7 @@ pub struct Proc {
     /// Its name, for messages.
     pub name: String,
     child: Option<Child>,
+    log: PathBuf,
 }
 
 impl Proc {
@@ -62,7 +63,26 @@ impl Proc {
             .stderr(err)
             .spawn()
             .unwrap_or_else(|e| panic!("starting {}: {e}", program.display()));
-        Self { name: name.to_owned(), child: Some(child) }
+        Self { name: name.to_owned(), child: Some(child), log: log.clone() }
+    }
+
+    /// Waits until the process says on stdout that its ports are open (`<name>: ready`),
+    /// instead of sleeping for a guessed time. Panics, naming the log, if it exits first or
+    /// says nothing within `timeout`.
+    pub fn wait_ready(&mut self, timeout: Duration) -> &mut Self {
+        let until = Instant::now() + timeout;
+        loop {
+            let log = std::fs::read_to_string(&self.log).unwrap_or_default();
+            if log.lines().any(|l| l.ends_with(": ready")) {
+                return self;
+            }
+            let child = self.child.as_mut().expect("not yet waited for");
+            if let Some(status) = child.try_wait().expect("try_wait") {
+                panic!("{} exited ({status}) before it was ready: {}", self.name, log.trim());
+            }
+            assert!(Instant::now() < until, "{} was not ready within {timeout:?}: {}", self.name, log.trim());
+            std::thread::sleep(Duration::from_millis(10));
+        }
     }
 
     /// The process id.

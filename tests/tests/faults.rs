@@ -141,7 +141,7 @@ fn a_stalled_monitor_loses_only_its_own_samples() {
         &["--ns", &ns, "--out", o, "--quiet"],
         &out.join("monitor.log"),
     );
-    std::thread::sleep(Duration::from_millis(300));
+    m.wait_ready(Duration::from_secs(20));
     let mut p = plant(&ns, &out, "plant.log", &[]);
     let mut c = controller(&ns, &out, "controller.log", &[]);
     std::thread::sleep(Duration::from_millis(1000));
@@ -233,7 +233,7 @@ fn non_finite_or_absurd_commands_are_rejected_and_the_plant_brakes() {
     let publisher = fake_controller.command_publisher();
     let states = fake_controller.states();
     let mut p = plant(&ns, &out, "plant.log", &[]);
-    std::thread::sleep(Duration::from_millis(300));
+    p.wait_ready(Duration::from_secs(20));
     let mut seen = Vec::new();
     let mut schedule = realtime::Schedule::new(realtime::monotonic_ns(), 1_000_000);
     for k in 0..1600u64 {
@@ -346,7 +346,11 @@ fn bad_configuration_is_refused_with_a_message_and_nothing_left_behind() {
         (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
     };
     let (ok, err) = run_sh(&["--scenario", "nope", "--out", out.join("a").to_str().unwrap()]);
-    assert!(!ok && err.contains("unknown scenario `nope`") && err.contains("plant failed"), "{err}");
+    // The first process to read the scenario (the monitor) says what is wrong; run.sh names it.
+    assert!(
+        !ok && err.contains("unknown scenario `nope`") && err.contains("monitor exited before it was ready"),
+        "{err}"
+    );
     let bad_toml = out.join("bad.toml");
     std::fs::write(&bad_toml, "name = \"x\"\nduration_s = [").unwrap();
     let (ok, err) =
@@ -373,7 +377,7 @@ fn bad_configuration_is_refused_with_a_message_and_nothing_left_behind() {
     );
     // A namespace already in use.
     let mut p = plant(&ns, &out, "p.log", &[]);
-    std::thread::sleep(Duration::from_millis(500));
+    p.wait_ready(Duration::from_secs(20));
     let second = std::process::Command::new(bin("puma-plant")).args(["run", "--ns", &ns]).output().unwrap();
     let text = String::from_utf8_lossy(&second.stderr);
     assert!(!second.status.success() && text.contains("already has its publisher"), "{text}");
@@ -429,7 +433,7 @@ fn another_user_cannot_open_the_channels() {
     }
     let (ns, out) = (namespace("otheruser"), out_dir("otheruser"));
     let mut p = plant(&ns, &out, "plant.log", &[]);
-    std::thread::sleep(Duration::from_millis(500));
+    p.wait_ready(Duration::from_secs(20));
     // The binary, where user nobody may run it.
     let probe_bin = out.join("puma-controller");
     std::fs::copy(bin("puma-controller"), &probe_bin).unwrap();

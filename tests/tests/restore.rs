@@ -21,7 +21,7 @@ fn lockstep_run(name: &str, seconds: &str, controller_extra: &[&str]) -> PathBuf
         &["--ns", &ns, "--out", o, "--mode", "lockstep", "--quiet"],
         &out.join("monitor.log"),
     );
-    std::thread::sleep(Duration::from_millis(300));
+    monitor.wait_ready(Duration::from_secs(20));
     let mut plant = Proc::start(
         "plant",
         &bin("puma-plant"),
