@@ -3,7 +3,7 @@
 # summary (JSON), histograms (.hgrm), trace (CSV) and the processes' logs in an output folder.
 #
 #   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--rt] [--lockstep] [--ns NAME] [--reading sensor|model]
-#            [--plant rust|c]
+#            [--plant rust|c] [--respawn plant|controller|monitor|all] [--max-restarts 5] [--restart-window 60]
 #
 # --rt: SCHED_FIFO (plant 80, controller 81), mlockall, plant on CPU 0 and controller on CPU 1.
 #       An option the OS refuses is reported and the run goes on.
@@ -11,12 +11,19 @@
 #       to `puma-sim run` sample for sample; --duration is then simulated time.
 # --plant c: the plant side is examples/c/plant_bridge.c (the wire contract spoken from C,
 #       built here with cc) instead of puma-plant.
+# --respawn NAME (repeatable; all = the three): a supervised process that dies is restarted
+#       while the others go on, after 100 ms, doubling per restart up to 2 s; at most
+#       --max-restarts (5) within --restart-window (60) s, then the run ends, naming it. A
+#       restarted controller resumes from the monitor's theta_snapshot.json. The outages are in
+#       summary.json under "supervision". Without --respawn, a dying process ends the run.
 # Exit status: 0 when every process succeeded; otherwise 1, naming the process that failed.
 set -uo pipefail
 cd "$(dirname "$0")"
 
 scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading="" plant_kind=rust
-usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; }
+max_restarts=5 restart_window=60
+declare -A respawn=()
+usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --scenario) scenario=${2:?--scenario needs a value}; shift 2 ;;
@@ -25,6 +32,15 @@ while [ $# -gt 0 ]; do
         --ns) ns=${2:?--ns needs a value}; shift 2 ;;
         --reading) reading=${2:?--reading needs a value}; shift 2 ;;
         --plant) plant_kind=${2:?--plant needs rust or c}; shift 2 ;;
+        --respawn)
+            case "${2:-}" in
+                plant|controller|monitor) respawn[$2]=1 ;;
+                all) respawn[plant]=1 respawn[controller]=1 respawn[monitor]=1 ;;
+                *) echo "run.sh: --respawn '${2:-}': expected plant, controller, monitor or all" >&2; exit 2 ;;
+            esac
+            shift 2 ;;
+        --max-restarts) max_restarts=${2:?--max-restarts needs a number}; shift 2 ;;
+        --restart-window) restart_window=${2:?--restart-window needs seconds}; shift 2 ;;
         --rt) rt=1; shift ;;
         --lockstep) lockstep=1; shift ;;
         -h|--help) usage; exit 0 ;;
@@ -33,6 +49,12 @@ while [ $# -gt 0 ]; do
 done
 if ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || [ "$(awk "BEGIN{print ($duration > 0)}")" != 1 ]; then
     echo "run.sh: --duration '$duration': expected a positive number of seconds" >&2; exit 2
+fi
+for n in "$max_restarts" "$restart_window"; do
+    [[ "$n" =~ ^[0-9]+$ ]] || { echo "run.sh: --max-restarts and --restart-window take whole numbers, not '$n'" >&2; exit 2; }
+done
+if [ "$lockstep" = 1 ] && [ ${#respawn[@]} -gt 0 ]; then
+    echo "run.sh: --respawn is for real-time runs (a lockstep run is a deterministic replay)" >&2; exit 2
 fi
 case "$plant_kind" in
     rust|c) ;;
@@ -111,25 +133,77 @@ wait_ready() {  # name, log: 20 s at most
 }
 start_failed() { stop controller plant; stop monitor; exit 1; }
 
-"$bin/puma-monitor" "${common[@]}" "${extra[@]}" --out "$out" --mode "$mode" >"$out/monitor.log" 2>&1 &
-pid[monitor]=$!
-wait_ready monitor "$out/monitor.log" || start_failed
-"${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" >"$out/plant.log" 2>&1 &
-pid[plant]=$!
-wait_ready plant "$out/plant.log" || start_failed
-"$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" >"$out/controller.log" 2>&1 &
-pid[controller]=$!
-wait_ready controller "$out/controller.log" || start_failed
+declare -A log=() starts=() exit_rc=()
+# start NAME [EXTRA...]: starts one process, its output in $out/NAME.log (NAME.restartK.log
+# for the K-th restart), and waits until it says it is ready.
+start() {
+    local name=$1; shift
+    local n=${starts[$name]:-0}
+    log[$name]="$out/$name.log"
+    [ "$n" -gt 0 ] && log[$name]="$out/$name.restart$n.log"
+    starts[$name]=$((n + 1))
+    case "$name" in
+        monitor) "$bin/puma-monitor" "${common[@]}" "${extra[@]}" --out "$out" --mode "$mode" "$@" >"${log[$name]}" 2>&1 & ;;
+        plant) "${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" "$@" >"${log[$name]}" 2>&1 & ;;
+        controller) "$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" "$@" >"${log[$name]}" 2>&1 & ;;
+    esac
+    pid[$name]=$!
+    wait_ready "$name" "${log[$name]}"
+}
+start monitor || start_failed
+start plant || start_failed
+start controller || start_failed
 echo "run.sh: scenario $scenario, $mode, ${duration} s, namespace $ns, plant: ${plant_cmd[0]##*/}; monitor log: $out/monitor.log" >&2
 
 if [ "$lockstep" = 1 ]; then
     wait "${pid[plant]}" "${pid[controller]}" 2>/dev/null
 else
-    # Wait for the duration, or until a loop process ends early.
-    end_ms=$(( $(date +%s%3N) + $(awk "BEGIN{printf \"%d\", $duration * 1000}") ))
-    while [ "$interrupted" = 0 ] && [ "$(date +%s%3N)" -lt "$end_ms" ]; do
-        kill -0 "${pid[plant]}" 2>/dev/null && kill -0 "${pid[controller]}" 2>/dev/null || break
-        sleep 0.1
+    # Wait for the duration, or until a loop process ends early; a supervised one is restarted.
+    now_ms() { date +%s%3N; }
+    started_ms=$(now_ms)
+    end_ms=$(( started_ms + $(awk "BEGIN{printf \"%d\", $duration * 1000}") ))
+    outages=() gave_up=""
+    declare -A restart_times=()
+    while [ "$interrupted" = 0 ] && [ "$(now_ms)" -lt "$end_ms" ] && [ -z "$gave_up" ]; do
+        for name in plant controller monitor; do
+            [ -z "${pid[$name]}" ] && continue
+            kill -0 "${pid[$name]}" 2>/dev/null && continue
+            wait "${pid[$name]}" 2>/dev/null
+            rc=$?
+            if [ -z "${respawn[$name]:-}" ]; then
+                [ "$name" = monitor ] && { exit_rc[$name]=$rc; pid[$name]=""; continue; }  # noticed at the end
+                exit_rc[$name]=$rc; gave_up=$name; break
+            fi
+            died_ms=$(now_ms)
+            # The restarts within the window, this one included.
+            recent=() 
+            for t in ${restart_times[$name]:-}; do [ $((died_ms - t)) -le $((restart_window * 1000)) ] && recent+=("$t"); done
+            if [ ${#recent[@]} -ge "$max_restarts" ]; then
+                echo "run.sh: $name died again (exit status $rc) after ${#recent[@]} restarts within ${restart_window} s; giving up" >&2
+                outages+=("{\"process\":\"$name\",\"exit_status\":$rc,\"at_s\":$(( (died_ms - started_ms) ))e-3,\"restarted\":false}")
+                exit_rc[$name]=$rc; gave_up=$name; break
+            fi
+            backoff_ms=$(( 100 << ${#recent[@]} )); [ "$backoff_ms" -gt 2000 ] && backoff_ms=2000
+            echo "run.sh: $name died (exit status $rc$([ "$rc" -gt 128 ] && echo ", signal $((rc - 128))")); restarting in ${backoff_ms} ms" >&2
+            for _ in $(seq $((backoff_ms / 10))); do [ "$interrupted" = 1 ] && break; sleep 0.01; done
+            [ "$interrupted" = 1 ] && break
+            restart_times[$name]="${recent[*]} $died_ms"
+            args=()
+            if [ "$name" = controller ] && [ -f "$out/theta_snapshot.json" ]; then
+                # The learned state as it was at the restart (the monitor goes on rewriting the file).
+                cp "$out/theta_snapshot.json" "$out/restore.${starts[controller]}.json"
+                args=(--restore "$out/restore.${starts[controller]}.json")
+            fi
+            [ "$name" = monitor ] && args=(--keep-reports)
+            if ! start "$name" "${args[@]}"; then
+                [ "$interrupted" = 1 ] && break
+                gave_up=$name; break
+            fi
+            up_ms=$(now_ms)
+            outages+=("{\"process\":\"$name\",\"exit_status\":$rc,\"signal\":$([ "$rc" -gt 128 ] && echo $((rc - 128)) || echo null),\"at_s\":$(( died_ms - started_ms ))e-3,\"down_ms\":$(( up_ms - died_ms )),\"restarted\":true,\"log\":\"${log[$name]##*/}\"}")
+            echo "run.sh: $name is back after $(( up_ms - died_ms )) ms" >&2
+        done
+        sleep 0.05
     done
 fi
 stop controller plant
@@ -137,15 +211,46 @@ stop monitor
 
 status=0
 for name in plant controller monitor; do
-    wait "${pid[$name]}" 2>/dev/null
-    rc=$?
+    if [ -n "${exit_rc[$name]:-}" ]; then
+        rc=${exit_rc[$name]}
+    else
+        wait "${pid[$name]}" 2>/dev/null
+        rc=$?
+    fi
     if [ "$rc" != 0 ] && [ "$rc" != 130 ]; then
-        echo "run.sh: $name failed (exit status $rc); its log: $out/$name.log" >&2
-        tail -n 5 "$out/$name.log" >&2
+        echo "run.sh: $name failed (exit status $rc); its log: ${log[$name]:-$out/$name.log}" >&2
+        tail -n 5 "${log[$name]:-$out/$name.log}" >&2
         status=1
     fi
 done
+if [ -n "${gave_up:-}" ] && [ -n "${respawn[$gave_up]:-}" ]; then
+    echo "run.sh: $gave_up: restarts ran out; its last log: ${log[$gave_up]}" >&2
+    status=1
+fi
 [ "$interrupted" = 1 ] && status=130
+if [ ${#respawn[@]} -gt 0 ] && [ -f "$out/summary.json" ]; then
+    # The outages, with what the others did meanwhile, into the summary.
+    printf '%s\n' "${outages[@]}" > "$out/outages.jsonl"
+    python3 - "$out/summary.json" "$out/outages.jsonl" "${!respawn[*]}" "$max_restarts" "$restart_window" <<'PY' || true
+import json, sys
+path, outages_path, supervised, max_restarts, window = sys.argv[1:6]
+s = json.load(open(path))
+outages = [json.loads(l) for l in open(outages_path) if l.strip()]
+faults = {f["kind"]: f["count"] for f in s.get("faults", [])}
+s["supervision"] = {
+    "respawn": sorted(supervised.split()),
+    "max_restarts": int(max_restarts),
+    "restart_window_s": int(window),
+    "outages": outages,
+    "recovered": all(o["restarted"] for o in outages),
+    # What the others did while one was down: the controller's cycles flagged plant_lost (it
+    # held), and the plant's ticks flagged command_lost (it braked), over the whole run.
+    "controller_cycles_held": faults.get("plant_lost", 0),
+    "plant_ticks_braked_for_lost_commands": faults.get("command_lost", 0),
+}
+json.dump(s, open(path, "w"), indent=2)
+PY
+fi
 if [ -f "$out/summary.json" ]; then
     python3 - "$out/summary.json" <<'PY' || true
 import json, sys

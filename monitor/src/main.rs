@@ -40,6 +40,10 @@ struct Cli {
     /// No status lines.
     #[arg(long)]
     quiet: bool,
+    /// Keep the reports already in --out (plant.json, controller.json, theta_snapshot.json): a
+    /// monitor restarted by a supervisor. Its summary then covers its own span.
+    #[arg(long)]
+    keep_reports: bool,
 }
 
 fn main() -> ExitCode {
@@ -87,8 +91,10 @@ fn run(cli: Cli) -> Result<()> {
     let scenario = sim::Scenario::load(&cli.scenario, &overrides)?;
     std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
     // Reports of an earlier run in the same folder must not be mistaken for this run's.
-    for name in ["plant.json", "controller.json", "summary.json", snapshot::FILE_NAME] {
-        let _ = std::fs::remove_file(cli.out.join(name));
+    if !cli.keep_reports {
+        for name in ["plant.json", "controller.json", "summary.json", snapshot::FILE_NAME] {
+            let _ = std::fs::remove_file(cli.out.join(name));
+        }
     }
     let channels = Channels::open(&cli.ns, Role::Monitor)?;
     let buffer = wire::channels::MAX_BUFFER;

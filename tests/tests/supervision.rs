@@ -1,0 +1,134 @@
+//! A supervised trio: `./run.sh --respawn` restarts a process killed with `kill -9` while the
+//! others go on, records the outage in summary.json, resumes the controller's learning from
+//! the monitor's snapshot, and ends the run naming the process when its restarts run out.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use system_tests::{namespace, nodes_of, out_dir, read_json, repo_root};
+
+/// Real-time runs: one at a time.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
+    Command::new(repo_root().join("run.sh"))
+        .args(args)
+        .args(["--ns", ns, "--out"])
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(out.with_extension("stderr")).unwrap())
+        .spawn()
+        .unwrap()
+}
+
+/// `kill -9` the process `program` of namespace `ns`, once it runs.
+fn kill9(program: &str, ns: &str) {
+    let pattern = format!("{program} run .*--ns {ns} ");
+    let until = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < until {
+        let status = Command::new("pkill").args(["-9", "-f", &pattern]).status().unwrap();
+        if status.success() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    panic!("no {program} on namespace {ns} to kill");
+}
+
+/// Waits for run.sh (a watchdog kills it after 60 s); its exit code and its stderr.
+fn finish(mut child: Child, out: &Path) -> (Option<i32>, String) {
+    let until = Instant::now() + Duration::from_secs(60);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            panic!("run.sh did not end within 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    (status.code(), std::fs::read_to_string(out.with_extension("stderr")).unwrap_or_default())
+}
+
+fn supervised_run(name: &str, kill: &str) -> (PathBuf, serde_json::Value, String) {
+    let (ns, out) = (namespace(name), out_dir(name));
+    let child = run_sh(&ns, &out, &["--respawn", "all", "--duration", "8"]);
+    std::thread::sleep(Duration::from_secs(3));
+    kill9(kill, &ns);
+    let (code, stderr) = finish(child, &out);
+    assert_eq!(code, Some(0), "every outage recovered, so run.sh succeeds: {stderr}");
+    assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
+    let s = read_json(&out.join("summary.json"));
+    (out, s, stderr)
+}
+
+fn the_outage(s: &serde_json::Value, process: &str) -> serde_json::Value {
+    let sup = &s["supervision"];
+    assert_eq!(sup["recovered"], true, "{sup}");
+    let outages = sup["outages"].as_array().unwrap();
+    assert_eq!(outages.len(), 1, "{sup}");
+    let o = outages[0].clone();
+    assert_eq!((o["process"].as_str(), o["signal"].as_u64()), (Some(process), Some(9)), "{o}");
+    assert!((2.5..6.0).contains(&o["at_s"].as_f64().unwrap()), "{o}");
+    eprintln!("{process} killed at {} s: down {} ms", o["at_s"], o["down_ms"]);
+    o
+}
+
+#[test]
+fn a_killed_plant_is_restarted_and_the_controller_keeps_its_timing_and_reacquires_it() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let (_, s, _) = supervised_run("respawn-plant", "puma-plant");
+    let o = the_outage(&s, "plant");
+    assert!(o["down_ms"].as_u64().unwrap() < 5000, "{o}");
+    // The controller went on at 1 kHz throughout, one process for the whole run.
+    let cycles = s["controller"]["cycles"].as_u64().unwrap();
+    assert!(cycles > 7000, "{cycles} cycles in 8 s");
+    assert_eq!(s["monitor"]["plant_restarts"], 1, "the controller locked onto the new plant");
+    assert!(s["supervision"]["controller_cycles_held"].as_u64().unwrap() > 0, "it held meanwhile");
+    // And tracking recovered (generous: a loaded 2-core machine stalls).
+    assert!(s["tracking"]["task_error_m"]["steady_max"].as_f64().unwrap() < 0.1, "{}", s["tracking"]);
+}
+
+#[test]
+fn a_killed_controller_comes_back_from_the_snapshot_not_from_theta0() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let (out, s, _) = supervised_run("respawn-controller", "puma-controller");
+    let o = the_outage(&s, "controller");
+    assert_eq!(o["log"], "controller.restart1.log");
+    // The restarted controller restored the snapshot as it was at the restart.
+    let report = read_json(&out.join("controller.json"));
+    assert_eq!(report["restored"]["ok"], true, "{report}");
+    let snapshot = monitor::snapshot::read(&out.join("restore.1.json")).unwrap();
+    assert!(snapshot.cycles > 1000, "it had learned for a while: {} cycles", snapshot.cycles);
+    assert_ne!(snapshot.theta, [afc::fuzzy::theta0(); 3]);
+    let log = std::fs::read_to_string(out.join("controller.restart1.log")).unwrap();
+    assert!(log.contains("restored the learned state"), "{log}");
+    // The plant braked while no controller was there, and tracking recovered.
+    assert!(s["tracking"]["task_error_m"]["steady_max"].as_f64().unwrap() < 0.1, "{}", s["tracking"]);
+}
+
+#[test]
+fn restarts_that_run_out_end_the_run_naming_the_process() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let (ns, out) = (namespace("respawn-out"), out_dir("respawn-out"));
+    let child = run_sh(&ns, &out, &["--respawn", "plant", "--max-restarts", "1", "--duration", "20"]);
+    std::thread::sleep(Duration::from_secs(2));
+    kill9("puma-plant", &ns);
+    std::thread::sleep(Duration::from_millis(1500));
+    kill9("puma-plant", &ns);
+    let (code, stderr) = finish(child, &out);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("plant: restarts ran out"), "{stderr}");
+    let s = read_json(&out.join("summary.json"));
+    let outages = s["supervision"]["outages"].as_array().unwrap();
+    assert_eq!(outages.len(), 2, "{outages:?}");
+    assert_eq!(
+        (outages[0]["restarted"].as_bool(), outages[1]["restarted"].as_bool()),
+        (Some(true), Some(false))
+    );
+    assert_eq!(s["supervision"]["recovered"], false);
+    assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
+}
