@@ -59,7 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // The cyclic task.
     let mut sample = drives.sample();
-    let mut last_time_s: Option<f64> = None;
+    let mut clock = afc::SampleClock::new();
     let epoch = now_ns() + 1_000_000;
     for k in 0..cycles as u64 {
         let deadline = epoch + k * period_ns;
@@ -67,8 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let woke = now_ns();
         wake_late_ns.push(woke.saturating_sub(deadline));
         // 1. read: the drives' sample (here, the emulator's last tick).
-        let dt_s = last_time_s.map_or(1e-3, |t| sample.time_s - t);
-        last_time_s = Some(sample.time_s);
+        let dt_s = clock.dt(sample.time_s, controller.config().period_s);
         let target = reference.at(sample.time_s);
         // 2. step: no allocation, no system call, no panic.
         let out = controller.step(&Input {

@@ -46,6 +46,39 @@ pub struct Input {
     pub hold_adaptation: bool,
 }
 
+/// The measured `dt` of successive samples, as [`Input::dt_s`] wants it: the time since the
+/// previous sample, and the nominal period for the first one, which has nothing to measure
+/// from. The offline simulator, the link and a host loop all take it from here, so that they
+/// integrate the same steps.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SampleClock {
+    last_s: Option<f64>,
+}
+
+impl SampleClock {
+    /// A clock that has seen no sample.
+    pub const fn new() -> Self {
+        Self { last_s: None }
+    }
+
+    /// The `dt` of the sample at `sample_s`, which becomes the previous one.
+    pub fn dt(&mut self, sample_s: f64, nominal_s: f64) -> f64 {
+        let dt = self.last_s.map_or(nominal_s, |last| sample_s - last);
+        self.last_s = Some(sample_s);
+        dt
+    }
+
+    /// Forgets the previous sample: the next one starts a new stream (a restarted plant).
+    pub fn restart(&mut self) {
+        self.last_s = None;
+    }
+
+    /// The time of the previous sample, if any.
+    pub fn last_s(&self) -> Option<f64> {
+        self.last_s
+    }
+}
+
 /// What happened in a step: a bit set, so that C hosts read the same word.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 pub struct Flags(pub u32);

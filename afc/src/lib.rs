@@ -33,7 +33,7 @@ pub mod reference;
 
 pub use adaptation::{AdaptationOptions, Law};
 pub use config::{Config, Reading};
-pub use controller::{Controller, Flags, Input, Output, Snapshot};
+pub use controller::{Controller, Flags, Input, Output, SampleClock, Snapshot};
 pub use error::{ConfigError, RestoreError};
 pub use kinematics::{Matrix3, Vector3};
 pub use lyapunov::Lyapunov;

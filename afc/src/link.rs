@@ -17,7 +17,7 @@
 //! physically plausible is rejected and counted. While the plant says it is braked or without
 //! commands, the controller's adaptation is held (it would wind up against the brake).
 
-use crate::controller::{Controller, Output};
+use crate::controller::{Controller, Output, SampleClock};
 use crate::reference::{RefPoint, Reference};
 use kinematics::Vector3;
 
@@ -220,7 +220,7 @@ pub struct Link {
     rejected_since_cycle: bool,
     epoch_ns: Option<u64>,
     last_seq: Option<u64>,
-    last_time_s: f64,
+    clock: SampleClock,
     last_effort: [f64; 3],
     stale_run: u64,
     lost: bool,
@@ -237,7 +237,7 @@ impl Link {
             rejected_since_cycle: false,
             epoch_ns: None,
             last_seq: None,
-            last_time_s: 0.0,
+            clock: SampleClock::new(),
             last_effort: [0.0; 3],
             stale_run: 0,
             lost: false,
@@ -280,7 +280,7 @@ impl Link {
             mode: Mode::Hold,
             effort: [0.0; 3],
             answered: None,
-            time_s: self.last_time_s,
+            time_s: self.clock.last_s().unwrap_or(0.0),
             reference: RefPoint::default(),
             output: None,
             flags: 0,
@@ -291,8 +291,7 @@ impl Link {
         }
         match self.pending.take() {
             Some(s) if !s.shutting_down => {
-                // The first sample of a stream has no predecessor: the nominal period.
-                let dt_s = if self.epoch_ns != Some(s.tick_epoch_ns) {
+                if self.epoch_ns != Some(s.tick_epoch_ns) {
                     cycle.event = Some(Event::Acquired {
                         tick_epoch_ns: s.tick_epoch_ns,
                         period_ns: s.period_ns,
@@ -300,15 +299,14 @@ impl Link {
                     });
                     self.epoch_ns = Some(s.tick_epoch_ns);
                     self.counters.acquisitions += 1;
-                    controller.config().period_s
-                } else {
-                    s.time_s - self.last_time_s
-                };
+                    // A new stream: its first sample has no predecessor to measure dt from.
+                    self.clock.restart();
+                }
+                let dt_s = self.clock.dt(s.time_s, controller.config().period_s);
                 self.lost = false;
                 self.shut_down = false;
                 self.stale_run = 0;
                 self.last_seq = Some(s.seq);
-                self.last_time_s = s.time_s;
                 cycle.reference = reference.at(s.time_s);
                 let out = controller.step(&crate::Input {
                     dt_s,

@@ -164,6 +164,10 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         extra_load_ns: args.extra_load_us * 1000,
     };
     let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
+    let lockstep_ports = match args.lockstep {
+        true => Some((channels.state_ready_listener()?, channels.command_ready_notifier()?)),
+        false => None,
+    };
     realtime::ready("puma-controller");
     eprintln!(
         "puma-controller: scenario {} on namespace `{}`, {}",
@@ -172,12 +176,9 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         if args.lockstep { "lockstep" } else { "real time" }
     );
     let rss_start = realtime::memory::resident_kb();
-    let result = if args.lockstep {
-        let listener = channels.state_ready_listener()?;
-        let notifier = channels.command_ready_notifier()?;
-        node.run_lockstep(&listener, &notifier)
-    } else {
-        node.run_realtime()
+    let result = match &lockstep_ports {
+        Some((listener, notifier)) => node.run_lockstep(listener, notifier),
+        None => node.run_realtime(),
     };
     let report = node.report();
     if let Some(dir) = &args.out {

@@ -8,7 +8,7 @@
 //!
 //! Lockstep: it waits for each state, answers it, and notifies the plant.
 
-use afc::link::{Event, Link, LinkCounters, LinkFlags, LinkSettings, Mode, PlantSample, Timing};
+use afc::link::{Event, Link, LinkCounters, LinkSettings, LinkState, Mode, PlantSample, Timing};
 use afc::{Controller, Reference};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
@@ -94,9 +94,7 @@ pub struct Node {
     telemetry: Publisher<Ipc, TelemetryV1, ()>,
     states: Subscriber<Ipc, StateV1, ()>,
     settings: NodeSettings,
-    period_ns: u64,
     receive_errors: u64,
-    plant_shut_down: bool,
 }
 
 /// The core's view of a state sample.
@@ -117,12 +115,6 @@ pub fn plant_sample(s: &StateV1) -> PlantSample {
     }
 }
 
-/// The link's fault bits are the wire's (checked by a test); this keeps only those.
-fn wire_flags(link_flags: u32) -> u32 {
-    link_flags
-        & (LinkFlags::PLANT_LOST | LinkFlags::STATE_REJECTED | LinkFlags::OUTPUT_HELD | LinkFlags::LATE)
-}
-
 impl Node {
     /// Opens the ports; fails if another controller owns the command channel.
     pub fn new(
@@ -136,18 +128,7 @@ impl Node {
         let states = channels.state_subscriber(8)?;
         let period_ns = (controller.config().period_s * 1e9).round() as u64;
         let link = Link::new(LinkSettings { period_ns, lost_after_periods: settings.state_timeout_periods });
-        Ok(Self {
-            controller,
-            reference,
-            link,
-            commands,
-            telemetry,
-            states,
-            settings,
-            period_ns,
-            receive_errors: 0,
-            plant_shut_down: false,
-        })
+        Ok(Self { controller, reference, link, commands, telemetry, states, settings, receive_errors: 0 })
     }
 
     /// The counters so far.
@@ -189,12 +170,8 @@ impl Node {
         let drained_ns = monotonic_ns();
         let timing = Timing { deadline_ns, wake_ns, skipped };
         let cycle = self.link.cycle(&mut self.controller, &self.reference, timing);
-        match cycle.event {
-            Some(Event::Acquired { reacquired: true, .. }) => {
-                eprintln!("puma-controller: re-acquired a plant (new tick epoch); adaptive parameters kept");
-            }
-            Some(Event::ShutDown) => self.plant_shut_down = true,
-            _ => {}
+        if let Some(Event::Acquired { reacquired: true, .. }) = cycle.event {
+            eprintln!("puma-controller: re-acquired a plant (new tick epoch); adaptive parameters kept");
         }
         if cycle.mode == Mode::Run && cycle.answered.is_some() {
             busy_wait(self.settings.extra_load_ns);
@@ -221,7 +198,8 @@ impl Node {
             tel.edot = out.edot.into();
         }
         tel.time_s = cycle.time_s;
-        let flags = wire_flags(cycle.flags);
+        // The link's fault bits are the wire's (a test checks they are equal).
+        let flags = cycle.flags;
         let computed_ns = monotonic_ns();
         command.flags = flags;
         command.publish_ns = computed_ns;
@@ -255,11 +233,9 @@ impl Node {
             }
             while let Ok(Some(sample)) = self.states.receive() {
                 let s = plant_sample(&sample);
-                if s.plausible() && !s.shutting_down && s.period_ns != self.period_ns {
-                    return Err(NodeError::PeriodMismatch {
-                        plant_ns: s.period_ns,
-                        controller_ns: self.period_ns,
-                    });
+                let controller_ns = self.link.settings().period_ns;
+                if s.plausible() && !s.shutting_down && s.period_ns != controller_ns {
+                    return Err(NodeError::PeriodMismatch { plant_ns: s.period_ns, controller_ns });
                 }
                 self.link.offer(&s);
             }
@@ -314,7 +290,7 @@ impl Node {
                 let now = monotonic_ns();
                 self.cycle(now, now, 0)?;
                 notifier.notify().map_err(NodeError::Notify)?;
-                if self.plant_shut_down {
+                if self.link.state() == LinkState::ShutDown {
                     return Ok(());
                 }
                 continue;
@@ -343,7 +319,8 @@ fn busy_wait(ns: u64) {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
+    use afc::link::LinkFlags;
+    use wire::payload::faults;
 
     #[test]
     fn the_link_flags_are_the_wire_flags() {

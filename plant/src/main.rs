@@ -122,6 +122,10 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         lockstep_timeout_ns: 10_000_000_000,
     };
     let mut emulator = Emulator::new(&channels, config, settings)?;
+    let lockstep_ports = match args.lockstep {
+        true => Some((channels.state_ready_notifier()?, channels.command_ready_listener()?)),
+        false => None,
+    };
     realtime::ready("puma-plant");
     eprintln!(
         "puma-plant: scenario {} on namespace `{}`, {}, period {} us",
@@ -131,12 +135,9 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         period_ns / 1000
     );
     let rss_start = realtime::memory::resident_kb();
-    let result = if args.lockstep {
-        let notifier = channels.state_ready_notifier()?;
-        let listener = channels.command_ready_listener()?;
-        emulator.run_lockstep(&notifier, &listener)
-    } else {
-        emulator.run_realtime()
+    let result = match &lockstep_ports {
+        Some((notifier, listener)) => emulator.run_lockstep(notifier, listener),
+        None => emulator.run_realtime(),
     };
     emulator.publish_shutdown().ok();
     let report = emulator.report();

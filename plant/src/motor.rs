@@ -82,12 +82,10 @@ pub enum EffortKind {
 }
 
 impl Actuator {
-    /// The ideal torque drive with the default limit `0.9 N m * |G|`.
-    pub fn torque_default(gear_ratio: f64) -> Self {
-        Self::Torque {
-            limit_nm: DEFAULT_MOTOR_TORQUE_LIMIT_NM * gear_ratio.abs(),
-            motor: MotorConstants::ASSUMED,
-        }
+    /// The ideal torque drive of a joint with gear ratio `gear_ratio`: its joint-side limit is
+    /// `|G|` times the motor-side `limit_motor_nm`.
+    pub fn torque(limit_motor_nm: f64, gear_ratio: f64, motor: MotorConstants) -> Self {
+        Self::Torque { limit_nm: limit_motor_nm * gear_ratio.abs(), motor }
     }
 
     /// The unit of this actuator's command.
@@ -183,7 +181,7 @@ mod tests {
         let a = Actuator::Voltage(MotorConstants::ASSUMED);
         assert_eq!(a.saturate(55.0), (40.0, true));
         assert_eq!(a.saturate(-12.5), (-12.5, false));
-        let t = Actuator::torque_default(-62.6111);
+        let t = Actuator::torque(DEFAULT_MOTOR_TORQUE_LIMIT_NM, -62.6111, MotorConstants::ASSUMED);
         assert_eq!(t.limit(), 0.9 * 62.6111);
         assert_eq!(t.kind(), EffortKind::Torque);
     }

@@ -97,10 +97,9 @@ impl PlantConfig {
     pub fn actuators(&self) -> [Actuator; 3] {
         core::array::from_fn(|j| match self.actuation {
             EffortKind::Voltage => Actuator::Voltage(self.motor),
-            EffortKind::Torque => Actuator::Torque {
-                limit_nm: self.torque_limit_motor_nm * DRIVES[j].gear_ratio.abs(),
-                motor: self.motor,
-            },
+            EffortKind::Torque => {
+                Actuator::torque(self.torque_limit_motor_nm, DRIVES[j].gear_ratio, self.motor)
+            }
         })
     }
 

@@ -206,10 +206,7 @@ impl<P: PlantSection> Scenario<P> {
     }
 
     /// The same scenario with other DH factors in the controller's model (for sweeps).
-    pub fn with_dh_factors(&self, factors: [f64; 4]) -> Self
-    where
-        P: Clone,
-    {
+    pub fn with_dh_factors(&self, factors: [f64; 4]) -> Self {
         let mut s = self.clone();
         s.controller.dh_factors = factors;
         s
@@ -263,7 +260,7 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         ));
     }
     f.reference.validate().map_err(|e| component("reference", e))?;
-    afc::Controller::new(f.controller).map_err(|e| component("controller", e))?;
+    f.controller.validate().map_err(|e| component("controller", e))?;
     if f.reference.is_task_space() != f.controller.law.is_task_space() {
         return Err(out_of_range(
             "controller.law".into(),

@@ -86,10 +86,9 @@ pub fn run(
     let mut failure: Option<PlantError> = None;
     let started = Instant::now();
     let mut sample = plant.sample();
-    let mut last_time_s: Option<f64> = None;
+    let mut clock = afc::SampleClock::new();
     for k in 0..periods {
-        let dt_s = last_time_s.map_or(scenario.controller.period_s, |t| sample.time_s - t);
-        last_time_s = Some(sample.time_s);
+        let dt_s = clock.dt(sample.time_s, scenario.controller.period_s);
         let reference = scenario.reference.at(sample.time_s);
         let input = Input {
             dt_s,
