@@ -29,6 +29,50 @@ pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the repository").to_path_buf()
 }
 
+/// The tests of one test binary take turns: a trio keeps both cores busy, which would starve a
+/// real-time run beside it on a 2-core machine (cargo runs the test binaries one after another).
+pub fn take_turn() -> std::sync::MutexGuard<'static, ()> {
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    ONE_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// What each process of a trio gets besides `--ns` and `--out`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TrioArgs<'a> {
+    /// The monitor's.
+    pub monitor: &'a [&'a str],
+    /// The plant's and the controller's (`--lockstep`, `--duration`).
+    pub loops: &'a [&'a str],
+    /// The controller's only.
+    pub controller: &'a [&'a str],
+}
+
+/// Starts monitor, plant and controller on `ns`, the monitor first and ready; `plant` is the
+/// plant's program and its leading arguments (`puma-plant run`, or the C bridge). Their logs go
+/// to `<out>/<name>.log`; returns them in that order.
+pub fn start_trio(
+    ns: &str,
+    out: &std::path::Path,
+    plant: (PathBuf, &[&str]),
+    args: TrioArgs,
+) -> (Proc, Proc, Proc) {
+    let o = out.to_str().expect("a UTF-8 path");
+    let common = ["--ns", ns, "--out", o];
+    let with = |first: &[&str], rest: &[&[&str]]| -> Vec<String> {
+        first.iter().chain(&common).chain(rest.iter().flat_map(|r| r.iter())).map(|s| s.to_string()).collect()
+    };
+    let start = |name: &str, program: &PathBuf, args: Vec<String>| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        Proc::start(name, program, &args, &out.join(format!("{name}.log")))
+    };
+    let mut monitor = start("monitor", &bin("puma-monitor"), with(&[], &[&["--quiet"], args.monitor]));
+    monitor.wait_ready(Duration::from_secs(20));
+    let plant = start("plant", &plant.0, with(plant.1, &[args.loops]));
+    let controller =
+        start("controller", &bin("puma-controller"), with(&["run"], &[args.loops, args.controller]));
+    (monitor, plant, controller)
+}
+
 /// A namespace no other test (or run) uses.
 pub fn namespace(test: &str) -> String {
     let nanos =

@@ -3,17 +3,12 @@
 //! bound; the counts and flags are asserted.
 
 use iceoryx2::prelude::ZeroCopySend;
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 use system_tests::peers::{Peer, drain};
-use system_tests::{Proc, SIGINT, SIGKILL, bin, namespace, nodes_of, out_dir, read_json, repo_root};
+use system_tests::{
+    Proc, SIGINT, SIGKILL, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn,
+};
 use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV1, faults};
-
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-fn take_turn() -> std::sync::MutexGuard<'static, ()> {
-    ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner())
-}
 
 fn plant(ns: &str, out: &std::path::Path, log: &str, extra: &[&str]) -> Proc {
     let mut args = vec!["run", "--ns", ns, "--out", out.to_str().unwrap()];

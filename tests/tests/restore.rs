@@ -4,34 +4,18 @@
 //! lockstep, so that the first cycle after the restart can be checked to the last bit.
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::time::Duration;
-use system_tests::{Proc, SIGINT, bin, namespace, out_dir, read_json};
-
-/// Lockstep runs keep both cores busy: one at a time.
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+use system_tests::{SIGINT, TrioArgs, bin, namespace, out_dir, read_json, start_trio, take_turn};
 
 /// A lockstep trio on scenario D for `seconds`, the controller with `controller_extra`.
 fn lockstep_run(name: &str, seconds: &str, controller_extra: &[&str]) -> PathBuf {
     let (ns, out) = (namespace(name), out_dir(name));
-    let o = out.to_str().unwrap();
-    let mut monitor = Proc::start(
-        "monitor",
-        &bin("puma-monitor"),
-        &["--ns", &ns, "--out", o, "--mode", "lockstep", "--quiet"],
-        &out.join("monitor.log"),
-    );
-    monitor.wait_ready(Duration::from_secs(20));
-    let mut plant = Proc::start(
-        "plant",
-        &bin("puma-plant"),
-        &["run", "--ns", &ns, "--out", o, "--lockstep", "--duration", seconds],
-        &out.join("plant.log"),
-    );
-    let mut args = vec!["run", "--ns", &ns, "--out", o, "--lockstep", "--duration", seconds];
-    args.extend_from_slice(controller_extra);
-    let mut controller =
-        Proc::start("controller", &bin("puma-controller"), &args, &out.join("controller.log"));
+    let args = TrioArgs {
+        monitor: &["--mode", "lockstep"],
+        loops: &["--lockstep", "--duration", seconds],
+        controller: controller_extra,
+    };
+    let (mut monitor, mut plant, mut controller) = start_trio(&ns, &out, (bin("puma-plant"), &["run"]), args);
     assert!(plant.wait(Duration::from_secs(60)).success(), "plant: {}", out.join("plant.log").display());
     assert!(controller.wait(Duration::from_secs(60)).success());
     monitor.signal(SIGINT);
@@ -75,7 +59,7 @@ fn first_step_from(start: Option<&afc::Snapshot>) -> [[f64; 9]; 3] {
 
 #[test]
 fn a_restarted_controller_resumes_from_the_monitor_s_snapshot() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let _turn = take_turn();
     let first = lockstep_run("learn", "2", &[]);
     let file = first.join(monitor::snapshot::FILE_NAME);
     let snapshot = monitor::snapshot::read(&file).unwrap();
@@ -97,7 +81,7 @@ fn a_restarted_controller_resumes_from_the_monitor_s_snapshot() {
 
 #[test]
 fn a_corrupt_or_mismatched_snapshot_is_refused_and_the_controller_starts_from_theta0() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let _turn = take_turn();
     let dir = out_dir("bad-snapshot");
     let joint = afc::Controller::new(afc::Config::paper_a()).unwrap().snapshot();
     let cases = [

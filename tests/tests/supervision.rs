@@ -4,12 +4,8 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
-use system_tests::{namespace, nodes_of, out_dir, read_json, repo_root};
-
-/// Real-time runs: one at a time.
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+use system_tests::{namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 
 fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
     Command::new(repo_root().join("run.sh"))
@@ -79,7 +75,7 @@ fn the_outage(s: &serde_json::Value, process: &str) -> serde_json::Value {
 
 #[test]
 fn a_killed_plant_is_restarted_and_the_controller_keeps_its_timing_and_reacquires_it() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let _turn = take_turn();
     let (_, s, _) = supervised_run("respawn-plant", "puma-plant");
     let o = the_outage(&s, "plant");
     assert!(o["down_ms"].as_u64().unwrap() < 5000, "{o}");
@@ -94,7 +90,7 @@ fn a_killed_plant_is_restarted_and_the_controller_keeps_its_timing_and_reacquire
 
 #[test]
 fn a_killed_controller_comes_back_from_the_snapshot_not_from_theta0() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let _turn = take_turn();
     let (out, s, _) = supervised_run("respawn-controller", "puma-controller");
     let o = the_outage(&s, "controller");
     assert_eq!(o["log"], "controller.restart1.log");
@@ -112,7 +108,7 @@ fn a_killed_controller_comes_back_from_the_snapshot_not_from_theta0() {
 
 #[test]
 fn restarts_that_run_out_end_the_run_naming_the_process() {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let _turn = take_turn();
     let (ns, out) = (namespace("respawn-out"), out_dir("respawn-out"));
     let child = run_sh(&ns, &out, &["--respawn", "plant", "--max-restarts", "1", "--duration", "20"]);
     std::thread::sleep(Duration::from_secs(2));

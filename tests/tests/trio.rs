@@ -1,17 +1,8 @@
 //! The trio end to end. Each test uses its own namespace and output folder, and a watchdog on
 //! every process; none asserts a timing figure (this machine stalls for milliseconds at random).
 
-use std::sync::Mutex;
 use std::time::Duration;
-use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root};
-
-/// The trio tests take turns: a lockstep run keeps both cores busy, which would starve a
-/// real-time run beside it on a 2-core machine.
-static ONE_TRIO_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-fn take_turn() -> std::sync::MutexGuard<'static, ()> {
-    ONE_TRIO_AT_A_TIME.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
-}
+use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 
 /// Which program plays the plant.
 #[derive(Clone, Copy)]
@@ -27,25 +18,14 @@ fn start_trio_with(
     side: PlantSide,
     ns: &str,
     out: &std::path::Path,
-    extra: &[&str],
-    loop_extra: &[&str],
+    monitor: &[&str],
+    loops: &[&str],
 ) -> (Proc, Proc, Proc) {
-    let o = out.to_str().unwrap();
-    let mut margs = vec!["--ns", ns, "--out", o, "--quiet"];
-    margs.extend_from_slice(extra);
-    let mut monitor = Proc::start("monitor", &bin("puma-monitor"), &margs, &out.join("monitor.log"));
-    monitor.wait_ready(Duration::from_secs(20));
-    let (program, mut pargs) = match side {
-        PlantSide::Rust => (bin("puma-plant"), vec!["run"]),
-        PlantSide::CBridge => (system_tests::c_plant_bridge().to_path_buf(), vec![]),
+    let plant: (std::path::PathBuf, &[&str]) = match side {
+        PlantSide::Rust => (bin("puma-plant"), &["run"]),
+        PlantSide::CBridge => (system_tests::c_plant_bridge().to_path_buf(), &[]),
     };
-    pargs.extend_from_slice(&["--ns", ns, "--out", o]);
-    pargs.extend_from_slice(loop_extra);
-    let plant = Proc::start("plant", &program, &pargs, &out.join("plant.log"));
-    let mut cargs = vec!["run", "--ns", ns, "--out", o];
-    cargs.extend_from_slice(loop_extra);
-    let controller = Proc::start("controller", &bin("puma-controller"), &cargs, &out.join("controller.log"));
-    (monitor, plant, controller)
+    system_tests::start_trio(ns, out, plant, system_tests::TrioArgs { monitor, loops, controller: &[] })
 }
 
 #[test]
