@@ -4,6 +4,12 @@
 #
 #   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--rt] [--lockstep] [--ns NAME] [--reading sensor|model]
 #            [--plant rust|c] [--respawn plant|controller|monitor|all] [--max-restarts 5] [--restart-window 60]
+#            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT]
+#
+# The monitor's status line is printed once a second. --tui shows the live dashboard instead
+#       (q stops the trio cleanly, p freezes the view); without a terminal, the status lines.
+# --zenoh-listen/--zenoh-connect ENDPOINT: the monitor also publishes read-only telemetry over
+#       Zenoh (puma/<ns>/telemetry, status, summary); builds the monitor with --features zenoh.
 #
 # --rt: SCHED_FIFO (plant 80, controller 81), mlockall, plant on CPU 0 and controller on CPU 1.
 #       An option the OS refuses is reported and the run goes on.
@@ -20,10 +26,11 @@
 set -uo pipefail
 cd "$(dirname "$0")"
 
-scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading="" plant_kind=rust
+scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading="" plant_kind=rust tui=0
+zenoh_args=()
 max_restarts=5 restart_window=60
 declare -A respawn=()
-usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --scenario) scenario=${2:?--scenario needs a value}; shift 2 ;;
@@ -42,6 +49,8 @@ while [ $# -gt 0 ]; do
         --max-restarts) max_restarts=${2:?--max-restarts needs a number}; shift 2 ;;
         --restart-window) restart_window=${2:?--restart-window needs seconds}; shift 2 ;;
         --rt) rt=1; shift ;;
+        --tui) tui=1; shift ;;
+        --zenoh-listen|--zenoh-connect) zenoh_args+=("$1" "${2:?$1 needs an endpoint, e.g. tcp/127.0.0.1:7447}"); shift 2 ;;
         --lockstep) lockstep=1; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
@@ -65,7 +74,9 @@ mkdir -p "$out" || { echo "run.sh: cannot create $out" >&2; exit 2; }
 
 command -v cargo >/dev/null 2>&1 || { echo "run.sh: cargo not found on PATH; install the Rust toolchain (rustup) first" >&2; exit 1; }
 echo "run.sh: building (release)" >&2
-if ! cargo build --release -q -p plant -p controller -p monitor; then
+monitor_features=()
+[ ${#zenoh_args[@]} -gt 0 ] && monitor_features=(--features monitor/zenoh)
+if ! cargo build --release -q -p plant -p controller -p monitor "${monitor_features[@]}"; then
     echo "run.sh: the build failed" >&2; exit 1
 fi
 bin=target/release
@@ -131,8 +142,25 @@ wait_ready() {  # name, log: 20 s at most
     echo "run.sh: $name did not say it was ready within 20 s; its log: $log" >&2
     return 1
 }
-start_failed() { stop controller plant; stop monitor; exit 1; }
+start_failed() {
+    stop controller plant; stop monitor
+    [ "$tui" = 1 ] && exec 2>&3 && tail -n 20 "$out/run.sh.log" >&2
+    exit 1
+}
 
+monitor_args=("${zenoh_args[@]}")
+stop_file="$out/stop.request"
+rm -f "$stop_file"
+[ "$tui" = 1 ] && monitor_args+=(--tui --stop-file "$stop_file")
+# The monitor's newest status line, on the terminal once a second (the dashboard replaces it).
+last_status=""
+print_status() {
+    [ "$tui" = 1 ] && return
+    local line
+    line=$(tail -n 4 "$out/monitor.log" 2>/dev/null | grep 'puma-monitor: t=' | tail -n 1)
+    [ -n "$line" ] && [ "$line" != "$last_status" ] && echo "$line" >&2
+    last_status=$line
+}
 declare -A log=() starts=() exit_rc=()
 # start NAME [EXTRA...]: starts one process, its output in $out/NAME.log (NAME.restartK.log
 # for the K-th restart), and waits until it says it is ready.
@@ -143,7 +171,7 @@ start() {
     [ "$n" -gt 0 ] && log[$name]="$out/$name.restart$n.log"
     starts[$name]=$((n + 1))
     case "$name" in
-        monitor) "$bin/puma-monitor" "${common[@]}" "${extra[@]}" --out "$out" --mode "$mode" "$@" >"${log[$name]}" 2>&1 & ;;
+        monitor) "$bin/puma-monitor" "${common[@]}" "${extra[@]}" "${monitor_args[@]}" --out "$out" --mode "$mode" "$@" >"${log[$name]}" 2>&1 & ;;
         plant) "${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" "$@" >"${log[$name]}" 2>&1 & ;;
         controller) "$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" "$@" >"${log[$name]}" 2>&1 & ;;
     esac
@@ -151,6 +179,10 @@ start() {
     wait_ready "$name" "${log[$name]}"
 }
 start monitor || start_failed
+if [ "$tui" = 1 ]; then
+    # The dashboard owns the terminal: run.sh's own messages go to its log until the end.
+    exec 3>&2 2>>"$out/run.sh.log"
+fi
 start plant || start_failed
 start controller || start_failed
 echo "run.sh: scenario $scenario, $mode, ${duration} s, namespace $ns, plant: ${plant_cmd[0]##*/}; monitor log: $out/monitor.log" >&2
@@ -164,7 +196,14 @@ else
     end_ms=$(( started_ms + $(awk "BEGIN{printf \"%d\", $duration * 1000}") ))
     outages=() gave_up=""
     declare -A restart_times=()
+    next_status_ms=$((started_ms + 1000))
     while [ "$interrupted" = 0 ] && [ "$(now_ms)" -lt "$end_ms" ] && [ -z "$gave_up" ]; do
+        if [ -f "$stop_file" ]; then
+            echo "run.sh: stop asked from the dashboard; stopping the trio" >&2; break
+        fi
+        if [ "$(now_ms)" -ge "$next_status_ms" ]; then
+            print_status; next_status_ms=$((next_status_ms + 1000))
+        fi
         for name in plant controller monitor; do
             [ -z "${pid[$name]}" ] && continue
             kill -0 "${pid[$name]}" 2>/dev/null && continue
@@ -208,6 +247,7 @@ else
 fi
 stop controller plant
 stop monitor
+[ "$tui" = 1 ] && exec 2>&3 3>&-
 
 status=0
 for name in plant controller monitor; do

@@ -179,7 +179,7 @@ pub struct Cycle {
 
 /// Counters of the link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LinkCounters {
     /// Cycles run.
     pub cycles: u64,

@@ -15,7 +15,7 @@ pub struct Cyclictest {
 
 /// Parses a cyclictest histogram file of one thread.
 pub fn parse(text: &str, period_us: u64) -> Result<Cyclictest> {
-    let mut latency = monitor::hgrm::new_histogram();
+    let mut latency = record::hgrm::new_histogram();
     let mut over = 0;
     let mut overflows = 0;
     let mut max_us = 0u64;

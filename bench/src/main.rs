@@ -93,7 +93,7 @@ fn write(out: &PathBuf, value: serde_json::Value, hgrm: &hdrhistogram::Histogram
     std::fs::write(out, serde_json::to_string_pretty(&value)? + "\n")
         .with_context(|| format!("writing {}", out.display()))?;
     let h = out.with_extension("hgrm");
-    std::fs::write(&h, monitor::hgrm::percentile_distribution(hgrm))
+    std::fs::write(&h, record::hgrm::percentile_distribution(hgrm))
         .with_context(|| format!("writing {}", h.display()))?;
     Ok(())
 }
@@ -113,8 +113,8 @@ fn run(cli: Cli) -> Result<()> {
                 "wake": pingpong::wake_name(wake),
                 "pings": count,
                 "missing": r.missing,
-                "one_way_us": monitor::hgrm::percentiles(&r.one_way),
-                "round_trip_us": monitor::hgrm::percentiles(&r.round_trip),
+                "one_way_us": record::hgrm::percentiles(&r.one_way),
+                "round_trip_us": record::hgrm::percentiles(&r.round_trip),
                 "rt_options": report,
             });
             write(&out, value, &r.one_way)
@@ -131,7 +131,7 @@ fn run(cli: Cli) -> Result<()> {
             let c = bench::cyclictest::parse(&text, interval_us)?;
             let value = json!({
                 "cycles": c.latency.len(),
-                "latency_us": monitor::hgrm::percentiles(&c.latency),
+                "latency_us": record::hgrm::percentiles(&c.latency),
                 "over_one_period": c.over_one_period,
                 "overflows": c.overflows,
                 "interval_us": interval_us,

@@ -203,8 +203,8 @@ pub fn ping(ns: &str, channel: Channel, wake: Wake, period_ns: u64, count: u64) 
     let (publisher, sub) =
         (ports.ping_pub.as_ref().expect("ping side"), ports.pong_sub.as_ref().expect("ping side"));
     let mut result = PingResult {
-        one_way: monitor::hgrm::new_histogram(),
-        round_trip: monitor::hgrm::new_histogram(),
+        one_way: record::hgrm::new_histogram(),
+        round_trip: record::hgrm::new_histogram(),
         missing: 0,
     };
     // Let the pong connect: ping until the first answer.

@@ -5,6 +5,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use controller::{Node, NodeSettings};
 use realtime::{RtArgs, signals};
+use record::report::{ResidentKb, Restored};
 use scenario::{Actuation, DriveView, Scenario};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -87,25 +88,10 @@ fn main() -> ExitCode {
     }
 }
 
-/// What `--restore` did, for the log and controller.json.
-#[derive(serde::Serialize)]
-struct Restored {
-    from: String,
-    ok: bool,
-    /// Cycles the snapshot had run.
-    cycles: Option<u64>,
-    /// Why it was refused.
-    refused: Option<String>,
-}
-
 /// Restores the learned state from `path`, or says why not and leaves theta0.
 fn restore(controller: &mut Controller, path: &std::path::Path) -> Restored {
     let from = path.display().to_string();
-    let snapshot = std::fs::read_to_string(path)
-        .map_err(|e| format!("reading it: {e}"))
-        .and_then(|text| {
-            serde_json::from_str::<afc::Snapshot>(&text).map_err(|e| format!("not a snapshot: {e}"))
-        })
+    let snapshot = record::snapshot::read(path)
         .and_then(|s| controller.restore(&s).map(|()| s).map_err(|e| e.to_string()));
     match snapshot {
         Ok(s) => {
@@ -183,17 +169,16 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let report = node.report();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let json = serde_json::json!({
-            "scenario": scenario.name,
-            "rt_options": rt,
-            "report": report,
-            "offset_us": args.offset_us,
-            "restored": restored,
-            "resident_kb": { "start": rss_start, "end": realtime::memory::resident_kb() },
-        });
+        let file = record::report::ControllerReport {
+            scenario: scenario.name.clone(),
+            rt_options: rt,
+            report,
+            offset_us: args.offset_us,
+            restored,
+            resident_kb: ResidentKb { start: rss_start, end: realtime::memory::resident_kb() },
+        };
         let path = dir.join("controller.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        record::report::write(&path, &file).with_context(|| format!("writing {}", path.display()))?;
     }
     let c = report.link;
     eprintln!(

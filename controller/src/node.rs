@@ -8,7 +8,7 @@
 //!
 //! Lockstep: it waits for each state, answers it, and notifies the plant.
 
-use afc::link::{Event, Link, LinkCounters, LinkSettings, LinkState, Mode, PlantSample, Timing};
+use afc::link::{Event, Link, LinkSettings, LinkState, Mode, PlantSample, Timing};
 use afc::{Controller, Reference};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
@@ -75,15 +75,8 @@ pub enum NodeError {
     Interrupted,
 }
 
-/// Counters of a run: the link's, and the node's own.
-#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
-pub struct NodeReport {
-    /// The link's counters.
-    #[serde(flatten)]
-    pub link: LinkCounters,
-    /// Errors from the state subscriber.
-    pub receive_errors: u64,
-}
+/// Counters of a run: the link's, and the node's own, as `controller.json` carries them.
+pub use record::report::ControllerCounters as NodeReport;
 
 /// The node: the core, the link logic, and the ports.
 pub struct Node {

@@ -1,33 +1,48 @@
-//! `puma-monitor`: watches a running trio; prints a status line each second; at the end writes
-//! summary.json, trace.csv and the latency histograms (.hgrm).
+//! `puma-monitor`: watches a running trio. It streams `trace.csv` and `run.mcap` as the run
+//! goes, prints a status line each second (or shows the dashboard with `--tui`), and at the end
+//! writes `summary.json` and the latency histograms (`.hgrm`). With the `zenoh` feature it also
+//! publishes read-only telemetry, or, without `--out`, shows a remote monitor's.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Parser;
-use monitor::{Recorder, hgrm, snapshot};
+use monitor::live::{LiveView, Status};
+use monitor::mcap_out::McapSink;
+use monitor::receiver::{Next, Receiver, Sample};
+use monitor::tui::{Dashboard, Header, Key};
+use monitor::{Recorder, point_of, snapshot_of};
 use realtime::signals;
+use record::csv::CsvStream;
+use record::report::{ControllerReport, PlantReport};
+use record::{Summariser, hgrm, snapshot};
+use scenario::{Actuation, DriveView, Scenario};
 use serde_json::json;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use wire::{Channels, Role};
 
 /// Watch the trio on namespace --ns without writing into its loop.
 ///
-/// About once a second it also keeps the controller's learned state in
-/// <out>/theta_snapshot.json (atomically), for `puma-controller run --restore`.
+/// It writes trace.csv (one row per controller cycle) and run.mcap (every sample of the three
+/// channels; open it in Foxglove) as the run goes, in fixed memory, and summary.json and the
+/// latency histograms at the end. About once a second it also keeps the controller's learned
+/// state in <out>/theta_snapshot.json (atomically), for `puma-controller run --restore`.
+///
+/// Without --out it records nothing: it shows the dashboard of a remote monitor over Zenoh
+/// (`--tui --zenoh-connect tcp/HOST:7447 --ns NAME`; needs the `zenoh` feature).
 #[derive(Parser)]
-#[command(version, about, long_about = None)]
+#[command(version, about, long_about)]
 struct Cli {
     /// Scenario the trio runs (for the joint references and the summary).
     #[arg(long, default_value = "D")]
     scenario: String,
-    /// iceoryx2 namespace.
+    /// iceoryx2 namespace (and the Zenoh key prefix puma/<ns>).
     #[arg(long, default_value = "puma")]
     ns: String,
-    /// Output folder: summary.json, trace.csv, *.hgrm (plant.json and controller.json, if the
-    /// plant and the controller write there, are merged into the summary).
+    /// Output folder: trace.csv, run.mcap, summary.json, *.hgrm (plant.json and
+    /// controller.json, if the plant and the controller write there, are merged into the
+    /// summary).
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Mode recorded in the summary: realtime or lockstep.
     #[arg(long, default_value = "realtime")]
     mode: String,
@@ -44,6 +59,24 @@ struct Cli {
     /// monitor restarted by a supervisor. Its summary then covers its own span.
     #[arg(long)]
     keep_reports: bool,
+    /// Show the live dashboard on the terminal (q: stop, p: freeze). Without a terminal, the
+    /// status lines instead.
+    #[arg(long)]
+    tui: bool,
+    /// With --tui, `q` creates this file instead of ending the monitor: the supervisor
+    /// (`run.sh`) watches for it and stops the trio cleanly.
+    #[arg(long, value_name = "FILE")]
+    stop_file: Option<PathBuf>,
+    /// Publish telemetry over Zenoh, listening on this endpoint (repeatable), e.g.
+    /// tcp/0.0.0.0:7447. Multicast scouting stays off: peers name their endpoints.
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_listen: Vec<String>,
+    /// Connect to this Zenoh endpoint (repeatable): a router or a listening monitor.
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
+    /// Rate of the downsampled telemetry (Hz), for Zenoh and the dashboard.
+    #[arg(long, default_value_t = 100.0)]
+    telemetry_rate: f64,
 }
 
 fn main() -> ExitCode {
@@ -56,113 +89,390 @@ fn main() -> ExitCode {
     }
 }
 
-/// Reads a report the plant or the controller wrote at exit; waits up to 3 s for it.
-fn read_report(path: &std::path::Path) -> serde_json::Value {
-    let until = Instant::now() + Duration::from_secs(3);
-    loop {
-        if let Ok(text) = std::fs::read_to_string(path)
-            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
-        {
-            return v;
+/// Reads a report the plant or the controller writes at exit; waits up to 3 s for it. A
+/// missing one is null in the summary; a malformed one is said and null.
+fn read_report<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    match record::report::read(path, Duration::from_secs(3)) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("puma-monitor: ignoring a malformed report: {e}");
+            None
         }
-        if Instant::now() > until {
-            return serde_json::Value::Null;
-        }
-        std::thread::sleep(Duration::from_millis(50));
     }
 }
 
-/// Keeps the controller's newest learned state on disk; a failure is said, not fatal.
-fn save_snapshot(cli: &Cli, law: afc::Law, rec: &Recorder) {
-    if let Some(t) = rec.last_telemetry() {
-        let path = cli.out.join(snapshot::FILE_NAME);
-        if let Err(e) = snapshot::write_atomically(&path, &snapshot::of_telemetry(law, t)) {
-            eprintln!("puma-monitor: writing {}: {e}", path.display());
+/// The dashboard, or why there is none.
+fn open_dashboard(cli: &Cli) -> Option<Dashboard> {
+    if !cli.tui {
+        return None;
+    }
+    match Dashboard::open() {
+        Ok(d) => Some(d),
+        Err(e) => {
+            eprintln!("puma-monitor: --tui: no terminal ({e}); printing status lines instead");
+            None
         }
     }
 }
 
 fn run(cli: Cli) -> Result<()> {
     signals::install();
+    if !(cli.telemetry_rate.is_finite() && cli.telemetry_rate > 0.0) {
+        bail!("--telemetry-rate {}: expected a positive rate in Hz", cli.telemetry_rate);
+    }
+    match cli.out.clone() {
+        Some(out) => record_run(&cli, &out),
+        None => view_remote(&cli),
+    }
+}
+
+#[cfg(feature = "zenoh")]
+fn view_remote(cli: &Cli) -> Result<()> {
+    monitor::remote::view(&cli.ns, &cli.zenoh_listen, &cli.zenoh_connect, open_dashboard(cli), cli.quiet)
+}
+
+#[cfg(not(feature = "zenoh"))]
+fn view_remote(_cli: &Cli) -> Result<()> {
+    bail!(
+        "--out is required (viewing a remote monitor needs the `zenoh` feature: cargo build -p monitor --features zenoh)"
+    )
+}
+
+/// Where the downsampled telemetry and the status go besides the dashboard.
+struct Outlet {
+    #[cfg(feature = "zenoh")]
+    zenoh: Option<monitor::remote::Publisher>,
+}
+
+impl Outlet {
+    fn open(cli: &Cli) -> Result<Self> {
+        #[cfg(feature = "zenoh")]
+        {
+            let zenoh = if cli.zenoh_listen.is_empty() && cli.zenoh_connect.is_empty() {
+                None
+            } else {
+                Some(monitor::remote::Publisher::open(&cli.ns, &cli.zenoh_listen, &cli.zenoh_connect)?)
+            };
+            Ok(Self { zenoh })
+        }
+        #[cfg(not(feature = "zenoh"))]
+        {
+            if !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty() {
+                bail!(
+                    "--zenoh-listen/--zenoh-connect need the `zenoh` feature: cargo build -p monitor --features zenoh"
+                );
+            }
+            Ok(Self {})
+        }
+    }
+
+    fn point(&self, _p: &monitor::live::TelemetryPoint) {
+        #[cfg(feature = "zenoh")]
+        if let Some(z) = &self.zenoh {
+            z.telemetry(_p);
+        }
+    }
+
+    fn status(&self, _s: &Status) {
+        #[cfg(feature = "zenoh")]
+        if let Some(z) = &self.zenoh {
+            z.status(_s);
+        }
+    }
+
+    fn summary(&self, _s: &serde_json::Value) {
+        #[cfg(feature = "zenoh")]
+        if let Some(z) = &self.zenoh {
+            z.summary(_s);
+        }
+    }
+}
+
+fn status_line(s: &Status) -> String {
+    let faults: Vec<String> = s.faults.iter().map(|f| format!("{}x{}", f.kind, f.count)).collect();
+    let (scale, unit) = if s.task_space { (1e3, "mm") } else { (1e3, "mrad") };
+    format!(
+        "puma-monitor: t={:6.1}s  task error {:8.3} {unit}  wake p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  faults [{}]",
+        s.elapsed_s,
+        s.error.unwrap_or(f64::NAN) * scale,
+        s.wake_us.p50,
+        s.wake_us.p99,
+        s.wake_us.max,
+        s.deadline_misses,
+        s.lost,
+        faults.join(" ")
+    )
+}
+
+/// Where the joined rows go: trace.csv, the summary, and (downsampled) the dashboard and Zenoh.
+struct Rows {
+    csv: CsvStream,
+    summariser: Summariser,
+    outlet: Outlet,
+    view: LiveView,
+    every: u64,
+    task_space: bool,
+    points: u64,
+}
+
+impl Rows {
+    fn push(&mut self, j: &monitor::Joined) -> Result<()> {
+        self.csv.push(&j.row).context("writing trace.csv")?;
+        self.summariser.push(&j.row);
+        if j.telemetry.cycle.is_multiple_of(self.every) {
+            let p = point_of(j, self.task_space);
+            self.points += 1;
+            self.outlet.point(&p);
+            self.view.point(p);
+        }
+        Ok(())
+    }
+}
+
+/// Writes the newest learned state to disk on a thread of its own; an offer made while a write
+/// is under way replaces the one waiting.
+struct SnapshotWriter {
+    newest: std::sync::Arc<(std::sync::Mutex<Option<afc::Snapshot>>, std::sync::Condvar)>,
+    done: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl SnapshotWriter {
+    fn start(path: PathBuf) -> Self {
+        let newest =
+            std::sync::Arc::new((std::sync::Mutex::new(None::<afc::Snapshot>), std::sync::Condvar::new()));
+        let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (n, d) = (newest.clone(), done.clone());
+        let thread = std::thread::Builder::new()
+            .name("snapshot".into())
+            .spawn(move || {
+                loop {
+                    let next = {
+                        let (lock, ready) = &*n;
+                        let mut slot = lock.lock().unwrap_or_else(|p| p.into_inner());
+                        while slot.is_none() && !d.load(std::sync::atomic::Ordering::SeqCst) {
+                            slot = ready.wait(slot).unwrap_or_else(|p| p.into_inner());
+                        }
+                        slot.take()
+                    };
+                    match next {
+                        Some(s) => {
+                            if let Err(e) = snapshot::write_atomically(&path, &s) {
+                                eprintln!("puma-monitor: writing {}: {e}", path.display());
+                            }
+                        }
+                        None => return,
+                    }
+                }
+            })
+            .ok();
+        Self { newest, done, thread }
+    }
+
+    fn offer(&self, s: afc::Snapshot) {
+        let (lock, ready) = &*self.newest;
+        *lock.lock().unwrap_or_else(|p| p.into_inner()) = Some(s);
+        ready.notify_one();
+    }
+
+    /// Writes what is waiting, then stops the thread.
+    fn finish(mut self) {
+        self.done.store(true, std::sync::atomic::Ordering::SeqCst);
+        self.newest.1.notify_one();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Gives the heap's free pages back to the OS. The recorder's live memory is fixed, but the MCAP
+/// writer frees and allocates a chunk's worth of buffers per chunk, and glibc keeps what was
+/// freed: without this, the resident size creeps up by megabytes over an hour.
+fn trim_heap() {
+    // SAFETY: malloc_trim only walks the allocator's own free lists.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let mut overrides = cli.set.clone();
     if let Some(r) = &cli.reading {
         overrides.push(format!("controller.reading={r}"));
     }
-    let scenario = sim::Scenario::load(&cli.scenario, &overrides)?;
-    std::fs::create_dir_all(&cli.out).with_context(|| format!("creating {}", cli.out.display()))?;
+    let scenario = Scenario::<DriveView>::load(&cli.scenario, &overrides)?;
+    let law = scenario.controller.law;
+    let task_space = law.is_task_space();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     // Reports of an earlier run in the same folder must not be mistaken for this run's.
     if !cli.keep_reports {
         for name in ["plant.json", "controller.json", "summary.json", snapshot::FILE_NAME] {
-            let _ = std::fs::remove_file(cli.out.join(name));
+            let _ = std::fs::remove_file(out.join(name));
         }
     }
-    let channels = Channels::open(&cli.ns, Role::Monitor)?;
-    let buffer = wire::channels::MAX_BUFFER;
-    let states = channels.state_subscriber(buffer)?;
-    let commands = channels.command_subscriber(buffer)?;
-    let telemetry = channels.telemetry_subscriber(buffer)?;
+    if let Some(f) = &cli.stop_file {
+        let _ = std::fs::remove_file(f);
+    }
+    // About 480 B a sample: 16 MB of backlog at most in real time (a stall of 10 s at 1 kHz),
+    // 256 MB in lockstep, which outruns the recorder (see monitor::receiver).
+    let max_queued = if cli.mode == "lockstep" { 1 << 19 } else { 1 << 15 };
+    let mut receiver = Receiver::spawn(&cli.ns, max_queued)?;
+    let trace_path = out.join("trace.csv");
+    let csv = CsvStream::create(&trace_path, task_space)
+        .with_context(|| format!("creating {}", trace_path.display()))?;
+    let mcap_path = out.join("run.mcap");
+    let mut mcap = McapSink::create(&mcap_path, &scenario.name, &cli.ns)
+        .with_context(|| format!("creating {}", mcap_path.display()))?;
+    let outlet = Outlet::open(cli)?;
+    let mut dashboard = open_dashboard(cli);
     realtime::ready("puma-monitor");
-    let period_ns = (scenario.controller.period_s * 1e9).round() as u64;
-    let mut rec = Recorder::new(scenario.branch, period_ns);
+
+    let period_s = scenario.controller.period_s;
+    let mut rec = Recorder::new(scenario.branch, task_space, (period_s * 1e9).round() as u64);
+    let summariser = Summariser::new(&scenario);
+    let every = ((1.0 / (cli.telemetry_rate * period_s)).round() as u64).max(1);
+    let view = LiveView::default();
+    let effort_unit = match scenario.plant.actuation {
+        Actuation::Voltage => "V",
+        Actuation::Torque => "N m",
+    };
+    let status_of = |rec: &Recorder, elapsed_s: f64| Status {
+        scenario: scenario.name.clone(),
+        namespace: cli.ns.clone(),
+        elapsed_s,
+        task_space,
+        effort_unit: effort_unit.into(),
+        effort_limit: scenario.plant.effort_limit(),
+        samples: rec.samples(),
+        lost: rec.lost(),
+        rows: rec.rows(),
+        wake_us: hgrm::percentiles(&rec.wake),
+        deadline_misses: rec.last_telemetry().map_or(0, |t| t.late_cycles),
+        error: rec.latest_error(),
+        faults: rec.faults(),
+    };
+    let header = |elapsed_s: f64| Header { source: format!("namespace {}", cli.ns), elapsed_s };
+    // The snapshot is fsync'ed (a restarted controller must find a whole file), which can take
+    // tens of milliseconds here: long enough for a lockstep run to overflow the subscribers'
+    // buffers. A thread of its own writes it.
+    let snapshots = SnapshotWriter::start(out.join(snapshot::FILE_NAME));
+    let save_snapshot = |rec: &Recorder| {
+        if let Some(t) = rec.last_telemetry() {
+            snapshots.offer(snapshot_of(law, t));
+        }
+    };
     let started = Instant::now();
     let mut next_status = started + Duration::from_secs(1);
+    let frame_every = Duration::from_millis(66);
+    let mut next_frame = started;
     let mut rss_start_kb = None;
+    let mut stop_asked = false;
+    let mut rows = Rows { csv, summariser, outlet, view, every, task_space, points: 0 };
+    // The scenario, the unit and the limits are known before the first sample.
+    rows.view.status(status_of(&rec, 0.0));
+    let mut stopping = false;
     loop {
-        let stop = signals::termination_requested();
-        while let Ok(Some(s)) = states.receive() {
-            rec.state(&s);
+        if signals::termination_requested() && !stopping {
+            // Drain what the loops published up to now, then end.
+            receiver.stop();
+            stopping = true;
         }
-        while let Ok(Some(c)) = commands.receive() {
-            rec.command(&c);
+        // Batches for up to 20 ms, then the once-a-second and per-frame work.
+        let until = Instant::now() + Duration::from_millis(20);
+        let mut ended = false;
+        let mut wait = Duration::from_millis(1);
+        while Instant::now() < until {
+            match receiver.next(wait) {
+                Next::Batch(batch) => {
+                    for sample in &batch {
+                        match sample {
+                            Sample::State(s) => {
+                                rec.state(s);
+                                mcap.state(s).context("writing run.mcap")?;
+                            }
+                            Sample::Command(c) => {
+                                rec.command(c);
+                                mcap.command(c).context("writing run.mcap")?;
+                            }
+                            Sample::Telemetry(t) => {
+                                rec.telemetry(t);
+                                mcap.telemetry(t).context("writing run.mcap")?;
+                            }
+                        }
+                    }
+                    wait = Duration::ZERO;
+                }
+                Next::Nothing => break,
+                Next::Ended => {
+                    ended = true;
+                    break;
+                }
+            }
+            rec.drain_rows(false, |j| rows.push(j))?;
         }
-        while let Ok(Some(t)) = telemetry.receive() {
-            rec.telemetry(&t);
-        }
-        if stop {
+        rec.drain_rows(ended, |j| rows.push(j))?;
+        if ended {
             break;
         }
         if rss_start_kb.is_none() && rec.samples() > 0 {
             rss_start_kb = realtime::memory::resident_kb();
         }
-        if Instant::now() >= next_status {
+        let now = Instant::now();
+        if now >= next_status {
             next_status += Duration::from_secs(1);
-            save_snapshot(&cli, scenario.controller.law, &rec);
-            if !cli.quiet {
-                let w = hgrm::percentiles(&rec.wake);
-                let misses = rec.last_telemetry().map_or(0, |t| t.late_cycles);
-                let faults: Vec<String> =
-                    rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect();
-                eprintln!(
-                    "puma-monitor: t={:6.1}s  task error {:8.3} mm  wake p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  faults [{}]",
-                    started.elapsed().as_secs_f64(),
-                    rec.latest_task_error_m().unwrap_or(f64::NAN) * 1e3,
-                    w.p50,
-                    w.p99,
-                    w.max,
-                    misses,
-                    rec.lost(),
-                    faults.join(" ")
-                );
+            save_snapshot(&rec);
+            trim_heap();
+            let status = status_of(&rec, started.elapsed().as_secs_f64());
+            rows.outlet.status(&status);
+            if !cli.quiet && (dashboard.is_none() || cli.stop_file.is_some()) {
+                // Under run.sh the log keeps the status lines even while the dashboard shows.
+                eprintln!("{}", status_line(&status));
+            }
+            rows.view.status(status);
+        }
+        if let Some(d) = dashboard.as_mut()
+            && now >= next_frame
+        {
+            next_frame = now + frame_every;
+            for key in d.keys().unwrap_or_default() {
+                match key {
+                    Key::Freeze => rows.view.toggle_freeze(),
+                    Key::Quit if !stop_asked => {
+                        stop_asked = true;
+                        match &cli.stop_file {
+                            Some(f) => {
+                                if let Err(e) = std::fs::write(f, "q pressed on the dashboard\n") {
+                                    eprintln!("puma-monitor: writing {}: {e}", f.display());
+                                }
+                            }
+                            None => signals::request_termination(),
+                        }
+                    }
+                    Key::Quit => {}
+                }
+            }
+            let mut h = header(started.elapsed().as_secs_f64());
+            if stop_asked {
+                h.source.push_str("  (stopping)");
+            }
+            if let Err(e) = d.draw(&rows.view, &h) {
+                eprintln!("puma-monitor: the dashboard failed ({e}); status lines from now on");
+                dashboard = None;
             }
         }
-        std::thread::sleep(Duration::from_millis(1));
     }
+    let Rows { csv, summariser, outlet, points, .. } = rows;
+    trim_heap();
     let rss_end_kb = realtime::memory::resident_kb();
-    save_snapshot(&cli, scenario.controller.law, &rec);
+    save_snapshot(&rec);
+    snapshots.finish();
+    let trace_rows = csv.rows();
+    csv.finish().with_context(|| format!("writing {}", trace_path.display()))?;
+    mcap.finish().with_context(|| format!("writing {}", mcap_path.display()))?;
 
-    let task_space = scenario.controller.law.is_task_space();
-    let rows = rec.rows(task_space);
-    sim::output::write_trace(&cli.out.join("trace.csv"), &rows, task_space)?;
     let theta_final = rec.last_telemetry().map_or([[0.0; 9]; 3], |t| t.theta);
-    let duration_s = rows.last().map_or(0.0, |r| r.t + scenario.controller.period_s);
-    let tracking = sim::metrics::summarise(
-        &scenario,
-        &rows,
-        theta_final,
-        None,
-        duration_s,
-        started.elapsed().as_secs_f64(),
-    );
+    let duration_s = summariser.simulated_s();
+    let tracking = summariser.summary(theta_final, None, duration_s, started.elapsed().as_secs_f64());
     for (name, h) in [
         ("controller_wake_latency", &rec.wake),
         ("controller_drain", &rec.drain),
@@ -172,26 +482,28 @@ fn run(cli: Cli) -> Result<()> {
         ("plant_tick_latency", &rec.tick),
         ("sensor_to_actuator", &rec.sensor_to_actuator),
     ] {
-        let path = cli.out.join(format!("{name}.hgrm"));
+        let path = out.join(format!("{name}.hgrm"));
         std::fs::write(&path, hgrm::percentile_distribution(h))
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    let plant = read_report(&cli.out.join("plant.json"));
-    let ctrl = read_report(&cli.out.join("controller.json"));
+    let plant: Option<PlantReport> = read_report(&out.join("plant.json"));
+    let ctrl: Option<ControllerReport> = read_report(&out.join("controller.json"));
     let last = rec.last_telemetry().copied();
+    let c = ctrl.as_ref().map(|c| c.report.link);
+    let p = plant.as_ref().map(|p| p.report);
     let summary = json!({
         "scenario": scenario.name,
         "mode": cli.mode,
         "namespace": cli.ns,
         "duration_s": duration_s,
-        "rt_options": { "plant": plant["rt_options"], "controller": ctrl["rt_options"] },
+        "rt_options": { "plant": plant.as_ref().map(|p| &p.rt_options), "controller": ctrl.as_ref().map(|c| &c.rt_options) },
         "controller": {
-            "cycles": ctrl["report"]["cycles"].as_u64().unwrap_or(rec.telemetry_gaps.received),
-            "deadline_misses": ctrl["report"]["deadline_misses"].as_u64().or(last.map(|t| t.late_cycles)),
-            "skipped_periods": ctrl["report"]["skipped_periods"].as_u64().or(last.map(|t| t.skipped_periods)),
-            "stale_state_cycles": ctrl["report"]["stale_state_cycles"],
-            "rejected_states": ctrl["report"]["rejected_states"],
-            "offset_us": ctrl["offset_us"],
+            "cycles": c.map_or(rec.telemetry_gaps.received, |c| c.cycles),
+            "deadline_misses": c.map(|c| c.deadline_misses).or(last.map(|t| t.late_cycles)),
+            "skipped_periods": c.map(|c| c.skipped_periods).or(last.map(|t| t.skipped_periods)),
+            "stale_state_cycles": c.map(|c| c.stale_state_cycles),
+            "rejected_states": c.map(|c| c.rejected_states),
+            "offset_us": ctrl.as_ref().map(|c| c.offset_us),
             "wake_latency_us": hgrm::percentiles(&rec.wake),
             "drain_us": hgrm::percentiles(&rec.drain),
             "compute_us": hgrm::percentiles(&rec.compute),
@@ -199,10 +511,10 @@ fn run(cli: Cli) -> Result<()> {
             "state_age_us": hgrm::percentiles(&rec.state_age),
         },
         "plant": {
-            "ticks": plant["report"]["ticks"].as_u64().unwrap_or(rec.state_gaps.received),
-            "stale_command_ticks": plant["report"]["stale_command_ticks"],
-            "rejected_commands": plant["report"]["rejected_commands"],
-            "skipped_periods": plant["report"]["skipped_periods"],
+            "ticks": p.map_or(rec.state_gaps.received, |p| p.ticks),
+            "stale_command_ticks": p.map(|p| p.stale_command_ticks),
+            "rejected_commands": p.map(|p| p.rejected_commands),
+            "skipped_periods": p.map(|p| p.skipped_periods),
             "tick_latency_us": hgrm::percentiles(&rec.tick),
         },
         "latency": { "sensor_to_actuator_us": hgrm::percentiles(&rec.sensor_to_actuator) },
@@ -210,29 +522,56 @@ fn run(cli: Cli) -> Result<()> {
             "samples": rec.samples(),
             "lost_samples": rec.lost(),
             "channels": { "state": rec.state_gaps, "command": rec.command_gaps, "telemetry": rec.telemetry_gaps },
+            "trace_rows": trace_rows,
+            // Downsampled points (--telemetry-rate) for the dashboard and Zenoh.
+            "telemetry_points": points,
+            "telemetry_rate_hz": cli.telemetry_rate,
             "plant_restarts": rec.plant_restarts(),
+            // Most samples waiting between the receiving and the recording thread.
+            "receive_queue_peak": receiver.peak_queued,
             "resident_kb": { "start": rss_start_kb, "end": rss_end_kb },
         },
-        // Resident memory at the start of the loop and at its end: flat for the loop processes.
-        // The monitor's grows by design: it keeps every sample for trace.csv.
+        // Resident memory at the start of the loop and at its end: flat for all three; the
+        // monitor streams its recordings instead of keeping the samples.
         "memory_kb": {
-            "plant": plant["resident_kb"],
-            "controller": ctrl["resident_kb"],
+            "plant": plant.as_ref().map(|p| p.resident_kb),
+            "controller": ctrl.as_ref().map(|c| c.resident_kb),
             "monitor": { "start": rss_start_kb, "end": rss_end_kb },
         },
         "tracking": tracking,
         "faults": rec.faults(),
     });
-    let path = cli.out.join("summary.json");
+    let path = out.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
         .with_context(|| format!("writing {}", path.display()))?;
-    if !cli.quiet {
-        eprintln!(
-            "puma-monitor: {} samples, {} lost; wrote {}",
-            rec.samples(),
+    outlet.summary(&summary);
+    let wake = hgrm::percentiles(&rec.wake);
+    let e = tracking.task_error_m.as_ref();
+    let final_lines = [
+        format!(
+            "puma-monitor: final: {} cycles, task error rms {:.3} mm, last 2 s max {:.4} mm",
+            rec.telemetry_gaps.received,
+            e.map_or(f64::NAN, |e| e.rms * 1e3),
+            e.map_or(f64::NAN, |e| e.steady_max * 1e3)
+        ),
+        format!(
+            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, faults {}",
+            wake.p50,
+            wake.p99,
+            wake.max,
+            summary["controller"]["deadline_misses"],
             rec.lost(),
-            cli.out.display()
-        );
+            rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect::<Vec<_>>().join(" ")
+        ),
+    ];
+    if let Some(d) = dashboard {
+        d.close(&final_lines);
+    }
+    if !cli.quiet {
+        for l in &final_lines {
+            eprintln!("{l}");
+        }
+        eprintln!("puma-monitor: {} samples, {} lost; wrote {}", rec.samples(), rec.lost(), out.display());
     }
     Ok(())
 }

@@ -28,11 +28,11 @@ fn a_bad_namespace_is_refused_with_a_message() {
 
 #[test]
 fn histograms_are_written_in_hdrhistogram_percentile_format() {
-    let mut h = monitor::hgrm::new_histogram();
+    let mut h = record::hgrm::new_histogram();
     for v in 1..=1000u64 {
         h.record(v * 1000).unwrap(); // 1 to 1000 us
     }
-    let text = monitor::hgrm::percentile_distribution(&h);
+    let text = record::hgrm::percentile_distribution(&h);
     let lines: Vec<&str> = text.lines().collect();
     assert!(lines[0].contains("Value") && lines[0].contains("Percentile") && lines[0].contains("TotalCount"));
     // Rows: value (us), percentile, cumulative count, 1/(1-p); the last row reaches 1.0 and the total.
@@ -47,6 +47,6 @@ fn histograms_are_written_in_hdrhistogram_percentile_format() {
     assert_eq!(last[2], 1000.0);
     assert!((last[0] - 1000.0).abs() < 1.0, "max 1000 us, got {}", last[0]);
     assert!(text.contains("#[Max     =") && text.contains("Total count    =         1000"));
-    let p = monitor::hgrm::percentiles(&h);
+    let p = record::hgrm::percentiles(&h);
     assert!((p.p50 - 500.0).abs() < 1.0 && (p.p99 - 990.0).abs() < 1.0, "{p:?}");
 }

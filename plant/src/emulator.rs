@@ -70,20 +70,8 @@ pub struct EmulatorSettings {
     pub lockstep_timeout_ns: u64,
 }
 
-/// Counters of a finished run.
-#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
-pub struct EmulatorReport {
-    /// Ticks published.
-    pub ticks: u64,
-    /// Ticks without a fresh command.
-    pub stale_command_ticks: u64,
-    /// Commands rejected (non-finite, wrong unit, absurd).
-    pub rejected_commands: u64,
-    /// Ticks spent braked for lack of commands.
-    pub command_lost_ticks: u64,
-    /// Periods the schedule skipped.
-    pub skipped_periods: u64,
-}
+/// Counters of a finished run, as `plant.json` carries them.
+pub use record::report::PlantCounters as EmulatorReport;
 
 /// The loop's state: the plant, its ports, and the command in force.
 pub struct Emulator {

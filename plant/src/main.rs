@@ -5,6 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
 use realtime::{RtArgs, signals};
+use record::report::ResidentKb;
 use std::io::{self, BufWriter};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -143,11 +144,14 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     let report = emulator.report();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let rss = serde_json::json!({ "start": rss_start, "end": realtime::memory::resident_kb() });
-        let json = serde_json::json!({ "scenario": scenario.name, "rt_options": rt, "report": report, "resident_kb": rss });
+        let file = record::report::PlantReport {
+            scenario: scenario.name.clone(),
+            rt_options: rt,
+            report,
+            resident_kb: ResidentKb { start: rss_start, end: realtime::memory::resident_kb() },
+        };
         let path = dir.join("plant.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&json)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        record::report::write(&path, &file).with_context(|| format!("writing {}", path.display()))?;
     }
     eprintln!(
         "puma-plant: {} ticks, {} without a fresh command, {} commands rejected",

@@ -170,6 +170,12 @@ impl scenario::PlantSection for PlantConfig {
             other => scenario::SectionError { key: "".into(), value: "".into(), expected: other.to_string() },
         })
     }
+    fn actuation(&self) -> scenario::Actuation {
+        match self.actuation {
+            EffortKind::Voltage => scenario::Actuation::Voltage,
+            EffortKind::Torque => scenario::Actuation::Torque,
+        }
+    }
 }
 
 /// What the plant's sensors and drives show after a tick.

@@ -1,7 +1,7 @@
 //! Real-time options of a loop process. Each is applied, and reported as in force or refused
 //! with the OS's reason; with `strict`, a refusal is an error instead.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// What the user asked for.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -17,7 +17,7 @@ pub struct RtOptions {
 }
 
 /// What is in force, option by option: `"off"`, `"on ..."` or `"refused: ..."`.
-#[derive(Debug, Clone, Serialize, PartialEq, Eq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
 pub struct RtReport {
     /// SCHED_FIFO.
     pub fifo: String,

@@ -83,6 +83,8 @@ pub struct SectionError {
 pub trait PlantSection: DeserializeOwned + Clone + std::fmt::Debug {
     /// Takes the start (at rest at `q0`, computed from the reference) and checks the section.
     fn check(&mut self, q0: Vector3) -> Result<(), SectionError>;
+    /// The drives, which fix the unit of the commands.
+    fn actuation(&self) -> Actuation;
 }
 
 /// How the joints are driven, which fixes the unit of the commands.
@@ -96,16 +98,41 @@ pub enum Actuation {
 }
 
 /// The part of the `[plant]` section that the processes other than the plant need: the unit
-/// of the commands. The rest is the plant's to read and check.
+/// of the commands, and the voltage limit the monitor shows the effort against. The rest is
+/// the plant's to read and check.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 pub struct DriveView {
     /// The drives.
     pub actuation: Actuation,
+    /// `[plant.motor]`, as far as the view goes.
+    #[serde(default)]
+    pub motor: Option<MotorView>,
+}
+
+/// The voltage limit of `[plant.motor]`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct MotorView {
+    /// Drive voltage limit (V).
+    pub v_max_volts: f64,
+}
+
+impl DriveView {
+    /// The limit of the commands per joint, where the view knows it: `v_max` of voltage
+    /// drives. A torque drive's limit depends on its gear ratio, which is the plant's to know.
+    pub fn effort_limit(&self) -> Option<[f64; 3]> {
+        match (self.actuation, self.motor) {
+            (Actuation::Voltage, Some(m)) => Some([m.v_max_volts; 3]),
+            _ => None,
+        }
+    }
 }
 
 impl PlantSection for DriveView {
     fn check(&mut self, _q0: Vector3) -> Result<(), SectionError> {
         Ok(())
+    }
+    fn actuation(&self) -> Actuation {
+        self.actuation
     }
 }
 

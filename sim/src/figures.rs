@@ -1,10 +1,10 @@
 //! The figures of a run, as PNG: the paper's Figs. 6-7 (joint space) and 10-19 (task space)
 //! rebuilt from our traces.
 
-use crate::run::TraceRow;
 use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use record::TraceRow;
 use std::path::{Path, PathBuf};
 
 const SIZE: (u32, u32) = (1000, 600);

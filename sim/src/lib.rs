@@ -4,12 +4,12 @@
 #![warn(missing_docs)]
 
 pub mod figures;
-pub mod metrics;
 pub mod output;
 pub mod run;
 pub mod setup;
 pub mod sweep;
 
-pub use run::{RunResult, TraceRow, run};
+pub use record::{TraceRow, metrics};
+pub use run::{RunResult, run};
 pub use scenario::ScenarioError;
 pub use setup::Scenario;

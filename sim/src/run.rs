@@ -5,59 +5,12 @@
 //! reference at `t_k` and `dt = t_k - t_k-1` (the nominal period at `k = 0`); the plant holds
 //! `u_k` over `[t_k, t_k+1)`. The trio in lockstep mode does exactly this (`afc::link`).
 
-use crate::metrics::{self, Summary};
 use crate::setup::Scenario;
-use afc::{Controller, Input, fuzzy::RULES};
+use afc::{Controller, Input};
 use kinematics::{ArmGeometry, Vector3};
 use plant::{Plant, PlantError};
+use record::{Summariser, Summary, TraceRow};
 use std::time::Instant;
-
-/// One controller period of a run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TraceRow {
-    /// Time (s).
-    pub t: f64,
-    /// Reference position: task space (m) or joint space (rad).
-    pub reference: Vector3,
-    /// True wrist-centre position (m).
-    pub x_true: Vector3,
-    /// Position the controller used (m): measured, or from its own model.
-    pub x_used: Vector3,
-    /// True joint angles (rad).
-    pub q: Vector3,
-    /// Joint reference (rad): the reference itself, or its inverse kinematics on the start branch.
-    pub q_ref: Vector3,
-    /// Applied command after the drive's saturation (V or N m, joint sense).
-    pub applied: Vector3,
-    /// The controller's command before saturation.
-    pub command: Vector3,
-    /// Torque the drives apply at the joints (N m).
-    pub torque: Vector3,
-    /// Drive at its limit.
-    pub saturated: [bool; 3],
-    /// Rule centres of the three joints.
-    pub theta: [[f64; RULES]; 3],
-}
-
-impl TraceRow {
-    /// True task-space error `X_d - X` (m).
-    pub fn task_error(&self) -> Vector3 {
-        self.reference - self.x_true
-    }
-
-    /// Task-space error in the controller's coordinates, `X_d - Xhat` (m).
-    pub fn task_error_model(&self) -> Vector3 {
-        self.reference - self.x_used
-    }
-
-    /// Joint error `q_ref - q`, wrapped into (-pi, pi] (joint 1 turns without end).
-    pub fn joint_error(&self) -> Vector3 {
-        (self.q_ref - self.q).map(|d| {
-            let w = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-            if w == -std::f64::consts::PI { std::f64::consts::PI } else { w }
-        })
-    }
-}
 
 /// A finished run.
 #[derive(Debug, Clone)]
@@ -83,6 +36,7 @@ pub fn run(
     let task_space = scenario.controller.law.is_task_space();
     let truth = ArmGeometry::PUMA560;
     let mut trace = Vec::with_capacity(periods);
+    let mut summariser = Summariser::new(scenario);
     let mut failure: Option<PlantError> = None;
     let started = Instant::now();
     let mut sample = plant.sample();
@@ -127,17 +81,19 @@ pub fn run(
             }
             Err(e) => {
                 failure = Some(e);
+                summariser.push(&row);
                 trace.push(row);
                 break;
             }
         }
+        summariser.push(&row);
         trace.push(row);
         if k % 1000 == 999 {
             progress(row.t);
         }
     }
     let wall_time_s = started.elapsed().as_secs_f64();
-    let summary =
-        metrics::summarise(scenario, &trace, *controller.theta(), failure.as_ref(), duration_s, wall_time_s);
+    let failure = failure.map(|e| e.to_string());
+    let summary = summariser.summary(*controller.theta(), failure.as_deref(), duration_s, wall_time_s);
     Ok(RunResult { trace, summary })
 }

@@ -61,8 +61,8 @@ fn first_step_from(start: Option<&afc::Snapshot>) -> [[f64; 9]; 3] {
 fn a_restarted_controller_resumes_from_the_monitor_s_snapshot() {
     let _turn = take_turn();
     let first = lockstep_run("learn", "2", &[]);
-    let file = first.join(monitor::snapshot::FILE_NAME);
-    let snapshot = monitor::snapshot::read(&file).unwrap();
+    let file = first.join(record::snapshot::FILE_NAME);
+    let snapshot = record::snapshot::read(&file).unwrap();
     let summary = read_json(&first.join("summary.json"));
     let theta_final: [[f64; 9]; 3] =
         serde_json::from_value(summary["tracking"]["theta_final"].clone()).unwrap();
@@ -85,9 +85,9 @@ fn a_corrupt_or_mismatched_snapshot_is_refused_and_the_controller_starts_from_th
     let dir = out_dir("bad-snapshot");
     let joint = afc::Controller::new(afc::Config::paper_a()).unwrap().snapshot();
     let cases = [
-        ("corrupt.json", "{ \"version\": 1, \"law\": ".to_owned(), "not a snapshot"),
+        ("corrupt.json", "{ \"version\": 1, \"law\": ".to_owned(), "not a controller snapshot"),
         ("joint.json", serde_json::to_string(&joint).unwrap(), "law"),
-        ("missing.json", String::new(), "reading it"),
+        ("missing.json", String::new(), "reading "),
     ];
     for (name, text, why) in cases {
         let path = dir.join(name);

@@ -97,7 +97,7 @@ fn a_killed_controller_comes_back_from_the_snapshot_not_from_theta0() {
     // The restarted controller restored the snapshot as it was at the restart.
     let report = read_json(&out.join("controller.json"));
     assert_eq!(report["restored"]["ok"], true, "{report}");
-    let snapshot = monitor::snapshot::read(&out.join("restore.1.json")).unwrap();
+    let snapshot = record::snapshot::read(&out.join("restore.1.json")).unwrap();
     assert!(snapshot.cycles > 1000, "it had learned for a while: {} cycles", snapshot.cycles);
     assert_ne!(snapshot.theta, [afc::fuzzy::theta0(); 3]);
     let log = std::fs::read_to_string(out.join("controller.restart1.log")).unwrap();

@@ -2,7 +2,7 @@
 //! percentile distribution (`.hgrm`), in microseconds, as its plotter reads it.
 
 use hdrhistogram::Histogram;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 
 /// A latency histogram of 1 ns to 100 s at 3 significant digits.
@@ -11,7 +11,7 @@ pub fn new_histogram() -> Histogram<u64> {
 }
 
 /// Percentiles in microseconds.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct Percentiles {
     /// Median.
     pub p50: f64,

@@ -1,116 +1,11 @@
-//! Metrics of a run, written as `summary.json`.
-//!
-//! "Steady" means the last 2 s. The stability verdict is about boundedness, not accuracy: it is
-//! `true` when the run completed with a finite state, its steady-state true error stayed below
-//! 5 cm (task) or 0.25 rad (joint), no drive spent more than half of the last 2 s at its limit,
-//! and every rule centre stayed below 1e4 in magnitude. The reasons for a `false` verdict are
-//! listed.
+//! The summary computed as the rows stream equals the one the batch code (the metrics as they
+//! were before the monitor streamed, kept here verbatim as the oracle) computes from the whole
+//! trace, on every shipped scenario and on a trace whose plant failed part-way.
 
-use crate::run::TraceRow;
-use crate::setup::Scenario;
 use afc::{CirclePhase, Lyapunov, Reading, Reference};
 use kinematics::Vector3;
-use plant::{EffortKind, PlantError};
-use serde::Serialize;
-
-/// Length of the steady-state window (s).
-pub const STEADY_WINDOW_S: f64 = 2.0;
-
-/// RMS, maximum and steady-state maximum of an error norm.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct ErrorStats {
-    /// Root mean square over the run.
-    pub rms: f64,
-    /// Maximum over the run.
-    pub max: f64,
-    /// Maximum over the last 2 s.
-    pub steady_max: f64,
-}
-
-/// The same, per joint.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct JointErrorStats {
-    /// Root mean square per joint.
-    pub rms: [f64; 3],
-    /// Maximum of the absolute error per joint.
-    pub max: [f64; 3],
-    /// Maximum of the absolute error per joint over the last 2 s.
-    pub steady_max: [f64; 3],
-}
-
-/// Maximum absolute values per joint.
-#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct MaxAbs {
-    /// Per joint.
-    pub max_abs: [f64; 3],
-}
-
-/// The stability verdict and its reasons.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Stability {
-    /// The verdict.
-    pub stable: bool,
-    /// Why not, if not.
-    pub reasons: Vec<String>,
-}
-
-/// Everything `summary.json` holds.
-#[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Summary {
-    /// Scenario name.
-    pub scenario: String,
-    /// Scenario file.
-    pub source: String,
-    /// `sensor` or `model`.
-    pub reading: &'static str,
-    /// Update law.
-    pub law: &'static str,
-    /// The circle's phase start (`paper`, `smoothed`), or null in joint space.
-    pub phase: Option<&'static str>,
-    /// Overrides applied (`--set`).
-    pub overrides: Vec<String>,
-    /// Simulated time asked for (s).
-    pub duration_s: f64,
-    /// Simulated time reached (s); less than the duration when the plant diverged.
-    pub simulated_s: f64,
-    /// The verdict.
-    pub stable: bool,
-    /// The verdict's reasons.
-    pub stability: Stability,
-    /// True task error norm (m); null in joint space.
-    pub task_error_m: Option<ErrorStats>,
-    /// Task error norm in the controller's own coordinates (m), under the `model` reading.
-    pub task_error_model_m: Option<ErrorStats>,
-    /// Joint error (rad): against the joint reference, or against the inverse kinematics of the
-    /// task reference on the start branch.
-    pub joint_error_rad: JointErrorStats,
-    /// Applied voltage (V).
-    pub voltage_v: MaxAbs,
-    /// Controller command before the drive's saturation (V or N m).
-    pub command: MaxAbs,
-    /// Joint torque from the drives (N m).
-    pub torque_nm: MaxAbs,
-    /// Fraction of periods each drive spent at its limit.
-    pub saturation_fraction: [f64; 3],
-    /// Rule centres at the end.
-    pub theta_final: [[f64; 9]; 3],
-    /// `gamma`.
-    pub gamma: f64,
-    /// `Q`.
-    pub q: [[f64; 2]; 2],
-    /// `gamma * Q`: what actually shapes the adaptation.
-    pub gamma_q: [[f64; 2]; 2],
-    /// `p_n = (p12, p22)`.
-    pub p_n: [f64; 2],
-    /// DH length factors of the controller's model (a2, a3, d3, d4).
-    pub dh_factors: [f64; 4],
-    /// Wall-clock time of the run (s).
-    pub wall_time_s: f64,
-    /// Simulated seconds per wall second.
-    pub realtime_factor: f64,
-    /// The plant's error, if the run ended early.
-    pub plant_error: Option<String>,
-}
+use record::TraceRow;
+use record::metrics::*;
 
 /// RMS, maximum and maximum from `steady_from` on, of `(time, value)` pairs.
 pub fn stats(values: impl Iterator<Item = (f64, f64)> + Clone, steady_from: f64) -> ErrorStats {
@@ -144,10 +39,10 @@ fn max_abs(trace: &[TraceRow], f: impl Fn(&TraceRow) -> Vector3) -> MaxAbs {
 
 /// Computes the summary of a finished run.
 pub fn summarise(
-    scenario: &Scenario,
+    scenario: &sim::Scenario,
     trace: &[TraceRow],
     theta_final: [[f64; 9]; 3],
-    failure: Option<&PlantError>,
+    failure: Option<&str>,
     duration_s: f64,
     wall_time_s: f64,
 ) -> Summary {
@@ -159,7 +54,7 @@ pub fn summarise(
     let task_model = (task_space && cfg.reading == Reading::Model)
         .then(|| stats(trace.iter().map(|r| (r.t, r.task_error_model().norm())), steady_from));
     let joint = per_joint(trace, steady_from, TraceRow::joint_error);
-    let voltage = [scenario.plant.actuation == EffortKind::Voltage; 3];
+    let voltage = [scenario.plant.actuation == plant::EffortKind::Voltage; 3];
     let voltage_v = max_abs(trace, |r| Vector3::from_fn(|j, _| if voltage[j] { r.applied[j] } else { 0.0 }));
     let n = trace.len().max(1) as f64;
     let saturation_fraction =
@@ -202,11 +97,11 @@ pub fn summarise(
     Summary {
         scenario: scenario.name.clone(),
         source: scenario.source.clone(),
-        reading: cfg.reading.name(),
-        law: cfg.law.name(),
+        reading: cfg.reading.name().into(),
+        law: cfg.law.name().into(),
         phase: match scenario.reference {
-            Reference::Circle { phase: CirclePhase::Paper, .. } => Some("paper"),
-            Reference::Circle { phase: CirclePhase::Smoothed, .. } => Some("smoothed"),
+            Reference::Circle { phase: CirclePhase::Paper, .. } => Some("paper".into()),
+            Reference::Circle { phase: CirclePhase::Smoothed, .. } => Some("smoothed".into()),
             Reference::JointCosine { .. } => None,
         },
         overrides: scenario.overrides.clone(),
@@ -229,6 +124,35 @@ pub fn summarise(
         dh_factors: cfg.dh_factors,
         wall_time_s,
         realtime_factor: simulated_s / wall_time_s.max(1e-9),
-        plant_error: failure.map(|e| e.to_string()),
+        plant_error: failure.map(str::to_owned),
     }
+}
+
+fn check(name: &str, overrides: &[&str], duration_s: f64) {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    let scenario = sim::Scenario::load(name, &overrides).unwrap();
+    let result = sim::run(&scenario, Some(duration_s), |_| {}).unwrap();
+    let s = &result.summary;
+    let failure = s.plant_error.as_deref();
+    let batch = summarise(&scenario, &result.trace, s.theta_final, failure, s.duration_s, s.wall_time_s);
+    assert_eq!(&batch, s, "scenario {name} {overrides:?}");
+}
+
+#[test]
+fn streaming_summary_equals_the_batch_one_on_every_scenario() {
+    for name in ["A", "B", "C", "D", "D-torque", "E"] {
+        check(name, &[], 3.0);
+    }
+    check("D", &["controller.reading=model"], 3.0);
+}
+
+#[test]
+fn streaming_summary_equals_the_batch_one_when_the_run_is_shorter_than_the_window() {
+    check("D", &[], 0.5);
+}
+
+#[test]
+fn streaming_summary_equals_the_batch_one_on_an_unstable_run() {
+    // Gains far too high: the drives saturate and the verdict lists the reasons.
+    check("D", &["controller.gamma=1e6"], 3.0);
 }

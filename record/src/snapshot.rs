@@ -1,4 +1,4 @@
-//! The controller's learned state, kept on disk by the monitor so that a restarted controller
+//! The controller's learned state on disk, kept by the monitor so that a restarted controller
 //! resumes its learning (`puma-controller run --restore FILE`): the loop itself does no file
 //! I/O. The monitor sees theta in every telemetry sample; about once a second it writes the
 //! newest as an `afc::Snapshot` in JSON, atomically (a temporary file, then a rename), so a
@@ -6,22 +6,9 @@
 
 use std::io::Write;
 use std::path::Path;
-use wire::payload::TelemetryV1;
 
 /// The file name, in the run's folder.
 pub const FILE_NAME: &str = "theta_snapshot.json";
-
-/// The snapshot a telemetry sample shows: the rule centres after that cycle, the cycles run,
-/// the effort sent.
-pub fn of_telemetry(law: afc::Law, t: &TelemetryV1) -> afc::Snapshot {
-    afc::Snapshot {
-        version: afc::controller::SNAPSHOT_VERSION,
-        law,
-        theta: t.theta,
-        cycles: t.cycle + 1,
-        last_effort: t.effort,
-    }
-}
 
 /// Writes `snapshot` to `path` atomically: `path` holds the old snapshot or the new one.
 pub fn write_atomically(path: &Path, snapshot: &afc::Snapshot) -> std::io::Result<()> {

@@ -1,0 +1,152 @@
+//! The monitor's receiving thread: it only drains the three subscribers, copying each sample
+//! into batches handed to the recording thread, so a slow moment of the recorder (a zstd chunk,
+//! a flush, a page fault) does not overflow the subscribers' buffers.
+//!
+//! A lockstep trio runs at 50 000 to 80 000 cycles a second here, faster than the recorder
+//! encodes (about 10 us a cycle): the batches then queue up, and the run's tail is recorded
+//! after the loops have finished. The queue is bounded ([`Receiver::spawn`]'s `max_queued`):
+//! at the bound the thread stops draining, the publishers overwrite the oldest samples (safe
+//! overflow), and the gaps are counted as lost, as for a stalled monitor. At 1 kHz the queue
+//! holds a few samples.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+use wire::payload::{CommandV1, StateV1, TelemetryV1};
+use wire::{Channels, Role};
+
+/// One sample, in the order received.
+#[derive(Debug, Clone, Copy)]
+pub enum Sample {
+    /// From the plant.
+    State(StateV1),
+    /// From the controller.
+    Command(CommandV1),
+    /// From the controller.
+    Telemetry(TelemetryV1),
+}
+
+/// What [`Receiver::next`] found.
+#[derive(Debug)]
+pub enum Next {
+    /// Samples, in the order received.
+    Batch(Vec<Sample>),
+    /// Nothing within the timeout.
+    Nothing,
+    /// The thread has stopped and every batch has been taken.
+    Ended,
+}
+
+/// The receiving thread and its queue.
+pub struct Receiver {
+    batches: mpsc::Receiver<Vec<Sample>>,
+    queued: Arc<AtomicUsize>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    /// Most samples queued at once.
+    pub peak_queued: usize,
+}
+
+impl Receiver {
+    /// Opens the subscribers of namespace `ns` on a thread of its own and starts draining them.
+    /// Returns once they are open, or with the error that kept them closed.
+    pub fn spawn(ns: &str, max_queued: usize) -> anyhow::Result<Self> {
+        let (tx, batches) = mpsc::channel::<Vec<Sample>>();
+        let (ready_tx, ready) = mpsc::sync_channel::<Result<(), String>>(1);
+        let queued = Arc::new(AtomicUsize::new(0));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (q, s, ns) = (queued.clone(), stop.clone(), ns.to_owned());
+        let thread = std::thread::Builder::new().name("receive".into()).spawn(move || {
+            let open = || -> Result<_, wire::WireError> {
+                let channels = Channels::open(&ns, Role::Monitor)?;
+                let buffer = wire::channels::MAX_BUFFER;
+                let states = channels.state_subscriber(buffer)?;
+                let commands = channels.command_subscriber(buffer)?;
+                let telemetry = channels.telemetry_subscriber(buffer)?;
+                Ok((channels, states, commands, telemetry))
+            };
+            let (_channels, states, commands, telemetry) = match open() {
+                Ok(ports) => {
+                    let _ = ready_tx.send(Ok(()));
+                    ports
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e.to_string()));
+                    return;
+                }
+            };
+            loop {
+                // Read the flag first: what was published before the stop is still drained.
+                let last = s.load(Ordering::SeqCst);
+                if q.load(Ordering::SeqCst) < max_queued {
+                    let mut batch = Vec::new();
+                    while let Ok(Some(x)) = states.receive() {
+                        batch.push(Sample::State(*x));
+                    }
+                    while let Ok(Some(x)) = commands.receive() {
+                        batch.push(Sample::Command(*x));
+                    }
+                    while let Ok(Some(x)) = telemetry.receive() {
+                        batch.push(Sample::Telemetry(*x));
+                    }
+                    if !batch.is_empty() {
+                        q.fetch_add(batch.len(), Ordering::SeqCst);
+                        if tx.send(batch).is_err() {
+                            return;
+                        }
+                    }
+                }
+                if last {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        })?;
+        match ready.recv() {
+            Ok(Ok(())) => Ok(Self { batches, queued, stop, thread: Some(thread), peak_queued: 0 }),
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                Err(anyhow::anyhow!(e))
+            }
+            Err(_) => {
+                let _ = thread.join();
+                Err(anyhow::anyhow!("the receiving thread ended before opening the subscribers"))
+            }
+        }
+    }
+
+    /// The next batch, waiting up to `timeout`.
+    pub fn next(&mut self, timeout: Duration) -> Next {
+        let queued = self.queued.load(Ordering::SeqCst);
+        self.peak_queued = self.peak_queued.max(queued);
+        match self.batches.recv_timeout(timeout) {
+            Ok(b) => {
+                self.queued.fetch_sub(b.len(), Ordering::SeqCst);
+                Next::Batch(b)
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => Next::Nothing,
+            Err(mpsc::RecvTimeoutError::Disconnected) => Next::Ended,
+        }
+    }
+
+    /// Asks the thread to drain once more and stop; the batches already queued stay to be taken.
+    pub fn stop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+    }
+
+    /// Samples waiting.
+    pub fn queued(&self) -> usize {
+        self.queued.load(Ordering::SeqCst)
+    }
+}
+
+impl Drop for Receiver {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}

@@ -1,0 +1,326 @@
+//! The samples on the wire, joined into trace rows as they arrive, in fixed memory.
+//!
+//! A controller cycle's telemetry names the state it answered (`state_seq`); its row joins that
+//! state (true position, joint angles) with the next one, which carries the effort the plant
+//! applied over the period. The recorder keeps the last [`STATE_RING`] states in a ring indexed
+//! by sequence number, and the telemetry waiting for its next state in a queue of the same
+//! bound, so its memory does not grow with the run. Rows come out in telemetry order.
+
+use crate::live::Fault;
+use hdrhistogram::Histogram;
+use kinematics::{ArmGeometry, IkBranch, Vector3};
+use record::{TraceRow, hgrm};
+use serde::Serialize;
+use std::collections::{BTreeMap, VecDeque};
+use wire::payload::{CommandV1, StateV1, TelemetryV1, faults};
+
+/// States kept for the join: 4 s at 1 kHz, as many as a subscriber's buffer holds.
+pub const STATE_RING: usize = wire::channels::MAX_BUFFER;
+
+/// The part of a state the rows need.
+#[derive(Debug, Clone, Copy)]
+struct StateLite {
+    epoch: u64,
+    seq: u64,
+    time_s: f64,
+    x: [f64; 3],
+    q_true: [f64; 3],
+    applied: [f64; 3],
+    torque: [f64; 3],
+    saturated: u32,
+}
+
+/// Sequence-gap counter of one channel.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct GapCounter {
+    /// Samples received.
+    pub received: u64,
+    /// Samples missing between received ones.
+    pub lost: u64,
+    #[serde(skip)]
+    last: Option<u64>,
+}
+
+impl GapCounter {
+    fn see(&mut self, seq: u64) {
+        self.received += 1;
+        match self.last {
+            Some(l) if seq > l + 1 => self.lost += seq - l - 1,
+            // A restart counts from 0 again: a new stream, not a loss.
+            _ => {}
+        }
+        self.last = Some(seq);
+    }
+}
+
+/// A trace row and the telemetry sample it came from.
+#[derive(Debug, Clone, Copy)]
+pub struct Joined {
+    /// The row.
+    pub row: TraceRow,
+    /// The controller's sample of that cycle.
+    pub telemetry: TelemetryV1,
+}
+
+const FAULT_BITS: [(u32, &str); 7] = [
+    (faults::COMMAND_LOST, "command_lost"),
+    (faults::COMMAND_REJECTED, "command_rejected"),
+    (faults::DIVERGED, "diverged"),
+    (faults::PLANT_LOST, "plant_lost"),
+    (faults::STATE_REJECTED, "state_rejected"),
+    (faults::OUTPUT_HELD, "output_held"),
+    (faults::LATE, "late_cycle"),
+];
+
+/// Histograms, counters and the join.
+pub struct Recorder {
+    branch: IkBranch,
+    task_space: bool,
+    /// Controller wake latency (ns).
+    pub wake: Histogram<u64>,
+    /// Controller drain of the state subscriber, wake to drained (ns).
+    pub drain: Histogram<u64>,
+    /// Controller compute time, drained to command ready (ns).
+    pub compute: Histogram<u64>,
+    /// Controller publish of command and telemetry, ready to sent (ns).
+    pub publish: Histogram<u64>,
+    /// Age of the state at the controller's drain (ns).
+    pub state_age: Histogram<u64>,
+    /// Plant tick wake latency (ns).
+    pub tick: Histogram<u64>,
+    /// State sampled to the command answering it applied at the plant (ns).
+    pub sensor_to_actuator: Histogram<u64>,
+    period_ns: u64,
+    states: Box<[Option<StateLite>]>,
+    newest_state: Option<(u64, u64)>,
+    pending: VecDeque<TelemetryV1>,
+    epoch: u64,
+    /// Per channel.
+    pub state_gaps: GapCounter,
+    /// Per channel.
+    pub command_gaps: GapCounter,
+    /// Per channel.
+    pub telemetry_gaps: GapCounter,
+    faults: BTreeMap<&'static str, Fault>,
+    last_command_applied: u64,
+    last_telemetry: Option<TelemetryV1>,
+    last_error_m: Option<f64>,
+    epochs_seen: u64,
+    rows: u64,
+}
+
+impl Recorder {
+    /// A recorder for a run whose joint references are computed on `branch`.
+    pub fn new(branch: IkBranch, task_space: bool, period_ns: u64) -> Self {
+        Self {
+            branch,
+            task_space,
+            wake: hgrm::new_histogram(),
+            drain: hgrm::new_histogram(),
+            compute: hgrm::new_histogram(),
+            publish: hgrm::new_histogram(),
+            state_age: hgrm::new_histogram(),
+            tick: hgrm::new_histogram(),
+            sensor_to_actuator: hgrm::new_histogram(),
+            period_ns,
+            states: vec![None; STATE_RING].into_boxed_slice(),
+            newest_state: None,
+            pending: VecDeque::with_capacity(STATE_RING),
+            epoch: 0,
+            state_gaps: GapCounter::default(),
+            command_gaps: GapCounter::default(),
+            telemetry_gaps: GapCounter::default(),
+            faults: BTreeMap::new(),
+            last_command_applied: 0,
+            last_telemetry: None,
+            last_error_m: None,
+            epochs_seen: 0,
+            rows: 0,
+        }
+    }
+
+    fn fault(&mut self, word: u32, time_s: f64) {
+        for (bit, kind) in FAULT_BITS {
+            if word & bit != 0 {
+                let f = self.faults.entry(kind).or_insert(Fault {
+                    kind: kind.into(),
+                    count: 0,
+                    first_s: time_s,
+                    last_s: time_s,
+                });
+                f.count += 1;
+                f.last_s = time_s;
+            }
+        }
+    }
+
+    /// Records a state sample.
+    pub fn state(&mut self, s: &StateV1) {
+        if s.faults & faults::SHUTDOWN != 0 {
+            // The plant's goodbye: a sample on the wire (counted, and in run.mcap), not a tick.
+            self.state_gaps.see(s.seq);
+            return;
+        }
+        if s.tick_epoch_ns != self.epoch {
+            self.epoch = s.tick_epoch_ns;
+            self.epochs_seen += 1;
+            self.state_gaps.last = None;
+        }
+        self.state_gaps.see(s.seq);
+        if s.deadline_ns > 0 && s.sampled_ns >= s.deadline_ns {
+            let _ = self.tick.record_correct(s.sampled_ns - s.deadline_ns, self.period_ns);
+        }
+        if s.command_seq != u64::MAX
+            && s.command_applied_ns != self.last_command_applied
+            && s.command_state_sampled_ns > 0
+            && s.command_applied_ns >= s.command_state_sampled_ns
+        {
+            self.last_command_applied = s.command_applied_ns;
+            let _ = self.sensor_to_actuator.record(s.command_applied_ns - s.command_state_sampled_ns);
+        }
+        self.fault(s.faults, s.plant_time_s);
+        self.states[(s.seq % STATE_RING as u64) as usize] = Some(StateLite {
+            epoch: s.tick_epoch_ns,
+            seq: s.seq,
+            time_s: s.plant_time_s,
+            x: s.x,
+            q_true: s.q_true,
+            applied: s.applied_effort,
+            torque: s.joint_torque_nm,
+            saturated: s.saturated_joints,
+        });
+        self.newest_state = Some((s.tick_epoch_ns, s.seq));
+    }
+
+    /// Records a command sample (seen on the wire, as the plant sees it).
+    pub fn command(&mut self, c: &CommandV1) {
+        self.command_gaps.see(c.seq);
+    }
+
+    /// Records a telemetry sample; its row comes out of [`Recorder::drain_rows`] once the state
+    /// after the one it answered has arrived.
+    pub fn telemetry(&mut self, t: &TelemetryV1) {
+        self.telemetry_gaps.see(t.cycle);
+        if t.wake_ns >= t.deadline_ns {
+            let _ = self.wake.record_correct(t.wake_ns - t.deadline_ns, self.period_ns);
+        }
+        if t.drained_ns >= t.wake_ns {
+            let _ = self.drain.record(t.drained_ns - t.wake_ns);
+        }
+        if t.computed_ns >= t.drained_ns {
+            let _ = self.compute.record(t.computed_ns - t.drained_ns);
+        }
+        if t.published_ns >= t.computed_ns {
+            let _ = self.publish.record(t.published_ns - t.computed_ns);
+        }
+        if t.state_seq != u64::MAX && t.drained_ns >= t.state_sampled_ns {
+            let _ = self.state_age.record(t.drained_ns - t.state_sampled_ns);
+        }
+        self.fault(t.flags, t.time_s);
+        self.last_telemetry = Some(*t);
+        if t.state_seq != u64::MAX {
+            self.pending.push_back(*t);
+        }
+    }
+
+    fn lookup(&self, seq: u64) -> Option<&StateLite> {
+        self.states[(seq % STATE_RING as u64) as usize].as_ref().filter(|s| s.seq == seq)
+    }
+
+    /// Passes the rows that can be joined now to `sink`, in telemetry order. With `flush`
+    /// (the end of the run), also those whose next state never came, with NaN for what it
+    /// would have carried.
+    pub fn drain_rows<E>(
+        &mut self,
+        flush: bool,
+        mut sink: impl FnMut(&Joined) -> Result<(), E>,
+    ) -> Result<(), E> {
+        while let Some(t) = self.pending.front().copied() {
+            let full = self.pending.len() >= STATE_RING;
+            let Some(s) = self.lookup(t.state_seq).copied() else {
+                // The answered state never arrived (or fell out of the ring): no row, as there
+                // is no truth to join. Wait only while it may still come.
+                let passed = self.newest_state.is_some_and(|(_, n)| n >= t.state_seq);
+                if flush || full || passed {
+                    self.pending.pop_front();
+                    continue;
+                }
+                return Ok(());
+            };
+            let next = self.lookup(t.state_seq + 1).filter(|n| n.epoch == s.epoch).copied();
+            let gone = self.newest_state.is_some_and(|(e, n)| e != s.epoch || n > t.state_seq + 1);
+            if next.is_none() && !(flush || full || gone) {
+                return Ok(());
+            }
+            self.pending.pop_front();
+            let joined = Joined { row: self.row(&t, &s, next.as_ref()), telemetry: t };
+            self.rows += 1;
+            self.last_error_m = Some(if self.task_space {
+                joined.row.task_error().norm()
+            } else {
+                joined.row.joint_error().norm()
+            });
+            sink(&joined)?;
+        }
+        Ok(())
+    }
+
+    fn row(&self, t: &TelemetryV1, s: &StateLite, next: Option<&StateLite>) -> TraceRow {
+        let nan = [f64::NAN; 3];
+        let reference = Vector3::from(t.reference);
+        let q_ref = if self.task_space {
+            ArmGeometry::PUMA560.inverse(&reference, self.branch).unwrap_or(Vector3::repeat(f64::NAN))
+        } else {
+            reference
+        };
+        let sat = next.map_or(0, |n| n.saturated);
+        TraceRow {
+            t: s.time_s,
+            reference,
+            x_true: Vector3::from(s.x),
+            x_used: Vector3::from(t.x_used),
+            q: Vector3::from(s.q_true),
+            q_ref,
+            applied: Vector3::from(next.map_or(nan, |n| n.applied)),
+            command: Vector3::from(t.effort),
+            torque: Vector3::from(next.map_or(nan, |n| n.torque)),
+            saturated: [sat & 1 != 0, sat & 2 != 0, sat & 4 != 0],
+            theta: t.theta,
+        }
+    }
+
+    /// Samples received on all channels.
+    pub fn samples(&self) -> u64 {
+        self.state_gaps.received + self.command_gaps.received + self.telemetry_gaps.received
+    }
+
+    /// Lost samples on all channels.
+    pub fn lost(&self) -> u64 {
+        self.state_gaps.lost + self.command_gaps.lost + self.telemetry_gaps.lost
+    }
+
+    /// Rows joined so far.
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// The true error of the latest joined row: task (m) or joint (rad) norm.
+    pub fn latest_error(&self) -> Option<f64> {
+        self.last_error_m
+    }
+
+    /// The faults seen.
+    pub fn faults(&self) -> Vec<Fault> {
+        self.faults.values().cloned().collect()
+    }
+
+    /// The last telemetry sample.
+    pub fn last_telemetry(&self) -> Option<&TelemetryV1> {
+        self.last_telemetry.as_ref()
+    }
+
+    /// Plant restarts seen (new tick epochs after the first).
+    pub fn plant_restarts(&self) -> u64 {
+        self.epochs_seen.saturating_sub(1)
+    }
+}

@@ -1,0 +1,298 @@
+//! The live dashboard (ratatui): task error, effort against the limits, the 27 rule centres,
+//! the controller's wake-up latency and the faults, redrawn about 15 times a second from a
+//! [`LiveView`]. Keys: `q` stops, `p` freezes the view.
+//!
+//! [`draw`] only reads the view, so tests draw recorded data on ratatui's `TestBackend`. The
+//! [`Dashboard`] owns the terminal: it draws on `/dev/tty` (so the process's stdout and stderr
+//! stay its log), in raw mode on the alternate screen, and puts the terminal back when dropped.
+
+use crate::live::{CHART_WINDOW_S, LiveView};
+use ratatui::Frame;
+use ratatui::backend::CrosstermBackend;
+use ratatui::crossterm::event::{self, Event, KeyCode, KeyEventKind, KeyModifiers};
+use ratatui::crossterm::terminal::{
+    EnterAlternateScreen, LeaveAlternateScreen, disable_raw_mode, enable_raw_mode,
+};
+use ratatui::crossterm::{cursor, execute};
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::symbols::Marker;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Axis, Block, Chart, Dataset, Gauge, GraphType, Paragraph, Sparkline};
+use std::fs::File;
+use std::io::{self, IsTerminal};
+use std::time::Duration;
+
+/// The panes' titles, as the tests look for them.
+pub const PANES: [&str; 5] = ["task error", "effort", "theta", "wake-up", "faults"];
+
+/// What a key asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Key {
+    /// `q`, Esc or Ctrl-C: stop.
+    Quit,
+    /// `p`: freeze or unfreeze.
+    Freeze,
+}
+
+/// The header line's facts.
+#[derive(Debug, Clone, Default)]
+pub struct Header {
+    /// Where the data comes from: the namespace, or the Zenoh endpoint.
+    pub source: String,
+    /// Seconds since the monitor started.
+    pub elapsed_s: f64,
+}
+
+fn unit(view: &LiveView) -> (&'static str, &'static str) {
+    match view.status.as_ref().is_none_or(|s| s.task_space) {
+        true => ("mm", "m"),
+        false => ("mrad", "rad"),
+    }
+}
+
+/// Draws the whole dashboard.
+pub fn draw(frame: &mut Frame, view: &LiveView, header: &Header) {
+    let [top, upper, middle, lower] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Min(8),
+        Constraint::Length(5),
+        Constraint::Length(8),
+    ])
+    .areas(frame.area());
+    draw_header(frame, top, view, header);
+    let [chart, effort] =
+        Layout::horizontal([Constraint::Percentage(62), Constraint::Percentage(38)]).areas(upper);
+    draw_error(frame, chart, view);
+    draw_effort(frame, effort, view);
+    draw_theta(frame, middle, view);
+    let [wake, faults] =
+        Layout::horizontal([Constraint::Percentage(55), Constraint::Percentage(45)]).areas(lower);
+    draw_wake(frame, wake, view);
+    draw_faults(frame, faults, view);
+}
+
+fn draw_header(frame: &mut Frame, area: Rect, view: &LiveView, header: &Header) {
+    let scenario = view.status.as_ref().map_or("?", |s| s.scenario.as_str());
+    let t = view.latest().map_or(f64::NAN, |p| p.t_s);
+    let state = match (view.ended, view.frozen) {
+        (true, _) => Span::styled(" ENDED ", Style::new().fg(Color::Black).bg(Color::Yellow)),
+        (false, true) => Span::styled(" FROZEN ", Style::new().fg(Color::Black).bg(Color::Cyan)),
+        (false, false) => Span::styled(" LIVE ", Style::new().fg(Color::Black).bg(Color::Green)),
+    };
+    let line = Line::from(vec![
+        state,
+        Span::raw(format!(
+            " puma-monitor  scenario {scenario}  {}  plant t {t:.1} s  up {:.0} s   q: stop  p: freeze",
+            header.source, header.elapsed_s
+        )),
+    ]);
+    frame.render_widget(Paragraph::new(line), area);
+}
+
+fn draw_error(frame: &mut Frame, area: Rect, view: &LiveView) {
+    let (small, _) = unit(view);
+    let series = view.error_series();
+    let latest = series.last().map_or(f64::NAN, |p| p.1);
+    let (t1, ymax) = series.iter().fold((0.0f64, 0.0f64), |(t, y), p| (t.max(p.0), y.max(p.1)));
+    let t0 = (t1 - CHART_WINDOW_S).max(series.first().map_or(0.0, |p| p.0));
+    let ymax = if ymax > 0.0 { ymax * 1.1 } else { 1.0 };
+    let title = format!("task error ({small}): now {latest:.4}, max shown {:.4}", ymax / 1.1);
+    let chart = Chart::new(vec![
+        Dataset::default()
+            .marker(Marker::Braille)
+            .graph_type(GraphType::Line)
+            .style(Style::new().fg(Color::Yellow))
+            .data(&series),
+    ])
+    .block(Block::bordered().title(title))
+    .x_axis(
+        Axis::default().bounds([t0, t1.max(t0 + 1e-3)]).labels([format!("{t0:.1} s"), format!("{t1:.1} s")]),
+    )
+    .y_axis(Axis::default().bounds([0.0, ymax]).labels(["0".to_owned(), format!("{ymax:.3}")]));
+    frame.render_widget(chart, area);
+}
+
+fn draw_effort(frame: &mut Frame, area: Rect, view: &LiveView) {
+    let status = view.status.as_ref();
+    let unit = status.map_or("", |s| s.effort_unit.as_str());
+    let limit = status.and_then(|s| s.effort_limit);
+    let title = match limit {
+        Some(l) => format!("effort ({unit}, limit {:.0})", l[0]),
+        None => format!("effort ({unit}, against the largest seen)"),
+    };
+    let block = Block::bordered().title(title);
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let rows = Layout::vertical([Constraint::Length(1); 6]).split(inner);
+    let latest = view.latest();
+    let largest: [f64; 3] = std::array::from_fn(|j| {
+        view.points.iter().map(|p| p.applied[j].abs()).filter(|v| v.is_finite()).fold(1e-9, f64::max)
+    });
+    for j in 0..3 {
+        let command = latest.map_or(f64::NAN, |p| p.effort[j]);
+        let applied = latest.map_or(f64::NAN, |p| p.applied[j]);
+        let saturated = latest.is_some_and(|p| p.saturated[j]);
+        let full = limit.map_or(largest[j], |l| l[j]);
+        let ratio = if applied.is_finite() { (applied.abs() / full).clamp(0.0, 1.0) } else { 0.0 };
+        let color = if saturated { Color::Red } else { Color::Green };
+        let label = format!(
+            "J{} applied {applied:+7.2} / {full:.1}  command {command:+8.2}{}",
+            j + 1,
+            if saturated { "  SAT" } else { "" }
+        );
+        if let Some(&row) = rows.get(2 * j) {
+            frame.render_widget(
+                Gauge::default().gauge_style(Style::new().fg(color)).ratio(ratio).label(label),
+                row,
+            );
+        }
+    }
+}
+
+/// Diverging colour of a rule centre: blue for negative, red for positive.
+fn heat(v: f64, scale: f64) -> Color {
+    if !v.is_finite() {
+        return Color::Magenta;
+    }
+    let a = (v.abs() / scale).clamp(0.0, 1.0);
+    let fade = (255.0 * (1.0 - a)) as u8;
+    if v >= 0.0 { Color::Rgb(255, fade, fade) } else { Color::Rgb(fade, fade, 255) }
+}
+
+fn draw_theta(frame: &mut Frame, area: Rect, view: &LiveView) {
+    let theta = view.latest().map(|p| p.theta);
+    let scale = theta
+        .map_or(1.0, |t| t.iter().flatten().filter(|v| v.is_finite()).fold(1e-9f64, |m, v| m.max(v.abs())));
+    let mut lines = Vec::new();
+    for j in 0..3 {
+        let mut spans = vec![Span::raw(format!("J{} ", j + 1))];
+        for k in 0..9 {
+            let v = theta.map_or(f64::NAN, |t| t[j][k]);
+            spans.push(Span::styled(
+                format!("{v:7.2}"),
+                Style::new().fg(Color::Black).bg(heat(v, scale)).add_modifier(Modifier::BOLD),
+            ));
+            spans.push(Span::raw(" "));
+        }
+        lines.push(Line::from(spans));
+    }
+    let title = format!("theta (27 rule centres, colour scale +-{scale:.1})");
+    frame.render_widget(Paragraph::new(lines).block(Block::bordered().title(title)), area);
+}
+
+fn draw_wake(frame: &mut Frame, area: Rect, view: &LiveView) {
+    let block = Block::bordered().title("wake-up (controller, us)");
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    let [text, spark] = Layout::vertical([Constraint::Length(2), Constraint::Min(1)]).areas(inner);
+    let line = match view.status.as_ref() {
+        Some(s) => format!(
+            "p50 {:.0}  p99 {:.0}  p99.9 {:.0}  max {:.0}  (n {})",
+            s.wake_us.p50, s.wake_us.p99, s.wake_us.p999, s.wake_us.max, s.wake_us.count
+        ),
+        None => "no status yet".to_owned(),
+    };
+    let now = view
+        .latest()
+        .map_or(String::new(), |p| format!("latest {:.0}  compute {:.1}", p.wake_us, p.compute_us));
+    frame.render_widget(Paragraph::new(vec![Line::from(line), Line::from(now)]), text);
+    let data = view.wake_series(spark.width as usize);
+    frame.render_widget(Sparkline::default().data(&data).style(Style::new().fg(Color::Cyan)), spark);
+}
+
+fn draw_faults(frame: &mut Frame, area: Rect, view: &LiveView) {
+    let mut lines = Vec::new();
+    match view.status.as_ref() {
+        Some(s) => {
+            lines
+                .push(Line::from(format!("deadline misses {}   lost samples {}", s.deadline_misses, s.lost)));
+            if s.faults.is_empty() {
+                lines.push(Line::from("none"));
+            }
+            for f in &s.faults {
+                lines.push(Line::from(Span::styled(
+                    format!("{} x{}  first {:.3} s  last {:.3} s", f.kind, f.count, f.first_s, f.last_s),
+                    Style::new().fg(Color::Red),
+                )));
+            }
+        }
+        None => lines.push(Line::from("no status yet")),
+    }
+    frame.render_widget(Paragraph::new(lines).block(Block::bordered().title("faults")), area);
+}
+
+/// The terminal, taken over for the dashboard.
+pub struct Dashboard {
+    terminal: ratatui::Terminal<CrosstermBackend<File>>,
+    restored: bool,
+}
+
+impl Dashboard {
+    /// Takes over the controlling terminal, or says why it cannot (no terminal: CI, a pipe, a
+    /// service).
+    pub fn open() -> io::Result<Self> {
+        let tty = File::options().read(true).write(true).open("/dev/tty")?;
+        if !tty.is_terminal() {
+            return Err(io::Error::other("/dev/tty is not a terminal"));
+        }
+        enable_raw_mode()?;
+        let mut out = tty.try_clone()?;
+        if let Err(e) = execute!(out, EnterAlternateScreen, cursor::Hide) {
+            let _ = disable_raw_mode();
+            return Err(e);
+        }
+        let terminal = ratatui::Terminal::new(CrosstermBackend::new(tty))?;
+        Ok(Self { terminal, restored: false })
+    }
+
+    /// Draws one frame.
+    pub fn draw(&mut self, view: &LiveView, header: &Header) -> io::Result<()> {
+        self.terminal.draw(|f| draw(f, view, header)).map(|_| ())
+    }
+
+    /// The keys pressed since the last call.
+    pub fn keys(&mut self) -> io::Result<Vec<Key>> {
+        let mut keys = Vec::new();
+        while event::poll(Duration::ZERO)? {
+            if let Event::Key(k) = event::read()?
+                && k.kind == KeyEventKind::Press
+            {
+                match k.code {
+                    KeyCode::Char('q') | KeyCode::Esc => keys.push(Key::Quit),
+                    KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => keys.push(Key::Quit),
+                    KeyCode::Char('p') => keys.push(Key::Freeze),
+                    _ => {}
+                }
+            }
+        }
+        Ok(keys)
+    }
+
+    /// Gives the terminal back and prints `lines` on it, where they stay after the run.
+    pub fn close(mut self, lines: &[String]) {
+        self.restore();
+        use std::io::Write;
+        let out = self.terminal.backend_mut();
+        for l in lines {
+            let _ = writeln!(out, "{l}\r");
+        }
+        let _ = out.flush();
+    }
+
+    fn restore(&mut self) {
+        // Leaving the alternate screen twice would move the cursor back over what `close`
+        // printed.
+        if std::mem::replace(&mut self.restored, true) {
+            return;
+        }
+        let _ = disable_raw_mode();
+        let _ = execute!(self.terminal.backend_mut(), LeaveAlternateScreen, cursor::Show);
+    }
+}
+
+impl Drop for Dashboard {
+    fn drop(&mut self) {
+        self.restore();
+    }
+}

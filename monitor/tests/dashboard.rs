@@ -1,0 +1,133 @@
+//! The dashboard drawn on ratatui's TestBackend from a recorded run: the real controller and
+//! plant (the simulator's run of scenario D), turned into the telemetry points the monitor
+//! publishes, with a status as the monitor sends it.
+
+use monitor::live::{Fault, LiveView, Status, TelemetryPoint};
+use monitor::tui::{Header, PANES, draw};
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use record::hgrm::Percentiles;
+
+/// Points at 100 Hz from 3 s of scenario D.
+fn recorded() -> Vec<TelemetryPoint> {
+    let scenario = sim::Scenario::load("D", &[]).unwrap();
+    let run = sim::run(&scenario, Some(3.0), |_| {}).unwrap();
+    run.trace
+        .iter()
+        .enumerate()
+        .step_by(10)
+        .map(|(k, r)| TelemetryPoint {
+            cycle: k as u64,
+            t_s: r.t,
+            x: r.x_true.into(),
+            x_d: r.reference.into(),
+            error: r.task_error().norm(),
+            effort: r.command.into(),
+            applied: r.applied.into(),
+            saturated: r.saturated,
+            flags: 0,
+            wake_us: 40.0 + (k % 7) as f64,
+            compute_us: 0.8,
+            state_age_us: 5.0,
+            late_cycles: 2,
+            theta: r.theta,
+        })
+        .collect()
+}
+
+fn status() -> Status {
+    Status {
+        scenario: "D".into(),
+        namespace: "test".into(),
+        elapsed_s: 3.0,
+        task_space: true,
+        effort_unit: "V".into(),
+        effort_limit: Some([40.0; 3]),
+        samples: 9000,
+        lost: 7,
+        rows: 3000,
+        wake_us: Percentiles { p50: 41.0, p99: 63.0, p999: 88.0, max: 412.0, count: 3000 },
+        deadline_misses: 2,
+        error: Some(3.4e-5),
+        faults: vec![Fault { kind: "plant_lost".into(), count: 3, first_s: 1.25, last_s: 2.5 }],
+    }
+}
+
+fn render(view: &LiveView) -> Vec<String> {
+    let mut terminal = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    terminal.draw(|f| draw(f, view, &Header { source: "namespace test".into(), elapsed_s: 3.0 })).unwrap();
+    let buffer = terminal.backend().buffer().clone();
+    (0..buffer.area.height)
+        .map(|y| (0..buffer.area.width).map(|x| buffer[(x, y)].symbol().to_owned()).collect::<String>())
+        .collect()
+}
+
+#[test]
+fn the_dashboard_shows_every_pane_with_the_recorded_numbers() {
+    let points = recorded();
+    let mut view = LiveView::default();
+    for p in &points {
+        view.point(*p);
+    }
+    view.status(status());
+    let screen = render(&view);
+    let text = screen.join("\n");
+    for pane in PANES {
+        assert!(text.contains(pane), "pane {pane} missing:\n{text}");
+    }
+    let last = points.last().unwrap();
+    // The 27 rule centres of the last point, each at its place in its joint's line.
+    for j in 0..3 {
+        let line =
+            screen.iter().find(|l| l.starts_with(&format!("│J{} ", j + 1))).expect("a theta line per joint");
+        let shown: Vec<f64> = line.split(['│', ' ']).filter_map(|w| w.parse().ok()).collect();
+        let expected: Vec<f64> = last.theta[j].iter().map(|v| format!("{v:.2}").parse().unwrap()).collect();
+        assert_eq!(shown, expected, "theta of joint {}: {line}", j + 1);
+    }
+    // The applied effort of each joint against the 40 V limit.
+    for j in 0..3 {
+        let label = format!("J{} applied {:+7.2} / 40.0", j + 1, last.applied[j]);
+        assert!(text.contains(&label), "{label} missing:\n{text}");
+    }
+    // The latest error (mm), the latency percentiles, misses, losses and the fault with its times.
+    assert!(text.contains(&format!("now {:.4}", last.error * 1e3)), "{text}");
+    assert!(text.contains("p50 41  p99 63  p99.9 88  max 412"), "{text}");
+    assert!(text.contains("deadline misses 2   lost samples 7"), "{text}");
+    assert!(text.contains("plant_lost x3  first 1.250 s  last 2.500 s"), "{text}");
+    assert!(text.contains("LIVE"));
+}
+
+#[test]
+fn a_frozen_view_keeps_its_picture_while_points_arrive() {
+    let points = recorded();
+    let (first, rest) = points.split_at(points.len() / 2);
+    let mut view = LiveView::default();
+    for p in first {
+        view.point(*p);
+    }
+    view.status(status());
+    view.toggle_freeze();
+    let frozen = render(&view);
+    for p in rest {
+        view.point(*p);
+    }
+    let mut later = status();
+    later.deadline_misses = 99;
+    view.status(later);
+    let still = render(&view);
+    assert_eq!(frozen, still, "a frozen view must not move");
+    assert!(still.join("\n").contains("FROZEN"));
+    assert_eq!(view.received, points.len() as u64, "points are still counted");
+    view.toggle_freeze();
+    view.point(*rest.last().unwrap());
+    assert_ne!(render(&view), still, "unfrozen, it moves again");
+}
+
+#[test]
+fn an_empty_view_says_so_instead_of_failing() {
+    let text = render(&LiveView::default()).join("\n");
+    for pane in PANES {
+        assert!(text.contains(pane), "pane {pane} missing:\n{text}");
+    }
+    assert!(text.contains("no status yet"));
+}

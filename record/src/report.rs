@@ -1,0 +1,113 @@
+//! The reports the plant and the controller write at exit (`plant.json`, `controller.json`),
+//! as types: the processes write them, the monitor reads them into its summary.
+
+use realtime::RtReport;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Resident memory of a process at the start of its loop and at its end (kB).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ResidentKb {
+    /// When the loop started.
+    pub start: Option<u64>,
+    /// When it ended.
+    pub end: Option<u64>,
+}
+
+/// Counters of the plant's loop.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PlantCounters {
+    /// Ticks published.
+    pub ticks: u64,
+    /// Ticks without a fresh command.
+    pub stale_command_ticks: u64,
+    /// Commands rejected (non-finite, wrong unit, absurd).
+    pub rejected_commands: u64,
+    /// Ticks spent braked for lack of commands.
+    pub command_lost_ticks: u64,
+    /// Periods the schedule skipped.
+    pub skipped_periods: u64,
+}
+
+/// `plant.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlantReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// The real-time options in force.
+    pub rt_options: RtReport,
+    /// The loop's counters.
+    pub report: PlantCounters,
+    /// Resident memory.
+    pub resident_kb: ResidentKb,
+}
+
+/// Counters of the controller's node: the link's, and the node's own.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ControllerCounters {
+    /// The link's counters.
+    #[serde(flatten)]
+    pub link: afc::link::LinkCounters,
+    /// Errors from the state subscriber.
+    pub receive_errors: u64,
+}
+
+/// What `--restore` did.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Restored {
+    /// The snapshot file.
+    pub from: String,
+    /// Whether the learned state was restored.
+    pub ok: bool,
+    /// Cycles the snapshot had run.
+    pub cycles: Option<u64>,
+    /// Why it was refused.
+    pub refused: Option<String>,
+}
+
+/// `controller.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ControllerReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// The real-time options in force.
+    pub rt_options: RtReport,
+    /// The node's counters.
+    pub report: ControllerCounters,
+    /// Wake-up offset within the period (us).
+    pub offset_us: u64,
+    /// What `--restore` did, if asked.
+    pub restored: Option<Restored>,
+    /// Resident memory.
+    pub resident_kb: ResidentKb,
+}
+
+/// Writes a report as pretty JSON.
+pub fn write<T: Serialize>(path: &Path, report: &T) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(report)?;
+    std::fs::write(path, text + "\n")
+}
+
+/// Reads a report, waiting up to `wait` for its writer (a process at exit) to finish it.
+/// `Ok(None)`: no file by then. `Err`: a file that is not such a report, named with why.
+pub fn read<T: DeserializeOwned>(path: &Path, wait: Duration) -> Result<Option<T>, String> {
+    let until = Instant::now() + wait;
+    loop {
+        let last_error = match std::fs::read_to_string(path) {
+            Ok(text) => match serde_json::from_str::<T>(&text) {
+                Ok(v) => return Ok(Some(v)),
+                Err(e) => Some(format!("{}: {e}", path.display())),
+            },
+            Err(_) => None,
+        };
+        if Instant::now() > until {
+            return match last_error {
+                Some(e) => Err(e),
+                None => Ok(None),
+            };
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

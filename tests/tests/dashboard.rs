@@ -1,0 +1,91 @@
+//! `./run.sh --tui` end to end in a real terminal (tmux): the dashboard shows its panes while
+//! the trio runs, `q` stops the trio cleanly, and the figures it leaves on the terminal are
+//! those of summary.json.
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+use system_tests::{namespace, out_dir, read_json, repo_root, take_turn};
+
+fn tmux(args: &[&str]) -> String {
+    let out = Command::new("tmux").args(args).output().unwrap_or_else(|e| {
+        panic!("tmux {args:?}: {e} (the dashboard test needs tmux: apt-get install tmux)")
+    });
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The pane's text, waiting up to `timeout` for `done` to hold.
+fn wait_for(session: &str, timeout: Duration, done: impl Fn(&str) -> bool) -> String {
+    let until = Instant::now() + timeout;
+    loop {
+        let screen = tmux(&["capture-pane", "-p", "-t", session]);
+        if done(&screen) {
+            return screen;
+        }
+        assert!(Instant::now() < until, "timed out; the pane shows:\n{screen}");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+struct Session(String);
+
+impl Drop for Session {
+    fn drop(&mut self) {
+        tmux(&["kill-session", "-t", &self.0]);
+    }
+}
+
+#[test]
+fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
+    let _turn = take_turn();
+    let ns = namespace("tui");
+    let out = out_dir("tui");
+    let session = Session(ns.clone());
+    let script = format!(
+        "{} --tui --duration 60 --ns {ns} --out {}; echo run.sh exit=$?; sleep 60",
+        repo_root().join("run.sh").display(),
+        out.display()
+    );
+    tmux(&["new-session", "-d", "-s", &session.0, "-x", "132", "-y", "42", &script]);
+    // The build is done (cargo test built the binaries); the panes come up within seconds.
+    let live = wait_for(&session.0, Duration::from_secs(120), |s| {
+        monitor::tui::PANES.iter().all(|p| s.contains(p)) && s.contains("LIVE") && s.contains("plant t 1.")
+    });
+    assert!(live.contains("effort (V, limit 40)") && live.contains("scenario D"), "{live}");
+    // Let it run a little, freeze and unfreeze, then stop it from the keyboard.
+    std::thread::sleep(Duration::from_secs(3));
+    tmux(&["send-keys", "-t", &session.0, "p"]);
+    wait_for(&session.0, Duration::from_secs(10), |s| s.contains("FROZEN"));
+    tmux(&["send-keys", "-t", &session.0, "p"]);
+    wait_for(&session.0, Duration::from_secs(10), |s| s.contains("LIVE"));
+    tmux(&["send-keys", "-t", &session.0, "q"]);
+    let end = wait_for(&session.0, Duration::from_secs(60), |s| s.contains("run.sh exit="));
+    // tmux wraps long lines at the pane's width: join them back before reading the figures.
+    let text = end.replace('\n', "");
+    assert!(text.contains("run.sh exit=0"), "{end}");
+
+    let summary = read_json(&out.join("summary.json"));
+    let duration = summary["duration_s"].as_f64().unwrap();
+    assert!(duration > 3.0 && duration < 50.0, "q stopped the run early: {duration} s");
+    let e = &summary["tracking"]["task_error_m"];
+    let wake = &summary["controller"]["wake_latency_us"];
+    let expect = [
+        format!(
+            "final: {} cycles, task error rms {:.3} mm, last 2 s max {:.4} mm",
+            summary["monitor"]["channels"]["telemetry"]["received"],
+            e["rms"].as_f64().unwrap() * 1e3,
+            e["steady_max"].as_f64().unwrap() * 1e3
+        ),
+        format!(
+            "final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}",
+            wake["p50"].as_f64().unwrap(),
+            wake["p99"].as_f64().unwrap(),
+            wake["max"].as_f64().unwrap(),
+            summary["controller"]["deadline_misses"],
+            summary["monitor"]["lost_samples"]
+        ),
+    ];
+    for line in expect {
+        assert!(text.contains(&line), "the terminal lacks `{line}`:\n{end}");
+    }
+    assert!(text.contains("run.sh: stop asked from the dashboard") || out.join("run.sh.log").exists());
+}

@@ -1,0 +1,117 @@
+//! The monitor's streaming recordings: run.mcap and trace.csv are complete and agree with each
+//! other and with the summary, and the monitor's memory stays flat however long the run.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Duration;
+use system_tests::{Proc, SIGINT, bin, namespace, out_dir, read_json, take_turn};
+
+/// A lockstep trio of `seconds` (simulated) on scenario D; returns the output folder.
+fn lockstep(name: &str, seconds: &str) -> std::path::PathBuf {
+    let ns = namespace(name);
+    let out = out_dir(name);
+    let loops = ["--lockstep", "--duration", seconds];
+    let args = system_tests::TrioArgs { monitor: &["--mode", "lockstep"], loops: &loops, controller: &[] };
+    let (mut monitor, mut plant, mut controller): (Proc, Proc, Proc) =
+        system_tests::start_trio(&ns, &out, (bin("puma-plant"), &["run"]), args);
+    assert!(plant.wait(Duration::from_secs(300)).success(), "plant failed: {}", out.display());
+    assert!(controller.wait(Duration::from_secs(60)).success());
+    monitor.signal(SIGINT);
+    assert!(monitor.wait(Duration::from_secs(60)).success(), "monitor failed: {}", out.display());
+    out
+}
+
+fn csv_rows(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_owned).collect();
+    let rows = lines.map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    match v {
+        serde_json::Value::Array(a) => a.iter().flat_map(floats).collect(),
+        other => vec![other.as_f64().unwrap_or(f64::NAN)],
+    }
+}
+
+#[test]
+fn run_mcap_and_trace_csv_are_complete_and_agree_with_the_summary() {
+    let _turn = take_turn();
+    let out = lockstep("mcap", "3");
+    let summary = read_json(&out.join("summary.json"));
+    let bytes = std::fs::read(out.join("run.mcap")).unwrap();
+
+    // The summary section is there, and its statistics count what the stream holds.
+    let mcap_summary = mcap::Summary::read(&bytes).unwrap().expect("run.mcap has a summary section");
+    let stats = mcap_summary.stats.expect("statistics");
+    let mut per_topic: HashMap<String, Vec<serde_json::Value>> = HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        assert_eq!(m.channel.message_encoding, "json");
+        let schema = m.channel.schema.as_ref().expect("every channel has a schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        per_topic.entry(m.channel.topic.clone()).or_default().push(serde_json::from_slice(&m.data).unwrap());
+    }
+    let total: usize = per_topic.values().map(Vec::len).sum();
+    assert_eq!(stats.message_count, total as u64);
+    let channels = &summary["monitor"]["channels"];
+    for (topic, channel) in
+        [("/puma/state", "state"), ("/puma/command", "command"), ("/puma/telemetry", "telemetry")]
+    {
+        let n = per_topic.get(topic).map_or(0, Vec::len) as u64;
+        assert_eq!(n, channels[channel]["received"].as_u64().unwrap(), "{topic} against the summary");
+    }
+    assert_eq!(channels["telemetry"]["received"], 3000, "3 s at 1 kHz");
+
+    // trace.csv: one row per cycle that answered a state, as the summary counts them; its
+    // fields are those of the samples in run.mcap.
+    let (header, rows) = csv_rows(&out.join("trace.csv"));
+    assert_eq!(rows.len() as u64, summary["monitor"]["trace_rows"].as_u64().unwrap());
+    let col =
+        |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let states: HashMap<u64, &serde_json::Value> =
+        per_topic["/puma/state"].iter().map(|s| (s["seq"].as_u64().unwrap(), s)).collect();
+    let answered: Vec<&serde_json::Value> =
+        per_topic["/puma/telemetry"].iter().filter(|t| t["state_seq"].as_u64() != Some(u64::MAX)).collect();
+    assert_eq!(answered.len(), rows.len());
+    for (k, (t, row)) in answered.iter().zip(&rows).enumerate() {
+        let command: Vec<f64> = (1..=3).map(|j| row[col(&format!("command{j}"))]).collect();
+        assert_eq!(floats(&t["effort"]), command, "row {k}: command");
+        let theta: Vec<f64> = (1..=3)
+            .flat_map(|j| (1..=9).map(move |i| (j, i)))
+            .map(|(j, i)| row[col(&format!("theta{j}_{i}"))])
+            .collect();
+        assert_eq!(floats(&t["theta"]), theta, "row {k}: theta");
+        let state = states[&t["state_seq"].as_u64().unwrap()];
+        let x: Vec<f64> = ["x", "y", "z"].iter().map(|a| row[col(&format!("{a}_true_m"))]).collect();
+        assert_eq!(floats(&state["x"]), x, "row {k}: true position");
+        assert_eq!(state["plant_time_s"].as_f64().unwrap(), row[col("t_s")], "row {k}: time");
+        // The effort applied over the period is in the next state.
+        if let Some(next) = states.get(&(t["state_seq"].as_u64().unwrap() + 1)) {
+            let applied: Vec<f64> = (1..=3).map(|j| row[col(&format!("applied{j}"))]).collect();
+            assert_eq!(floats(&next["applied_effort"]), applied, "row {k}: applied");
+        }
+    }
+}
+
+#[test]
+fn the_monitor_memory_stays_flat_over_a_long_run() {
+    let _turn = take_turn();
+    // The old monitor kept every sample, about 0.7 kB per cycle: 35 MB more for the 50 000
+    // cycles between these two runs. Streaming, only the warm-up (buffers, the zstd context,
+    // the rings) separates start and end, and the longer run ends where the shorter one does.
+    let resident = |name: &str, seconds: &str| {
+        let out = lockstep(name, seconds);
+        let summary = read_json(&out.join("summary.json"));
+        let rss = &summary["monitor"]["resident_kb"];
+        let cycles = (seconds.parse::<u64>().unwrap()) * 1000;
+        assert_eq!(summary["monitor"]["trace_rows"], cycles);
+        (rss["start"].as_u64().unwrap(), rss["end"].as_u64().unwrap())
+    };
+    let (start10, end10) = resident("flat-10", "10");
+    let (start60, end60) = resident("flat-60", "60");
+    assert!(end60 < start60 + 20 * 1024, "60 s: from {start60} to {end60} kB");
+    assert!(end60 < end10 + 4 * 1024, "10 s ended at {end10} kB (from {start10}), 60 s at {end60} kB");
+}
