@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Runs the trio (plant emulator, 1 kHz controller, monitor) over iceoryx2 and leaves the
-# summary (JSON), histograms (.hgrm), trace (CSV) and the processes' logs in an output folder.
+# summary (JSON), histograms (.hgrm), recordings (trace.csv, run.mcap) and the processes' logs in an
+# output folder.
 #
 #   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--rt] [--lockstep] [--ns NAME] [--reading sensor|model]
 #            [--plant rust|c] [--respawn plant|controller|monitor|all] [--max-restarts 5] [--restart-window 60]
-#            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT]
+#            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT] [--no-build]
 #
 # The monitor's status line is printed once a second. --tui shows the live dashboard instead
 #       (q stops the trio cleanly, p freezes the view); without a terminal, the status lines.
 # --zenoh-listen/--zenoh-connect ENDPOINT: the monitor also publishes read-only telemetry over
 #       Zenoh (puma/<ns>/telemetry, status, summary); builds the monitor with --features zenoh.
+# --no-build: run the binaries in target/release as they are (benchmark scripts).
 #
 # --rt: SCHED_FIFO (plant 80, controller 81), mlockall, plant on CPU 0 and controller on CPU 1.
 #       An option the OS refuses is reported and the run goes on.
@@ -27,10 +29,10 @@ set -uo pipefail
 cd "$(dirname "$0")"
 
 scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading="" plant_kind=rust tui=0
-zenoh_args=()
+zenoh_args=() build=1
 max_restarts=5 restart_window=60
 declare -A respawn=()
-usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,/^set -uo/p' "$0" | grep -v '^set' | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --scenario) scenario=${2:?--scenario needs a value}; shift 2 ;;
@@ -50,6 +52,7 @@ while [ $# -gt 0 ]; do
         --restart-window) restart_window=${2:?--restart-window needs seconds}; shift 2 ;;
         --rt) rt=1; shift ;;
         --tui) tui=1; shift ;;
+        --no-build) build=0; shift ;;
         --zenoh-listen|--zenoh-connect) zenoh_args+=("$1" "${2:?$1 needs an endpoint, e.g. tcp/127.0.0.1:7447}"); shift 2 ;;
         --lockstep) lockstep=1; shift ;;
         -h|--help) usage; exit 0 ;;
@@ -72,12 +75,14 @@ esac
 out=${out:-out/run-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out" || { echo "run.sh: cannot create $out" >&2; exit 2; }
 
-command -v cargo >/dev/null 2>&1 || { echo "run.sh: cargo not found on PATH; install the Rust toolchain (rustup) first" >&2; exit 1; }
-echo "run.sh: building (release)" >&2
+[ "$build" = 1 ] && ! command -v cargo >/dev/null 2>&1 && { echo "run.sh: cargo not found on PATH; install the Rust toolchain (rustup) first" >&2; exit 1; }
 monitor_features=()
 [ ${#zenoh_args[@]} -gt 0 ] && monitor_features=(--features monitor/zenoh)
-if ! cargo build --release -q -p plant -p controller -p monitor "${monitor_features[@]}"; then
-    echo "run.sh: the build failed" >&2; exit 1
+if [ "$build" = 1 ]; then
+    echo "run.sh: building (release)" >&2
+    if ! cargo build --release -q -p plant -p controller -p monitor "${monitor_features[@]}"; then
+        echo "run.sh: the build failed" >&2; exit 1
+    fi
 fi
 bin=target/release
 for b in puma-plant puma-controller puma-monitor; do

@@ -285,6 +285,19 @@ impl SnapshotWriter {
     }
 }
 
+/// CPU time this process has used, user and system, all threads (s).
+fn cpu_seconds() -> Option<f64> {
+    let mut usage = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage writes the struct it is given.
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, usage.as_mut_ptr()) } != 0 {
+        return None;
+    }
+    // SAFETY: initialised by the successful call.
+    let u = unsafe { usage.assume_init() };
+    let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Some(s(u.ru_utime) + s(u.ru_stime))
+}
+
 /// Gives the heap's free pages back to the OS. The recorder's live memory is fixed, but the MCAP
 /// writer frees and allocates a chunk's worth of buffers per chunk, and glibc keeps what was
 /// freed: without this, the resident size creeps up by megabytes over an hour.
@@ -530,6 +543,9 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             // Most samples waiting between the receiving and the recording thread.
             "receive_queue_peak": receiver.peak_queued,
             "resident_kb": { "start": rss_start_kb, "end": rss_end_kb },
+            // CPU time of all its threads over the run (s), and what it published over Zenoh.
+            "cpu_s": cpu_seconds(),
+            "zenoh": !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty(),
         },
         // Resident memory at the start of the loop and at its end: flat for all three; the
         // monitor streams its recordings instead of keeping the samples.
