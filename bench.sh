@@ -1,22 +1,28 @@
 #!/usr/bin/env bash
 # Latency benchmark: the trio beside the machine's own limits, measured in the same run.
 #
-#   ./bench.sh [--duration S] [--repeat N] [--rt] [--stress] [--out DIR]
+#   ./bench.sh [--duration 10] [--repeat 5] [--rt] [--stress] [--out DIR]
 #
-# Each repetition runs, in turn, at 1 kHz with the same scheduling settings:
-#   (a) cyclictest (Debian's rt-tests, installed if missing), one thread, 1000 us interval;
+# Each repetition runs, in turn, short slices at 1 kHz with the same scheduling settings:
+#   (a) cyclictest (Debian's rt-tests, installed if missing) in the trio's own pattern: two
+#       threads, one per CPU (thread 0 on the plant's, thread 1 on the controller's), with the
+#       loops' priority and memory locking; then one thread, as before;
 #   (b) a raw iceoryx2 ping-pong between two processes with the state sample's payload, and the
 #       same over our own state channel, each busy-polling and event-woken;
 #   (c) the trio, real-time mode, scenario D (./run.sh).
-# --repeat N alternates a, b, c, a, b, c, ... so that drift in the machine hits all alike.
-# --rt: SCHED_FIFO 80 (controller 81), mlockall, one CPU per side, for every run alike.
-# --stress: stress-ng (installed if missing) loads CPU 0 and 256 MB of memory during every run.
+# --repeat N alternates a, b, c, a, b, c, ... so that the machine's drift (its noise changes from
+# minute to minute) hits all alike; every figure is then compared pair by pair (the trio against
+# the cyclictest run of the same repetition), with the median and the range over the pairs.
+# --rt: SCHED_FIFO 80 (controller 81), mlockall, one CPU per side, for every run alike (the
+#       trio's own default); without it, none of them (the trio with --no-rt).
+# --stress: stress-ng (installed if missing) loads both CPUs and 256 MB of memory during every run
+#       (stress-ng --cpu 2 --vm 1 --vm-bytes 256M): the "load held" case of docs/faults.md.
 # Writes DIR/bench.json, DIR/table.md, DIR/percentiles.png, and every run's files in DIR/rep-N.
 set -uo pipefail
 cd "$(dirname "$0")"
 
-duration=30 repeat=1 rt=0 stress=0 out=""
-usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
+duration=10 repeat=5 rt=0 stress=0 out=""
+usage() { sed -n '2,/^set -uo/p' "$0" | grep -v '^set' | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --duration) duration=${2:?--duration needs a value}; shift 2 ;;
@@ -49,24 +55,27 @@ echo "bench.sh: building (release)" >&2
 cargo build --release -q -p bench -p plant -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
 bin=target/release
 
-cyc_rt=() ping_rt=() run_rt=()
+cyc_rt=() pattern_rt=() ping_rt=() run_rt=(--no-rt)
 if [ "$rt" = 1 ]; then
     cyc_rt=(-p 80 -m -a 1)
+    # The trio's pattern: thread k on CPU k, SCHED_FIFO, mlockall (cyclictest gives both threads
+    # priority 80; the loops run at 80 and 81 on separate CPUs, so neither preempts the other).
+    pattern_rt=(-p 80 -m -a 0,1)
     ping_rt=(--fifo 80 --mlock --cpu 0 --pong-cpu 1)
-    run_rt=(--rt)
+    run_rt=()
 fi
 
 stress_pid=""
 start_stress() {
     [ "$stress" = 1 ] || return 0
-    stress-ng --cpu 1 --vm 1 --vm-bytes 256M --taskset 0 --timeout $((duration + 30)) >/dev/null 2>&1 &
+    stress-ng --cpu 2 --vm 1 --vm-bytes 256M --timeout $((duration + 30)) >/dev/null 2>&1 &
     stress_pid=$!
     sleep 0.5
 }
 stop_stress() {
     [ -n "$stress_pid" ] || return 0
     kill "$stress_pid" 2>/dev/null; wait "$stress_pid" 2>/dev/null; stress_pid=""
-    pkill -f "stress-ng --cpu 1 --vm 1" 2>/dev/null || true
+    pkill -f "stress-ng --cpu 2 --vm 1" 2>/dev/null || true
 }
 trap 'stop_stress; echo "bench.sh: interrupted" >&2; exit 130' INT TERM
 
@@ -74,7 +83,14 @@ fail() { stop_stress; echo "bench.sh: $*" >&2; exit 1; }
 for k in $(seq "$repeat"); do
     d="$out/rep-$k"
     mkdir -p "$d"
-    echo "bench.sh: repetition $k/$repeat: (a) cyclictest, ${duration} s" >&2
+    echo "bench.sh: repetition $k/$repeat: (a) cyclictest in the trio's pattern (2 threads), ${duration} s" >&2
+    start_stress
+    cyclictest -t2 -i1000 -D "${duration}" -q -h 100000 --histfile="$d/cyclictest-pattern.hist" "${pattern_rt[@]}" \
+        >"$d/cyclictest-pattern.log" 2>&1 || fail "cyclictest (pattern) failed (see $d/cyclictest-pattern.log)"
+    stop_stress
+    "$bin/puma-bench" cyclictest --histfile "$d/cyclictest-pattern.hist" --out "$d/cyclictest-pattern.json" \
+        || fail "reading cyclictest's histogram (pattern)"
+    echo "bench.sh: repetition $k/$repeat: (a) cyclictest, one thread, ${duration} s" >&2
     start_stress
     cyclictest -t1 -i1000 -D "${duration}" -q -h 100000 --histfile="$d/cyclictest.hist" "${cyc_rt[@]}" >"$d/cyclictest.log" 2>&1 \
         || fail "cyclictest failed (see $d/cyclictest.log)"
@@ -91,11 +107,11 @@ for k in $(seq "$repeat"); do
     done
     echo "bench.sh: repetition $k/$repeat: (c) the trio, scenario D, ${duration} s" >&2
     start_stress
-    ./run.sh --scenario D --duration "$duration" "${run_rt[@]}" --out "$d/trio" 2>"$d/trio.log" || { stop_stress; fail "the trio failed (see $d/trio.log)"; }
+    ./run.sh --no-build --scenario D --duration "$duration" "${run_rt[@]}" --out "$d/trio" 2>"$d/trio.log" || { stop_stress; fail "the trio failed (see $d/trio.log)"; }
     stop_stress
 done
 
-settings=$(printf '{"duration_s": %s, "repeat": %s, "rt": %s, "stress": %s, "period_us": 1000}' \
+settings=$(printf '{"duration_s": %s, "repeat": %s, "rt": %s, "stress": %s, "period_us": 1000, "latch_us": 250}' \
     "$duration" "$repeat" "$([ "$rt" = 1 ] && echo true || echo false)" "$([ "$stress" = 1 ] && echo true || echo false)")
 "$bin/puma-bench" report --dir "$out" --settings "$settings" > "$out/table.md.log" || fail "the report failed"
 cat "$out/table.md" >&2

@@ -3,7 +3,7 @@
 # summary (JSON), histograms (.hgrm), recordings (trace.csv, run.mcap) and the processes' logs in an
 # output folder.
 #
-#   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--rt] [--lockstep] [--ns NAME] [--reading sensor|model]
+#   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--no-rt] [--lockstep] [--ns NAME] [--reading sensor|model]
 #            [--plant rust|c] [--respawn plant|controller|monitor|all] [--max-restarts 5] [--restart-window 60]
 #            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT] [--no-build]
 #
@@ -13,8 +13,10 @@
 #       Zenoh (puma/<ns>/telemetry, status, summary); builds the monitor with --features zenoh.
 # --no-build: run the binaries in target/release as they are (benchmark scripts).
 #
-# --rt: SCHED_FIFO (plant 80, controller 81), mlockall, plant on CPU 0 and controller on CPU 1.
-#       An option the OS refuses is reported and the run goes on.
+# Real-time options are the default (as ros2_control_node does): SCHED_FIFO (plant 80,
+#       controller 81), mlockall, plant on CPU 0 and controller on CPU 1; what the OS refuses is
+#       reported and the run goes on; summary.json says what was granted. The monitor runs at
+#       nice 10: it yields to the loops. --no-rt: none of it (--rt is accepted: the default).
 # --lockstep: the plant advances only when the controller has answered; deterministic, equal
 #       to `puma-sim run` sample for sample; --duration is then simulated time.
 # --plant c: the plant side is examples/c/plant_bridge.c (the wire contract spoken from C,
@@ -28,7 +30,7 @@
 set -uo pipefail
 cd "$(dirname "$0")"
 
-scenario=D duration=10 out="" rt=0 lockstep=0 ns="puma-$$" reading="" plant_kind=rust tui=0
+scenario=D duration=10 out="" rt=1 lockstep=0 ns="puma-$$" reading="" plant_kind=rust tui=0
 zenoh_args=() build=1
 max_restarts=5 restart_window=60
 declare -A respawn=()
@@ -51,6 +53,7 @@ while [ $# -gt 0 ]; do
         --max-restarts) max_restarts=${2:?--max-restarts needs a number}; shift 2 ;;
         --restart-window) restart_window=${2:?--restart-window needs seconds}; shift 2 ;;
         --rt) rt=1; shift ;;
+        --no-rt) rt=0; shift ;;
         --tui) tui=1; shift ;;
         --no-build) build=0; shift ;;
         --zenoh-listen|--zenoh-connect) zenoh_args+=("$1" "${2:?$1 needs an endpoint, e.g. tcp/127.0.0.1:7447}"); shift 2 ;;
@@ -101,10 +104,13 @@ fi
 common=(--scenario "$scenario" --ns "$ns")
 extra=()
 [ -n "$reading" ] && extra+=(--reading "$reading")
+# The loop binaries apply their real-time defaults themselves; the C bridge is told them.
 plant_rt=() ctrl_rt=()
-if [ "$rt" = 1 ]; then
+if [ "$rt" = 0 ]; then
+    plant_rt=(--no-rt) ctrl_rt=(--no-rt)
+    [ "$plant_kind" = c ] && plant_rt=()
+elif [ "$plant_kind" = c ] && [ "$lockstep" = 0 ]; then
     plant_rt=(--fifo 80 --mlock --cpu 0)
-    ctrl_rt=(--fifo 81 --mlock --cpu 1)
 fi
 mode=realtime loop_args=()
 if [ "$lockstep" = 1 ]; then
@@ -176,7 +182,7 @@ start() {
     [ "$n" -gt 0 ] && log[$name]="$out/$name.restart$n.log"
     starts[$name]=$((n + 1))
     case "$name" in
-        monitor) "$bin/puma-monitor" "${common[@]}" "${extra[@]}" "${monitor_args[@]}" --out "$out" --mode "$mode" "$@" >"${log[$name]}" 2>&1 & ;;
+        monitor) nice -n 10 "$bin/puma-monitor" "${common[@]}" "${extra[@]}" "${monitor_args[@]}" --out "$out" --mode "$mode" "$@" >"${log[$name]}" 2>&1 & ;;
         plant) "${plant_cmd[@]}" "${common[@]}" "${plant_rt[@]}" "${loop_args[@]}" --out "$out" "$@" >"${log[$name]}" 2>&1 & ;;
         controller) "$bin/puma-controller" run "${common[@]}" "${extra[@]}" "${ctrl_rt[@]}" "${loop_args[@]}" --out "$out" "$@" >"${log[$name]}" 2>&1 & ;;
     esac

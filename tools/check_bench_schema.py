@@ -23,7 +23,8 @@ def need(obj, path):
 
 for key in ["kernel", "preemption", "cores", "cpu", "sched_fifo_in_force"]:
     need(b, f"machine.{key}")
-for block in ["wake_latency_us.cyclictest", "wake_latency_us.controller", "one_way_latency_us.raw_busy",
+for block in ["wake_latency_us.cyclictest", "wake_latency_us.controller", "wake_latency_us.plant",
+              "wake_latency_us.cyclictest_pattern_plant_cpu", "wake_latency_us.cyclictest_pattern_controller_cpu", "one_way_latency_us.raw_busy",
               "one_way_latency_us.ours_busy", "one_way_latency_us.raw_event", "one_way_latency_us.ours_event",
               "controller_compute_us", "sensor_to_actuator_us"]:
     for p in ["p50", "p99", "p999", "max"]:
@@ -32,12 +33,16 @@ for block in ["wake_latency_us.cyclictest", "wake_latency_us.controller", "one_w
             errors.append(f"side_by_side.{block}.{p} is not a number: {v!r}")
 need(b, "side_by_side.deadline_misses_per_100k.controller")
 need(b, "side_by_side.deadline_misses_per_100k.cyclictest_over_one_period")
-for r in ["wake_latency_p99", "one_way_busy_p50", "one_way_event_p99", "deadline_misses_per_100k"]:
-    for k in ["pairs", "ratios", "median"]:
+need(b, "side_by_side.deadline_misses_per_100k.cyclictest_pattern_over_one_period")
+for r in ["wake_latency_p99", "wake_latency_vs_pattern_p99", "plant_tick_vs_pattern_p99", "one_way_busy_p50",
+          "one_way_event_p99", "deadline_misses_per_100k"]:
+    for k in ["pairs", "ratios", "median", "min", "max"]:
         need(b, f"ratios.{r}.{k}")
+for k in ["pairs", "differences", "median", "min", "max"]:
+    need(b, f"ratios.deadline_misses_minus_pattern_per_100k.{k}")
 goals = need(b, "goals") or []
-if len(goals) != 6 or not all({"goal", "measured", "limit", "met"} <= set(g) for g in goals):
-    errors.append("goals: expected 6 entries with goal, measured, limit, met")
+if len(goals) != 7 or not all({"goal", "measured", "limit", "met"} <= set(g) for g in goals):
+    errors.append("goals: expected 7 entries with goal, measured, limit, met")
 runs = need(b, "runs") or []
 if not runs or "breakdown_us" not in runs[0].get("trio", {}):
     errors.append("runs[0].trio.breakdown_us missing")

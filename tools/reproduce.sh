@@ -1,22 +1,27 @@
 #!/usr/bin/env bash
 # Reproduces docs/results.md's numbers: every scenario under both readings, the smoothed-phase
-# variants, and a Monte Carlo sweep of D. Usage: tools/reproduce.sh [OUT_DIR]   (default: out/results)
+# variants, and a Monte Carlo sweep of D.
+#   tools/reproduce.sh [OUT_DIR] [--set KEY=VALUE ...]   (default: out/results)
+# The --set overrides go to every run, e.g. --set plant.latch_substeps=4 for the drives'
+# latch a whole period after the sample (the column "L = T" of docs/results.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/results}
+shift $(( $# > 0 ? 1 : 0 ))
+extra=("$@")
 cargo build --release -q -p sim
 sim=target/release/puma-sim
 for s in A B C D E D-torque; do
     for r in sensor model; do
-        "$sim" run "$s" --reading "$r" --out "$out/$s-$r" 2>/dev/null
+        "$sim" run "$s" "${extra[@]}" --reading "$r" --out "$out/$s-$r" 2>/dev/null
     done
 done
 for s in B D; do
-    "$sim" run "$s" --set reference.phase=smoothed --out "$out/$s-sensor-smoothed" 2>/dev/null
+    "$sim" run "$s" "${extra[@]}" --set reference.phase=smoothed --out "$out/$s-sensor-smoothed" 2>/dev/null
 done
-"$sim" run D --set 'controller.q=[[40000.0,0.0],[0.0,10.0]]' --out "$out/D-sensor-design-q" --no-figures 2>/dev/null
-"$sim" run D --set 'controller.q=[[40000.0,0.0],[0.0,10.0]]' --duration 30 --out "$out/D-sensor-design-q-30s" --no-figures 2>/dev/null
-"$sim" sweep D --trials 200 --seed 1 --out "$out/D-sweep"
+"$sim" run D "${extra[@]}" --set 'controller.q=[[40000.0,0.0],[0.0,10.0]]' --out "$out/D-sensor-design-q" --no-figures 2>/dev/null
+"$sim" run D "${extra[@]}" --set 'controller.q=[[40000.0,0.0],[0.0,10.0]]' --duration 30 --out "$out/D-sensor-design-q-30s" --no-figures 2>/dev/null
+"$sim" sweep D "${extra[@]}" --trials 200 --seed 1 --out "$out/D-sweep"
 python3 - "$out" <<'PY'
 import json, sys, os
 out = sys.argv[1]

@@ -50,12 +50,13 @@ enum Command {
         channel: Channel,
         #[arg(long, value_enum)]
         wake: Wake,
-        #[arg(long)]
-        cpu: Option<usize>,
+        /// The same real-time options as the ping side, with its own CPU.
+        #[command(flatten)]
+        rt: RtArgs,
     },
     /// Converts a cyclictest --histfile into OUT (JSON percentiles) and OUT with .hgrm.
     Cyclictest {
-        /// cyclictest's histogram file (one thread).
+        /// cyclictest's histogram file (one column per thread).
         #[arg(long)]
         histfile: PathBuf,
         /// Result file (JSON).
@@ -119,22 +120,33 @@ fn run(cli: Cli) -> Result<()> {
             });
             write(&out, value, &r.one_way)
         }
-        Command::Pong { ns, channel, wake, cpu } => {
-            if cpu.is_some() {
-                RtArgs { cpu, ..Default::default() }.apply("puma-bench pong").map_err(anyhow::Error::msg)?;
-            }
+        Command::Pong { ns, channel, wake, rt } => {
+            rt.apply("puma-bench pong", None).map_err(anyhow::Error::msg)?;
             pingpong::pong(&ns, channel, wake)
         }
         Command::Cyclictest { histfile, out, interval_us } => {
             let text = std::fs::read_to_string(&histfile)
                 .with_context(|| format!("reading {}", histfile.display()))?;
             let c = bench::cyclictest::parse(&text, interval_us)?;
+            let threads: Vec<_> = bench::cyclictest::parse_threads(&text, interval_us)?
+                .iter()
+                .map(|t| {
+                    json!({
+                        "cycles": t.latency.len(),
+                        "latency_us": record::hgrm::percentiles(&t.latency),
+                        "over_one_period": t.over_one_period,
+                        "overflows": t.overflows,
+                    })
+                })
+                .collect();
+            // All threads together, then each (thread k pinned to CPU k in the trio's pattern).
             let value = json!({
                 "cycles": c.latency.len(),
                 "latency_us": record::hgrm::percentiles(&c.latency),
                 "over_one_period": c.over_one_period,
                 "overflows": c.overflows,
                 "interval_us": interval_us,
+                "threads": threads,
             });
             write(&out, value, &c.latency)
         }

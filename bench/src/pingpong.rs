@@ -274,11 +274,19 @@ pub fn run(
     let exe = std::env::current_exe().context("finding this executable")?;
     let mut cmd = std::process::Command::new(exe);
     cmd.args(["pong", "--ns", ns, "--channel", channel_name(channel), "--wake", wake_name(wake)]);
+    // The pong side gets the ping side's real-time options (priority, memory locking), on
+    // its own CPU: both ends of the pair are measured under the same scheduling.
     if let Some(cpu) = pong_cpu {
         cmd.args(["--cpu", &cpu.to_string()]);
     }
+    if let Some(fifo) = rt.fifo {
+        cmd.args(["--fifo", &fifo.to_string()]);
+    }
+    if rt.mlock {
+        cmd.arg("--mlock");
+    }
     let mut child = cmd.spawn().context("starting the pong process")?;
-    let report = match rt.apply("puma-bench") {
+    let report = match rt.apply("puma-bench", None) {
         Ok(r) => r,
         Err(e) => {
             let _ = child.kill();

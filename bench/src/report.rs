@@ -82,6 +82,9 @@ pub fn machine(fifo_in_force: bool) -> Value {
 struct Rep {
     dir: PathBuf,
     cyclictest: Value,
+    /// cyclictest in the trio's pattern: two threads, one per CPU (thread 0 on the plant's,
+    /// thread 1 on the controller's), with the trio's scheduling.
+    pattern: Value,
     ipc: Vec<(String, Value)>,
     trio: Value,
 }
@@ -103,6 +106,7 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
         }
         out.push(Rep {
             cyclictest: read(&rep.join("cyclictest.json"))?,
+            pattern: read(&rep.join("cyclictest-pattern.json"))?,
             trio: read(&rep.join("trio").join("summary.json"))?,
             ipc,
             dir: rep,
@@ -142,6 +146,7 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         runs.push(json!({
             "rep": k + 1,
             "cyclictest": r.cyclictest,
+            "cyclictest_pattern": r.pattern,
             "ipc": r.ipc.iter().map(|(n, v)| (n.clone(), v.clone())).collect::<serde_json::Map<_, _>>(),
             "trio": {
                 "cycles": c["cycles"],
@@ -160,9 +165,17 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     let mut ratios = serde_json::Map::new();
     let mut ratio = |name: String, pairs: Vec<(f64, f64)>| {
         let r: Vec<f64> = pairs.iter().map(|(ours, reference)| ours / reference).collect();
+        let finite: Vec<f64> = r.iter().copied().filter(|x| x.is_finite()).collect();
+        let (min, max) = (finite.iter().copied().reduce(f64::min), finite.iter().copied().reduce(f64::max));
         ratios.insert(
             name,
-            json!({ "pairs": pairs.iter().map(|(o, r)| json!([o, r])).collect::<Vec<_>>(), "ratios": r, "median": median(r.clone()) }),
+            json!({
+                "pairs": pairs.iter().map(|(o, r)| json!([o, r])).collect::<Vec<_>>(),
+                "ratios": r,
+                "median": median(r.clone()),
+                "min": min,
+                "max": max,
+            }),
         );
     };
     for p in PCTS {
@@ -171,6 +184,19 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             reps.iter()
                 .map(|r| (f(&r.trio["controller"]["wake_latency_us"][p]), f(&r.cyclictest["latency_us"][p])))
                 .collect(),
+        );
+    }
+    // Like with like: the controller's wake-up against cyclictest's thread on the controller's
+    // CPU, the plant's against the thread on the plant's, from the two-thread run.
+    let thread = |r: &Rep, t: usize, p: &str| f(&r.pattern["threads"][t]["latency_us"][p]);
+    for p in PCTS {
+        ratio(
+            format!("wake_latency_vs_pattern_{p}"),
+            reps.iter().map(|r| (f(&r.trio["controller"]["wake_latency_us"][p]), thread(r, 1, p))).collect(),
+        );
+        ratio(
+            format!("plant_tick_vs_pattern_{p}"),
+            reps.iter().map(|r| (f(&r.trio["plant"]["tick_latency_us"][p]), thread(r, 0, p))).collect(),
         );
     }
     for wake in ["busy", "event"] {
@@ -193,6 +219,22 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         |r: &Rep| per_100k(f(&r.trio["controller"]["deadline_misses"]), f(&r.trio["controller"]["cycles"]));
     let over = |r: &Rep| per_100k(f(&r.cyclictest["over_one_period"]), f(&r.cyclictest["cycles"]));
     ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(r), over(r))).collect());
+    let over_pattern = |r: &Rep| {
+        per_100k(f(&r.pattern["threads"][1]["over_one_period"]), f(&r.pattern["threads"][1]["cycles"]))
+    };
+    // Differences, not ratios (both are often 0): controller minus cyclictest, pair by pair.
+    let differences: Vec<f64> = reps.iter().map(|r| misses(r) - over_pattern(r)).collect();
+    let finite: Vec<f64> = differences.iter().copied().filter(|x| x.is_finite()).collect();
+    ratios.insert(
+        "deadline_misses_minus_pattern_per_100k".into(),
+        json!({
+            "pairs": reps.iter().map(|r| json!([misses(r), over_pattern(r)])).collect::<Vec<_>>(),
+            "differences": differences,
+            "median": median(differences.clone()),
+            "min": finite.iter().copied().reduce(f64::min),
+            "max": finite.iter().copied().reduce(f64::max),
+        }),
+    );
 
     // Side by side: the median over repetitions of each figure.
     let med = |get: &dyn Fn(&Rep) -> f64| median(reps.iter().map(get).collect());
@@ -204,7 +246,10 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     let side = json!({
         "wake_latency_us": {
             "cyclictest": block(&|r, p| f(&r.cyclictest["latency_us"][p])),
+            "cyclictest_pattern_plant_cpu": block(&|r, p| thread(r, 0, p)),
+            "cyclictest_pattern_controller_cpu": block(&|r, p| thread(r, 1, p)),
             "controller": block(&|r, p| f(&r.trio["controller"]["wake_latency_us"][p])),
+            "plant": block(&|r, p| f(&r.trio["plant"]["tick_latency_us"][p])),
         },
         "one_way_latency_us": {
             "raw_busy": ipc_block("raw_busy"),
@@ -214,16 +259,26 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         },
         "controller_compute_us": block(&|r, p| f(&r.trio["controller"]["compute_us"][p])),
         "sensor_to_actuator_us": block(&|r, p| f(&r.trio["latency"]["sensor_to_actuator_us"][p])),
-        "deadline_misses_per_100k": { "controller": med(&misses), "cyclictest_over_one_period": med(&over) },
+        "deadline_misses_per_100k": {
+            "controller": med(&misses),
+            "cyclictest_over_one_period": med(&over),
+            "cyclictest_pattern_over_one_period": med(&over_pattern),
+        },
     });
     let r = |name: &str| ratios.get(name).and_then(|v| v["median"].as_f64());
     let period_us = 1000.0;
     let goal = |text: &str, measured: Option<f64>, limit: f64| json!({ "goal": text, "measured": measured, "limit": limit, "met": measured.map(|m| m <= limit) });
+    let latch_us = f(&settings["latch_us"]);
+    let latch_us = if latch_us.is_finite() { latch_us } else { 250.0 };
     let goals = vec![
-        goal("controller wake latency p99 / cyclictest p99 <= 1.1", r("wake_latency_p99"), 1.1),
         goal(
-            "deadline misses per 100k - cyclictest over-one-period per 100k <= 0",
-            med(&misses).zip(med(&over)).map(|(a, b)| a - b),
+            "controller wake-up p99 / same-pattern cyclictest p99 (controller's CPU) <= 1.1, median of pairs",
+            r("wake_latency_vs_pattern_p99"),
+            1.1,
+        ),
+        goal(
+            "deadline misses per 100k - same-pattern cyclictest over-one-period per 100k <= 0, median of pairs",
+            r("deadline_misses_minus_pattern_per_100k"),
             0.0,
         ),
         goal(
@@ -242,11 +297,13 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             5.0,
         ),
         goal(
-            "sensor-to-actuator p99 <= one period + 100 us",
+            "sensor-to-actuator p99 <= latch + 50 us",
             med(&|r| f(&r.trio["latency"]["sensor_to_actuator_us"]["p99"])),
-            period_us + 100.0,
+            latch_us + 50.0,
         ),
+        goal("controller wake latency p99 / one-thread cyclictest p99 <= 1.1", r("wake_latency_p99"), 1.1),
     ];
+    let _ = period_us;
     let fifo = reps
         .iter()
         .all(|r| r.trio["rt_options"]["controller"]["fifo"].as_str().is_some_and(|s| s.starts_with("on")));
@@ -281,7 +338,8 @@ fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
 
 fn plot(dir: &Path, rep: &Path) -> Result<()> {
     let curves = [
-        ("cyclictest wake-up", rep.join("cyclictest.hgrm")),
+        ("cyclictest wake-up, one thread", rep.join("cyclictest.hgrm")),
+        ("cyclictest wake-up, trio's pattern (2 threads)", rep.join("cyclictest-pattern.hgrm")),
         ("controller wake-up", rep.join("trio").join("controller_wake_latency.hgrm")),
         ("raw iceoryx2 one-way, busy", rep.join("ipc-raw-busy.hgrm")),
         ("state channel one-way, busy", rep.join("ipc-ours-busy.hgrm")),
@@ -289,7 +347,7 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
         ("state channel one-way, event", rep.join("ipc-ours-event.hgrm")),
         ("sensor to actuator", rep.join("trio").join("sensor_to_actuator.hgrm")),
     ];
-    let colors = [RED, BLUE, GREEN, MAGENTA, CYAN, RGBColor(255, 127, 14), BLACK];
+    let colors = [RED, RGBColor(140, 86, 75), BLUE, GREEN, MAGENTA, CYAN, RGBColor(255, 127, 14), BLACK];
     let path = dir.join("percentiles.png");
     let root = BitMapBackend::new(&path, (1100, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
@@ -368,8 +426,27 @@ pub fn table(bench: &Value) -> String {
             fmt(&block["max"])
         )
     };
-    out += &row("cyclictest wake-up (the kernel's limit)", &s["wake_latency_us"]["cyclictest"], None);
-    out += &row("controller wake-up", &s["wake_latency_us"]["controller"], Some("wake_latency"));
+    out += &row("cyclictest wake-up, one thread", &s["wake_latency_us"]["cyclictest"], None);
+    out += &row(
+        "cyclictest wake-up, trio's pattern, controller's CPU",
+        &s["wake_latency_us"]["cyclictest_pattern_controller_cpu"],
+        None,
+    );
+    out += &row(
+        "controller wake-up (ratio: against the pattern)",
+        &s["wake_latency_us"]["controller"],
+        Some("wake_latency_vs_pattern"),
+    );
+    out += &row(
+        "cyclictest wake-up, trio's pattern, plant's CPU",
+        &s["wake_latency_us"]["cyclictest_pattern_plant_cpu"],
+        None,
+    );
+    out += &row(
+        "plant wake-up (ratio: against the pattern)",
+        &s["wake_latency_us"]["plant"],
+        Some("plant_tick_vs_pattern"),
+    );
     out += &row("raw iceoryx2 one-way, busy-polling", &s["one_way_latency_us"]["raw_busy"], None);
     out += &row(
         "state channel one-way, busy-polling",
@@ -385,10 +462,18 @@ pub fn table(bench: &Value) -> String {
     out += &row("controller compute", &s["controller_compute_us"], None);
     out += &row("sensor to actuator", &s["sensor_to_actuator_us"], None);
     let d = &s["deadline_misses_per_100k"];
+    let ranges = |name: &str| {
+        let v = &r[name];
+        format!("median {}, range {} to {}", fmt(&v["median"]), fmt(&v["min"]), fmt(&v["max"]))
+    };
     out += &format!(
-        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {}.\n\n",
+        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair: {}; plant's: {}.\n\n",
         fmt(&d["controller"]),
-        fmt(&d["cyclictest_over_one_period"])
+        fmt(&d["cyclictest_over_one_period"]),
+        fmt(&d["cyclictest_pattern_over_one_period"]),
+        ranges("deadline_misses_minus_pattern_per_100k"),
+        ranges("wake_latency_vs_pattern_p99"),
+        ranges("plant_tick_vs_pattern_p99"),
     );
     out += "| goal | measured | met |\n| --- | --- | --- |\n";
     for g in bench["goals"].as_array().into_iter().flatten() {

@@ -4,7 +4,7 @@ use afc::Controller;
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use controller::{Node, NodeSettings};
-use realtime::{RtArgs, signals};
+use realtime::{RtArgs, RtOptions, signals};
 use record::report::{ResidentKb, Restored};
 use scenario::{Actuation, DriveView, Scenario};
 use std::path::PathBuf;
@@ -46,8 +46,16 @@ struct RunArgs {
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// Wake this long after each plant tick (us).
-    #[arg(long, default_value_t = 200)]
+    /// Wake this long after each plant tick (us). The state must be there (the plant publishes
+    /// it at the tick plus its own wake-up latency) and the command must reach the plant before
+    /// its output latch (plant.latch_substeps: 250 us by default). Measured on the README's
+    /// machine under the default real-time options, 10 s of D (2026-12-14): the plant published
+    /// 47 / 210 us after the tick (p50 / p99); the controller woke 48 / 112 / 1093 us late
+    /// (p50 / p99 / p99.9) and took 5 us to compute and publish. At 100 us the state was there
+    /// in 99 % of the cycles and the command made the latch up to a wake-up 145 us late (p99.5);
+    /// 55 commands in 10 000 were late. Nothing fits at this machine's p99.9 (its vCPU stalls),
+    /// and the old 200 us missed the latch from a 45 us wake-up on.
+    #[arg(long, default_value_t = 100)]
     offset_us: u64,
     /// Declare the plant lost after this many periods without a fresh state.
     #[arg(long, default_value_t = 3)]
@@ -135,7 +143,11 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut controller =
         Controller::new(scenario.controller).with_context(|| format!("scenario {}", scenario.source))?;
     let restored = args.restore.as_deref().map(|path| restore(&mut controller, path));
-    let rt = args.rt.apply("puma-controller").map_err(anyhow::Error::msg)?;
+    // Real time by default (SCHED_FIFO 81 on CPU 1, above the plant's 80 on CPU 0, and
+    // mlockall); a lockstep run needs none of it.
+    let defaults =
+        (!args.lockstep).then_some(RtOptions { fifo: Some(81), cpu: Some(1), mlock: true, strict: false });
+    let rt = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
     let kind = match scenario.plant.actuation {
         Actuation::Voltage => EffortKindWire::Voltage,

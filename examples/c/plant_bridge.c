@@ -1,11 +1,13 @@
 /*
  * A drive bridge in C: the robot's side of the trio's wire contract, as a C or C++ drive or
  * EtherCAT process would speak it. It plays the plant exactly as `puma-plant run` does: a
- * 1 kHz loop on absolute deadlines (clock_nanosleep, TIMER_ABSTIME); at tick k it integrates
- * the period that ends now with the command in force, publishes the state on <ns>/state, and
- * takes the newest acceptable command from <ns>/command for the next period; without a fresh
- * command for the timeout it brakes and flags PUMA_FAULT_COMMAND_LOST. With --lockstep it
- * advances only when the command answering its last state has arrived.
+ * 1 kHz loop on absolute deadlines (clock_nanosleep, TIMER_ABSTIME); at kT it publishes the
+ * state on <ns>/state; at the drives' output latch kT + L (afc_drives.latch_s) it takes the
+ * newest acceptable command from <ns>/command and integrates the period, until L with the
+ * command in force and from L with the new one; a command answering an older state is late
+ * (PUMA_FAULT_LATE_COMMAND). Without a fresh command for the timeout it brakes and flags
+ * PUMA_FAULT_COMMAND_LOST. With --lockstep it advances only when the command answering its
+ * last state has arrived.
  *
  * The physics is the PUMA 560 emulator through the afc C ABI: the stand-in for real drives.
  * Replace afc_plant_* with your drives' read and write, and the rest stays.
@@ -83,14 +85,16 @@ static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64
 }
 
 typedef struct {
-    uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, skipped_periods;
+    uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, skipped_periods, late_commands;
 } report;
 
 typedef struct {
     afc_plant *plant;
     puma_wire *wire;
     afc_drives drives;
-    uint64_t period_ns, command_timeout_ns, epoch_ns, seq;
+    uint64_t period_ns, latch_ns, command_timeout_ns, epoch_ns, seq;
+    afc_plant_state next; /* the state at the next deadline, integrated at the latch */
+    int have_next;
     double effort[3];
     int have_command;
     puma_command_v1 command;
@@ -109,11 +113,16 @@ static int acceptable(const bridge *b, const puma_command_v1 *c) {
     return 1;
 }
 
-/* Drains <ns>/command; the newest acceptable command is the one in force. Whether one came. */
-static int take_commands(bridge *b, uint64_t now) {
+/* Drains <ns>/command; the newest acceptable command is the one in force. Whether one came.
+ * A command answering a state older than `due` missed its own latch: counted late. */
+static int take_commands(bridge *b, uint64_t now, uint64_t due) {
     int fresh = 0;
     puma_command_v1 c;
     while (puma_receive_command(b->wire, &c) == PUMA_STATUS_OK) {
+        if (due != PUMA_SEQ_NONE && c.state_seq < due) {
+            b->r.late_commands++;
+            b->faults |= PUMA_FAULT_LATE_COMMAND;
+        }
         if (acceptable(b, &c)) {
             b->command = c;
             b->have_command = 1;
@@ -199,21 +208,24 @@ static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint6
     b->last_published = st;
     b->seq++;
     b->r.ticks = b->seq;
-    /* COMMAND_REJECTED, DIVERGED and COMMAND_LOST are reported once per event. */
-    b->faults &= ~(PUMA_FAULT_COMMAND_REJECTED | PUMA_FAULT_DIVERGED | PUMA_FAULT_COMMAND_LOST);
+    /* COMMAND_REJECTED, DIVERGED, COMMAND_LOST and LATE_COMMAND are reported once per event. */
+    b->faults &= ~(PUMA_FAULT_COMMAND_REJECTED | PUMA_FAULT_DIVERGED | PUMA_FAULT_COMMAND_LOST
+                   | PUMA_FAULT_LATE_COMMAND);
     return 1;
 }
 
-/* One real-time tick: integrate the period that ends now (none before tick 0), publish,
- * take the newest command for the next period. */
+/* One real-time tick: publish the state of this deadline (integrated at the last latch),
+ * sleep until the latch, take the freshest command, integrate up to the next deadline. */
 static int tick(bridge *b, uint64_t deadline, uint64_t wake) {
-    afc_plant_state s;
-    if (b->seq == 0) afc_plant_sample(b->plant, &s);
-    else s = integrate(b);
-    if (!publish(b, &s, deadline, wake, 0)) return 0;
+    if (!b->have_next) afc_plant_sample(b->plant, &b->next);
+    if (!publish(b, &b->next, deadline, wake, 0)) return 0;
+    uint64_t due = b->seq - 1;
+    sleep_until(deadline + b->latch_ns);
     uint64_t now = now_ns();
-    if (!take_commands(b, now) && b->seq > 1) b->r.stale_command_ticks++;
+    if (!take_commands(b, now, due) && b->seq > 1) b->r.stale_command_ticks++;
     arm_command(b, now);
+    b->next = integrate(b);
+    b->have_next = 1;
     return 1;
 }
 
@@ -225,7 +237,10 @@ static int run_realtime(bridge *b, uint64_t max_ticks) {
     int ok = 1;
     while (ok && schedule_wait(&sch, &deadline, &wake, &skipped)) {
         if (max_ticks && b->seq >= max_ticks) break;
-        for (uint64_t k = 0; k < skipped; k++) integrate(b); /* physics does not wait */
+        for (uint64_t k = 0; k < skipped; k++) { /* physics does not wait */
+            b->next = integrate(b);
+            b->have_next = 1;
+        }
         ok = tick(b, deadline, wake);
     }
     b->r.skipped_periods = sch.skipped_total;
@@ -242,7 +257,7 @@ static int run_lockstep(bridge *b, uint64_t max_ticks, uint64_t timeout_ns) {
         uint64_t answered = b->seq - 1, waited_since = now_ns(), resent_at = waited_since;
         for (;;) {
             now = now_ns();
-            take_commands(b, now);
+            take_commands(b, now, PUMA_SEQ_NONE);
             if (b->have_command && b->command.state_seq == answered) break;
             if (stop_requested) return 1;
             if (now - waited_since > timeout_ns) {
@@ -336,6 +351,11 @@ int main(int argc, char **argv) {
     }
     afc_plant_drives(b.plant, &b.drives);
     b.period_ns = (uint64_t)llround(b.drives.period_s * 1e9);
+    b.latch_ns = (uint64_t)llround(b.drives.latch_s * 1e9);
+    if (!lockstep && b.latch_ns == 0) {
+        fprintf(stderr, "plant_bridge: plant.latch_substeps = 0 (no dead time) is for offline runs and lockstep only\n");
+        return 2;
+    }
     b.command_timeout_ns = (uint64_t)(timeout_ms * 1e6);
     uint64_t max_ticks = duration > 0.0 ? (uint64_t)llround(duration / b.drives.period_s) + 1 : 0;
 
@@ -395,12 +415,12 @@ int main(int argc, char **argv) {
                     "{\n  \"scenario\": \"%s\",\n  \"bridge\": \"examples/c/plant_bridge.c\",\n"
                     "  \"rt_options\": {\"fifo\": \"%s\", \"cpu\": \"%s\", \"mlock\": \"%s\", \"timer_slack\": \"%s\"},\n"
                     "  \"report\": {\"ticks\": %llu, \"stale_command_ticks\": %llu, \"rejected_commands\": %llu, "
-                    "\"command_lost_ticks\": %llu, \"skipped_periods\": %llu},\n"
+                    "\"command_lost_ticks\": %llu, \"skipped_periods\": %llu, \"late_commands\": %llu},\n"
                     "  \"resident_kb\": {\"start\": %ld, \"end\": %ld}\n}\n",
                     scenario, fifo_s, cpu_s, mlock_s, timer_slack, (unsigned long long)b.r.ticks,
                     (unsigned long long)b.r.stale_command_ticks, (unsigned long long)b.r.rejected_commands,
                     (unsigned long long)b.r.command_lost_ticks, (unsigned long long)b.r.skipped_periods,
-                    rss_start, rss_end);
+                    (unsigned long long)b.r.late_commands, rss_start, rss_end);
             fclose(f);
         }
     }

@@ -528,6 +528,8 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             "stale_command_ticks": p.map(|p| p.stale_command_ticks),
             "rejected_commands": p.map(|p| p.rejected_commands),
             "skipped_periods": p.map(|p| p.skipped_periods),
+            // Commands that missed the latch of the state they answer (applied at the next).
+            "late_commands": p.map(|p| p.late_commands),
             "tick_latency_us": hgrm::percentiles(&rec.tick),
         },
         "latency": { "sensor_to_actuator_us": hgrm::percentiles(&rec.sensor_to_actuator) },

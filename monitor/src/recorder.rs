@@ -62,7 +62,7 @@ pub struct Joined {
     pub telemetry: TelemetryV1,
 }
 
-const FAULT_BITS: [(u32, &str); 7] = [
+const FAULT_BITS: [(u32, &str); 8] = [
     (faults::COMMAND_LOST, "command_lost"),
     (faults::COMMAND_REJECTED, "command_rejected"),
     (faults::DIVERGED, "diverged"),
@@ -70,6 +70,7 @@ const FAULT_BITS: [(u32, &str); 7] = [
     (faults::STATE_REJECTED, "state_rejected"),
     (faults::OUTPUT_HELD, "output_held"),
     (faults::LATE, "late_cycle"),
+    (faults::LATE_COMMAND, "late_command"),
 ];
 
 /// Histograms, counters and the join.

@@ -1,9 +1,14 @@
 //! `puma-plant run`: the emulator on the wall clock, or in lockstep with the controller.
 //!
-//! Real time: a fixed-rate loop on absolute deadlines. At tick `k` the plant integrates the
-//! period that ends now with the command in force (zero-order hold), publishes the state, and
-//! takes the newest command for the next period. A command therefore acts one period after the
-//! state it answers was sampled, as in a cyclic drive protocol. Without a fresh command for
+//! Real time: a fixed-rate loop on absolute deadlines, with an output latch inside the period,
+//! as a drive with a configured output shift. At `kT` the plant publishes the state sampled
+//! then; at the latch `kT + L` (an absolute-deadline sleep) it takes the freshest command,
+//! which answers that state when the controller was in time, and integrates the period
+//! `[kT, (k+1)T)`: until `L` with the command in force, from `L` with the new one
+//! ([`crate::Plant::tick`]). The state at `(k+1)T` is thus ready before its deadline. The dead
+//! time from sensor to actuator is `L` (one sub-step by default) instead of a whole period;
+//! `L = T` gives the old behaviour. A command that arrives after its latch is applied at the
+//! next one and counted (`late_commands`, flag `LATE_COMMAND`). Without a fresh command for
 //! `command_timeout`, the plant brakes, flags `COMMAND_LOST` and keeps publishing.
 //!
 //! Lockstep: the plant publishes state `k`, notifies, and advances only when the command that
@@ -41,6 +46,9 @@ pub enum EmulatorError {
     /// Notifying the controller in lockstep failed.
     #[error("notifying state_ready: {0:?}")]
     Notify(NotifierNotifyError),
+    /// A latch the real-time loop cannot keep.
+    #[error(transparent)]
+    Latch(#[from] LatchAtSample),
     /// Lockstep: no command answered the state in time.
     #[error("lockstep: no command answered state {state_seq} within {timeout_ms} ms")]
     LockstepTimeout {
@@ -70,6 +78,13 @@ pub struct EmulatorSettings {
     pub lockstep_timeout_ns: u64,
 }
 
+/// A latch at the very start of the tick is an offline idealisation.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "plant.latch_substeps = 0 (no dead time) is for offline runs and lockstep only: a real-time plant cannot apply, at the instant it samples a state, the command answering it (use 1 to substeps)"
+)]
+pub struct LatchAtSample;
+
 /// Counters of a finished run, as `plant.json` carries them.
 pub use record::report::PlantCounters as EmulatorReport;
 
@@ -90,6 +105,10 @@ pub struct Emulator {
     report: EmulatorReport,
     faults: u32,
     last_published: StateV1,
+    /// The latch's offset into the tick (ns).
+    latch_ns: u64,
+    /// The state at the next deadline, integrated at this tick's latch.
+    next: Option<PlantSample>,
 }
 
 impl Emulator {
@@ -99,6 +118,10 @@ impl Emulator {
         config: PlantConfig,
         settings: EmulatorSettings,
     ) -> Result<Self, EmulatorError> {
+        if !settings.lockstep && config.latch_substeps == 0 {
+            return Err(LatchAtSample.into());
+        }
+        let latch_ns = settings.period_ns * u64::from(config.latch_substeps) / u64::from(config.substeps);
         let plant = Plant::new(config)?;
         let publisher = channels.state_publisher()?;
         let subscriber = channels.command_subscriber(16)?;
@@ -121,6 +144,8 @@ impl Emulator {
             // Event bits only; BRAKED, SATURATED and END_STOP come from the sample itself.
             faults: 0,
             last_published: StateV1::empty(),
+            latch_ns,
+            next: None,
         })
     }
 
@@ -152,11 +177,16 @@ impl Emulator {
     }
 
     /// Drains the command subscriber; the newest acceptable command becomes the one in force.
-    /// Returns whether a fresh one arrived.
-    fn take_commands(&mut self, now_ns: u64) -> bool {
+    /// Returns whether a fresh one arrived. A command answering a state older than `due` (the
+    /// state whose latch this is) missed its own latch: it is counted late.
+    fn take_commands(&mut self, now_ns: u64, due: Option<u64>) -> bool {
         let mut fresh = false;
         while let Ok(Some(sample)) = self.subscriber.receive() {
             let c = *sample;
+            if due.is_some_and(|d| c.state_seq < d) {
+                self.report.late_commands += 1;
+                self.faults |= faults::LATE_COMMAND;
+            }
             if self.acceptable(&c) {
                 self.command = Some(c);
                 fresh = true;
@@ -262,8 +292,9 @@ impl Emulator {
         self.send(state)?;
         self.seq += 1;
         self.report.ticks = self.seq;
-        // COMMAND_REJECTED and DIVERGED are reported once per event.
-        self.faults &= !(faults::COMMAND_REJECTED | faults::DIVERGED | faults::COMMAND_LOST);
+        // COMMAND_REJECTED, DIVERGED and LATE_COMMAND are reported once per event.
+        self.faults &=
+            !(faults::COMMAND_REJECTED | faults::DIVERGED | faults::COMMAND_LOST | faults::LATE_COMMAND);
         Ok(())
     }
 
@@ -277,16 +308,20 @@ impl Emulator {
         Ok(())
     }
 
-    /// One real-time tick at `deadline_ns`, woken at `wake_ns`: integrate the period that ends
-    /// now (none before tick 0), publish the state, take the newest command for the next period.
+    /// One real-time tick at `deadline_ns`, woken at `wake_ns`: publish the state of this
+    /// deadline (integrated at the last latch), sleep until the latch, take the freshest
+    /// command, and integrate the period up to the next deadline.
     pub fn tick(&mut self, deadline_ns: u64, wake_ns: u64) -> Result<(), EmulatorError> {
-        let sample = if self.seq == 0 { self.plant.sample() } else { self.integrate() };
+        let sample = self.next.take().unwrap_or_else(|| self.plant.sample());
         self.publish(&sample, deadline_ns, wake_ns, 0)?;
+        let due = self.seq - 1;
+        realtime::clock::sleep_until(deadline_ns + self.latch_ns);
         let now = monotonic_ns();
-        if !self.take_commands(now) && self.seq > 1 {
+        if !self.take_commands(now, Some(due)) && self.seq > 1 {
             self.report.stale_command_ticks += 1;
         }
         self.arm_command(now);
+        self.next = Some(self.integrate());
         Ok(())
     }
 
@@ -316,7 +351,7 @@ impl Emulator {
             let mut resent_at = waited_since;
             loop {
                 let now = monotonic_ns();
-                self.take_commands(now);
+                self.take_commands(now, None);
                 if self.command.is_some_and(|c| c.state_seq == answered) {
                     break;
                 }
@@ -355,7 +390,7 @@ impl Emulator {
             }
             // Physics does not wait: periods the schedule skipped are integrated, unpublished.
             for _ in 0..wake.skipped {
-                self.integrate();
+                self.next = Some(self.integrate());
             }
             self.tick(wake.deadline_ns, wake.wake_ns)?;
         }

@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
-use realtime::{RtArgs, signals};
+use realtime::{RtArgs, RtOptions, signals};
 use record::report::ResidentKb;
 use std::io::{self, BufWriter};
 use std::path::PathBuf;
@@ -113,7 +113,11 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario::Scenario::<PlantConfig>::load(&args.scenario, &args.set)?;
     let config = scenario.plant.clone();
     let period_ns = (config.period_s * 1e9).round() as u64;
-    let rt = args.rt.apply("puma-plant").map_err(anyhow::Error::msg)?;
+    // Real time by default (SCHED_FIFO 80 on CPU 0, below the controller's 81 on CPU 1, and
+    // mlockall); a lockstep run needs none of it.
+    let defaults =
+        (!args.lockstep).then_some(RtOptions { fifo: Some(80), cpu: Some(0), mlock: true, strict: false });
+    let rt = args.rt.apply("puma-plant", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Plant)?;
     let settings = EmulatorSettings {
         period_ns,

@@ -35,6 +35,14 @@ pub struct PlantConfig {
     pub actuation: EffortKind,
     /// RK4 sub-steps per tick.
     pub substeps: u32,
+    /// The drives' output latch, in sub-steps into the tick (`L = latch_substeps * T /
+    /// substeps`): a tick integrates `[kT, kT + L)` with the command in force and latches the
+    /// new one for `[kT + L, (k+1)T)`, as a drive with a configured output shift does (EtherCAT
+    /// distributed clocks). `substeps` (L = T) applies a command one whole period after the
+    /// state it answers; 0 is the offline ideal of no dead time, which no real-time plant can
+    /// give (it refuses it). Default 1: one sub-step, 250 us at 1 kHz and 4 sub-steps.
+    #[serde(default = "default_latch_substeps")]
+    pub latch_substeps: u32,
     /// End stops on, per joint, at the joint limits of `params/puma560_params.json`; off lets
     /// the joint turn without end.
     pub end_stops: [bool; 3],
@@ -63,6 +71,10 @@ fn default_period_s() -> f64 {
     1e-3
 }
 
+fn default_latch_substeps() -> u32 {
+    1
+}
+
 impl PlantConfig {
     /// The PUMA 560 driven by voltage (the paper's robot), 1 kHz, 4 sub-steps of 0.25 ms,
     /// every end stop on, starting at rest at `q0`.
@@ -70,6 +82,7 @@ impl PlantConfig {
         Self {
             actuation: EffortKind::Voltage,
             substeps: 4,
+            latch_substeps: default_latch_substeps(),
             end_stops: [true; 3],
             coulomb_smoothing_rad_s: DEFAULT_SMOOTHING_RAD_S,
             torque_limit_motor_nm: DEFAULT_MOTOR_TORQUE_LIMIT_NM,
@@ -121,6 +134,8 @@ impl PlantConfig {
         )?;
         let n = f64::from(self.substeps);
         range("substeps", n, (1..=1000).contains(&self.substeps), "1 to 1000")?;
+        let l = f64::from(self.latch_substeps);
+        range("latch_substeps", l, self.latch_substeps <= self.substeps, "0 to substeps")?;
         let v = self.coulomb_smoothing_rad_s;
         range("coulomb_smoothing_rad_s", v, v.is_finite() && v > 0.0, "finite and > 0")?;
         let t = self.torque_limit_motor_nm;
@@ -199,8 +214,8 @@ pub struct PlantSample {
     pub motor_voltage_v: Vector3,
     /// Torque the drive applies at the joint (N m), before friction.
     pub joint_torque_nm: Vector3,
-    /// The command in force over the tick that ended here, after the drive's saturation
-    /// (joint sense, V or N m).
+    /// The command latched in the tick that ended here, after the drive's saturation (joint
+    /// sense, V or N m): in force from the latch on, until the next tick's latch.
     pub applied_effort: Vector3,
     /// The command in force was clamped at the drive's limit.
     pub saturated: [bool; 3],
@@ -302,26 +317,42 @@ impl Plant {
         self.brake
     }
 
-    /// Advances one period with `effort` (V or N m per joint, joint sense) held throughout.
-    /// A non-finite effort is rejected and nothing changes; so is a step whose integration
-    /// diverges.
+    /// Advances one period: the command in force until the latch (`latch_substeps` into the
+    /// tick), then `effort` (V or N m per joint, joint sense), which stays in force until the
+    /// next tick's latch. A non-finite effort is rejected and nothing changes; so is a step
+    /// whose integration diverges.
     pub fn tick(&mut self, effort: &Vector3) -> Result<PlantSample, PlantError> {
         if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
             return Err(PlantError::NonFinite { what: "effort", joint: j + 1, value: effort[j] });
         }
+        let held = (self.applied, self.saturated);
+        let mut latched = (Vector3::zeros(), [false; 3]);
         for j in 0..3 {
-            (self.applied[j], self.saturated[j]) = self.actuators[j].saturate(effort[j]);
+            (latched.0[j], latched.1[j]) = self.actuators[j].saturate(effort[j]);
         }
         let h = self.config.period_s / f64::from(self.config.substeps);
         let mut x = self.x;
         for k in 0..self.config.substeps {
+            if k == self.config.latch_substeps {
+                (self.applied, self.saturated) = latched;
+            }
             let t = self.time_s + f64::from(k) * h;
             let push =
                 Vector3::from(disturbance::total(&self.config.disturbances, DisturbanceKind::JointTorque, t));
-            x = rk4_step(&x, h, |s| self.rate(s, &push))?;
+            let step = rk4_step(&x, h, |s| self.rate(s, &push));
+            x = match step {
+                Ok(x) => x,
+                Err(e) => {
+                    (self.applied, self.saturated) = held;
+                    return Err(e);
+                }
+            };
             self.apply_end_stops(&mut x);
         }
+        // L = T: the new command is latched at the tick's end.
+        (self.applied, self.saturated) = latched;
         if x.iter().any(|v| !v.is_finite()) {
+            (self.applied, self.saturated) = held;
             return Err(PlantError::Diverged { time_s: self.time_s });
         }
         // An ideal torque drive has no electrical state: record the current it takes.

@@ -93,27 +93,46 @@ impl RtOptions {
 }
 
 /// The real-time options as command-line arguments, shared by the loop processes.
+///
+/// Real-time scheduling is the default of a real-time loop, as `ros2_control_node` does: each
+/// process asks for its SCHED_FIFO priority, its CPU and mlockall at start, reports what was
+/// granted, and goes on without what the OS refuses (saying so). `--no-rt` opts out; `--fifo`
+/// and `--cpu` override the process's defaults.
 #[derive(Debug, Clone, Copy, Default, clap::Args)]
 pub struct RtArgs {
-    /// SCHED_FIFO priority (1-99).
+    /// SCHED_FIFO priority (1-99), instead of the process's default.
     #[arg(long)]
     pub fifo: Option<i32>,
-    /// Pin to this CPU.
+    /// Pin to this CPU, instead of the process's default.
     #[arg(long)]
     pub cpu: Option<usize>,
-    /// Lock all memory (mlockall).
+    /// Lock all memory (mlockall): on by default in real time; kept for scripts that say it.
     #[arg(long)]
     pub mlock: bool,
+    /// No real-time options at all: the ordinary scheduler, any CPU, no memory locking.
+    #[arg(long, conflicts_with_all = ["fifo", "cpu", "mlock", "strict"])]
+    pub no_rt: bool,
     /// Fail if a real-time option is refused (default: say so and go on).
     #[arg(long)]
     pub strict: bool,
 }
 
 impl RtArgs {
-    /// Applies the options; every refusal is said on stderr, prefixed with `process`.
-    pub fn apply(&self, process: &str) -> Result<RtReport, String> {
-        let report =
-            RtOptions { fifo: self.fifo, cpu: self.cpu, mlock: self.mlock, strict: self.strict }.apply()?;
+    /// Applies the options over `defaults` (the process's own, `None` where the loop needs no
+    /// real-time scheduling, as in lockstep); every refusal is said on stderr, prefixed with
+    /// `process`.
+    pub fn apply(&self, process: &str, defaults: Option<RtOptions>) -> Result<RtReport, String> {
+        let d = match (self.no_rt, defaults) {
+            (true, _) | (false, None) => RtOptions::default(),
+            (false, Some(d)) => d,
+        };
+        let options = RtOptions {
+            fifo: self.fifo.or(d.fifo),
+            cpu: self.cpu.or(d.cpu),
+            mlock: self.mlock || d.mlock,
+            strict: self.strict,
+        };
+        let report = options.apply()?;
         for (what, state) in
             [("SCHED_FIFO", &report.fifo), ("CPU pinning", &report.cpu), ("mlockall", &report.mlock)]
         {

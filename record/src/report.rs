@@ -29,6 +29,9 @@ pub struct PlantCounters {
     pub command_lost_ticks: u64,
     /// Periods the schedule skipped.
     pub skipped_periods: u64,
+    /// Commands that arrived after the latch of the state they answer (applied at the next).
+    #[serde(default)]
+    pub late_commands: u64,
 }
 
 /// `plant.json`.

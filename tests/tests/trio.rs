@@ -30,20 +30,29 @@ fn start_trio_with(
 
 #[test]
 fn the_lockstep_trio_equals_the_offline_simulator_sample_for_sample() {
-    lockstep_equals_the_simulator(PlantSide::Rust, "lockstep");
+    lockstep_equals_the_simulator(PlantSide::Rust, "lockstep", &[]);
+}
+
+#[test]
+fn the_lockstep_trio_equals_the_offline_simulator_with_the_latch_a_whole_period_late() {
+    // L = T: each command acts one period after the state it answers (the old real-time plant).
+    lockstep_equals_the_simulator(PlantSide::Rust, "lockstep-latch-t", &["--set", "plant.latch_substeps=4"]);
 }
 
 #[test]
 fn the_lockstep_trio_with_the_c_drive_bridge_equals_the_offline_simulator() {
-    lockstep_equals_the_simulator(PlantSide::CBridge, "c-lockstep");
+    lockstep_equals_the_simulator(PlantSide::CBridge, "c-lockstep", &[]);
 }
 
-fn lockstep_equals_the_simulator(side: PlantSide, name: &str) {
+/// The lockstep trio's trace against `puma-sim run D`, both with the scenario overrides `set`.
+fn lockstep_equals_the_simulator(side: PlantSide, name: &str, set: &[&str]) {
     let _turn = take_turn();
     let ns = namespace(name);
     let out = out_dir(name);
+    let loops: Vec<&str> =
+        ["--lockstep", "--duration", "3"].iter().copied().chain(set.iter().copied()).collect();
     let (mut monitor, mut plant, mut controller) =
-        start_trio_with(side, &ns, &out, &["--mode", "lockstep"], &["--lockstep", "--duration", "3"]);
+        start_trio_with(side, &ns, &out, &["--mode", "lockstep"], &loops);
     assert!(
         plant.wait(Duration::from_secs(60)).success(),
         "plant failed: see {}",
@@ -55,7 +64,9 @@ fn lockstep_equals_the_simulator(side: PlantSide, name: &str) {
 
     let sim_out = out.join("sim");
     let status = std::process::Command::new(bin("puma-sim"))
-        .args(["run", "D", "--duration", "3", "--no-figures", "--out"])
+        .args(["run", "D", "--duration", "3", "--no-figures"])
+        .args(set)
+        .arg("--out")
         .arg(&sim_out)
         .output()
         .unwrap();
@@ -122,7 +133,18 @@ fn realtime_tracks_and_reports(side: PlantSide, name: &str) -> serde_json::Value
     }
     assert!(s["plant"]["ticks"].as_u64().unwrap() > 2000);
     assert!(s["plant"]["stale_command_ticks"].is_u64());
+    assert!(s["plant"]["late_commands"].is_u64(), "commands that missed their latch: {}", s["plant"]);
     assert!(s["plant"]["tick_latency_us"]["p99"].is_f64());
+    // What the loops asked of the OS is reported, granted or refused (real time by default).
+    // (The C bridge has real-time flags, no defaults.)
+    let defaults_on: &[&str] = match side {
+        PlantSide::Rust => &["plant", "controller"],
+        PlantSide::CBridge => &["controller"],
+    };
+    for process in defaults_on {
+        let fifo = s["rt_options"][process]["fifo"].as_str().unwrap_or("");
+        assert!(fifo.starts_with("on") || fifo.starts_with("refused"), "{process}: fifo {fifo}");
+    }
     assert!(s["latency"]["sensor_to_actuator_us"]["p50"].is_f64());
     assert!(s["monitor"]["samples"].as_u64().unwrap() > 6000);
     assert!(s["monitor"]["lost_samples"].is_u64());
@@ -137,7 +159,7 @@ fn realtime_tracks_and_reports(side: PlantSide, name: &str) -> serde_json::Value
         assert!(text.contains("Percentile") && text.contains("#[Max"), "{name}.hgrm");
     }
     // Generous, for a loaded 2-core machine that stalls for tens of milliseconds: the offline
-    // run of D is at 0.2 mm after 6 s (9 mm RMS); the trio adds one period of delay, and a stall
+    // run of D is at 0.2 mm after 6 s (9 mm RMS); the trio's drives latch at 250 us, and a stall
     // brakes the arm while the circle moves on at 0.64 m/s. An open loop, or an arm left
     // braked, is off by 0.1 to 0.4 m.
     let e = &s["tracking"]["task_error_m"];

@@ -19,6 +19,9 @@ pub mod faults {
     pub const DIVERGED: u32 = 1 << 5;
     /// Either: this is the sender's last sample (an orderly shutdown, not a fault).
     pub const SHUTDOWN: u32 = 1 << 6;
+    /// Plant: a command arrived after the latch of the state it answers; it was applied at the
+    /// next latch.
+    pub const LATE_COMMAND: u32 = 1 << 7;
     /// Controller: no fresh state within the state timeout; hold commands are sent.
     pub const PLANT_LOST: u32 = 1 << 8;
     /// Controller: the state was rejected (non-finite or out of range).

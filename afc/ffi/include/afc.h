@@ -66,6 +66,9 @@
 // Either side: the sender's last sample (an orderly shutdown, not a fault).
 #define PUMA_FAULT_SHUTDOWN (1 << 6)
 
+// Plant: a command arrived after the latch of the state it answers (applied at the next).
+#define PUMA_FAULT_LATE_COMMAND (1 << 7)
+
 // Controller: no fresh state within the state timeout; hold commands are sent.
 #define PUMA_FAULT_PLANT_LOST (1 << 8)
 
@@ -594,6 +597,10 @@ typedef struct {
   double effort_limit[3];
   // The tick period (s).
   double period_s;
+  // The drives' output latch into the tick (s): `afc_plant_tick` integrates up to it with
+  // the command in force and from it with the new one. A real-time loop takes the command
+  // at `kT + latch_s`. 0 (offline only) means no dead time.
+  double latch_s;
 } afc_drives;
 
 // One plant tick (`wire::StateV1`): the sensors, the drives, and the command in force.

@@ -51,6 +51,10 @@ pub struct afc_drives {
     pub effort_limit: [f64; 3],
     /// The tick period (s).
     pub period_s: f64,
+    /// The drives' output latch into the tick (s): `afc_plant_tick` integrates up to it with
+    /// the command in force and from it with the new one. A real-time loop takes the command
+    /// at `kT + latch_s`. 0 (offline only) means no dead time.
+    pub latch_s: f64,
 }
 
 /// The emulator (opaque): the robot's stand-in for examples.
@@ -184,6 +188,8 @@ pub unsafe extern "C" fn afc_plant_drives(plant: *const afc_plant, out: *mut afc
         },
         effort_limit: p.plant.actuators().map(|a| a.limit()),
         period_s: p.plant.config().period_s,
+        latch_s: p.plant.config().period_s * f64::from(p.plant.config().latch_substeps)
+            / f64::from(p.plant.config().substeps),
     };
     AFC_STATUS_OK
 }

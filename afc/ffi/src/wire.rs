@@ -37,6 +37,8 @@ pub const PUMA_FAULT_BRAKED: u32 = 1 << 4;
 pub const PUMA_FAULT_DIVERGED: u32 = 1 << 5;
 /// Either side: the sender's last sample (an orderly shutdown, not a fault).
 pub const PUMA_FAULT_SHUTDOWN: u32 = 1 << 6;
+/// Plant: a command arrived after the latch of the state it answers (applied at the next).
+pub const PUMA_FAULT_LATE_COMMAND: u32 = 1 << 7;
 /// Controller: no fresh state within the state timeout; hold commands are sent.
 pub const PUMA_FAULT_PLANT_LOST: u32 = 1 << 8;
 /// Controller: a state was rejected (non-finite or implausible).
@@ -282,6 +284,7 @@ const _: () = {
         PUMA_FAULT_BRAKED == f::BRAKED
             && PUMA_FAULT_DIVERGED == f::DIVERGED
             && PUMA_FAULT_SHUTDOWN == f::SHUTDOWN
+            && PUMA_FAULT_LATE_COMMAND == f::LATE_COMMAND
     );
     assert!(PUMA_FAULT_PLANT_LOST == f::PLANT_LOST && PUMA_FAULT_STATE_REJECTED == f::STATE_REJECTED);
     assert!(PUMA_FAULT_OUTPUT_HELD == f::OUTPUT_HELD && PUMA_FAULT_LATE == f::LATE);
