@@ -52,6 +52,16 @@ fn finish(mut child: Child, out: &Path) -> (Option<i32>, String) {
 fn supervised_run(name: &str, kill: &str) -> (PathBuf, serde_json::Value, String) {
     let (ns, out) = (namespace(name), out_dir(name));
     let child = run_sh(&ns, &out, &["--respawn", "all", "--duration", "8"]);
+    // The run's clock starts once all three are ready (run.sh says so); a loaded machine can
+    // take a second or more to get there.
+    let until = Instant::now() + Duration::from_secs(60);
+    while !std::fs::read_to_string(out.with_extension("stderr"))
+        .unwrap_or_default()
+        .contains("run.sh: scenario")
+    {
+        assert!(Instant::now() < until, "run.sh did not start the trio within 60 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     std::thread::sleep(Duration::from_secs(3));
     kill9(kill, &ns);
     let (code, stderr) = finish(child, &out);
