@@ -21,8 +21,14 @@ fn start_trio_with(
     monitor: &[&str],
     loops: &[&str],
 ) -> (Proc, Proc, Proc) {
+    // The C bridge has real-time flags but no defaults: in real time it gets what
+    // puma-plant takes by default, so both sides are measured alike.
+    let realtime = !loops.contains(&"--lockstep");
     let plant: (std::path::PathBuf, &[&str]) = match side {
         PlantSide::Rust => (bin("puma-plant"), &["run"]),
+        PlantSide::CBridge if realtime => {
+            (system_tests::c_plant_bridge().to_path_buf(), &["--fifo", "80", "--mlock", "--cpu", "0"])
+        }
         PlantSide::CBridge => (system_tests::c_plant_bridge().to_path_buf(), &[]),
     };
     system_tests::start_trio(ns, out, plant, system_tests::TrioArgs { monitor, loops, controller: &[] })
@@ -136,12 +142,7 @@ fn realtime_tracks_and_reports(side: PlantSide, name: &str) -> serde_json::Value
     assert!(s["plant"]["late_commands"].is_u64(), "commands that missed their latch: {}", s["plant"]);
     assert!(s["plant"]["tick_latency_us"]["p99"].is_f64());
     // What the loops asked of the OS is reported, granted or refused (real time by default).
-    // (The C bridge has real-time flags, no defaults.)
-    let defaults_on: &[&str] = match side {
-        PlantSide::Rust => &["plant", "controller"],
-        PlantSide::CBridge => &["controller"],
-    };
-    for process in defaults_on {
+    for process in ["plant", "controller"] {
         let fifo = s["rt_options"][process]["fifo"].as_str().unwrap_or("");
         assert!(fifo.starts_with("on") || fifo.starts_with("refused"), "{process}: fifo {fifo}");
     }
