@@ -69,6 +69,68 @@ enum Command {
     },
 }
 
+/// A sweep's progress: a bar with the rate and the time left on a terminal, a plain line every
+/// 5 % otherwise (a log, CI).
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    total: u64,
+    started: std::time::Instant,
+    next_line: std::sync::atomic::AtomicU64,
+}
+
+impl Progress {
+    fn new(total: u64) -> Self {
+        use std::io::IsTerminal;
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(total);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "  {bar:40} {pos}/{len} trials, {per_sec}, {elapsed} elapsed, ETA {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar
+        });
+        Self {
+            bar,
+            total,
+            started: std::time::Instant::now(),
+            next_line: std::sync::atomic::AtomicU64::new(0),
+        }
+    }
+
+    fn set(&self, done: u64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(done);
+            return;
+        }
+        let step = (self.total / 20).max(1);
+        let due = self.next_line.load(std::sync::atomic::Ordering::Relaxed);
+        if done >= due
+            && self
+                .next_line
+                .compare_exchange(
+                    due,
+                    done + step,
+                    std::sync::atomic::Ordering::Relaxed,
+                    std::sync::atomic::Ordering::Relaxed,
+                )
+                .is_ok()
+        {
+            let elapsed = self.started.elapsed().as_secs_f64();
+            let rate = done as f64 / elapsed.max(1e-9);
+            let eta = (self.total - done) as f64 / rate.max(1e-9);
+            eprintln!("  {done} / {} trials, {rate:.1} trials/s, ETA {eta:.0} s", self.total);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish();
+        }
+    }
+}
+
 fn main() -> ExitCode {
     match run() {
         Ok(()) => ExitCode::SUCCESS,
@@ -147,12 +209,10 @@ fn run() -> Result<()> {
                 "puma-sim: sweep of {} over {trials} random DH factor sets, seed {seed}",
                 scenario.name
             );
-            let summary = sweep::sweep(&scenario, trials, seed, |done, total| {
-                eprint!("\r  trial {done} / {total}");
-                std::io::stderr().flush().ok();
-            })
-            .map_err(anyhow::Error::msg)?;
-            eprintln!();
+            let progress = Progress::new(trials as u64);
+            let summary = sweep::sweep(&scenario, trials, seed, |done, _| progress.set(done as u64))
+                .map_err(anyhow::Error::msg)?;
+            progress.finish();
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let path = out.join("sweep.json");
             std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
@@ -175,11 +235,42 @@ fn run() -> Result<()> {
                 "fraction of trials",
                 &[cdf],
             )?;
+            // Which length hurts most: the success rate in ten bins of each factor.
+            let names = ["a2", "a3", "d3", "d4"];
+            let by_factor: Vec<figures::Series> = (0..4)
+                .map(|f| figures::Series {
+                    label: names[f].into(),
+                    points: (0..10)
+                        .filter_map(|bin| {
+                            let lo = 0.5 + 0.1 * bin as f64;
+                            let in_bin: Vec<&sweep::Trial> = summary
+                                .trial
+                                .iter()
+                                .filter(|t| t.dh_factors[f] >= lo && (t.dh_factors[f] < lo + 0.1 || bin == 9))
+                                .collect();
+                            (!in_bin.is_empty()).then(|| {
+                                let ok = in_bin.iter().filter(|t| t.success).count() as f64;
+                                (lo + 0.05, ok / in_bin.len() as f64)
+                            })
+                        })
+                        .collect(),
+                })
+                .collect();
+            figures::line_chart(
+                &out.join("sweep_factors.png"),
+                "Success (stable, < 0.1 mm) against each DH length factor",
+                "factor of the controller's length (true = 1)",
+                "fraction of trials that succeed",
+                &by_factor,
+            )?;
             eprintln!(
-                "  success (stable, < 0.1 mm): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; wrote {}",
+                "  success (stable, < 0.1 mm): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; {:.1} trials/s on {} threads ({:.2} per thread); wrote {}",
                 summary.success_rate * 100.0,
                 summary.stable_rate * 100.0,
                 summary.steady_error_percentiles_m[2] * 1e3,
+                summary.trials_per_second,
+                summary.threads,
+                summary.trials_per_second_per_thread,
                 path.display()
             );
         }

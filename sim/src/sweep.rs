@@ -46,10 +46,14 @@ pub struct SweepSummary {
     pub stable_rate: f64,
     /// Percentiles of the steady-state error (m) over all trials: p0, p10, p50, p90, p100.
     pub steady_error_percentiles_m: [f64; 5],
-    /// Worker threads used.
+    /// Worker threads used (one per core).
     pub threads: usize,
     /// Wall time (s).
     pub wall_time_s: f64,
+    /// Throughput: trials per wall second.
+    pub trials_per_second: f64,
+    /// Throughput per worker thread.
+    pub trials_per_second_per_thread: f64,
     /// Every trial.
     pub trial: Vec<Trial>,
 }
@@ -112,6 +116,7 @@ pub fn sweep(
     if let Some(e) = first_error.into_inner().ok().flatten() {
         return Err(e);
     }
+    let wall_time_s = started.elapsed().as_secs_f64();
     let mut trial = results.into_inner().map_err(|_| "a sweep worker panicked".to_string())?;
     trial.sort_by_key(|t| t.index);
     let n = trial.len().max(1) as f64;
@@ -132,7 +137,9 @@ pub fn sweep(
         stable_rate: trial.iter().filter(|t| t.stable).count() as f64 / n,
         steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
         threads,
-        wall_time_s: started.elapsed().as_secs_f64(),
+        wall_time_s,
+        trials_per_second: trials as f64 / wall_time_s.max(1e-9),
+        trials_per_second_per_thread: trials as f64 / wall_time_s.max(1e-9) / threads as f64,
         trial,
     })
 }
