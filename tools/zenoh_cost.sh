@@ -3,7 +3,7 @@
 # scenario D with the same binaries (the monitor built with the feature in both), the monitor
 # publishing to a connected viewer in one run of each pair and not in the other.
 #
-#   tools/zenoh_cost.sh [PAIRS=3] [SECONDS=20] [-- extra run.sh options, e.g. --rt]
+#   tools/zenoh_cost.sh [PAIRS=3] [SECONDS=20] [-- extra run.sh options, e.g. --no-rt]
 #
 # Prints, per run: the controller's wake-up p99 and deadline misses (the loop), the monitor's
 # CPU time and resident memory at the end; then the median and range over the pairs.
