@@ -405,7 +405,8 @@ fn overload_counts_every_missed_period_and_keeps_the_grid() {
     );
     assert!(skipped as f64 > 0.3 * cycles as f64, "the overruns are counted: {skipped} of {cycles}");
     // No drift: every deadline is on the grid epoch + offset + k period.
-    let offset = 200_000;
+    // The controller's default --offset-us.
+    let offset = 100_000;
     assert!(
         seen.iter().all(|t| (t.deadline_ns - epoch - offset).is_multiple_of(1_000_000)),
         "deadlines stay on the grid"
