@@ -182,7 +182,10 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
     let fake_plant = Peer::open(&ns);
     let publisher = fake_plant.state_publisher();
     let tel = fake_plant.telemetry();
-    let mut c = controller(&ns, &out, "controller.log", &[]);
+    // The fake plant is this test's own thread, without real-time scheduling: it publishes up
+    // to a millisecond late on this machine. The controller waits half a period for it, so
+    // that the test checks the rejection of bad samples, not this thread's wake-up latency.
+    let mut c = controller(&ns, &out, "controller.log", &["--offset-us", "500"]);
     let spec = scenario::Scenario::<plant::PlantConfig>::load("D", &[]).unwrap();
     let q: [f64; 3] = spec.q0.into();
     let x: [f64; 3] = kinematics::ArmGeometry::PUMA560.forward(&spec.q0).unwrap().into();
@@ -286,8 +289,11 @@ fn a_peer_with_another_schema_is_refused_and_the_loop_goes_on() {
     assert!(text.contains("schema mismatch") && text.contains(&format!("{ns}/state")), "{text}");
     let after = collect(&tel, Duration::from_millis(500));
     let fresh = after.iter().filter(|t| t.state_seq != u64::MAX).count();
+    // A disturbed loop would lose most of its states. An undisturbed one finds the state there
+    // in about 98 % of cycles: the controller wakes 100 us after the tick and the plant
+    // publishes 50 to 300 us after it (p50 to p99) on this machine, more in a noisy minute.
     assert!(
-        after.len() > 300 && fresh as f64 > 0.95 * after.len() as f64,
+        after.len() > 300 && fresh as f64 > 0.9 * after.len() as f64,
         "the loop is not disturbed: {fresh} of {} cycles fresh",
         after.len()
     );
