@@ -38,16 +38,19 @@ pub fn snapshot_of(law: afc::Law, t: &TelemetryV1) -> afc::Snapshot {
     }
 }
 
+/// Microseconds from `earlier` to `later` (CLOCK_MONOTONIC ns); NaN if the stamps are out of
+/// order (a sample whose stamps were never set).
+pub fn elapsed_us(later: u64, earlier: u64) -> f64 {
+    if later >= earlier { (later - earlier) as f64 / 1e3 } else { f64::NAN }
+}
+
 /// The dashboard's point for a joined row.
 pub fn point_of(j: &Joined, task_space: bool) -> live::TelemetryPoint {
     let t = &j.telemetry;
     let r = &j.row;
-    let us = |a: u64, b: u64| if a >= b { (a - b) as f64 / 1e3 } else { f64::NAN };
-    let (x, error) = if task_space {
-        (r.x_true.into(), r.task_error().norm())
-    } else {
-        (r.q.into(), r.joint_error().norm())
-    };
+    let us = elapsed_us;
+    let x = if task_space { r.x_true.into() } else { r.q.into() };
+    let error = r.error_norm(task_space);
     live::TelemetryPoint {
         cycle: t.cycle,
         t_s: r.t,

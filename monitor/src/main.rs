@@ -190,11 +190,11 @@ impl Outlet {
 
 fn status_line(s: &Status) -> String {
     let faults: Vec<String> = s.faults.iter().map(|f| format!("{}x{}", f.kind, f.count)).collect();
-    let (scale, unit) = if s.task_space { (1e3, "mm") } else { (1e3, "mrad") };
+    let unit = if s.task_space { "mm" } else { "mrad" };
     format!(
         "puma-monitor: t={:6.1}s  task error {:8.3} {unit}  wake p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  faults [{}]",
         s.elapsed_s,
-        s.error.unwrap_or(f64::NAN) * scale,
+        s.error.unwrap_or(f64::NAN) * 1e3,
         s.wake_us.p50,
         s.wake_us.p99,
         s.wake_us.max,

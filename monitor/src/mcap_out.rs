@@ -280,7 +280,7 @@ impl McapSink {
 
     /// Records a telemetry sample.
     pub fn telemetry(&mut self, t: &TelemetryV1) -> mcap::McapResult<()> {
-        let us = |a: u64, b: u64| if a >= b { (a - b) as f64 / 1e3 } else { f64::NAN };
+        let us = crate::elapsed_us;
         self.encode(&TelemetryMsg {
             cycle: t.cycle,
             time_s: t.time_s,

@@ -256,11 +256,7 @@ impl Recorder {
             self.pending.pop_front();
             let joined = Joined { row: self.row(&t, &s, next.as_ref()), telemetry: t };
             self.rows += 1;
-            self.last_error_m = Some(if self.task_space {
-                joined.row.task_error().norm()
-            } else {
-                joined.row.joint_error().norm()
-            });
+            self.last_error_m = Some(joined.row.error_norm(self.task_space));
             sink(&joined)?;
         }
         Ok(())

@@ -44,11 +44,9 @@ pub struct Header {
     pub elapsed_s: f64,
 }
 
-fn unit(view: &LiveView) -> (&'static str, &'static str) {
-    match view.status.as_ref().is_none_or(|s| s.task_space) {
-        true => ("mm", "m"),
-        false => ("mrad", "rad"),
-    }
+/// The unit the error is shown in: mm in task space, mrad in joint space.
+fn unit(view: &LiveView) -> &'static str {
+    if view.status.as_ref().is_none_or(|s| s.task_space) { "mm" } else { "mrad" }
 }
 
 /// Draws the whole dashboard.
@@ -91,7 +89,7 @@ fn draw_header(frame: &mut Frame, area: Rect, view: &LiveView, header: &Header) 
 }
 
 fn draw_error(frame: &mut Frame, area: Rect, view: &LiveView) {
-    let (small, _) = unit(view);
+    let small = unit(view);
     let series = view.error_series();
     let latest = series.last().map_or(f64::NAN, |p| p.1);
     let (t1, ymax) = series.iter().fold((0.0f64, 0.0f64), |(t, y), p| (t.max(p.0), y.max(p.1)));

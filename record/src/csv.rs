@@ -4,7 +4,7 @@
 use crate::row::TraceRow;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 /// The header of `trace.csv`.
@@ -59,7 +59,6 @@ pub fn write_trace(path: &Path, trace: &[TraceRow], task_space: bool) -> io::Res
 /// `trace.csv` written row by row through a buffer that is flushed about once a second, so the
 /// file is readable while the run goes and the writer's memory does not grow.
 pub struct CsvStream {
-    path: PathBuf,
     out: BufWriter<File>,
     next_flush: Instant,
     rows: u64,
@@ -72,7 +71,7 @@ impl CsvStream {
     pub fn create(path: &Path, task_space: bool) -> io::Result<Self> {
         let mut out = BufWriter::with_capacity(1 << 16, File::create(path)?);
         writeln!(out, "{}", header(task_space))?;
-        Ok(Self { path: path.to_owned(), out, next_flush: Instant::now() + FLUSH_EVERY, rows: 0 })
+        Ok(Self { out, next_flush: Instant::now() + FLUSH_EVERY, rows: 0 })
     }
 
     /// Appends a row; flushes when a second has passed since the last flush.
@@ -89,11 +88,6 @@ impl CsvStream {
     /// Rows written.
     pub fn rows(&self) -> u64 {
         self.rows
-    }
-
-    /// The file.
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 
     /// Flushes and syncs the file.

@@ -42,6 +42,11 @@ impl TraceRow {
         self.reference - self.x_used
     }
 
+    /// The norm of the true error: task (m) in task space, joint (rad) in joint space.
+    pub fn error_norm(&self, task_space: bool) -> f64 {
+        if task_space { self.task_error().norm() } else { self.joint_error().norm() }
+    }
+
     /// Joint error `q_ref - q`, wrapped into (-pi, pi] (joint 1 turns without end).
     pub fn joint_error(&self) -> Vector3 {
         (self.q_ref - self.q).map(|d| {
