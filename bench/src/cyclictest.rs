@@ -67,11 +67,10 @@ pub fn parse_threads(text: &str, period_us: u64) -> Result<Vec<Cyclictest>> {
     Ok(threads)
 }
 
-/// Parses a cyclictest histogram file, all threads together.
-pub fn parse(text: &str, period_us: u64) -> Result<Cyclictest> {
-    let threads = parse_threads(text, period_us)?;
+/// All threads together.
+pub fn merge(threads: &[Cyclictest]) -> Result<Cyclictest> {
     let mut all = Cyclictest { latency: record::hgrm::new_histogram(), over_one_period: 0, overflows: 0 };
-    for t in &threads {
+    for t in threads {
         all.latency.add(&t.latency).context("merging the threads")?;
         all.over_one_period += t.over_one_period;
         all.overflows += t.overflows;

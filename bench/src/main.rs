@@ -127,8 +127,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Cyclictest { histfile, out, interval_us } => {
             let text = std::fs::read_to_string(&histfile)
                 .with_context(|| format!("reading {}", histfile.display()))?;
-            let c = bench::cyclictest::parse(&text, interval_us)?;
-            let threads: Vec<_> = bench::cyclictest::parse_threads(&text, interval_us)?
+            let per_thread = bench::cyclictest::parse_threads(&text, interval_us)?;
+            let c = bench::cyclictest::merge(&per_thread)?;
+            let threads: Vec<_> = per_thread
                 .iter()
                 .map(|t| {
                     json!({

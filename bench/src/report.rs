@@ -24,6 +24,16 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
 }
 
+/// The median, minimum and maximum of the finite values, as the report gives every pairing.
+fn spread(values: &[f64]) -> Value {
+    let finite: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    json!({
+        "median": median(finite.clone()),
+        "min": finite.iter().copied().reduce(f64::min),
+        "max": finite.iter().copied().reduce(f64::max),
+    })
+}
+
 fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
@@ -165,18 +175,10 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     let mut ratios = serde_json::Map::new();
     let mut ratio = |name: String, pairs: Vec<(f64, f64)>| {
         let r: Vec<f64> = pairs.iter().map(|(ours, reference)| ours / reference).collect();
-        let finite: Vec<f64> = r.iter().copied().filter(|x| x.is_finite()).collect();
-        let (min, max) = (finite.iter().copied().reduce(f64::min), finite.iter().copied().reduce(f64::max));
-        ratios.insert(
-            name,
-            json!({
-                "pairs": pairs.iter().map(|(o, r)| json!([o, r])).collect::<Vec<_>>(),
-                "ratios": r,
-                "median": median(r.clone()),
-                "min": min,
-                "max": max,
-            }),
-        );
+        let mut entry = spread(&r);
+        entry["pairs"] = json!(pairs.iter().map(|(o, r)| json!([o, r])).collect::<Vec<_>>());
+        entry["ratios"] = json!(r);
+        ratios.insert(name, entry);
     };
     for p in PCTS {
         ratio(
@@ -224,17 +226,10 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     };
     // Differences, not ratios (both are often 0): controller minus cyclictest, pair by pair.
     let differences: Vec<f64> = reps.iter().map(|r| misses(r) - over_pattern(r)).collect();
-    let finite: Vec<f64> = differences.iter().copied().filter(|x| x.is_finite()).collect();
-    ratios.insert(
-        "deadline_misses_minus_pattern_per_100k".into(),
-        json!({
-            "pairs": reps.iter().map(|r| json!([misses(r), over_pattern(r)])).collect::<Vec<_>>(),
-            "differences": differences,
-            "median": median(differences.clone()),
-            "min": finite.iter().copied().reduce(f64::min),
-            "max": finite.iter().copied().reduce(f64::max),
-        }),
-    );
+    let mut entry = spread(&differences);
+    entry["pairs"] = json!(reps.iter().map(|r| json!([misses(r), over_pattern(r)])).collect::<Vec<_>>());
+    entry["differences"] = json!(differences);
+    ratios.insert("deadline_misses_minus_pattern_per_100k".into(), entry);
 
     // Side by side: the median over repetitions of each figure.
     let med = |get: &dyn Fn(&Rep) -> f64| median(reps.iter().map(get).collect());
