@@ -1,10 +1,12 @@
-//! Plant model timings: inverse dynamics, mass matrix, forward dynamics, and one whole 1 ms
-//! tick (4 RK4 sub-steps = 16 forward-dynamics calls, motors, end stops).
+//! Plant model timings: inverse dynamics, mass matrix, forward dynamics by both models (the
+//! generated closed form and the Newton-Euler recursion), and one whole 1 ms tick (4 RK4
+//! sub-steps = 16 forward-dynamics calls, motors, end stops) by each.
 //!
 //! Run: `cargo bench -p plant --bench dynamics`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinematics::Vector3;
+use plant::dynamics::Method;
 use plant::{Dynamics, Plant, PlantConfig};
 use std::hint::black_box;
 
@@ -22,17 +24,28 @@ fn bench(c: &mut Criterion) {
         b.iter(|| dynamics.inverse(black_box(&q), black_box(&qd), black_box(&qdd)))
     });
     c.bench_function("mass_matrix", |b| b.iter(|| dynamics.mass_matrix(black_box(&q))));
-    c.bench_function("forward_dynamics", |b| {
-        b.iter(|| dynamics.forward(black_box(&q), black_box(&qd), black_box(&tau)))
+    c.bench_function("closed_form_terms", |b| {
+        b.iter(|| dynamics.closed_form_unchecked(black_box(&q), black_box(&qd)))
     });
-    let mut plant = Plant::new(PlantConfig::puma560_voltage(Vector3::new(0.0, 1.0, -1.0))).unwrap();
-    c.bench_function("plant_tick_1ms_4_substeps", |b| {
-        b.iter(|| {
-            // Small alternating voltages keep the arm near its start over millions of ticks.
-            let v = if plant.ticks().is_multiple_of(2) { 1.0 } else { -1.0 };
-            plant.tick(black_box(&Vector3::new(v, 20.0 * v, v)))
-        })
-    });
+    c.bench_function("friction_torque", |b| b.iter(|| dynamics.friction().torque(black_box(&qd))));
+    for (name, method) in [("closed_form", Method::ClosedForm), ("rne", Method::Rne)] {
+        let dynamics = dynamics.with_method(method).unwrap();
+        c.bench_function(&format!("forward_dynamics_{name}"), |b| {
+            b.iter(|| dynamics.forward_unchecked(black_box(&q), black_box(&qd), black_box(&tau), [false; 3]))
+        });
+    }
+    for (name, method) in [("closed_form", Method::ClosedForm), ("rne", Method::Rne)] {
+        let mut config = PlantConfig::puma560_voltage(Vector3::new(0.0, 1.0, -1.0));
+        config.dynamics = method;
+        let mut plant = Plant::new(config).unwrap();
+        c.bench_function(&format!("plant_tick_1ms_4_substeps_{name}"), |b| {
+            b.iter(|| {
+                // Small alternating voltages keep the arm near its start over millions of ticks.
+                let v = if plant.ticks().is_multiple_of(2) { 1.0 } else { -1.0 };
+                plant.tick(black_box(&Vector3::new(v, 20.0 * v, v)))
+            })
+        });
+    }
 }
 
 criterion_group!(benches, bench);

@@ -56,15 +56,31 @@ impl Friction {
 
     /// The friction torque acting on each joint at joint speed `qd` (N m). It opposes the
     /// motion: its sign is opposite to `qd`'s.
+    #[inline]
     pub fn torque(&self, qd: &Vector3) -> Vector3 {
+        let per_speed = 1.0 / self.smoothing_rad_s;
         Vector3::from_fn(|j, _| {
-            let s = (qd[j] / self.smoothing_rad_s).tanh();
+            let s = smooth_sign(qd[j] * per_speed);
             let mean = 0.5 * (self.coulomb_plus[j] + self.coulomb_minus[j]);
             let skew = 0.5 * (self.coulomb_plus[j] - self.coulomb_minus[j]);
             // `0.0 - x` rather than `-x`: no negative zero at rest.
             0.0 - (self.viscous[j] * qd[j] + mean * s + skew * s * s)
         })
     }
+}
+
+/// `tanh(x)` to within a few 1e-16 (absolute; the friction scales it, so absolute is what
+/// counts), from one `exp`: `(1 - e) / (1 + e)` with `e = exp(-2|x|)`, about twice as fast as
+/// `f64::tanh` (an `expm1`, a division and a call). From `|x| = 20` on, `1 - tanh` is below
+/// half an ulp of 1 and the result is exactly `+-1`, without the `exp`.
+#[inline]
+fn smooth_sign(x: f64) -> f64 {
+    let a = x.abs();
+    if a >= 20.0 {
+        return 1f64.copysign(x);
+    }
+    let e = (-2.0 * a).exp();
+    ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
 #[cfg(test)]
@@ -74,6 +90,22 @@ mod tests {
 
     fn friction() -> Friction {
         Friction::from_drives(&DRIVES, DEFAULT_SMOOTHING_RAD_S)
+    }
+
+    #[test]
+    fn smooth_sign_is_tanh() {
+        let mut worst: f64 = 0.0;
+        for k in 0..=400_000 {
+            let x = k as f64 * 6e-5;
+            for x in [x, -x] {
+                worst = worst.max((smooth_sign(x) - x.tanh()).abs());
+            }
+        }
+        assert!(worst <= 4.5e-16, "smooth_sign differs from tanh by {worst}");
+        assert_eq!(smooth_sign(0.0), 0.0);
+        assert_eq!(smooth_sign(1e300), 1.0);
+        assert_eq!(smooth_sign(-f64::INFINITY), -1.0);
+        assert!(smooth_sign(f64::NAN).is_nan());
     }
 
     #[test]

@@ -149,7 +149,14 @@ impl Actuator {
 /// Armature current derivative `di/dt` (A/s), joint sense, at applied voltage `v` and joint
 /// speed `qd` through a gear of magnitude `gear_abs`.
 pub fn current_rate(m: &MotorConstants, gear_abs: f64, v: f64, i: f64, qd: f64) -> f64 {
-    (v - m.resistance_ohm * i - m.kb_v_s_per_rad * gear_abs * qd) / m.inductance_h
+    inductance_voltage(m, gear_abs, v, i, qd) / m.inductance_h
+}
+
+/// `L di/dt` (V): what is left of the applied voltage `v` after the resistance and the back
+/// EMF. The emulator multiplies it by a precomputed `1 / L` (no division in the hot loop).
+#[inline]
+pub fn inductance_voltage(m: &MotorConstants, gear_abs: f64, v: f64, i: f64, qd: f64) -> f64 {
+    v - m.resistance_ohm * i - m.kb_v_s_per_rad * gear_abs * qd
 }
 
 /// Joint torque (N m) of armature current `i` (joint sense) through a gear of magnitude `gear_abs`.

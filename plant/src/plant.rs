@@ -9,12 +9,12 @@
 //! in [`Plant::new`]; `tick` never allocates and never panics.
 
 use crate::disturbance::{self, Disturbance, DisturbanceKind};
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
 use crate::integrator::rk4_step;
 use crate::motor::{
-    Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, current_rate, joint_torque,
+    Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
 };
 use crate::params::{DRIVES, JOINT_LIMITS_RAD};
 use kinematics::{ArmGeometry, Vector3};
@@ -35,6 +35,10 @@ pub struct PlantConfig {
     pub actuation: EffortKind,
     /// RK4 sub-steps per tick.
     pub substeps: u32,
+    /// The forward dynamics' model: `"closed_form"` (default, generated, fast) or `"rne"`
+    /// (the Newton-Euler recursion, the reference). Both are the same arm to 1e-12.
+    #[serde(default)]
+    pub dynamics: Method,
     /// The drives' output latch, in sub-steps into the tick (`L = latch_substeps * T /
     /// substeps`): a tick integrates `[kT, kT + L)` with the command in force and latches the
     /// new one for `[kT + L, (k+1)T)`, as a drive with a configured output shift does (EtherCAT
@@ -82,6 +86,7 @@ impl PlantConfig {
         Self {
             actuation: EffortKind::Voltage,
             substeps: 4,
+            dynamics: Method::ClosedForm,
             latch_substeps: default_latch_substeps(),
             end_stops: [true; 3],
             coulomb_smoothing_rad_s: DEFAULT_SMOOTHING_RAD_S,
@@ -235,6 +240,8 @@ pub struct Plant {
     geometry: ArmGeometry,
     gear_abs: Vector3,
     gear_sign: Vector3,
+    /// `1 / L` of each voltage drive's armature (1/H), zero for torque drives.
+    inverse_inductance: Vector3,
     x: State,
     time_s: f64,
     ticks: u64,
@@ -248,8 +255,9 @@ impl Plant {
     /// A plant from a checked configuration.
     pub fn new(config: PlantConfig) -> Result<Self, PlantError> {
         config.validate()?;
-        let dynamics =
-            Dynamics::puma560().with_friction(Friction::from_drives(&DRIVES, config.coulomb_smoothing_rad_s));
+        let dynamics = Dynamics::puma560()
+            .with_friction(Friction::from_drives(&DRIVES, config.coulomb_smoothing_rad_s))
+            .with_method(config.dynamics)?;
         let mut x = State::zeros();
         x.fixed_rows_mut::<3>(0).copy_from(&config.q0);
         x.fixed_rows_mut::<3>(3).copy_from(&config.qd0);
@@ -260,6 +268,10 @@ impl Plant {
             geometry: ArmGeometry::PUMA560,
             gear_abs: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.abs()),
             gear_sign: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.signum()),
+            inverse_inductance: Vector3::from_fn(|j, _| match config.actuators()[j] {
+                Actuator::Voltage(m) => 1.0 / m.inductance_h,
+                Actuator::Torque { .. } => 0.0,
+            }),
             x,
             time_s: 0.0,
             ticks: 0,
@@ -378,7 +390,8 @@ impl Plant {
                 Actuator::Voltage(m) => {
                     let i = s[6 + j];
                     tau[j] += joint_torque(m, self.gear_abs[j], i);
-                    di[j] = current_rate(m, self.gear_abs[j], self.applied[j], i, qd[j]);
+                    di[j] = inductance_voltage(m, self.gear_abs[j], self.applied[j], i, qd[j])
+                        * self.inverse_inductance[j];
                 }
                 Actuator::Torque { .. } => tau[j] += self.applied[j],
             }

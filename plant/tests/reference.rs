@@ -69,5 +69,10 @@ fn dynamics_and_kinematics_match_the_robotics_toolbox() {
             tol,
         );
         close("jacobian", arm.jacobian(&q).unwrap().as_slice(), matrix(&case["jacobian"]).as_slice(), tol);
+        // The closed form (the forward dynamics' default) against the toolbox directly.
+        let (m, h, g) = dynamics.closed_form_unchecked(&q, &qd).expect("the PUMA has a closed form");
+        close("closed_form_mass_matrix", m.as_slice(), matrix(&case["mass_matrix_rigid"]).as_slice(), tol);
+        close("closed_form_coriolis", h.as_slice(), vector(&case["coriolis"]).as_slice(), tol);
+        close("closed_form_gravity", g.as_slice(), vector(&case["gravity"]).as_slice(), tol);
     }
 }
