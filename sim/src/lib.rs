@@ -8,6 +8,7 @@ pub mod output;
 pub mod run;
 pub mod setup;
 pub mod sweep;
+pub mod tune;
 
 pub use record::{TraceRow, metrics};
 pub use run::{RunResult, run};

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand, ValueEnum};
 use plant::EffortKind;
-use sim::{Scenario, figures, output, sweep};
+use sim::{Scenario, figures, output, sweep, tune};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -66,6 +66,34 @@ enum Command {
         /// Override a scenario key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+    },
+    /// Search the adaptation gains (gamma*Q, Q22/Q11, a, b) for success over random DH errors:
+    /// random search then a compass search on training draws, validated on held-out draws.
+    /// Writes <out>/<name>-tuned.toml, tune.json and the figures.
+    Tune {
+        /// A, B, C, D, E, D-torque, or a path to a scenario TOML file (its own gains are the start).
+        scenario: String,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Training draws of the DH factors.
+        #[arg(long, default_value_t = 128)]
+        train: usize,
+        /// Seed of the training draws and of the random search.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+        /// Random candidates.
+        #[arg(long, default_value_t = 48)]
+        random: usize,
+        /// Evaluations of the compass refinement.
+        #[arg(long, default_value_t = 48)]
+        refine: usize,
+        /// Held-out draws (never seen by the search).
+        #[arg(long, default_value_t = 1000)]
+        holdout: usize,
+        /// Seed of the held-out draws (must differ from --seed).
+        #[arg(long, default_value_t = 1000)]
+        holdout_seed: u64,
     },
 }
 
@@ -170,13 +198,17 @@ fn run() -> Result<()> {
             .map_err(anyhow::Error::msg)?;
             eprintln!();
             let task_space = scenario.controller.law.is_task_space();
+            let writing = std::time::Instant::now();
             output::write_run(&out, &result, task_space)?;
+            let writing_s = writing.elapsed().as_secs_f64();
+            let drawing = std::time::Instant::now();
             if !no_figures {
                 let unit = if scenario.plant.actuation == EffortKind::Voltage { "V" } else { "N m" };
                 let model = scenario.controller.reading == afc::Reading::Model;
                 figures::draw_all(&out, &result.trace, task_space, model, unit)
                     .context("drawing the figures")?;
             }
+            let drawing_s = drawing.elapsed().as_secs_f64();
             let s = &result.summary;
             match s.task_error_m {
                 Some(e) => eprintln!(
@@ -191,12 +223,20 @@ fn run() -> Result<()> {
                 eprintln!("  task error (model coordinates): last 2 s max {:.5} mm", e.steady_max * 1e3);
             }
             eprintln!(
-                "  max |voltage| {:?} V, max |torque| {:?} N m, stable: {} {:?}; {:.0}x real time",
+                "  max |voltage| {:?} V, max |torque| {:?} N m, stable: {} {:?}",
                 s.voltage_v.max_abs.map(|v| (v * 10.0).round() / 10.0),
                 s.torque_nm.max_abs.map(|v| (v * 10.0).round() / 10.0),
                 s.stable,
                 s.stability.reasons,
-                s.realtime_factor
+            );
+            eprintln!(
+                "  speed: simulation {:.3} s wall for {:.1} s, {:.0}x real time on one core ({:.2} us per period); trace.csv and summary.json {:.3} s; figures {}",
+                s.wall_time_s,
+                s.simulated_s,
+                s.realtime_factor,
+                s.wall_time_s / (s.simulated_s / scenario.controller.period_s).max(1.0) * 1e6,
+                writing_s,
+                if no_figures { "skipped".to_string() } else { format!("{drawing_s:.3} s") }
             );
             eprintln!("  wrote {}", out.display());
         }
@@ -217,7 +257,92 @@ fn run() -> Result<()> {
             let path = out.join("sweep.json");
             std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
                 .with_context(|| format!("writing {}", path.display()))?;
-            let mut sorted: Vec<f64> = summary.trial.iter().map(|t| t.steady_max_m * 1e3).collect();
+            figures_of_trials(&out, &summary.trial, "")?;
+            eprintln!(
+                "  success (stable, < 0.1 mm, no saturation after {} s): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; {:.1} trials/s on {} threads ({:.2} per thread); wrote {}",
+                sweep::TRANSIENT_S,
+                summary.success_rate * 100.0,
+                summary.stable_rate * 100.0,
+                summary.steady_error_percentiles_m[2] * 1e3,
+                summary.trials_per_second,
+                summary.threads,
+                summary.trials_per_second_per_thread,
+                path.display()
+            );
+        }
+        Command::Tune { scenario: name, out, train, seed, random, refine, holdout, holdout_seed } => {
+            let scenario = load(&name, None, &[])?;
+            let text = match scenario::BUILT_IN.iter().find(|(n, _, _)| *n == name) {
+                Some((_, _, text)) => (*text).to_owned(),
+                None => std::fs::read_to_string(&name).with_context(|| format!("reading {name}"))?,
+            };
+            let options = tune::Options { train, seed, random, refine, holdout, holdout_seed };
+            let evaluations = 1 + random + refine;
+            eprintln!(
+                "puma-sim: tuning {} on {train} training draws (seed {seed}): up to {evaluations} candidates, then {holdout} held-out draws (seed {holdout_seed}), on {} threads",
+                scenario.name,
+                sweep::threads_for(train)
+            );
+            let result = tune::tune(&scenario, options, |line| eprintln!("{line} [of {evaluations}]"))
+                .map_err(anyhow::Error::msg)?;
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            let command = format!(
+                "puma-sim tune {name} --train {train} --seed {seed} --random {random} --refine {refine} --holdout {holdout} --holdout-seed {holdout_seed}"
+            );
+            let file =
+                tune::tuned_file(&text, &result, scenario.controller.gamma, scenario.duration_s, &command)
+                    .map_err(anyhow::Error::msg)?;
+            let scenario_path = out.join(format!("{}-tuned.toml", scenario.name));
+            std::fs::write(&scenario_path, &file)
+                .with_context(|| format!("writing {}", scenario_path.display()))?;
+            // The written file must load as it is.
+            Scenario::load(&scenario_path.to_string_lossy(), &[])
+                .with_context(|| format!("the written {} does not load", scenario_path.display()))?;
+            let path = out.join("tune.json");
+            std::fs::write(&path, serde_json::to_string_pretty(&result)? + "\n")
+                .with_context(|| format!("writing {}", path.display()))?;
+            let curve = |label: &str, f: &dyn Fn(&tune::Evaluation) -> f64| figures::Series {
+                label: label.into(),
+                points: result.evaluations.iter().map(|e| (e.index as f64, f(e))).collect(),
+            };
+            figures::line_chart(
+                &out.join("tune_cost.png"),
+                "Gain search: training cost per candidate (random, then compass)",
+                "candidate",
+                "cost (failure fraction + 0.1 x error score)",
+                &[curve("candidate", &|e| e.score.cost), curve("best so far", &|e| e.best_cost)],
+            )?;
+            figures_of_trials(&out, &result.holdout_trials, "holdout_")?;
+            let g = &result.best.gains;
+            eprintln!(
+                "  chosen: gamma*q11 {:.4e}, q22/q11 {:.4e}, a {:.5}, b {:.5}\n  training success {:.1} % (own gains {:.1} %); held-out success {:.1} % (own gains {:.1} %), stable {:.1} %, saturated after {} s {:.1} %\n  {:.1} trials/s, {:.0} s; wrote {} and {}",
+                g.gamma_q11,
+                g.q_ratio,
+                g.a_rad,
+                g.b_rad_s,
+                result.best.score.success_rate * 100.0,
+                result.start.score.success_rate * 100.0,
+                result.holdout.success_rate * 100.0,
+                result.holdout_start.success_rate * 100.0,
+                result.holdout.stable_rate * 100.0,
+                sweep::TRANSIENT_S,
+                result.holdout.late_saturation_rate * 100.0,
+                result.trials_per_second,
+                result.wall_time_s,
+                scenario_path.display(),
+                path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The CDF of the steady error and the success rate against each DH factor, as
+/// `<prefix>sweep_cdf.png` and `<prefix>sweep_factors.png`.
+fn figures_of_trials(out: &std::path::Path, trials: &[sweep::Trial], prefix: &str) -> Result<()> {
+    {
+        {
+            let mut sorted: Vec<f64> = trials.iter().map(|t| t.steady_max_m * 1e3).collect();
             sorted.sort_by(f64::total_cmp);
             let n = sorted.len() as f64;
             let cdf = figures::Series {
@@ -229,7 +354,7 @@ fn run() -> Result<()> {
                     .collect(),
             };
             figures::line_chart(
-                &out.join("sweep_cdf.png"),
+                &out.join(format!("{prefix}sweep_cdf.png")),
                 "Steady-state true task error over random DH errors",
                 "log10 of the last-2-s max error (mm)",
                 "fraction of trials",
@@ -243,8 +368,7 @@ fn run() -> Result<()> {
                     points: (0..10)
                         .filter_map(|bin| {
                             let lo = 0.5 + 0.1 * bin as f64;
-                            let in_bin: Vec<&sweep::Trial> = summary
-                                .trial
+                            let in_bin: Vec<&sweep::Trial> = trials
                                 .iter()
                                 .filter(|t| t.dh_factors[f] >= lo && (t.dh_factors[f] < lo + 0.1 || bin == 9))
                                 .collect();
@@ -257,22 +381,12 @@ fn run() -> Result<()> {
                 })
                 .collect();
             figures::line_chart(
-                &out.join("sweep_factors.png"),
+                &out.join(format!("{prefix}sweep_factors.png")),
                 "Success (stable, < 0.1 mm) against each DH length factor",
                 "factor of the controller's length (true = 1)",
                 "fraction of trials that succeed",
                 &by_factor,
             )?;
-            eprintln!(
-                "  success (stable, < 0.1 mm): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; {:.1} trials/s on {} threads ({:.2} per thread); wrote {}",
-                summary.success_rate * 100.0,
-                summary.stable_rate * 100.0,
-                summary.steady_error_percentiles_m[2] * 1e3,
-                summary.trials_per_second,
-                summary.threads,
-                summary.trials_per_second_per_thread,
-                path.display()
-            );
         }
     }
     Ok(())

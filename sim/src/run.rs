@@ -21,13 +21,27 @@ pub struct RunResult {
     pub summary: Summary,
 }
 
-/// Runs `scenario` for its duration (or `duration_s` if given). `progress` is called about
-/// every simulated second with the simulated time.
+/// Runs `scenario` for its duration (or `duration_s` if given) and keeps every period.
+/// `progress` is called about every simulated second with the simulated time.
 pub fn run(
     scenario: &Scenario,
     duration_s: Option<f64>,
-    mut progress: impl FnMut(f64),
+    progress: impl FnMut(f64),
 ) -> Result<RunResult, String> {
+    let periods = (duration_s.unwrap_or(scenario.duration_s) / scenario.controller.period_s).round() as usize;
+    let mut trace = Vec::with_capacity(periods);
+    let summary = simulate(scenario, duration_s, progress, |row| trace.push(*row))?;
+    Ok(RunResult { trace, summary })
+}
+
+/// Runs `scenario` as [`run`] does, but hands each period to `observe` instead of keeping it
+/// (sweeps and the gain search need the summary and a few counts, not the trace).
+pub fn simulate(
+    scenario: &Scenario,
+    duration_s: Option<f64>,
+    mut progress: impl FnMut(f64),
+    mut observe: impl FnMut(&TraceRow),
+) -> Result<Summary, String> {
     let duration_s = duration_s.unwrap_or(scenario.duration_s);
     let mut plant = Plant::new(scenario.plant.clone()).map_err(|e| format!("{}: {e}", scenario.source))?;
     let mut controller =
@@ -35,7 +49,6 @@ pub fn run(
     let periods = (duration_s / scenario.controller.period_s).round() as usize;
     let task_space = scenario.controller.law.is_task_space();
     let truth = ArmGeometry::PUMA560;
-    let mut trace = Vec::with_capacity(periods);
     let mut summariser = Summariser::new(scenario);
     let mut failure: Option<PlantError> = None;
     let started = Instant::now();
@@ -82,18 +95,17 @@ pub fn run(
             Err(e) => {
                 failure = Some(e);
                 summariser.push(&row);
-                trace.push(row);
+                observe(&row);
                 break;
             }
         }
         summariser.push(&row);
-        trace.push(row);
+        observe(&row);
         if k % 1000 == 999 {
             progress(row.t);
         }
     }
     let wall_time_s = started.elapsed().as_secs_f64();
     let failure = failure.map(|e| e.to_string());
-    let summary = summariser.summary(*controller.theta(), failure.as_deref(), duration_s, wall_time_s);
-    Ok(RunResult { trace, summary })
+    Ok(summariser.summary(*controller.theta(), failure.as_deref(), duration_s, wall_time_s))
 }

@@ -1,7 +1,7 @@
 //! Monte Carlo over the controller's DH errors: every factor drawn uniformly in [0.5, 1.5]
 //! (seeded, ChaCha8, so a seed gives the same trials on any machine), each trial a full run,
-//! spread over every core. A trial succeeds when it stays stable and its steady-state true
-//! task error is below 0.1 mm.
+//! spread over every core. A trial succeeds when it stays stable, its steady-state true task
+//! error is below 0.1 mm, and no drive saturates after the start transient (the first second).
 
 use crate::run;
 use crate::setup::Scenario;
@@ -14,6 +14,135 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// The success threshold on the steady-state true task error (m).
 pub const SUCCESS_ERROR_M: f64 = 1e-4;
 
+/// The start transient (s): a drive may saturate before this, not after.
+pub const TRANSIENT_S: f64 = 1.0;
+
+/// What one run of a scenario shows, for sweeps and the gain search.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Outcome {
+    /// The run's stability verdict.
+    pub stable: bool,
+    /// Steady-state maximum true task error (m); NaN in joint space.
+    pub steady_max_m: f64,
+    /// Fraction of the periods after [`TRANSIENT_S`] in which a drive saturated.
+    pub late_saturation_fraction: f64,
+    /// Stable, below [`SUCCESS_ERROR_M`], and no saturation after the transient.
+    pub success: bool,
+}
+
+/// How well the controller's model steers, along the reference: with `e = Jhat^-1 E`, a joint
+/// correction `e` moves the wrist by `J e = J Jhat^-1 E`, so the loop's task-space gain is
+/// `G = J Jhat^-1`. Where the symmetric part of `G` has a negative eigenvalue, some task-error
+/// direction is pushed the wrong way.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Steering {
+    /// Smallest eigenvalue of `(G + G^T) / 2` over the reference (1 for a perfect model).
+    pub gain_margin: f64,
+    /// Smallest singular value of the model's `Jhat` over the reference (m/rad).
+    pub jhat_sigma_min: f64,
+}
+
+/// [`Steering`] of `scenario`'s model on 200 points of its reference's first 2 s (one turn of
+/// the paper's circle), at the true joint angles of each point; NaN where a point is out of
+/// reach or `Jhat` is singular.
+pub fn steering(scenario: &Scenario) -> Steering {
+    let truth = kinematics::ArmGeometry::PUMA560;
+    let Ok(model) = truth.scaled(LengthFactors::from_array(scenario.controller.dh_factors)) else {
+        return Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
+    };
+    let mut s = Steering { gain_margin: f64::INFINITY, jhat_sigma_min: f64::INFINITY };
+    for k in 0..200 {
+        let x = scenario.reference.at(k as f64 * 0.01).pos;
+        let (Ok(q), true) = (truth.inverse(&x, scenario.branch), scenario.controller.law.is_task_space())
+        else {
+            return Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
+        };
+        let (Ok(j), Ok(jhat)) = (truth.jacobian(&q), model.jacobian(&q)) else {
+            return Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
+        };
+        let Some(inverse) = jhat.try_inverse() else {
+            return Steering { gain_margin: f64::NAN, jhat_sigma_min: 0.0 };
+        };
+        let g = j * inverse;
+        let symmetric = (g + g.transpose()) * 0.5;
+        s.gain_margin = s.gain_margin.min(symmetric.symmetric_eigenvalues().min());
+        s.jhat_sigma_min = s.jhat_sigma_min.min(jhat.singular_values().min());
+    }
+    s
+}
+
+/// Runs `scenario` without keeping its trace and judges it.
+pub fn judge(scenario: &Scenario) -> Result<Outcome, String> {
+    let (mut late, mut late_saturated) = (0u64, 0u64);
+    let summary = run::simulate(
+        scenario,
+        None,
+        |_| {},
+        |row| {
+            if row.t >= TRANSIENT_S {
+                late += 1;
+                late_saturated += u64::from(row.saturated.iter().any(|&s| s));
+            }
+        },
+    )?;
+    let steady_max_m = summary.task_error_m.map_or(f64::NAN, |e| e.steady_max);
+    let late_saturation_fraction = late_saturated as f64 / late.max(1) as f64;
+    Ok(Outcome {
+        stable: summary.stable,
+        steady_max_m,
+        late_saturation_fraction,
+        success: summary.stable && steady_max_m < SUCCESS_ERROR_M && late_saturated == 0,
+    })
+}
+
+/// `f` of every item, on every core (each worker takes the next item), in the items' order;
+/// `progress(done)` after each. The first error, if any, is returned instead.
+pub fn par_map<T: Sync, R: Send>(
+    items: &[T],
+    f: impl Fn(&T) -> Result<R, String> + Sync,
+    progress: impl Fn(usize) + Sync,
+) -> Result<Vec<R>, String> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len().max(1));
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(items.len()));
+    let first_error: Mutex<Option<String>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|| {
+                loop {
+                    let index = next.fetch_add(1, Ordering::Relaxed);
+                    if index >= items.len() {
+                        break;
+                    }
+                    match f(&items[index]) {
+                        Ok(r) => {
+                            results.lock().map(|mut v| v.push((index, r))).ok();
+                        }
+                        Err(e) => {
+                            if let Ok(mut first) = first_error.lock() {
+                                first.get_or_insert(e);
+                            }
+                        }
+                    }
+                    progress(done.fetch_add(1, Ordering::Relaxed) + 1);
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().ok().flatten() {
+        return Err(e);
+    }
+    let mut results = results.into_inner().map_err(|_| "a worker panicked".to_string())?;
+    results.sort_by_key(|(i, _)| *i);
+    Ok(results.into_iter().map(|(_, r)| r).collect())
+}
+
+/// The number of worker threads [`par_map`] uses for `n` items.
+pub fn threads_for(n: usize) -> usize {
+    std::thread::available_parallelism().map_or(1, |c| c.get()).min(n.max(1))
+}
+
 /// One trial.
 #[derive(Debug, Clone, Serialize)]
 pub struct Trial {
@@ -25,8 +154,29 @@ pub struct Trial {
     pub stable: bool,
     /// Steady-state maximum true task error (m); NaN in joint space.
     pub steady_max_m: f64,
-    /// Stable and below [`SUCCESS_ERROR_M`].
+    /// Fraction of the periods after [`TRANSIENT_S`] with a drive saturated.
+    pub late_saturation_fraction: f64,
+    /// Stable, below [`SUCCESS_ERROR_M`], no saturation after [`TRANSIENT_S`].
     pub success: bool,
+    /// How well the model steers along the reference.
+    pub steering: Steering,
+}
+
+impl Trial {
+    /// Trial `index` of `scenario` with the model's `dh_factors`, judged.
+    pub fn run(scenario: &Scenario, index: usize, dh_factors: [f64; 4]) -> Result<Self, String> {
+        let s = scenario.with_dh_factors(dh_factors);
+        let o = judge(&s)?;
+        Ok(Self {
+            index,
+            dh_factors,
+            stable: o.stable,
+            steady_max_m: o.steady_max_m,
+            late_saturation_fraction: o.late_saturation_fraction,
+            success: o.success,
+            steering: steering(&s),
+        })
+    }
 }
 
 /// The sweep's result.
@@ -40,6 +190,8 @@ pub struct SweepSummary {
     pub seed: u64,
     /// Success threshold (m).
     pub success_error_m: f64,
+    /// The start transient (s) after which no drive may saturate.
+    pub transient_s: f64,
     /// Fraction of trials that succeeded.
     pub success_rate: f64,
     /// Fraction that were stable.
@@ -75,50 +227,10 @@ pub fn sweep(
 ) -> Result<SweepSummary, String> {
     let started = std::time::Instant::now();
     let factors = draw_factors(trials, seed);
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(trials.max(1));
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Trial>> = Mutex::new(Vec::with_capacity(trials));
-    let first_error: Mutex<Option<String>> = Mutex::new(None);
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| {
-                loop {
-                    let index = next.fetch_add(1, Ordering::Relaxed);
-                    if index >= trials {
-                        break;
-                    }
-                    let trial_scenario = scenario.with_dh_factors(factors[index].to_array());
-                    match run::run(&trial_scenario, None, |_| {}) {
-                        Ok(result) => {
-                            let steady = result.summary.task_error_m.map_or(f64::NAN, |e| e.steady_max);
-                            let stable = result.summary.stable;
-                            let trial = Trial {
-                                index,
-                                dh_factors: factors[index].to_array(),
-                                stable,
-                                steady_max_m: steady,
-                                success: stable && steady < SUCCESS_ERROR_M,
-                            };
-                            results.lock().map(|mut r| r.push(trial)).ok();
-                        }
-                        Err(e) => {
-                            if let Ok(mut f) = first_error.lock() {
-                                f.get_or_insert(e);
-                            }
-                        }
-                    }
-                    progress(done.fetch_add(1, Ordering::Relaxed) + 1, trials);
-                }
-            });
-        }
-    });
-    if let Some(e) = first_error.into_inner().ok().flatten() {
-        return Err(e);
-    }
+    let threads = threads_for(trials);
+    let indexed: Vec<(usize, [f64; 4])> = factors.iter().map(|f| f.to_array()).enumerate().collect();
+    let trial = par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f), |done| progress(done, trials))?;
     let wall_time_s = started.elapsed().as_secs_f64();
-    let mut trial = results.into_inner().map_err(|_| "a sweep worker panicked".to_string())?;
-    trial.sort_by_key(|t| t.index);
     let n = trial.len().max(1) as f64;
     let mut errors: Vec<f64> = trial
         .iter()
@@ -133,6 +245,7 @@ pub fn sweep(
         trials,
         seed,
         success_error_m: SUCCESS_ERROR_M,
+        transient_s: TRANSIENT_S,
         success_rate: trial.iter().filter(|t| t.success).count() as f64 / n,
         stable_rate: trial.iter().filter(|t| t.stable).count() as f64 / n,
         steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
