@@ -387,6 +387,36 @@ fn figures_of_trials(out: &std::path::Path, trials: &[sweep::Trial], prefix: &st
                 "fraction of trials that succeed",
                 &by_factor,
             )?;
+            // Why: success against the steering margin of the model (see sweep::Steering).
+            // Bins of 0.125 over [-1, 1.5]; a margin below -1 (a near-singular Jhat reaches -150)
+            // counts in the first bin, above 1.5 in the last.
+            let (lo, hi) = (-1.0f64, 1.5f64);
+            if lo < hi {
+                let width = (hi - lo) / 20.0;
+                let points = (0..20)
+                    .filter_map(|bin| {
+                        let from = lo + width * bin as f64;
+                        let in_bin: Vec<&sweep::Trial> = trials
+                            .iter()
+                            .filter(|t| {
+                                let m = t.steering.gain_margin.clamp(lo, hi);
+                                m >= from && (m < from + width || bin == 19)
+                            })
+                            .collect();
+                        (!in_bin.is_empty()).then(|| {
+                            let ok = in_bin.iter().filter(|t| t.success).count() as f64;
+                            (from + 0.5 * width, ok / in_bin.len() as f64)
+                        })
+                    })
+                    .collect();
+                figures::line_chart(
+                    &out.join(format!("{prefix}sweep_margin.png")),
+                    "Success against the model's steering margin, min eig of sym(J Jhat^-1) on the circle",
+                    "steering margin (1 = exact model, < 0 = some direction steered wrong)",
+                    "fraction of trials that succeed",
+                    &[figures::Series { label: "trials".into(), points }],
+                )?;
+            }
         }
     }
     Ok(())
