@@ -195,6 +195,13 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
             options.seed
         ));
     }
+    if !scenario.controller.law.is_task_space() {
+        return Err(format!(
+            "{}: the {} law works in joint space, where the DH factors do not enter; tune searches the task-space laws' gains",
+            scenario.source,
+            scenario.controller.law.name()
+        ));
+    }
     if options.train == 0 || options.holdout == 0 {
         return Err("--train and --holdout must be at least 1".into());
     }

@@ -108,3 +108,16 @@ fn tune_refuses_a_held_out_set_drawn_from_the_training_seed() {
     assert!(log.contains("--holdout-seed 5 must differ from --seed"), "{log}");
     assert!(!out_dir.join("tune.json").exists());
 }
+
+#[test]
+fn tune_refuses_a_joint_space_scenario_and_an_empty_training_set() {
+    let out_dir = dir("tune-joint");
+    let out = puma_sim(&["tune", "A"], &out_dir);
+    assert!(!out.status.success());
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("joint space") && log.contains("scenarios/A.toml"), "{log}");
+    let out = puma_sim(&["tune", "D", "--train", "0"], &out_dir);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--train and --holdout must be at least 1"));
+    assert!(!out_dir.join("tune.json").exists());
+}
