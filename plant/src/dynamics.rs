@@ -278,8 +278,24 @@ impl Dynamics {
         tau: &Vector3,
         held: [bool; 3],
     ) -> Result<Vector3, PlantError> {
+        self.forward_near_unchecked(&Angles::at(q), q, qd, tau, held)
+    }
+
+    /// [`Dynamics::forward_unchecked`] at `q`, with the sines and cosines taken from `base`,
+    /// angles close to `q`, by angle addition instead of `sin_cos` (an integrator's stages all
+    /// lie within a few milliradians of the step's start). Equal to the direct call to a few
+    /// ulps; a joint more than 0.05 rad from `base` is computed directly.
+    #[inline]
+    pub fn forward_near_unchecked(
+        &self,
+        base: &Angles,
+        q: &Vector3,
+        qd: &Vector3,
+        tau: &Vector3,
+        held: [bool; 3],
+    ) -> Result<Vector3, PlantError> {
         if let (Method::ClosedForm, Some(k)) = (self.method, &self.closed_form) {
-            let (m, h, g) = closed_form::terms(k, &trig(q), &[qd[0], qd[1], qd[2]]);
+            let (m, h, g) = closed_form::terms(k, &base.moved_to(q), &[qd[0], qd[1], qd[2]]);
             let r = &self.rotor;
             let mut a = [[m[0] + r[0], m[1], m[2]], [m[1], m[3] + r[1], m[4]], [m[2], m[4], m[5] + r[2]]];
             let friction = self.friction.torque(qd);
@@ -415,6 +431,52 @@ fn trig(q: &Vector3) -> Trig {
     let (s1, c1) = q[1].sin_cos();
     let (s2, c2) = q[2].sin_cos();
     Trig { c: [1.0, c1, c2], s: [0.0, s1, s2] }
+}
+
+/// Joint angles with the sines and cosines the closed form needs, to move from cheaply
+/// ([`Dynamics::forward_near_unchecked`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Angles {
+    q: Vector3,
+    trig: Trig,
+}
+
+/// Beyond this step (rad) from the base, `sin_cos` is called instead of the series.
+const NEAR_RAD: f64 = 0.05;
+
+impl Angles {
+    /// The angles `q`, their sines and cosines computed.
+    #[inline]
+    pub fn at(q: &Vector3) -> Self {
+        Self { q: *q, trig: trig(q) }
+    }
+
+    /// The sines and cosines at `q`: `sin(b + d) = sin b cos d + cos b sin d` with `sin d`,
+    /// `cos d` from their Taylor series to `d^9` and `d^10`, whose next terms are below 1e-16
+    /// of the result for `|d| <= 0.05`.
+    #[inline]
+    fn moved_to(&self, q: &Vector3) -> Trig {
+        let mut t = self.trig;
+        for j in 1..3 {
+            let d = q[j] - self.q[j];
+            if d == 0.0 {
+                continue;
+            }
+            if d.abs() > NEAR_RAD {
+                (t.s[j], t.c[j]) = q[j].sin_cos();
+                continue;
+            }
+            let d2 = d * d;
+            // Multiplications by the reciprocals (folded at compile time), not divisions.
+            let r = |n: f64| d2 * (1.0 / n);
+            let sin_d = d * (1.0 - r(6.0) * (1.0 - r(20.0) * (1.0 - r(42.0) * (1.0 - r(72.0)))));
+            let cos_d = 1.0 - r(2.0) * (1.0 - r(12.0) * (1.0 - r(30.0) * (1.0 - r(56.0))));
+            let (s, c) = (self.trig.s[j], self.trig.c[j]);
+            t.s[j] = s * cos_d + c * sin_d;
+            t.c[j] = c * cos_d - s * sin_d;
+        }
+        t
+    }
 }
 
 /// `x` with `a x = b` for a symmetric positive definite 3x3 `a` (only its lower triangle is

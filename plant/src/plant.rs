@@ -9,7 +9,7 @@
 //! in [`Plant::new`]; `tick` never allocates and never panics.
 
 use crate::disturbance::{self, Disturbance, DisturbanceKind};
-use crate::dynamics::{Dynamics, Method};
+use crate::dynamics::{Angles, Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
 use crate::integrator::rk4_step;
@@ -351,7 +351,10 @@ impl Plant {
             let t = self.time_s + f64::from(k) * h;
             let push =
                 Vector3::from(disturbance::total(&self.config.disturbances, DisturbanceKind::JointTorque, t));
-            let step = rk4_step(&x, h, |s| self.rate(s, &push));
+            // Every stage lies within a few milliradians of the sub-step's start: its sines and
+            // cosines come from the start's by angle addition.
+            let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
+            let step = rk4_step(&x, h, |s| self.rate(s, &push, &base));
             x = match step {
                 Ok(x) => x,
                 Err(e) => {
@@ -380,7 +383,7 @@ impl Plant {
     }
 
     /// The state derivative at `s` under the held command, with the external torque `push`.
-    fn rate(&self, s: &State, push: &Vector3) -> Result<State, PlantError> {
+    fn rate(&self, s: &State, push: &Vector3, base: &Angles) -> Result<State, PlantError> {
         let q: Vector3 = s.fixed_rows::<3>(0).into();
         let qd: Vector3 = s.fixed_rows::<3>(3).into();
         let mut tau = *push;
@@ -396,7 +399,7 @@ impl Plant {
                 Actuator::Torque { .. } => tau[j] += self.applied[j],
             }
         }
-        let qdd = self.dynamics.forward_unchecked(&q, &qd, &tau, self.brake)?;
+        let qdd = self.dynamics.forward_near_unchecked(base, &q, &qd, &tau, self.brake)?;
         let mut rate = State::zeros();
         rate.fixed_rows_mut::<3>(0).copy_from(&qd);
         rate.fixed_rows_mut::<3>(3).copy_from(&qdd);

@@ -91,3 +91,25 @@ fn both_models_drive_the_plant_along_the_same_path() {
     let gap = (a.q - b.q).norm() + (a.qd - b.qd).norm();
     assert!(gap < 1e-9, "after 2 s the two models differ by {gap} in q and qd");
 }
+
+#[test]
+fn angle_addition_from_a_nearby_base_equals_the_direct_call() {
+    use plant::dynamics::Angles;
+    let dynamics = Dynamics::puma560();
+    let mut rng = ChaCha8Rng::seed_from_u64(561);
+    let mut worst: f64 = 0.0;
+    for n in 0..STATES {
+        let q = random_vector(&mut rng, 2.0 * std::f64::consts::PI);
+        let qd = random_vector(&mut rng, 4.0);
+        let tau = random_vector(&mut rng, 150.0);
+        // Mostly an RK4 stage's few milliradians, sometimes beyond the series' range.
+        let reach = if n % 10 == 0 { 0.5 } else { 0.05 };
+        let base = q + random_vector(&mut rng, reach);
+        let near = dynamics.forward_near_unchecked(&Angles::at(&base), &q, &qd, &tau, [false; 3]).unwrap();
+        let direct = dynamics.forward_unchecked(&q, &qd, &tau, [false; 3]).unwrap();
+        let e = relative(near.as_slice(), direct.as_slice(), 1e-9);
+        worst = worst.max(e);
+        assert!(e <= 1e-13, "state {n}: q {q:?} base {base:?}: relative difference {e}");
+    }
+    println!("worst relative difference, angle addition against sin_cos: {worst:e}");
+}
