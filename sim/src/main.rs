@@ -283,8 +283,24 @@ fn run() -> Result<()> {
                 scenario.name,
                 sweep::threads_for(train)
             );
-            let result = tune::tune(&scenario, options, |line| eprintln!("{line} [of {evaluations}]"))
-                .map_err(anyhow::Error::msg)?;
+            // A line per candidate, with the time left for the candidates (the held-out runs
+            // after them take about 2 * holdout / train candidates' time more).
+            let started = std::time::Instant::now();
+            let lines = std::cell::Cell::new(0usize);
+            let result = tune::tune(&scenario, options, |line| {
+                lines.set(lines.get() + 1);
+                let done = lines.get();
+                if done <= evaluations {
+                    let per = started.elapsed().as_secs_f64() / done as f64;
+                    eprintln!(
+                        "{line} [{done} of {evaluations}, ETA {:.0} s]",
+                        per * (evaluations - done) as f64
+                    );
+                } else {
+                    eprintln!("{line}");
+                }
+            })
+            .map_err(anyhow::Error::msg)?;
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let command = format!(
                 "puma-sim tune {name} --train {train} --seed {seed} --random {random} --refine {refine} --holdout {holdout} --holdout-seed {holdout_seed}"
