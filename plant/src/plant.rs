@@ -258,17 +258,18 @@ impl Plant {
         let dynamics = Dynamics::puma560()
             .with_friction(Friction::from_drives(&DRIVES, config.coulomb_smoothing_rad_s))
             .with_method(config.dynamics)?;
+        let actuators = config.actuators();
         let mut x = State::zeros();
         x.fixed_rows_mut::<3>(0).copy_from(&config.q0);
         x.fixed_rows_mut::<3>(3).copy_from(&config.qd0);
         Ok(Self {
-            actuators: config.actuators(),
+            actuators,
             end_stops: config.end_stop_limits(),
             dynamics,
             geometry: ArmGeometry::PUMA560,
             gear_abs: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.abs()),
             gear_sign: Vector3::from_fn(|j, _| DRIVES[j].gear_ratio.signum()),
-            inverse_inductance: Vector3::from_fn(|j, _| match config.actuators()[j] {
+            inverse_inductance: Vector3::from_fn(|j, _| match actuators[j] {
                 Actuator::Voltage(m) => 1.0 / m.inductance_h,
                 Actuator::Torque { .. } => 0.0,
             }),

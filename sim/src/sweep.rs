@@ -46,22 +46,25 @@ pub struct Steering {
 /// the paper's circle), at the true joint angles of each point; NaN where a point is out of
 /// reach or `Jhat` is singular.
 pub fn steering(scenario: &Scenario) -> Steering {
+    const UNKNOWN: Steering = Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
     let truth = kinematics::ArmGeometry::PUMA560;
+    if !scenario.controller.law.is_task_space() {
+        return UNKNOWN;
+    }
     let Ok(model) = truth.scaled(LengthFactors::from_array(scenario.controller.dh_factors)) else {
-        return Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
+        return UNKNOWN;
     };
     let mut s = Steering { gain_margin: f64::INFINITY, jhat_sigma_min: f64::INFINITY };
     for k in 0..200 {
         let x = scenario.reference.at(k as f64 * 0.01).pos;
-        let (Ok(q), true) = (truth.inverse(&x, scenario.branch), scenario.controller.law.is_task_space())
-        else {
-            return Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
+        let Ok(q) = truth.inverse(&x, scenario.branch) else {
+            return UNKNOWN;
         };
         let (Ok(j), Ok(jhat)) = (truth.jacobian(&q), model.jacobian(&q)) else {
-            return Steering { gain_margin: f64::NAN, jhat_sigma_min: f64::NAN };
+            return UNKNOWN;
         };
         let Some(inverse) = jhat.try_inverse() else {
-            return Steering { gain_margin: f64::NAN, jhat_sigma_min: 0.0 };
+            return Steering { jhat_sigma_min: 0.0, ..UNKNOWN };
         };
         let g = j * inverse;
         let symmetric = (g + g.transpose()) * 0.5;
@@ -95,6 +98,17 @@ pub fn judge(scenario: &Scenario) -> Result<Outcome, String> {
     })
 }
 
+/// Trial `i` of `scenario` with the model's DH factors `factors[i]`, for every `i`, on every
+/// core; `progress(done)` after each.
+pub fn run_trials(
+    scenario: &Scenario,
+    factors: &[LengthFactors],
+    progress: impl Fn(usize) + Sync,
+) -> Result<Vec<Trial>, String> {
+    let indexed: Vec<(usize, [f64; 4])> = factors.iter().map(|f| f.to_array()).enumerate().collect();
+    par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f), progress)
+}
+
 /// `f` of every item, on every core (each worker takes the next item), in the items' order;
 /// `progress(done)` after each. The first error, if any, is returned instead.
 pub fn par_map<T: Sync, R: Send>(
@@ -102,7 +116,7 @@ pub fn par_map<T: Sync, R: Send>(
     f: impl Fn(&T) -> Result<R, String> + Sync,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<R>, String> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len().max(1));
+    let threads = threads_for(items.len());
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(items.len()));
@@ -150,14 +164,9 @@ pub struct Trial {
     pub index: usize,
     /// DH factors a2, a3, d3, d4.
     pub dh_factors: [f64; 4],
-    /// The run's verdict.
-    pub stable: bool,
-    /// Steady-state maximum true task error (m); NaN in joint space.
-    pub steady_max_m: f64,
-    /// Fraction of the periods after [`TRANSIENT_S`] with a drive saturated.
-    pub late_saturation_fraction: f64,
-    /// Stable, below [`SUCCESS_ERROR_M`], no saturation after [`TRANSIENT_S`].
-    pub success: bool,
+    /// The run's verdict (its fields appear in the trial's JSON object).
+    #[serde(flatten)]
+    pub outcome: Outcome,
     /// How well the model steers along the reference.
     pub steering: Steering,
 }
@@ -166,16 +175,7 @@ impl Trial {
     /// Trial `index` of `scenario` with the model's `dh_factors`, judged.
     pub fn run(scenario: &Scenario, index: usize, dh_factors: [f64; 4]) -> Result<Self, String> {
         let s = scenario.with_dh_factors(dh_factors);
-        let o = judge(&s)?;
-        Ok(Self {
-            index,
-            dh_factors,
-            stable: o.stable,
-            steady_max_m: o.steady_max_m,
-            late_saturation_fraction: o.late_saturation_fraction,
-            success: o.success,
-            steering: steering(&s),
-        })
+        Ok(Self { index, dh_factors, outcome: judge(&s)?, steering: steering(&s) })
     }
 }
 
@@ -228,13 +228,12 @@ pub fn sweep(
     let started = std::time::Instant::now();
     let factors = draw_factors(trials, seed);
     let threads = threads_for(trials);
-    let indexed: Vec<(usize, [f64; 4])> = factors.iter().map(|f| f.to_array()).enumerate().collect();
-    let trial = par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f), |done| progress(done, trials))?;
+    let trial = run_trials(scenario, &factors, |done| progress(done, trials))?;
     let wall_time_s = started.elapsed().as_secs_f64();
     let n = trial.len().max(1) as f64;
     let mut errors: Vec<f64> = trial
         .iter()
-        .map(|t| if t.steady_max_m.is_finite() { t.steady_max_m } else { f64::INFINITY })
+        .map(|t| if t.outcome.steady_max_m.is_finite() { t.outcome.steady_max_m } else { f64::INFINITY })
         .collect();
     errors.sort_by(f64::total_cmp);
     let pct = |p: f64| {
@@ -246,8 +245,8 @@ pub fn sweep(
         seed,
         success_error_m: SUCCESS_ERROR_M,
         transient_s: TRANSIENT_S,
-        success_rate: trial.iter().filter(|t| t.success).count() as f64 / n,
-        stable_rate: trial.iter().filter(|t| t.stable).count() as f64 / n,
+        success_rate: trial.iter().filter(|t| t.outcome.success).count() as f64 / n,
+        stable_rate: trial.iter().filter(|t| t.outcome.stable).count() as f64 / n,
         steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
         threads,
         wall_time_s,

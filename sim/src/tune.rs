@@ -117,14 +117,9 @@ fn score(outcomes: &[Outcome]) -> Score {
 }
 
 /// Every draw's outcome under `gains`, on every core.
-pub fn outcomes(
-    scenario: &Scenario,
-    gains: &Gains,
-    draws: &[LengthFactors],
-    progress: impl Fn(usize) + Sync,
-) -> Result<Vec<Outcome>, String> {
+pub fn outcomes(scenario: &Scenario, gains: &Gains, draws: &[LengthFactors]) -> Result<Vec<Outcome>, String> {
     let tuned = gains.apply(scenario);
-    sweep::par_map(draws, |f| sweep::judge(&tuned.with_dh_factors(f.to_array())), progress)
+    sweep::par_map(draws, |f| sweep::judge(&tuned.with_dh_factors(f.to_array())), |_| {})
 }
 
 /// The search's budget and data.
@@ -210,7 +205,7 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
     let mut trials = 0usize;
     let mut evaluations: Vec<Evaluation> = Vec::new();
     let mut evaluate = |gains: Gains, phase: &'static str| -> Result<Evaluation, String> {
-        let score = score(&outcomes(scenario, &gains, &train, |_| {})?);
+        let score = score(&outcomes(scenario, &gains, &train)?);
         trials += train.len();
         let best_cost = evaluations.iter().map(|e| e.score.cost).fold(score.cost, f64::min);
         let e = Evaluation { index: evaluations.len(), phase, gains, score, best_cost };
@@ -269,20 +264,9 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
 
     progress(&format!("  held-out: {} draws, seed {}", options.holdout, options.holdout_seed));
     let holdout_draws = sweep::draw_factors(options.holdout, options.holdout_seed);
-    let tuned = best.gains.apply(scenario);
-    let indexed: Vec<(usize, [f64; 4])> = holdout_draws.iter().map(|f| f.to_array()).enumerate().collect();
-    let holdout_trials: Vec<sweep::Trial> =
-        sweep::par_map(&indexed, |(i, f)| sweep::Trial::run(&tuned, *i, *f), |_| {})?;
-    let held: Vec<Outcome> = holdout_trials
-        .iter()
-        .map(|t| Outcome {
-            stable: t.stable,
-            steady_max_m: t.steady_max_m,
-            late_saturation_fraction: t.late_saturation_fraction,
-            success: t.success,
-        })
-        .collect();
-    let held_start = outcomes(scenario, &start.gains, &holdout_draws, |_| {})?;
+    let holdout_trials = sweep::run_trials(&best.gains.apply(scenario), &holdout_draws, |_| {})?;
+    let held: Vec<Outcome> = holdout_trials.iter().map(|t| t.outcome).collect();
+    let held_start = outcomes(scenario, &start.gains, &holdout_draws)?;
     trials += 2 * holdout_draws.len();
     let wall_time_s = started.elapsed().as_secs_f64();
     Ok(TuneResult {
