@@ -6,6 +6,7 @@
 #   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--no-rt] [--lockstep] [--ns NAME] [--reading sensor|model]
 #            [--plant rust|c] [--respawn plant|controller|monitor|all] [--max-restarts 5] [--restart-window 60]
 #            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT] [--no-build]
+#            [--pm-qos global|cpu|off] [--wake timer|state]
 #
 # The monitor's status line is printed once a second. --tui shows the live dashboard instead
 #       (q stops the trio cleanly, p freezes the view); without a terminal, the status lines.
@@ -14,9 +15,14 @@
 # --no-build: run the binaries in target/release as they are (benchmark scripts).
 #
 # Real-time options are the default (as ros2_control_node does): SCHED_FIFO (plant 80,
-#       controller 81), mlockall, plant on CPU 0 and controller on CPU 1; what the OS refuses is
-#       reported and the run goes on; summary.json says what was granted. The monitor runs at
-#       nice 10: it yields to the loops. --no-rt: none of it (--rt is accepted: the default).
+#       controller 81), mlockall, plant on CPU 0 and controller on CPU 1, and a PM QoS request
+#       that keeps the CPUs polling when idle instead of halting (--pm-qos global: the
+#       default, /dev/cpu_dma_latency held at 0; cpu: only the loops' CPUs; off: none). What
+#       the OS refuses is reported and the run goes on; summary.json says what was granted.
+#       The monitor runs at nice 10: it yields to the loops. --no-rt: none of it (--rt is
+#       accepted: the default). Polling costs: an idle CPU burns its core while the trio runs.
+# --wake timer|state: what starts a controller cycle: its timer at each tick plus the offset
+#       (the default), or the plant's state as soon as it arrives, the timer being the bound.
 # --lockstep: the plant advances only when the controller has answered; deterministic, equal
 #       to `puma-sim run` sample for sample; --duration is then simulated time.
 # --plant c: the plant side is examples/c/plant_bridge.c (the wire contract spoken from C,
@@ -31,7 +37,7 @@ set -uo pipefail
 cd "$(dirname "$0")"
 
 scenario=D duration=10 out="" rt=1 lockstep=0 ns="puma-$$" reading="" plant_kind=rust tui=0
-zenoh_args=() build=1
+zenoh_args=() build=1 pm_qos="" wake="" 
 max_restarts=5 restart_window=60
 declare -A respawn=()
 usage() { sed -n '2,/^set -uo/p' "$0" | grep -v '^set' | sed 's/^# \{0,1\}//'; }
@@ -58,6 +64,18 @@ while [ $# -gt 0 ]; do
         --no-build) build=0; shift ;;
         --zenoh-listen|--zenoh-connect) zenoh_args+=("$1" "${2:?$1 needs an endpoint, e.g. tcp/127.0.0.1:7447}"); shift 2 ;;
         --lockstep) lockstep=1; shift ;;
+        --pm-qos)
+            case "${2:-}" in
+                global|cpu|off) pm_qos=$2 ;;
+                *) echo "run.sh: --pm-qos '${2:-}': expected global, cpu or off" >&2; exit 2 ;;
+            esac
+            shift 2 ;;
+        --wake)
+            case "${2:-}" in
+                timer|state) wake=$2 ;;
+                *) echo "run.sh: --wake '${2:-}': expected timer or state" >&2; exit 2 ;;
+            esac
+            shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
     esac
@@ -110,8 +128,13 @@ if [ "$rt" = 0 ]; then
     plant_rt=(--no-rt) ctrl_rt=(--no-rt)
     [ "$plant_kind" = c ] && plant_rt=()
 elif [ "$plant_kind" = c ] && [ "$lockstep" = 0 ]; then
-    plant_rt=(--fifo 80 --mlock --cpu 0)
+    plant_rt=(--fifo 80 --mlock --cpu 0 --pm-qos "${pm_qos:-global}")
 fi
+if [ -n "$pm_qos" ] && [ "$rt" = 1 ] && [ "$lockstep" = 0 ]; then
+    ctrl_rt+=(--pm-qos "$pm_qos")
+    [ "$plant_kind" = rust ] && plant_rt+=(--pm-qos "$pm_qos")
+fi
+[ -n "$wake" ] && [ "$lockstep" = 0 ] && ctrl_rt+=(--wake "$wake")
 mode=realtime loop_args=()
 if [ "$lockstep" = 1 ]; then
     mode=lockstep loop_args=(--lockstep --duration "$duration")
@@ -308,10 +331,15 @@ import json, sys
 s = json.load(open(sys.argv[1]))
 c, t = s["controller"], s["tracking"]
 e = t.get("task_error_m") or {}
+st = s.get("stalls") or {}
+steal = st.get("steal_ms")
 print(f'run.sh: {c["cycles"]} cycles, {c["deadline_misses"]} deadline misses, wake latency p50/p99/max '
       f'{c["wake_latency_us"]["p50"]:.0f}/{c["wake_latency_us"]["p99"]:.0f}/{c["wake_latency_us"]["max"]:.0f} us, '
       f'lost samples {s["monitor"]["lost_samples"]}; task error rms {1e3*e.get("rms", float("nan")):.3f} mm, '
       f'last 2 s max {1e3*e.get("steady_max", float("nan")):.4f} mm', file=sys.stderr)
+print(f'run.sh: the machine: steal {"?" if steal is None else f"{steal:.0f}"} ms, late wake-ups plant '
+      f'{st.get("plant_late_wakeups")} controller {st.get("controller_late_wakeups")}; brakes for lost commands '
+      f'{s["plant"].get("brakes_for_lost_commands")}, plant lost {c.get("plant_lost_events")}', file=sys.stderr)
 PY
     echo "run.sh: wrote $out" >&2
 else

@@ -8,9 +8,16 @@
 //! | --- | --- | --- |
 //! | waiting | no sample used yet | hold (zero effort) |
 //! | tracking | a fresh sample this cycle | run: the controller's step |
-//! | stale | no fresh sample, fewer than `lost_after_periods` cycles in a row | run: the last effort again |
-//! | lost | `lost_after_periods` cycles or more without a fresh sample | hold, [`LinkFlags::PLANT_LOST`] |
+//! | stale | no fresh sample for less than `lost_after_ns` | run: the last effort again, no adaptation |
+//! | lost | no fresh sample for `lost_after_ns` or more | hold, [`LinkFlags::PLANT_LOST`] |
 //! | shut down | the plant said it stops | hold |
+//!
+//! Loss is measured in time, on the host's clock (the cycles' wake-ups; where a host gives no
+//! times, the cycles' periods), not in a count of cycles. A plant whose CPU stalls for a few
+//! milliseconds is not lost: a drive rides out such a gap on the command in force, and so does
+//! the link, repeating its last effort. Braking the arm on every stall of a hypervisor guest
+//! would cost far more tracking than the stall itself. Only a real loss, a plant silent for
+//! the whole timeout, sends hold.
 //!
 //! A sample from another tick epoch is a restarted plant: the link re-acquires it (an
 //! [`Event::Acquired`]) and the controller keeps its rule centres. A sample that is not
@@ -89,8 +96,8 @@ pub enum Offer {
 pub struct LinkSettings {
     /// The control period (ns); samples of another period are rejected.
     pub period_ns: u64,
-    /// The plant is lost after this many cycles in a row without a fresh sample (>= 1).
-    pub lost_after_periods: u64,
+    /// The plant is lost after this long without a fresh sample (ns, at least one period).
+    pub lost_after_ns: u64,
 }
 
 /// The cycle's times (ns, the host's monotonic clock).
@@ -136,7 +143,7 @@ pub enum Event {
         /// Whether a plant had been acquired before (the rule centres were kept).
         reacquired: bool,
     },
-    /// No fresh sample for `lost_after_periods` cycles.
+    /// No fresh sample for `lost_after_ns`.
     Lost,
     /// The plant said it stops.
     ShutDown,
@@ -146,7 +153,7 @@ pub enum Event {
 pub struct LinkFlags;
 
 impl LinkFlags {
-    /// No fresh sample for `lost_after_periods` cycles: holding.
+    /// No fresh sample for `lost_after_ns`: holding.
     pub const PLANT_LOST: u32 = 1 << 8;
     /// A sample was rejected since the last cycle.
     pub const STATE_REJECTED: u32 = 1 << 9;
@@ -195,6 +202,10 @@ pub struct LinkCounters {
     pub plant_lost_events: u64,
     /// Times a plant was (re-)acquired.
     pub acquisitions: u64,
+    /// Cycles whose host woke a whole period or more after the deadline ([`LinkFlags::LATE`]):
+    /// the machine held the thread (on a hypervisor guest, the vCPU was taken away).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub late_wakeups: u64,
 }
 
 /// Where the link stands.
@@ -206,7 +217,7 @@ pub enum LinkState {
     Tracking,
     /// The last cycle had none, but the plant is not lost yet.
     Stale,
-    /// Lost: too many cycles without a fresh sample.
+    /// Lost: no fresh sample for the timeout.
     Lost,
     /// The plant said it stops.
     ShutDown,
@@ -223,16 +234,22 @@ pub struct Link {
     clock: SampleClock,
     last_effort: [f64; 3],
     stale_run: u64,
+    /// When the last cycle with a fresh sample ran (the host's clock, ns).
+    last_fresh_ns: u64,
     lost: bool,
     shut_down: bool,
     counters: LinkCounters,
 }
 
 impl Link {
-    /// A link waiting for its first sample. `lost_after_periods` of 0 counts as 1.
+    /// A link waiting for its first sample. A `lost_after_ns` shorter than a period counts as
+    /// one period.
     pub fn new(settings: LinkSettings) -> Self {
         Self {
-            settings: LinkSettings { lost_after_periods: settings.lost_after_periods.max(1), ..settings },
+            settings: LinkSettings {
+                lost_after_ns: settings.lost_after_ns.max(settings.period_ns),
+                ..settings
+            },
             pending: None,
             rejected_since_cycle: false,
             epoch_ns: None,
@@ -240,6 +257,7 @@ impl Link {
             clock: SampleClock::new(),
             last_effort: [0.0; 3],
             stale_run: 0,
+            last_fresh_ns: 0,
             lost: false,
             shut_down: false,
             counters: LinkCounters::default(),
@@ -286,6 +304,8 @@ impl Link {
             flags: 0,
             event: None,
         };
+        // The cycle's time: its wake-up, or at least its deadline (a host may give only that).
+        let now_ns = timing.wake_ns.max(timing.deadline_ns);
         if core::mem::take(&mut self.rejected_since_cycle) {
             cycle.flags |= LinkFlags::STATE_REJECTED;
         }
@@ -306,6 +326,7 @@ impl Link {
                 self.lost = false;
                 self.shut_down = false;
                 self.stale_run = 0;
+                self.last_fresh_ns = now_ns;
                 self.last_seq = Some(s.seq);
                 cycle.reference = reference.at(s.time_s);
                 let out = controller.step(&crate::Input {
@@ -335,11 +356,13 @@ impl Link {
                 }
                 self.counters.stale_state_cycles += 1;
                 self.stale_run += 1;
+                // Time without a fresh sample: on the host's clock, or in periods where the
+                // host's times do not advance.
+                let silent_ns = now_ns
+                    .saturating_sub(self.last_fresh_ns)
+                    .max(self.stale_run.saturating_mul(self.settings.period_ns));
                 // Lost means it was there: not before the first sample was used.
-                if self.stale_run >= self.settings.lost_after_periods
-                    && !self.shut_down
-                    && self.last_seq.is_some()
-                {
+                if silent_ns >= self.settings.lost_after_ns && !self.shut_down && self.last_seq.is_some() {
                     if !self.lost {
                         self.counters.plant_lost_events += 1;
                         cycle.event = Some(Event::Lost);
@@ -357,6 +380,7 @@ impl Link {
         }
         if timing.wake_ns.saturating_sub(timing.deadline_ns) >= self.settings.period_ns {
             cycle.flags |= LinkFlags::LATE;
+            self.counters.late_wakeups += 1;
         }
         self.counters.cycles += 1;
         self.counters.skipped_periods += timing.skipped;

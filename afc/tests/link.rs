@@ -11,7 +11,11 @@ const EPOCH: u64 = 5_000_000_000;
 const CIRCLE: Reference = Reference::paper_circle();
 
 fn setup() -> (Link, Controller) {
-    let link = Link::new(LinkSettings { period_ns: PERIOD_NS, lost_after_periods: 3 });
+    setup_with(3 * PERIOD_NS)
+}
+
+fn setup_with(lost_after_ns: u64) -> (Link, Controller) {
+    let link = Link::new(LinkSettings { period_ns: PERIOD_NS, lost_after_ns });
     (link, Controller::new(Config::paper_d()).unwrap())
 }
 
@@ -241,5 +245,54 @@ fn late_cycles_and_deadline_misses_are_counted() {
     assert_eq!(link.counters().deadline_misses, 0, "published within the period");
     link.published(t.deadline_ns, t.deadline_ns + PERIOD_NS + 1);
     assert_eq!(link.counters().deadline_misses, 1);
-    assert_eq!(link.counters().cycles, 2);
+    assert_eq!((link.counters().cycles, link.counters().late_wakeups), (2, 1));
+}
+
+#[test]
+fn a_silence_shorter_than_the_timeout_rides_on_the_last_effort_without_learning() {
+    let (mut link, mut c) = setup_with(20 * PERIOD_NS);
+    link.offer(&sample(0, EPOCH));
+    let fresh = link.cycle(&mut c, &CIRCLE, on_time(0));
+    let theta = *c.theta();
+    // The plant's vCPU is taken for 19 ms: 19 cycles without a fresh sample.
+    for k in 1..20 {
+        let cycle = link.cycle(&mut c, &CIRCLE, on_time(k));
+        assert_eq!((cycle.mode, cycle.effort, cycle.event), (Mode::Run, fresh.effort, None), "cycle {k}");
+        assert_eq!(cycle.flags & LinkFlags::PLANT_LOST, 0);
+    }
+    assert_eq!((link.state(), link.counters().plant_lost_events), (LinkState::Stale, 0));
+    assert_eq!(c.theta(), &theta, "no adaptation without a fresh sample");
+    // It comes back: tracking, and the step integrates the whole gap (clamped to max_dt_s).
+    link.offer(&sample(20, EPOCH));
+    let back = link.cycle(&mut c, &CIRCLE, on_time(20));
+    assert_eq!((back.mode, back.event, link.state()), (Mode::Run, None, LinkState::Tracking));
+    assert!(back.output.unwrap().flags.contains(afc::Flags::DT_CLAMPED));
+}
+
+#[test]
+fn loss_is_measured_in_time_not_in_cycles() {
+    let (mut link, mut c) = setup_with(20 * PERIOD_NS);
+    link.offer(&sample(0, EPOCH));
+    link.cycle(&mut c, &CIRCLE, on_time(0));
+    // The host itself stalls for 25 ms and finds a fresh sample waiting: its own stall is not
+    // the plant's loss.
+    link.offer(&sample(25, EPOCH));
+    let own_stall = link.cycle(&mut c, &CIRCLE, Timing { skipped: 24, ..on_time(25) });
+    assert_eq!((own_stall.mode, own_stall.event, link.state()), (Mode::Run, None, LinkState::Tracking));
+    // Then the plant is silent, and the host's next wake-up comes 21 ms later: one cycle
+    // without a fresh sample, but longer than the timeout. Lost at once.
+    let lost = link.cycle(&mut c, &CIRCLE, Timing { skipped: 20, ..on_time(46) });
+    assert_eq!((lost.mode, lost.event), (Mode::Hold, Some(Event::Lost)));
+    assert_eq!(link.counters().stale_state_cycles, 1);
+}
+
+#[test]
+fn a_host_that_gives_no_times_loses_the_plant_after_the_timeout_in_periods() {
+    let (mut link, mut c) = setup_with(5 * PERIOD_NS);
+    link.offer(&sample(0, EPOCH));
+    link.cycle(&mut c, &CIRCLE, Timing::default());
+    for _ in 1..5 {
+        assert_eq!(link.cycle(&mut c, &CIRCLE, Timing::default()).mode, Mode::Run);
+    }
+    assert_eq!(link.cycle(&mut c, &CIRCLE, Timing::default()).event, Some(Event::Lost));
 }

@@ -27,7 +27,7 @@ fn step_and_link_cycle_do_not_allocate() {
             controllers.push((Controller::new(config).unwrap(), circle));
         }
     }
-    let mut link = Link::new(LinkSettings { period_ns: 1_000_000, lost_after_periods: 3 });
+    let mut link = Link::new(LinkSettings { period_ns: 1_000_000, lost_after_ns: 3_000_000 });
     let mut linked = Controller::new(Config::paper_d()).unwrap();
     let q0 = ArmGeometry::PUMA560.inverse(&circle.at(0.0).pos, IkBranch::default()).unwrap();
     let before = allocations();

@@ -121,7 +121,7 @@ fn run(cli: Cli) -> Result<()> {
             write(&out, value, &r.one_way)
         }
         Command::Pong { ns, channel, wake, rt } => {
-            rt.apply("puma-bench pong", None).map_err(anyhow::Error::msg)?;
+            let (_report, _hold) = rt.apply("puma-bench pong", None).map_err(anyhow::Error::msg)?;
             pingpong::pong(&ns, channel, wake)
         }
         Command::Cyclictest { histfile, out, interval_us } => {

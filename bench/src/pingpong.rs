@@ -285,8 +285,14 @@ pub fn run(
     if rt.mlock {
         cmd.arg("--mlock");
     }
+    if let Some(form) = rt.pm_qos {
+        cmd.args([
+            "--pm-qos",
+            clap::ValueEnum::to_possible_value(&form).expect("no skipped variant").get_name(),
+        ]);
+    }
     let mut child = cmd.spawn().context("starting the pong process")?;
-    let report = match rt.apply("puma-bench", None) {
+    let (report, _hold) = match rt.apply("puma-bench", None) {
         Ok(r) => r,
         Err(e) => {
             let _ = child.kill();

@@ -10,4 +10,4 @@
 
 pub mod node;
 
-pub use node::{Node, NodeError, NodeReport, NodeSettings};
+pub use node::{Node, NodeError, NodeReport, NodeSettings, WakeOn};

@@ -3,8 +3,8 @@
 use afc::Controller;
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
-use controller::{Node, NodeSettings};
-use realtime::{RtArgs, RtOptions, signals};
+use controller::{Node, NodeSettings, WakeOn};
+use realtime::{PmQos, RtArgs, RtOptions, signals};
 use record::report::{ResidentKb, Restored};
 use scenario::{Actuation, DriveView, Scenario};
 use std::path::PathBuf;
@@ -46,20 +46,29 @@ struct RunArgs {
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// Wake this long after each plant tick (us). The state must be there (the plant publishes
-    /// it at the tick plus its own wake-up latency) and the command must reach the plant before
-    /// its output latch (plant.latch_substeps: 250 us by default). Measured on the README's
-    /// machine under the default real-time options, 10 s of D (2026-12-14): the plant published
-    /// 47 / 210 us after the tick (p50 / p99); the controller woke 48 / 112 / 1093 us late
-    /// (p50 / p99 / p99.9) and took 5 us to compute and publish. At 100 us the state was there
-    /// in 99 % of the cycles and the command made the latch up to a wake-up 145 us late (p99.5);
-    /// 55 commands in 10 000 were late. Nothing fits at this machine's p99.9 (its vCPU stalls),
-    /// and the old 200 us missed the latch from a 45 us wake-up on.
-    #[arg(long, default_value_t = 100)]
-    offset_us: u64,
-    /// Declare the plant lost after this many periods without a fresh state.
-    #[arg(long, default_value_t = 3)]
-    state_timeout_periods: u64,
+    /// What starts a cycle: timer (at each plant tick plus --offset-us) or state (as soon as
+    /// the plant's state for the tick arrives, its <ns>/state_ready notification; at the latest
+    /// at the tick plus --offset-us).
+    #[arg(long, value_enum, default_value_t = WakeOn::Timer)]
+    wake: WakeOn,
+    /// The cycle's deadline after each plant tick (us): when a timer cycle wakes, and the latest
+    /// a state-woken cycle waits for its state. Default: 100 (timer), 200 (state). The state
+    /// must be there (the plant publishes it at the tick plus its own wake-up latency) and the
+    /// command must reach the plant before its output latch (plant.latch_substeps: 250 us by
+    /// default). Timer: measured on the README's machine under the default real-time options,
+    /// 10 s of D (2026-12-14), the plant published 47 / 210 us after the tick (p50 / p99); the
+    /// controller woke 48 / 112 / 1093 us late (p50 / p99 / p99.9) and took 5 us to compute
+    /// and publish. At 100 us the state was there in 99 % of the cycles and the command made
+    /// the latch up to a wake-up 145 us late (p99.5). State: the cycle starts when the state
+    /// comes, so the bound only needs to leave the compute and the publish before the latch.
+    #[arg(long)]
+    offset_us: Option<u64>,
+    /// Declare the plant lost after this long without a fresh state (ms): then hold commands
+    /// and PLANT_LOST. Until then the last effort goes out again and the adaptation waits. On
+    /// a hypervisor guest a plant's vCPU is taken for a few milliseconds now and then; that is
+    /// not a lost plant.
+    #[arg(long, default_value_t = 20.0)]
+    state_timeout_ms: f64,
     /// Give up when no plant publishes within this long at start (s).
     #[arg(long, default_value_t = 30.0)]
     startup_timeout: f64,
@@ -123,9 +132,17 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     if !(args.startup_timeout.is_finite() && args.startup_timeout > 0.0) {
         bail!("--startup-timeout {}: expected a positive number of seconds", args.startup_timeout);
     }
-    if args.state_timeout_periods == 0 {
-        bail!("--state-timeout-periods must be at least 1");
+    if !(args.state_timeout_ms.is_finite() && args.state_timeout_ms > 0.0 && args.state_timeout_ms <= 1000.0)
+    {
+        bail!(
+            "--state-timeout-ms {}: expected a number of milliseconds above 0 and at most 1000",
+            args.state_timeout_ms
+        );
     }
+    let offset_us = args.offset_us.unwrap_or(match args.wake {
+        WakeOn::Timer => 100,
+        WakeOn::State => 200,
+    });
     let mut overrides = args.set.clone();
     if let Some(r) = &args.reading {
         overrides.push(format!("controller.reading={r}"));
@@ -133,29 +150,31 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     // The controller reads its own sections; of the plant's, only the unit of its commands.
     let scenario = Scenario::<DriveView>::load(&args.scenario, &overrides)?;
     let period_s = scenario.controller.period_s;
-    if args.offset_us * 1000 >= (period_s * 1e9) as u64 {
-        bail!(
-            "--offset-us {}: must be shorter than the period ({} us)",
-            args.offset_us,
-            (period_s * 1e6) as u64
-        );
+    if offset_us * 1000 >= (period_s * 1e9) as u64 {
+        bail!("--offset-us {offset_us}: must be shorter than the period ({} us)", (period_s * 1e6) as u64);
     }
     let mut controller =
         Controller::new(scenario.controller).with_context(|| format!("scenario {}", scenario.source))?;
     let restored = args.restore.as_deref().map(|path| restore(&mut controller, path));
     // Real time by default (SCHED_FIFO 81 on CPU 1, above the plant's 80 on CPU 0, and
     // mlockall); a lockstep run needs none of it.
-    let defaults =
-        (!args.lockstep).then_some(RtOptions { fifo: Some(81), cpu: Some(1), mlock: true, strict: false });
-    let rt = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
+    let defaults = (!args.lockstep).then_some(RtOptions {
+        fifo: Some(81),
+        cpu: Some(1),
+        mlock: true,
+        pm_qos: PmQos::Global,
+        strict: false,
+    });
+    let (rt, _rt_hold) = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
     let kind = match scenario.plant.actuation {
         Actuation::Voltage => EffortKindWire::Voltage,
         Actuation::Torque => EffortKindWire::Torque,
     };
     let settings = NodeSettings {
-        offset_ns: args.offset_us * 1000,
-        state_timeout_periods: args.state_timeout_periods,
+        wake: args.wake,
+        offset_ns: offset_us * 1000,
+        state_timeout_ns: (args.state_timeout_ms * 1e6).round() as u64,
         max_cycles: args.duration.map(|d| (d / period_s).round() as u64),
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
         kind,
@@ -171,7 +190,12 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         "puma-controller: scenario {} on namespace `{}`, {}",
         scenario.name,
         args.ns,
-        if args.lockstep { "lockstep" } else { "real time" }
+        if args.lockstep {
+            "lockstep".to_owned()
+        } else {
+            format!("real time, woken by the {:?}, deadline {offset_us} us after the tick", args.wake)
+                .to_lowercase()
+        }
     );
     let rss_start = realtime::memory::resident_kb();
     let result = match &lockstep_ports {
@@ -185,7 +209,8 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
             scenario: scenario.name.clone(),
             rt_options: rt,
             report,
-            offset_us: args.offset_us,
+            offset_us,
+            wake: args.wake,
             restored,
             resident_kb: ResidentKb { start: rss_start, end: realtime::memory::resident_kb() },
         };

@@ -1,32 +1,44 @@
 //! `puma-controller run`: the controller in a fixed-rate 1 kHz loop over iceoryx2.
 //!
-//! Real time: absolute deadlines (`clock_nanosleep`, `TIMER_ABSTIME`) phase-locked to the
-//! plant's tick epoch plus an offset. Each cycle drains the state subscriber into the link,
-//! runs the link's cycle (the controller's step, or a hold), and publishes a command and a
-//! telemetry sample. Overruns: every missed period is counted and skipped, never drifting.
-//! A restarted plant (a new tick epoch) is locked onto again, the rule centres kept.
+//! Real time: absolute deadlines phase-locked to the plant's tick epoch plus an offset. Each
+//! cycle drains the state subscriber into the link, runs the link's cycle (the controller's
+//! step, or a hold), and publishes a command and a telemetry sample. Overruns: every missed
+//! period is counted and skipped, never drifting. A restarted plant (a new tick epoch) is
+//! locked onto again, the rule centres kept.
+//!
+//! How a cycle starts ([`WakeOn`]): at the deadline (`clock_nanosleep`, `TIMER_ABSTIME`), or
+//! as soon as the plant's state for the tick arrives (its `<ns>/state_ready` notification,
+//! `ppoll` on the listener), the deadline then being the bound. The second is what
+//! ros2_control's blocking hardware read does: the sensor paces the loop, the timer only
+//! catches a plant that is late or gone.
 //!
 //! Lockstep: it waits for each state, answers it, and notifies the plant.
 
-use afc::link::{Event, Link, LinkSettings, LinkState, Mode, PlantSample, Timing};
+use afc::link::{Event, Link, LinkSettings, LinkState, Mode, Offer, PlantSample, Timing};
 use afc::{Controller, Reference};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::{Notifier, NotifierNotifyError};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{ReceiveError, SendError};
+use iceoryx2::prelude::FileDescriptorBased;
 use realtime::{Schedule, monotonic_ns, signals};
 use wire::channels::Ipc;
 use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV1, faults};
 use wire::{Channels, WireError};
 
+pub use record::report::WakeOn;
+
 /// How the loop runs.
 #[derive(Debug, Clone)]
 pub struct NodeSettings {
-    /// Wake this long after each plant tick (ns).
+    /// What starts a cycle.
+    pub wake: WakeOn,
+    /// The deadline, this long after each plant tick (ns): the wake-up of a timer cycle, the
+    /// latest start of a state-woken one.
     pub offset_ns: u64,
-    /// Declare the plant lost after this many periods without a fresh state.
-    pub state_timeout_periods: u64,
+    /// Declare the plant lost after this long without a fresh state (ns).
+    pub state_timeout_ns: u64,
     /// Stop after this many cycles (None: until SIGINT/SIGTERM).
     pub max_cycles: Option<u64>,
     /// Give up if no plant publishes within this long at start (ns).
@@ -86,6 +98,10 @@ pub struct Node {
     commands: Publisher<Ipc, CommandV1, ()>,
     telemetry: Publisher<Ipc, TelemetryV1, ()>,
     states: Subscriber<Ipc, StateV1, ()>,
+    /// The plant's "state published" notifications, when the state wakes the cycle.
+    state_ready: Option<Listener<Ipc>>,
+    /// The tick (the plant's deadline, ns) of the newest state accepted.
+    newest_tick_ns: u64,
     settings: NodeSettings,
     receive_errors: u64,
 }
@@ -119,9 +135,24 @@ impl Node {
         let commands = channels.command_publisher()?;
         let telemetry = channels.telemetry_publisher()?;
         let states = channels.state_subscriber(8)?;
+        let state_ready = match settings.wake {
+            WakeOn::State => Some(channels.state_ready_listener()?),
+            WakeOn::Timer => None,
+        };
         let period_ns = (controller.config().period_s * 1e9).round() as u64;
-        let link = Link::new(LinkSettings { period_ns, lost_after_periods: settings.state_timeout_periods });
-        Ok(Self { controller, reference, link, commands, telemetry, states, settings, receive_errors: 0 })
+        let link = Link::new(LinkSettings { period_ns, lost_after_ns: settings.state_timeout_ns });
+        Ok(Self {
+            controller,
+            reference,
+            link,
+            commands,
+            telemetry,
+            states,
+            state_ready,
+            newest_tick_ns: 0,
+            settings,
+            receive_errors: 0,
+        })
     }
 
     /// The counters so far.
@@ -139,7 +170,9 @@ impl Node {
         loop {
             match self.states.receive() {
                 Ok(Some(sample)) => {
-                    self.link.offer(&plant_sample(&sample));
+                    if self.link.offer(&plant_sample(&sample)) == Offer::Accepted {
+                        self.newest_tick_ns = sample.deadline_ns;
+                    }
                 }
                 Ok(None) => break,
                 Err(e) => {
@@ -245,12 +278,51 @@ impl Node {
         }
     }
 
+    /// Sleeps until the state of the tick `deadline_ns - offset` (or a newer one) has arrived,
+    /// or until `deadline_ns`; returns whether it arrived. The notifications only wake the
+    /// thread: whether the state is there is read from the subscriber itself, so a lost or
+    /// spurious notification costs nothing but a look. Without the listener (`WakeOn::Timer`)
+    /// it sleeps to the deadline.
+    pub fn wait_for_state(&mut self, deadline_ns: u64) -> bool {
+        let tick_ns = deadline_ns.saturating_sub(self.settings.offset_ns);
+        loop {
+            if let Some(listener) = &self.state_ready {
+                // Consume the notifications; the samples say what came.
+                let _ = listener.try_wait_all(|_| {});
+            }
+            self.drain();
+            if self.newest_tick_ns >= tick_ns {
+                return true;
+            }
+            let fd = match &self.state_ready {
+                // SAFETY: the descriptor is only polled, never closed or read here; it lives as
+                // long as the listener, which outlives this call.
+                Some(listener) => unsafe { listener.file_descriptor().native_handle() },
+                None => {
+                    realtime::clock::sleep_until(deadline_ns);
+                    return false;
+                }
+            };
+            if monotonic_ns() >= deadline_ns
+                || !realtime::clock::sleep_until_readable(fd, deadline_ns)
+                || signals::termination_requested()
+            {
+                return false;
+            }
+        }
+    }
+
     /// Real time: phase-locked cycles until the cycle budget or a signal.
     pub fn run_realtime(&mut self) -> Result<(), NodeError> {
         let (epoch, period) = self.acquire()?;
         let mut schedule = Schedule::new(epoch + self.settings.offset_ns, period);
         let mut locked_epoch = epoch;
-        while let Some(wake) = schedule.wait() {
+        loop {
+            let wake = match self.settings.wake {
+                WakeOn::Timer => schedule.wait(),
+                WakeOn::State => schedule.wait_with(|deadline_ns| self.wait_for_state(deadline_ns)),
+            };
+            let Some(wake) = wake else { break };
             if self.settings.max_cycles.is_some_and(|m| self.link.counters().cycles >= m) {
                 break;
             }

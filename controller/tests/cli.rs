@@ -16,9 +16,17 @@ fn run(args: &[&str]) -> (bool, String) {
 fn help_names_every_option() {
     let (ok, text) = run(&["run", "--help"]);
     assert!(ok);
-    for option in
-        ["--scenario", "--ns", "--lockstep", "--duration", "--offset-us", "--state-timeout-periods", "--set"]
-    {
+    for option in [
+        "--scenario",
+        "--ns",
+        "--lockstep",
+        "--duration",
+        "--offset-us",
+        "--state-timeout-ms",
+        "--wake",
+        "--pm-qos",
+        "--set",
+    ] {
         assert!(text.contains(option), "--help lacks {option}:\n{text}");
     }
 }

@@ -5,8 +5,11 @@
  * state on <ns>/state; at the drives' output latch kT + L (afc_drives.latch_s) it takes the
  * newest acceptable command from <ns>/command and integrates the period, until L with the
  * command in force and from L with the new one; a command answering an older state is late
- * (PUMA_FAULT_LATE_COMMAND). Without a fresh command for the timeout it brakes and flags
- * PUMA_FAULT_COMMAND_LOST. With --lockstep it advances only when the command answering its
+ * (PUMA_FAULT_LATE_COMMAND). After each state it notifies <ns>/state_ready (a controller may
+ * wake on the sample). Command loss is counted in periods it ran: it holds the command in
+ * force for the grace window (--command-timeout-ms), then brakes and flags
+ * PUMA_FAULT_COMMAND_LOST; its own late wake-ups integrate the skipped periods with the command
+ * in force and are not loss. With --lockstep it advances only when the command answering its
  * last state has arrived.
  *
  * The physics is the PUMA 560 emulator through the afc C ABI: the stand-in for real drives.
@@ -16,12 +19,13 @@
  *   cc -O2 examples/c/plant_bridge.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o plant_bridge
  * Run, beside `puma-controller run` and `puma-monitor` on the same namespace:
  *   ./plant_bridge --scenario D --ns puma [--lockstep --duration 10] [--out DIR]
- *                  [--command-timeout-ms 5] [--fifo 80] [--mlock] [--cpu 0]
+ *                  [--command-timeout-ms 20] [--fifo 80] [--mlock] [--cpu 0] [--pm-qos global|cpu|off]
  */
 #define _GNU_SOURCE
 #include "afc.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <sched.h>
 #include <signal.h>
@@ -31,6 +35,7 @@
 #include <sys/mman.h>
 #include <sys/prctl.h>
 #include <time.h>
+#include <unistd.h>
 
 /* A command beyond this many times the drive's limit is rejected as absurd, not saturated. */
 #define ABSURD_FACTOR 1000.0
@@ -53,17 +58,17 @@ static void sleep_until(uint64_t t) {
 
 /* Absolute deadlines epoch + k period; a late wake-up skips the missed periods and counts them. */
 typedef struct {
-    uint64_t epoch_ns, period_ns, next, skipped_total;
+    uint64_t epoch_ns, period_ns, next, skipped_total, late_wakeups;
 } schedule;
 
 static schedule schedule_new(uint64_t epoch_ns, uint64_t period_ns) {
     uint64_t now = now_ns();
-    schedule s = {epoch_ns, period_ns, 0, 0};
+    schedule s = {epoch_ns, period_ns, 0, 0, 0};
     if (now > epoch_ns) s.next = (now - epoch_ns + period_ns - 1) / period_ns;
     return s;
 }
 
-/* Returns 0 once a stop was requested. */
+/* Returns 0 once a stop was requested. A wake-up a whole period or more late is counted. */
 static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64_t *skipped) {
     uint64_t now = now_ns();
     uint64_t late = now > s->epoch_ns ? (now - s->epoch_ns) / s->period_ns : 0;
@@ -79,26 +84,30 @@ static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64
     }
     if (stop_requested) return 0;
     *wake = now_ns();
+    if (*wake - *deadline >= s->period_ns) s->late_wakeups++;
     s->skipped_total += *skipped;
     s->next++;
     return 1;
 }
 
 typedef struct {
-    uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, skipped_periods, late_commands;
+    uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, command_lost_events, skipped_periods,
+        late_commands, late_wakeups;
 } report;
 
 typedef struct {
     afc_plant *plant;
     puma_wire *wire;
     afc_drives drives;
-    uint64_t period_ns, latch_ns, command_timeout_ns, epoch_ns, seq;
+    uint64_t period_ns, latch_ns, epoch_ns, seq;
+    uint64_t grace_periods, stale_run; /* the grace window, and the periods run without a command */
+    int lost;
     afc_plant_state next; /* the state at the next deadline, integrated at the latch */
     int have_next;
     double effort[3];
     int have_command;
     puma_command_v1 command;
-    uint64_t command_applied_ns, last_fresh_ns;
+    uint64_t command_applied_ns;
     uint32_t faults, brake;
     puma_state_v1 last_published;
     report r;
@@ -132,10 +141,7 @@ static int take_commands(bridge *b, uint64_t now, uint64_t due) {
             b->faults |= PUMA_FAULT_COMMAND_REJECTED;
         }
     }
-    if (fresh) {
-        b->last_fresh_ns = now;
-        b->command_applied_ns = now;
-    }
+    if (fresh) b->command_applied_ns = now;
     return fresh;
 }
 
@@ -144,11 +150,15 @@ static void set_brake(bridge *b, uint32_t joints) {
     b->brake = joints;
 }
 
-/* The effort and the brake for the coming period, from the command in force. */
-static void arm_command(bridge *b, uint64_t now) {
-    int lost = (now > b->last_fresh_ns ? now - b->last_fresh_ns : 0) > b->command_timeout_ns;
+/* The effort and the brake for the coming period, after a latch that found a fresh command
+ * or not: the command in force within the grace window, the brake after it. */
+static void arm_command(bridge *b, int fresh) {
+    b->stale_run = fresh ? 0 : b->stale_run + 1;
+    int lost = b->have_command && b->stale_run >= b->grace_periods;
+    if (lost && !b->lost) b->r.command_lost_events++;
+    b->lost = lost;
     int hold = (b->have_command && !lost) ? b->command.mode == PUMA_MODE_HOLD : 1;
-    if (lost && b->have_command) {
+    if (lost) {
         b->faults |= PUMA_FAULT_COMMAND_LOST;
         b->r.command_lost_ticks++;
     }
@@ -206,6 +216,11 @@ static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint6
         return 0;
     }
     b->last_published = st;
+    /* A controller may wake on it; with none listening, nothing is sent. */
+    if (puma_notify(b->wire) != PUMA_STATUS_OK) {
+        fprintf(stderr, "plant_bridge: notifying state_ready: %s\n", puma_last_error());
+        return 0;
+    }
     b->seq++;
     b->r.ticks = b->seq;
     /* COMMAND_REJECTED, DIVERGED, COMMAND_LOST and LATE_COMMAND are reported once per event. */
@@ -222,8 +237,9 @@ static int tick(bridge *b, uint64_t deadline, uint64_t wake) {
     uint64_t due = b->seq - 1;
     sleep_until(deadline + b->latch_ns);
     uint64_t now = now_ns();
-    if (!take_commands(b, now, due) && b->seq > 1) b->r.stale_command_ticks++;
-    arm_command(b, now);
+    int fresh = take_commands(b, now, due);
+    if (!fresh && b->seq > 1) b->r.stale_command_ticks++;
+    arm_command(b, fresh);
     b->next = integrate(b);
     b->have_next = 1;
     return 1;
@@ -231,7 +247,6 @@ static int tick(bridge *b, uint64_t deadline, uint64_t wake) {
 
 static int run_realtime(bridge *b, uint64_t max_ticks) {
     b->epoch_ns = now_ns() + 2 * b->period_ns;
-    b->last_fresh_ns = b->epoch_ns;
     schedule sch = schedule_new(b->epoch_ns, b->period_ns);
     uint64_t deadline, wake, skipped;
     int ok = 1;
@@ -244,6 +259,7 @@ static int run_realtime(bridge *b, uint64_t max_ticks) {
         ok = tick(b, deadline, wake);
     }
     b->r.skipped_periods = sch.skipped_total;
+    b->r.late_wakeups = sch.late_wakeups;
     return ok;
 }
 
@@ -252,7 +268,7 @@ static int run_lockstep(bridge *b, uint64_t max_ticks, uint64_t timeout_ns) {
     afc_plant_sample(b->plant, &s);
     for (;;) {
         uint64_t now = now_ns();
-        if (!publish(b, &s, now, now, 0) || puma_notify(b->wire) != PUMA_STATUS_OK) return 0;
+        if (!publish(b, &s, now, now, 0)) return 0;
         if ((max_ticks && b->seq >= max_ticks) || stop_requested) return 1;
         uint64_t answered = b->seq - 1, waited_since = now_ns(), resent_at = waited_since;
         for (;;) {
@@ -272,8 +288,7 @@ static int run_lockstep(bridge *b, uint64_t max_ticks, uint64_t timeout_ns) {
             }
             puma_wait(b->wire, 10000000ull);
         }
-        b->last_fresh_ns = now_ns();
-        arm_command(b, b->last_fresh_ns);
+        arm_command(b, 1);
         s = integrate(b);
     }
 }
@@ -305,13 +320,15 @@ static char *read_file(const char *path) {
 static void usage(void) {
     fprintf(stderr,
             "usage: plant_bridge [--scenario A|B|C|D|E|D-torque|FILE] [--ns NAME] [--lockstep] [--duration S]\n"
-            "                    [--out DIR] [--command-timeout-ms MS] [--fifo PRIO] [--mlock] [--cpu N]\n");
+            "                    [--out DIR] [--command-timeout-ms MS (0-50, default 20)] [--fifo PRIO] [--mlock]\n"
+            "                    [--cpu N] [--pm-qos global|cpu|off]\n");
 }
 
 int main(int argc, char **argv) {
     const char *scenario = "D", *ns = "puma", *out = NULL;
     int lockstep = 0, mlock = 0, fifo = 0, cpu = -1;
-    double duration = 0.0, timeout_ms = 5.0;
+    const char *pm_qos = "off";
+    double duration = 0.0, timeout_ms = 20.0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--lockstep")) lockstep = 1;
@@ -324,10 +341,15 @@ int main(int argc, char **argv) {
         else if (v && !strcmp(a, "--command-timeout-ms")) { timeout_ms = atof(v); i++; }
         else if (v && !strcmp(a, "--fifo")) { fifo = atoi(v); i++; }
         else if (v && !strcmp(a, "--cpu")) { cpu = atoi(v); i++; }
+        else if (v && !strcmp(a, "--pm-qos")) { pm_qos = v; i++; }
         else { fprintf(stderr, "plant_bridge: unknown or incomplete option `%s`\n", a); usage(); return 2; }
     }
-    if (duration < 0.0 || !(timeout_ms > 0.0)) {
-        fprintf(stderr, "plant_bridge: --duration and --command-timeout-ms must be positive\n");
+    if (duration < 0.0 || !(timeout_ms > 0.0 && timeout_ms <= 50.0)) {
+        fprintf(stderr, "plant_bridge: --duration must be positive, --command-timeout-ms above 0 and at most 50\n");
+        return 2;
+    }
+    if (strcmp(pm_qos, "global") && strcmp(pm_qos, "cpu") && strcmp(pm_qos, "off")) {
+        fprintf(stderr, "plant_bridge: --pm-qos `%s`: expected global, cpu or off\n", pm_qos);
         return 2;
     }
 
@@ -356,10 +378,11 @@ int main(int argc, char **argv) {
         fprintf(stderr, "plant_bridge: plant.latch_substeps = 0 (no dead time) is for offline runs and lockstep only\n");
         return 2;
     }
-    b.command_timeout_ns = (uint64_t)(timeout_ms * 1e6);
+    b.grace_periods = (uint64_t)ceil(timeout_ms * 1e6 / (double)b.period_ns);
+    if (b.grace_periods == 0) b.grace_periods = 1;
     uint64_t max_ticks = duration > 0.0 ? (uint64_t)llround(duration / b.drives.period_s) + 1 : 0;
 
-    char timer_slack[64] = "1 ns", fifo_s[96] = "off", cpu_s[96] = "off", mlock_s[96] = "off";
+    char timer_slack[64] = "on, 1 ns", fifo_s[96] = "off", cpu_s[96] = "off", mlock_s[96] = "off", pm_qos_s[160] = "off";
     if (prctl(PR_SET_TIMERSLACK, 1UL) != 0) snprintf(timer_slack, sizeof timer_slack, "refused: %s", strerror(errno));
     if (mlock) {
         if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) snprintf(mlock_s, sizeof mlock_s, "on");
@@ -369,13 +392,42 @@ int main(int argc, char **argv) {
         cpu_set_t set;
         CPU_ZERO(&set);
         CPU_SET(cpu, &set);
-        if (sched_setaffinity(0, sizeof set, &set) == 0) snprintf(cpu_s, sizeof cpu_s, "on cpu %d", cpu);
+        if (sched_setaffinity(0, sizeof set, &set) == 0) snprintf(cpu_s, sizeof cpu_s, "on, cpu %d", cpu);
         else snprintf(cpu_s, sizeof cpu_s, "refused: %s", strerror(errno));
     }
     if (fifo) {
         struct sched_param p = {.sched_priority = fifo};
         if (sched_setscheduler(0, SCHED_FIFO, &p) == 0) snprintf(fifo_s, sizeof fifo_s, "on, priority %d", fifo);
         else snprintf(fifo_s, sizeof fifo_s, "refused: %s", strerror(errno));
+    }
+    /* PM QoS, as puma-plant does: the global request lives while the file stays open (it is
+     * released when the process ends, however it ends); the per-CPU one is restored at exit. */
+    int dma_latency_fd = -1;
+    char cpu_qos_path[128] = "", cpu_qos_before[32] = "";
+    if (!strcmp(pm_qos, "global")) {
+        int32_t zero = 0;
+        dma_latency_fd = open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+        if (dma_latency_fd >= 0 && write(dma_latency_fd, &zero, sizeof zero) == (ssize_t)sizeof zero) {
+            snprintf(pm_qos_s, sizeof pm_qos_s, "on, /dev/cpu_dma_latency held at 0 us");
+        } else {
+            snprintf(pm_qos_s, sizeof pm_qos_s, "refused: /dev/cpu_dma_latency: %s", strerror(errno));
+        }
+    } else if (!strcmp(pm_qos, "cpu")) {
+        if (cpu < 0) {
+            snprintf(pm_qos_s, sizeof pm_qos_s, "refused: the per-CPU form needs a pinned CPU (--cpu)");
+        } else {
+            snprintf(cpu_qos_path, sizeof cpu_qos_path, "/sys/devices/system/cpu/cpu%d/power/pm_qos_resume_latency_us", cpu);
+            FILE *q = fopen(cpu_qos_path, "r+");
+            if (q && fgets(cpu_qos_before, sizeof cpu_qos_before, q) && fseek(q, 0, SEEK_SET) == 0
+                && fputs("n/a", q) >= 0 && fflush(q) == 0) {
+                cpu_qos_before[strcspn(cpu_qos_before, "\n")] = 0;
+                snprintf(pm_qos_s, sizeof pm_qos_s, "on, cpu %d pm_qos_resume_latency_us n/a (was %s)", cpu, cpu_qos_before);
+            } else {
+                snprintf(pm_qos_s, sizeof pm_qos_s, "refused: %s: %s", cpu_qos_path, strerror(errno));
+                cpu_qos_path[0] = 0;
+            }
+            if (q) fclose(q);
+        }
     }
 
     puma_status ws = puma_wire_open(ns, PUMA_ROLE_PLANT, &b.wire);
@@ -413,14 +465,17 @@ int main(int argc, char **argv) {
         } else {
             fprintf(f,
                     "{\n  \"scenario\": \"%s\",\n  \"bridge\": \"examples/c/plant_bridge.c\",\n"
-                    "  \"rt_options\": {\"fifo\": \"%s\", \"cpu\": \"%s\", \"mlock\": \"%s\", \"timer_slack\": \"%s\"},\n"
+                    "  \"rt_options\": {\"fifo\": \"%s\", \"cpu\": \"%s\", \"mlock\": \"%s\", \"timer_slack\": \"%s\", "
+                    "\"pm_qos\": \"%s\"},\n"
                     "  \"report\": {\"ticks\": %llu, \"stale_command_ticks\": %llu, \"rejected_commands\": %llu, "
-                    "\"command_lost_ticks\": %llu, \"skipped_periods\": %llu, \"late_commands\": %llu},\n"
+                    "\"command_lost_ticks\": %llu, \"command_lost_events\": %llu, \"skipped_periods\": %llu, "
+                    "\"late_commands\": %llu, \"late_wakeups\": %llu},\n"
                     "  \"resident_kb\": {\"start\": %ld, \"end\": %ld}\n}\n",
-                    scenario, fifo_s, cpu_s, mlock_s, timer_slack, (unsigned long long)b.r.ticks,
+                    scenario, fifo_s, cpu_s, mlock_s, timer_slack, pm_qos_s, (unsigned long long)b.r.ticks,
                     (unsigned long long)b.r.stale_command_ticks, (unsigned long long)b.r.rejected_commands,
-                    (unsigned long long)b.r.command_lost_ticks, (unsigned long long)b.r.skipped_periods,
-                    (unsigned long long)b.r.late_commands, rss_start, rss_end);
+                    (unsigned long long)b.r.command_lost_ticks, (unsigned long long)b.r.command_lost_events,
+                    (unsigned long long)b.r.skipped_periods, (unsigned long long)b.r.late_commands,
+                    (unsigned long long)b.r.late_wakeups, rss_start, rss_end);
             fclose(f);
         }
     }
@@ -430,5 +485,13 @@ int main(int argc, char **argv) {
     puma_wire_close(b.wire);
     afc_plant_free(b.plant);
     free(file);
+    if (dma_latency_fd >= 0) close(dma_latency_fd);
+    if (cpu_qos_path[0]) {
+        FILE *q = fopen(cpu_qos_path, "w");
+        if (q) {
+            fputs(cpu_qos_before, q);
+            fclose(q);
+        }
+    }
     return ok ? 0 : 1;
 }

@@ -81,6 +81,47 @@ pub struct Status {
     pub error: Option<f64>,
     /// Faults seen.
     pub faults: Vec<Fault>,
+    /// What the machine, not the loop, did.
+    #[serde(default)]
+    pub stalls: Stalls,
+}
+
+/// The machine's stalls over the run: the hypervisor's steal time, and the wake-ups it made a
+/// period or more late. A rising count with the steal time says the error came from the host.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+pub struct Stalls {
+    /// Steal time of all CPUs since the monitor started (ms, 10 ms resolution), if readable.
+    pub steal_ms: Option<f64>,
+    /// Plant ticks that woke a whole period or more late.
+    pub plant_late_wakeups: u64,
+    /// Controller cycles that woke a whole period or more late.
+    pub controller_late_wakeups: u64,
+}
+
+impl Stalls {
+    /// For a narrow pane: `stalls: steal 30 ms, late wake-ups p/c 2/1`.
+    pub fn compact(&self) -> String {
+        let steal = self.steal_ms.map_or("?".to_owned(), |ms| format!("{ms:.0} ms"));
+        format!(
+            "stalls: steal {steal}, late wake-ups p/c {}/{}",
+            self.plant_late_wakeups, self.controller_late_wakeups
+        )
+    }
+}
+
+impl std::fmt::Display for Stalls {
+    /// `stalls: steal 30 ms, late wake-ups plant 2 controller 1`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.steal_ms {
+            Some(ms) => write!(f, "stalls: steal {ms:.0} ms")?,
+            None => write!(f, "stalls: steal ?")?,
+        }
+        write!(
+            f,
+            ", late wake-ups plant {} controller {}",
+            self.plant_late_wakeups, self.controller_late_wakeups
+        )
+    }
 }
 
 /// How far back the error chart goes (s).

@@ -5,7 +5,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use monitor::live::{LiveView, Status};
+use monitor::live::{LiveView, Stalls, Status};
 use monitor::mcap_out::McapSink;
 use monitor::receiver::{Next, Receiver, Sample};
 use monitor::tui::{Dashboard, Header, Key};
@@ -192,7 +192,7 @@ fn status_line(s: &Status) -> String {
     let faults: Vec<String> = s.faults.iter().map(|f| format!("{}x{}", f.kind, f.count)).collect();
     let unit = if s.task_space { "mm" } else { "mrad" };
     format!(
-        "puma-monitor: t={:6.1}s  task error {:8.3} {unit}  wake p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  faults [{}]",
+        "puma-monitor: t={:6.1}s  task error {:8.3} {unit}  wake p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  {}  faults [{}]",
         s.elapsed_s,
         s.error.unwrap_or(f64::NAN) * 1e3,
         s.wake_us.p50,
@@ -200,6 +200,7 @@ fn status_line(s: &Status) -> String {
         s.wake_us.max,
         s.deadline_misses,
         s.lost,
+        s.stalls,
         faults.join(" ")
     )
 }
@@ -349,6 +350,13 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
         Actuation::Voltage => "V",
         Actuation::Torque => "N m",
     };
+    // The hypervisor's steal time over the run: what the machine, not the loop, cost.
+    let steal = realtime::steal::StealClock::start();
+    let stalls_of = |rec: &Recorder| Stalls {
+        steal_ms: steal.as_ref().and_then(|c| c.per_cpu_ms()).map(|v| v.iter().sum()),
+        plant_late_wakeups: rec.plant_late_ticks,
+        controller_late_wakeups: rec.controller_late_cycles,
+    };
     let status_of = |rec: &Recorder, elapsed_s: f64| Status {
         scenario: scenario.name.clone(),
         namespace: cli.ns.clone(),
@@ -363,6 +371,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
         deadline_misses: rec.last_telemetry().map_or(0, |t| t.late_cycles),
         error: rec.latest_error(),
         faults: rec.faults(),
+        stalls: stalls_of(rec),
     };
     let header = |elapsed_s: f64| Header { source: format!("namespace {}", cli.ns), elapsed_s };
     // The snapshot is fsync'ed (a restarted controller must find a whole file), which can take
@@ -488,6 +497,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let tracking = summariser.summary(theta_final, None, duration_s, started.elapsed().as_secs_f64());
     for (name, h) in [
         ("controller_wake_latency", &rec.wake),
+        ("controller_state_to_wake", &rec.state_wake),
         ("controller_drain", &rec.drain),
         ("controller_compute", &rec.compute),
         ("controller_publish", &rec.publish),
@@ -504,6 +514,8 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let last = rec.last_telemetry().copied();
     let c = ctrl.as_ref().map(|c| c.report.link);
     let p = plant.as_ref().map(|p| p.report);
+    let steal_per_cpu = steal.as_ref().and_then(|c| c.per_cpu_ms());
+    let stalls = stalls_of(&rec);
     let summary = json!({
         "scenario": scenario.name,
         "mode": cli.mode,
@@ -516,8 +528,16 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             "skipped_periods": c.map(|c| c.skipped_periods).or(last.map(|t| t.skipped_periods)),
             "stale_state_cycles": c.map(|c| c.stale_state_cycles),
             "rejected_states": c.map(|c| c.rejected_states),
+            // Times the plant was declared lost (hold commands sent).
+            "plant_lost_events": c.map(|c| c.plant_lost_events),
+            "late_wakeups": c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
             "offset_us": ctrl.as_ref().map(|c| c.offset_us),
+            "wake": ctrl.as_ref().map(|c| c.wake),
+            // Timer wake-ups: at or after the deadline.
             "wake_latency_us": hgrm::percentiles(&rec.wake),
+            // Cycles the state woke before their deadline, and how long after its sampling.
+            "woken_by_state": rec.woken_by_state,
+            "state_to_wake_us": hgrm::percentiles(&rec.state_wake),
             "drain_us": hgrm::percentiles(&rec.drain),
             "compute_us": hgrm::percentiles(&rec.compute),
             "publish_us": hgrm::percentiles(&rec.publish),
@@ -530,9 +550,21 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             "skipped_periods": p.map(|p| p.skipped_periods),
             // Commands that missed the latch of the state they answer (applied at the next).
             "late_commands": p.map(|p| p.late_commands),
+            // Times the brake went on because the grace window ran out without a command.
+            "brakes_for_lost_commands": p.map(|p| p.command_lost_events),
+            "late_wakeups": p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
             "tick_latency_us": hgrm::percentiles(&rec.tick),
         },
         "latency": { "sensor_to_actuator_us": hgrm::percentiles(&rec.sensor_to_actuator) },
+        // What the machine, not the loop, did: the hypervisor's steal time over the run, and
+        // the wake-ups that came a whole period or more late.
+        "stalls": {
+            "steal_ms": stalls.steal_ms,
+            "steal_ms_per_cpu": steal_per_cpu,
+            "steal_resolution_ms": steal.as_ref().map(|c| c.resolution_ms()),
+            "plant_late_wakeups": p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
+            "controller_late_wakeups": c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
+        },
         "monitor": {
             "samples": rec.samples(),
             "lost_samples": rec.lost(),
@@ -573,12 +605,13 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             e.map_or(f64::NAN, |e| e.steady_max * 1e3)
         ),
         format!(
-            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, faults {}",
+            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, {}, faults {}",
             wake.p50,
             wake.p99,
             wake.max,
             summary["controller"]["deadline_misses"],
             rec.lost(),
+            stalls,
             rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect::<Vec<_>>().join(" ")
         ),
     ];

@@ -77,8 +77,17 @@ const FAULT_BITS: [(u32, &str); 8] = [
 pub struct Recorder {
     branch: IkBranch,
     task_space: bool,
-    /// Controller wake latency (ns).
+    /// Controller wake latency (ns): timer wake-ups, at or after the deadline.
     pub wake: Histogram<u64>,
+    /// State sampled to the controller's wake-up, for cycles the state woke before their
+    /// deadline (`--wake state`) (ns).
+    pub state_wake: Histogram<u64>,
+    /// Cycles the state woke before their deadline.
+    pub woken_by_state: u64,
+    /// Plant ticks that woke a whole period or more late (seen on the wire).
+    pub plant_late_ticks: u64,
+    /// Controller cycles that woke a whole period or more late (seen on the wire).
+    pub controller_late_cycles: u64,
     /// Controller drain of the state subscriber, wake to drained (ns).
     pub drain: Histogram<u64>,
     /// Controller compute time, drained to command ready (ns).
@@ -117,6 +126,10 @@ impl Recorder {
             branch,
             task_space,
             wake: hgrm::new_histogram(),
+            state_wake: hgrm::new_histogram(),
+            woken_by_state: 0,
+            plant_late_ticks: 0,
+            controller_late_cycles: 0,
             drain: hgrm::new_histogram(),
             compute: hgrm::new_histogram(),
             publish: hgrm::new_histogram(),
@@ -170,6 +183,9 @@ impl Recorder {
         self.state_gaps.see(s.seq);
         if s.deadline_ns > 0 && s.sampled_ns >= s.deadline_ns {
             let _ = self.tick.record_correct(s.sampled_ns - s.deadline_ns, self.period_ns);
+            if s.sampled_ns - s.deadline_ns >= self.period_ns {
+                self.plant_late_ticks += 1;
+            }
         }
         if s.command_seq != u64::MAX
             && s.command_applied_ns != self.last_command_applied
@@ -204,6 +220,14 @@ impl Recorder {
         self.telemetry_gaps.see(t.cycle);
         if t.wake_ns >= t.deadline_ns {
             let _ = self.wake.record_correct(t.wake_ns - t.deadline_ns, self.period_ns);
+        } else {
+            self.woken_by_state += 1;
+            if t.state_seq != u64::MAX && t.wake_ns >= t.state_sampled_ns {
+                let _ = self.state_wake.record(t.wake_ns - t.state_sampled_ns);
+            }
+        }
+        if t.flags & faults::LATE != 0 {
+            self.controller_late_cycles += 1;
         }
         if t.drained_ns >= t.wake_ns {
             let _ = self.drain.record(t.drained_ns - t.wake_ns);

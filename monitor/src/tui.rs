@@ -205,6 +205,7 @@ fn draw_faults(frame: &mut Frame, area: Rect, view: &LiveView) {
         Some(s) => {
             lines
                 .push(Line::from(format!("deadline misses {}   lost samples {}", s.deadline_misses, s.lost)));
+            lines.push(Line::from(s.stalls.compact()));
             if s.faults.is_empty() {
                 lines.push(Line::from("none"));
             }

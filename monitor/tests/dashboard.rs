@@ -2,7 +2,7 @@
 //! plant (the simulator's run of scenario D), turned into the telemetry points the monitor
 //! publishes, with a status as the monitor sends it.
 
-use monitor::live::{Fault, LiveView, Status, TelemetryPoint};
+use monitor::live::{Fault, LiveView, Stalls, Status, TelemetryPoint};
 use monitor::tui::{Header, PANES, draw};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
@@ -50,6 +50,7 @@ fn status() -> Status {
         deadline_misses: 2,
         error: Some(3.4e-5),
         faults: vec![Fault { kind: "plant_lost".into(), count: 3, first_s: 1.25, last_s: 2.5 }],
+        stalls: Stalls { steal_ms: Some(30.0), plant_late_wakeups: 2, controller_late_wakeups: 1 },
     }
 }
 
@@ -93,6 +94,7 @@ fn the_dashboard_shows_every_pane_with_the_recorded_numbers() {
     assert!(text.contains(&format!("now {:.4}", last.error * 1e3)), "{text}");
     assert!(text.contains("p50 41  p99 63  p99.9 88  max 412"), "{text}");
     assert!(text.contains("deadline misses 2   lost samples 7"), "{text}");
+    assert!(text.contains("stalls: steal 30 ms, late wake-ups p/c 2/1"), "{text}");
     assert!(text.contains("plant_lost x3  first 1.250 s  last 2.500 s"), "{text}");
     assert!(text.contains("LIVE"));
 }

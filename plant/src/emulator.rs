@@ -8,8 +8,14 @@
 //! ([`crate::Plant::tick`]). The state at `(k+1)T` is thus ready before its deadline. The dead
 //! time from sensor to actuator is `L` (one sub-step by default) instead of a whole period;
 //! `L = T` gives the old behaviour. A command that arrives after its latch is applied at the
-//! next one and counted (`late_commands`, flag `LATE_COMMAND`). Without a fresh command for
-//! `command_timeout`, the plant brakes, flags `COMMAND_LOST` and keeps publishing.
+//! next one and counted (`late_commands`, flag `LATE_COMMAND`). After each state it notifies
+//! `<ns>/state_ready`, so that a controller may wake on the sample instead of a timer.
+//!
+//! Command loss is counted as a drive counts it: in periods the plant ran, latched and found no
+//! fresh command. It holds the command in force for a grace window (`command_timeout`), then
+//! brakes, flags `COMMAND_LOST` and keeps publishing. Its own late wake-ups (its vCPU taken by
+//! the hypervisor) integrate the skipped periods with the command in force and are not loss: no
+//! controller could have answered a state that was never published.
 //!
 //! Lockstep: the plant publishes state `k`, notifies, and advances only when the command that
 //! answers state `k` has arrived; the trio then reproduces the offline simulator exactly.
@@ -68,7 +74,8 @@ pub const ABSURD_FACTOR: f64 = 1000.0;
 pub struct EmulatorSettings {
     /// Tick period (ns).
     pub period_ns: u64,
-    /// Brake when no fresh command arrived for this long (ns).
+    /// Brake after the plant ran this long (ns) of periods in a row without a fresh command:
+    /// the grace window, counted in periods it ran, not in wall time.
     pub command_timeout_ns: u64,
     /// Lockstep instead of real time.
     pub lockstep: bool,
@@ -93,6 +100,7 @@ pub struct Emulator {
     plant: Plant,
     publisher: Publisher<Ipc, StateV1, ()>,
     subscriber: Subscriber<Ipc, CommandV1, ()>,
+    state_ready: Notifier<Ipc>,
     kinds: [EffortKind; 3],
     limits: [f64; 3],
     settings: EmulatorSettings,
@@ -101,7 +109,11 @@ pub struct Emulator {
     effort: Vector3,
     command: Option<CommandV1>,
     command_applied_ns: u64,
-    last_fresh_ns: u64,
+    /// Periods run in a row without a fresh command.
+    stale_run: u64,
+    /// The grace window in periods: braked once `stale_run` reaches it.
+    grace_periods: u64,
+    lost: bool,
     report: EmulatorReport,
     faults: u32,
     last_published: StateV1,
@@ -125,12 +137,15 @@ impl Emulator {
         let plant = Plant::new(config)?;
         let publisher = channels.state_publisher()?;
         let subscriber = channels.command_subscriber(16)?;
+        let state_ready = channels.state_ready_notifier()?;
+        let grace_periods = settings.command_timeout_ns.div_ceil(settings.period_ns.max(1)).max(1);
         let kinds = plant.effort_kinds();
         let limits = plant.actuators().map(|a| a.limit());
         Ok(Self {
             plant,
             publisher,
             subscriber,
+            state_ready,
             kinds,
             limits,
             settings,
@@ -139,7 +154,9 @@ impl Emulator {
             effort: Vector3::zeros(),
             command: None,
             command_applied_ns: 0,
-            last_fresh_ns: 0,
+            stale_run: 0,
+            grace_periods,
+            lost: false,
             report: EmulatorReport::default(),
             // Event bits only; BRAKED, SATURATED and END_STOP come from the sample itself.
             faults: 0,
@@ -157,7 +174,6 @@ impl Emulator {
     /// Sets the tick epoch (CLOCK_MONOTONIC ns of tick 0).
     pub fn set_epoch(&mut self, epoch_ns: u64) {
         self.epoch_ns = epoch_ns;
-        self.last_fresh_ns = epoch_ns;
     }
 
     fn wire_kind(&self) -> u32 {
@@ -196,20 +212,26 @@ impl Emulator {
             }
         }
         if fresh {
-            self.last_fresh_ns = now_ns;
             self.command_applied_ns = now_ns;
         }
         fresh
     }
 
-    /// Chooses the effort and brake for the coming period from the command in force.
-    fn arm_command(&mut self, now_ns: u64) {
-        let lost = now_ns.saturating_sub(self.last_fresh_ns) > self.settings.command_timeout_ns;
+    /// Chooses the effort and brake for the coming period from the command in force, after a
+    /// latch that found a fresh command or not. Within the grace window the command in force
+    /// stays; after it, the brake.
+    fn arm_command(&mut self, fresh: bool) {
+        self.stale_run = if fresh { 0 } else { self.stale_run + 1 };
+        let lost = self.command.is_some() && self.stale_run >= self.grace_periods;
+        if lost && !self.lost {
+            self.report.command_lost_events += 1;
+        }
+        self.lost = lost;
         let hold = match self.command {
             Some(c) if !lost => c.mode == CommandMode::Hold as u32,
             _ => true,
         };
-        if lost && self.command.is_some() {
+        if lost {
             self.faults |= faults::COMMAND_LOST;
             self.report.command_lost_ticks += 1;
         }
@@ -290,6 +312,9 @@ impl Emulator {
                 .fold(0, |m, (j, &s)| m | (u32::from(s) << j)),
         };
         self.send(state)?;
+        // A controller may be waiting for it (`--wake state`); with none listening this costs
+        // no system call.
+        self.state_ready.notify().map_err(EmulatorError::Notify)?;
         self.seq += 1;
         self.report.ticks = self.seq;
         // COMMAND_REJECTED, DIVERGED and LATE_COMMAND are reported once per event.
@@ -317,10 +342,11 @@ impl Emulator {
         let due = self.seq - 1;
         realtime::clock::sleep_until(deadline_ns + self.latch_ns);
         let now = monotonic_ns();
-        if !self.take_commands(now, Some(due)) && self.seq > 1 {
+        let fresh = self.take_commands(now, Some(due));
+        if !fresh && self.seq > 1 {
             self.report.stale_command_ticks += 1;
         }
-        self.arm_command(now);
+        self.arm_command(fresh);
         self.next = Some(self.integrate());
         Ok(())
     }
@@ -332,17 +358,13 @@ impl Emulator {
         self.publish(&sample, now, now, faults::SHUTDOWN)
     }
 
-    /// Lockstep: publish state `k`, wait for the command answering it, integrate, repeat.
-    pub fn run_lockstep(
-        &mut self,
-        notifier: &Notifier<Ipc>,
-        listener: &Listener<Ipc>,
-    ) -> Result<(), EmulatorError> {
+    /// Lockstep: publish state `k` (and notify), wait for the command answering it, integrate,
+    /// repeat.
+    pub fn run_lockstep(&mut self, listener: &Listener<Ipc>) -> Result<(), EmulatorError> {
         let mut sample = self.plant.sample();
         loop {
             let now = monotonic_ns();
             self.publish(&sample, now, now, 0)?;
-            notifier.notify().map_err(EmulatorError::Notify)?;
             if self.settings.max_ticks.is_some_and(|m| self.seq >= m) || signals::termination_requested() {
                 return Ok(());
             }
@@ -369,12 +391,11 @@ impl Emulator {
                 if now - resent_at > 50_000_000 {
                     resent_at = now;
                     self.send(self.last_published)?;
-                    notifier.notify().map_err(EmulatorError::Notify)?;
+                    self.state_ready.notify().map_err(EmulatorError::Notify)?;
                 }
                 let _ = listener.timed_wait_one(std::time::Duration::from_millis(10));
             }
-            self.last_fresh_ns = monotonic_ns();
-            self.arm_command(self.last_fresh_ns);
+            self.arm_command(true);
             sample = self.integrate();
         }
     }
@@ -395,6 +416,7 @@ impl Emulator {
             self.tick(wake.deadline_ns, wake.wake_ns)?;
         }
         self.report.skipped_periods = schedule.skipped_total();
+        self.report.late_wakeups = schedule.late_wakeups();
         Ok(())
     }
 }

@@ -4,7 +4,7 @@ use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
-use realtime::{RtArgs, RtOptions, signals};
+use realtime::{PmQos, RtArgs, RtOptions, signals};
 use record::report::ResidentKb;
 use std::io::{self, BufWriter};
 use std::path::PathBuf;
@@ -60,8 +60,13 @@ struct RunArgs {
     /// Stop after this many seconds of plant time (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// Brake when no fresh command arrives for this long (ms).
-    #[arg(long, default_value_t = 5.0)]
+    /// The grace window (ms): hold the command in force while the plant runs this long of
+    /// periods in a row without a fresh command, then brake. Counted in periods the plant ran,
+    /// so its own late wake-ups never count. A drive rides out short gaps the same way (an
+    /// EtherCAT SyncManager watchdog defaults to about 100 ms). The default keeps a quiet run
+    /// from braking on this machine's stalls, which reach a few milliseconds (see the README),
+    /// and still brakes within 20 ms of a controller that died. At most 50.
+    #[arg(long, default_value_t = 20.0)]
     command_timeout_ms: f64,
     /// Real-time options.
     #[command(flatten)]
@@ -102,8 +107,14 @@ fn run() -> anyhow::Result<ExitCode> {
 
 fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     signals::install();
-    if !(args.command_timeout_ms.is_finite() && args.command_timeout_ms > 0.0) {
-        bail!("--command-timeout-ms {}: expected a positive number", args.command_timeout_ms);
+    if !(args.command_timeout_ms.is_finite()
+        && args.command_timeout_ms > 0.0
+        && args.command_timeout_ms <= 50.0)
+    {
+        bail!(
+            "--command-timeout-ms {}: expected a number of milliseconds above 0 and at most 50 (an arm coasting on its last command for longer is not safe)",
+            args.command_timeout_ms
+        );
     }
     if let Some(d) = args.duration
         && !(d.is_finite() && d > 0.0)
@@ -115,9 +126,14 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     let period_ns = (config.period_s * 1e9).round() as u64;
     // Real time by default (SCHED_FIFO 80 on CPU 0, below the controller's 81 on CPU 1, and
     // mlockall); a lockstep run needs none of it.
-    let defaults =
-        (!args.lockstep).then_some(RtOptions { fifo: Some(80), cpu: Some(0), mlock: true, strict: false });
-    let rt = args.rt.apply("puma-plant", defaults).map_err(anyhow::Error::msg)?;
+    let defaults = (!args.lockstep).then_some(RtOptions {
+        fifo: Some(80),
+        cpu: Some(0),
+        mlock: true,
+        pm_qos: PmQos::Global,
+        strict: false,
+    });
+    let (rt, _rt_hold) = args.rt.apply("puma-plant", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Plant)?;
     let settings = EmulatorSettings {
         period_ns,
@@ -128,7 +144,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     };
     let mut emulator = Emulator::new(&channels, config, settings)?;
     let lockstep_ports = match args.lockstep {
-        true => Some((channels.state_ready_notifier()?, channels.command_ready_listener()?)),
+        true => Some(channels.command_ready_listener()?),
         false => None,
     };
     realtime::ready("puma-plant");
@@ -141,7 +157,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     );
     let rss_start = realtime::memory::resident_kb();
     let result = match &lockstep_ports {
-        Some((notifier, listener)) => emulator.run_lockstep(notifier, listener),
+        Some(listener) => emulator.run_lockstep(listener),
         None => emulator.run_realtime(),
     };
     emulator.publish_shutdown().ok();

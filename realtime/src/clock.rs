@@ -18,3 +18,18 @@ pub fn sleep_until(deadline_ns: u64) {
     // SAFETY: `ts` is a valid timespec and the remainder pointer may be null with TIMER_ABSTIME.
     unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
 }
+
+/// Sleeps until the file descriptor `fd` is readable, CLOCK_MONOTONIC reaches `deadline_ns`, or
+/// a signal arrives (`ppoll`). Returns whether `fd` is ready (readable, or in error: the
+/// caller's read then says what). A loop that wakes on its input, bounded by its deadline.
+pub fn sleep_until_readable(fd: std::os::fd::RawFd, deadline_ns: u64) -> bool {
+    let left = deadline_ns.saturating_sub(monotonic_ns());
+    let ts = libc::timespec {
+        tv_sec: (left / 1_000_000_000) as libc::time_t,
+        tv_nsec: (left % 1_000_000_000) as libc::c_long,
+    };
+    let mut pfd = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask change (null).
+    let n = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+    n > 0 && pfd.revents != 0
+}

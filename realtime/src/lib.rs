@@ -4,8 +4,9 @@
 //! - [`schedule`], the absolute-deadline loop (`clock_nanosleep` with `TIMER_ABSTIME`) that
 //!   counts every missed period and skips to the next deadline without drifting;
 //! - [`signals`], SIGINT/SIGTERM as a flag the loops poll;
-//! - [`options`], SCHED_FIFO, CPU pinning, mlockall and timer slack, each reported as in force
-//!   or refused (and why), never silently ignored.
+//! - [`steal`], the hypervisor's steal time from `/proc/stat`, to tell its stalls from the loop's;
+//! - [`options`], SCHED_FIFO, CPU pinning, mlockall, timer slack and a PM QoS request
+//!   ([`pm_qos`]), each reported as in force or refused (and why), never silently ignored.
 
 #![warn(missing_docs)]
 
@@ -13,11 +14,14 @@ pub mod alloc_counter;
 pub mod clock;
 pub mod memory;
 pub mod options;
+pub mod pm_qos;
 pub mod schedule;
 pub mod signals;
+pub mod steal;
 
 pub use clock::monotonic_ns;
-pub use options::{RtArgs, RtOptions, RtReport};
+pub use options::{Granted, RtArgs, RtHold, RtOptions, RtReport};
+pub use pm_qos::PmQos;
 pub use schedule::{Schedule, Wake};
 
 /// Tells a supervisor (`run.sh`, a test, systemd's `ExecStartPost` or a launch file) that the

@@ -16,12 +16,20 @@ pub struct Wake {
     pub wake_ns: u64,
     /// Periods skipped just before this one because the previous cycle overran.
     pub skipped: u64,
+    /// Woken before the deadline by an event the sleeper waited for (see [`Schedule::wait_with`]).
+    pub early: bool,
 }
 
 impl Wake {
-    /// How late the wake-up was (ns).
+    /// How late the wake-up was (ns); 0 for an early one.
     pub fn latency_ns(&self) -> u64 {
         self.wake_ns.saturating_sub(self.deadline_ns)
+    }
+
+    /// Whether the wake-up came a whole period or more after its deadline: the machine, not
+    /// the loop's work, held the thread (on a hypervisor guest, usually a vCPU taken away).
+    pub fn late_by_a_period(&self, period_ns: u64) -> bool {
+        self.latency_ns() >= period_ns
     }
 }
 
@@ -32,6 +40,7 @@ pub struct Schedule {
     period_ns: u64,
     next_index: u64,
     skipped_total: u64,
+    late_wakeups: u64,
 }
 
 impl Schedule {
@@ -40,7 +49,7 @@ impl Schedule {
         let period_ns = period_ns.max(1);
         let now = monotonic_ns();
         let next_index = if now <= epoch_ns { 0 } else { (now - epoch_ns).div_ceil(period_ns) };
-        Self { epoch_ns, period_ns, next_index, skipped_total: 0 }
+        Self { epoch_ns, period_ns, next_index, skipped_total: 0, late_wakeups: 0 }
     }
 
     /// The period (ns).
@@ -58,10 +67,25 @@ impl Schedule {
         self.skipped_total
     }
 
+    /// Wake-ups that came a whole period or more after their deadline.
+    pub fn late_wakeups(&self) -> u64 {
+        self.late_wakeups
+    }
+
     /// Sleeps until the next deadline and returns the wake-up; `None` once SIGINT or SIGTERM
     /// has arrived. If the next deadline has already passed by one or more whole periods, the
     /// missed ones are skipped and counted.
     pub fn wait(&mut self) -> Option<Wake> {
+        self.wait_with(|deadline_ns| {
+            sleep_until(deadline_ns);
+            false
+        })
+    }
+
+    /// As [`Self::wait`], but `sleep(deadline_ns)` does the sleeping: it returns at the
+    /// deadline (or on a signal) with `false`, or earlier with `true` when the event it also
+    /// waits for has come. The wake-up is then early, and the cycle runs at once.
+    pub fn wait_with(&mut self, mut sleep: impl FnMut(u64) -> bool) -> Option<Wake> {
         let now = monotonic_ns();
         let mut skipped = 0;
         let late_index = if now > self.epoch_ns { (now - self.epoch_ns) / self.period_ns } else { 0 };
@@ -70,16 +94,23 @@ impl Schedule {
             self.next_index = late_index;
         }
         let deadline_ns = self.epoch_ns + self.next_index * self.period_ns;
+        let mut early = false;
         while monotonic_ns() < deadline_ns {
             if termination_requested() {
                 return None;
             }
-            sleep_until(deadline_ns);
+            if sleep(deadline_ns) {
+                early = true;
+                break;
+            }
         }
         if termination_requested() {
             return None;
         }
-        let wake = Wake { index: self.next_index, deadline_ns, wake_ns: monotonic_ns(), skipped };
+        let wake = Wake { index: self.next_index, deadline_ns, wake_ns: monotonic_ns(), skipped, early };
+        if wake.late_by_a_period(self.period_ns) {
+            self.late_wakeups += 1;
+        }
         self.skipped_total += skipped;
         self.next_index += 1;
         Some(wake)

@@ -27,11 +27,17 @@ pub struct PlantCounters {
     pub rejected_commands: u64,
     /// Ticks spent braked for lack of commands.
     pub command_lost_ticks: u64,
+    /// Times the brake went on for lack of commands (the grace window ran out).
+    #[serde(default)]
+    pub command_lost_events: u64,
     /// Periods the schedule skipped.
     pub skipped_periods: u64,
     /// Commands that arrived after the latch of the state they answer (applied at the next).
     #[serde(default)]
     pub late_commands: u64,
+    /// Ticks whose wake-up came a whole period or more late: the machine held the plant.
+    #[serde(default)]
+    pub late_wakeups: u64,
 }
 
 /// `plant.json`.
@@ -70,6 +76,17 @@ pub struct Restored {
     pub refused: Option<String>,
 }
 
+/// What starts a real-time controller cycle.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum WakeOn {
+    /// The deadline: each plant tick plus the offset.
+    #[default]
+    Timer,
+    /// The state of the tick, as soon as it arrives; at the latest the deadline.
+    State,
+}
+
 /// `controller.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerReport {
@@ -79,8 +96,11 @@ pub struct ControllerReport {
     pub rt_options: RtReport,
     /// The node's counters.
     pub report: ControllerCounters,
-    /// Wake-up offset within the period (us).
+    /// The cycle's deadline after the plant's tick (us).
     pub offset_us: u64,
+    /// What started a real-time cycle.
+    #[serde(default)]
+    pub wake: WakeOn,
     /// What `--restore` did, if asked.
     pub restored: Option<Restored>,
     /// Resident memory.

@@ -1,9 +1,10 @@
 //! The real loop bodies do not allocate: plant tick (physics, command drain, state loan and
-//! send) and controller cycle (state drain, step, command and telemetry send), over iceoryx2
-//! 0.9.3, for thousands of cycles after warm-up, counted by a global allocator.
+//! send, the state_ready notification) and controller cycle (the wait for the state on its
+//! notification, state drain, step, command and telemetry send), over iceoryx2 0.9.3, for
+//! thousands of cycles after warm-up, counted by a global allocator.
 
 use afc::Controller;
-use controller::{Node, NodeSettings};
+use controller::{Node, NodeSettings, WakeOn};
 use plant::PlantConfig;
 use plant::emulator::{Emulator, EmulatorSettings};
 use realtime::alloc_counter::{CountingAllocator, allocations};
@@ -23,7 +24,7 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     let watcher = monitor_channels.state_subscriber(16).unwrap();
     let settings = EmulatorSettings {
         period_ns: 1_000_000,
-        command_timeout_ns: 5_000_000_000,
+        command_timeout_ns: 50_000_000,
         lockstep: false,
         max_ticks: None,
         lockstep_timeout_ns: 1_000_000_000,
@@ -31,8 +32,9 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     let mut emulator = Emulator::new(&plant_channels, scenario.plant.clone(), settings).unwrap();
     let controller = Controller::new(scenario.controller).unwrap();
     let node_settings = NodeSettings {
+        wake: WakeOn::State,
         offset_ns: 0,
-        state_timeout_periods: 3,
+        state_timeout_ns: 3_000_000,
         max_cycles: None,
         startup_timeout_ns: 1_000_000_000,
         kind: EffortKindWire::Voltage,
@@ -41,9 +43,15 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     let mut runner = Node::new(&controller_channels, controller, scenario.reference, node_settings).unwrap();
     emulator.set_epoch(realtime::monotonic_ns());
     let mut step = |n: usize| {
-        for _ in 0..n {
-            let now = realtime::monotonic_ns();
-            emulator.tick(now, now).unwrap();
+        for k in 0..n {
+            let tick = realtime::monotonic_ns();
+            if k % 10 == 0 {
+                // No state of this tick yet: the wait polls the listener until its bound.
+                assert!(!runner.wait_for_state(tick + 20_000));
+            }
+            emulator.tick(tick, tick).unwrap();
+            // The state of the tick is published and notified: the wait returns at once.
+            assert!(runner.wait_for_state(tick));
             let now = realtime::monotonic_ns();
             runner.cycle(now, now, 0).unwrap();
             while let Ok(Some(s)) = watcher.receive() {

@@ -26,9 +26,10 @@ fn start_trio_with(
     let realtime = !loops.contains(&"--lockstep");
     let plant: (std::path::PathBuf, &[&str]) = match side {
         PlantSide::Rust => (bin("puma-plant"), &["run"]),
-        PlantSide::CBridge if realtime => {
-            (system_tests::c_plant_bridge().to_path_buf(), &["--fifo", "80", "--mlock", "--cpu", "0"])
-        }
+        PlantSide::CBridge if realtime => (
+            system_tests::c_plant_bridge().to_path_buf(),
+            &["--fifo", "80", "--mlock", "--cpu", "0", "--pm-qos", "global"],
+        ),
         PlantSide::CBridge => (system_tests::c_plant_bridge().to_path_buf(), &[]),
     };
     system_tests::start_trio(ns, out, plant, system_tests::TrioArgs { monitor, loops, controller: &[] })

@@ -29,7 +29,7 @@
 // The flags that mean the effort is the previous one.
 #define AFC_FLAG_HELD ((AFC_FLAG_NON_FINITE_INPUT | AFC_FLAG_SINGULAR_JACOBIAN) | AFC_FLAG_STALE_INPUT)
 
-// No fresh sample for `lost_after_periods` cycles: holding.
+// No fresh sample for `lost_after_ns`: holding.
 #define AFC_LINK_PLANT_LOST (1 << 8)
 
 // A sample was rejected since the last cycle.
@@ -762,10 +762,13 @@ afc_status afc_snapshot_take(const afc_controller *controller, afc_snapshot *out
 afc_status afc_restore(afc_controller *controller, const afc_snapshot *snapshot);
 
 // A link waiting for its first sample; `*out` is a handle to free with [`afc_link_free`].
+// The plant is lost after `lost_after_ns` without a fresh sample, measured on the times the
+// host gives [`afc_link_cycle`] (at least one period; 20 ms in the trio): a plant that stalls
+// for less rides on the last effort.
 //
 // # Safety
 // `out` is null or writable.
-afc_status afc_link_new(uint64_t period_ns, uint64_t lost_after_periods, afc_link **out);
+afc_status afc_link_new(uint64_t period_ns, uint64_t lost_after_ns, afc_link **out);
 
 // Frees a link (null is ignored).
 //
@@ -890,10 +893,10 @@ puma_status puma_receive_state(puma_wire *wire, puma_state_v1 *out);
 // `wire` is null or a live handle.
 puma_status puma_notify(puma_wire *wire);
 
-// Lockstep: sleeps until the other side notifies, or `timeout_ns` passes
-// (`PUMA_STATUS_EMPTY`); 0 only looks. The plant waits on `command_ready`, the controller on
-// `state_ready`. Not for the real-time path: iceoryx2 0.9.3's timed wait allocates once per
-// call (measured by the tests).
+// Sleeps until the other side notifies, or `timeout_ns` passes (`PUMA_STATUS_EMPTY`); 0 only
+// looks. The plant waits on `command_ready`, the controller on `state_ready` (a real-time
+// controller may wake on the state this way, bounded by its deadline). It does not allocate:
+// it polls the listener's descriptor (`ppoll`), then takes the notification without blocking.
 //
 // # Safety
 // `wire` is null or a live handle.

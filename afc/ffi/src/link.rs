@@ -84,7 +84,7 @@ pub struct afc_cycle {
     pub lost: u32,
 }
 
-/// No fresh sample for `lost_after_periods` cycles: holding.
+/// No fresh sample for `lost_after_ns`: holding.
 pub const AFC_LINK_PLANT_LOST: u32 = 1 << 8;
 /// A sample was rejected since the last cycle.
 pub const AFC_LINK_STATE_REJECTED: u32 = 1 << 9;
@@ -99,13 +99,16 @@ pub struct afc_link {
 }
 
 /// A link waiting for its first sample; `*out` is a handle to free with [`afc_link_free`].
+/// The plant is lost after `lost_after_ns` without a fresh sample, measured on the times the
+/// host gives [`afc_link_cycle`] (at least one period; 20 ms in the trio): a plant that stalls
+/// for less rides on the last effort.
 ///
 /// # Safety
 /// `out` is null or writable.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_link_new(
     period_ns: u64,
-    lost_after_periods: u64,
+    lost_after_ns: u64,
     out: *mut *mut afc_link,
 ) -> afc_status {
     guarded(|| {
@@ -115,7 +118,7 @@ pub unsafe extern "C" fn afc_link_new(
         if period_ns == 0 {
             return fail(AFC_STATUS_CONFIG, "afc_link_new: period_ns = 0, expected > 0");
         }
-        let link = Link::new(LinkSettings { period_ns, lost_after_periods });
+        let link = Link::new(LinkSettings { period_ns, lost_after_ns });
         // SAFETY: checked non-null.
         unsafe { *out = Box::into_raw(Box::new(afc_link { link })) };
         AFC_STATUS_OK

@@ -588,26 +588,35 @@ pub unsafe extern "C" fn puma_notify(wire: *mut puma_wire) -> puma_status {
     }
 }
 
-/// Lockstep: sleeps until the other side notifies, or `timeout_ns` passes
-/// (`PUMA_STATUS_EMPTY`); 0 only looks. The plant waits on `command_ready`, the controller on
-/// `state_ready`. Not for the real-time path: iceoryx2 0.9.3's timed wait allocates once per
-/// call (measured by the tests).
+/// Sleeps until the other side notifies, or `timeout_ns` passes (`PUMA_STATUS_EMPTY`); 0 only
+/// looks. The plant waits on `command_ready`, the controller on `state_ready` (a real-time
+/// controller may wake on the state this way, bounded by its deadline). It does not allocate:
+/// it polls the listener's descriptor (`ppoll`), then takes the notification without blocking.
 ///
 /// # Safety
 /// `wire` is null or a live handle.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn puma_wait(wire: *mut puma_wire, timeout_ns: u64) -> puma_status {
+    use iceoryx2::prelude::FileDescriptorBased;
     // SAFETY: the caller's contract.
     let Some(w) = (unsafe { wire.as_mut() }) else { return PUMA_STATUS_NULL_POINTER };
-    // A zero timeout only looks: iceoryx2's timed wait would not return on it.
-    let event = if timeout_ns == 0 {
-        w.listener.try_wait_one()
-    } else {
-        w.listener.timed_wait_one(std::time::Duration::from_nanos(timeout_ns))
-    };
-    match event {
-        Ok(Some(_)) => PUMA_STATUS_OK,
-        Ok(None) => PUMA_STATUS_EMPTY,
-        Err(e) => fail_with(PUMA_STATUS_EVENT, format!("waiting: {e:?}")),
+    let deadline_ns = realtime::monotonic_ns().saturating_add(timeout_ns);
+    loop {
+        match w.listener.try_wait_one() {
+            Ok(Some(_)) => return PUMA_STATUS_OK,
+            Ok(None) => {}
+            Err(e) => return fail_with(PUMA_STATUS_EVENT, format!("waiting: {e:?}")),
+        }
+        // SAFETY: the descriptor is only polled; it lives as long as the listener.
+        let fd = unsafe { w.listener.file_descriptor().native_handle() };
+        if realtime::monotonic_ns() >= deadline_ns || !realtime::clock::sleep_until_readable(fd, deadline_ns)
+        {
+            // One last look: a notification that came with the timeout.
+            return match w.listener.try_wait_one() {
+                Ok(Some(_)) => PUMA_STATUS_OK,
+                Ok(None) => PUMA_STATUS_EMPTY,
+                Err(e) => fail_with(PUMA_STATUS_EVENT, format!("waiting: {e:?}")),
+            };
+        }
     }
 }

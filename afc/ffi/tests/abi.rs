@@ -179,7 +179,7 @@ fn the_real_time_calls_do_not_allocate() {
     // SAFETY: live handles and valid pointers throughout.
     unsafe {
         assert_eq!(afc_plant_from_scenario(toml.as_ptr(), &mut plant), AFC_STATUS_OK);
-        assert_eq!(afc_link_new(1_000_000, 3, &mut link), AFC_STATUS_OK);
+        assert_eq!(afc_link_new(1_000_000, 3_000_000, &mut link), AFC_STATUS_OK);
         let mut state = afc_plant_state::default();
         afc_plant_sample(plant, &mut state);
         let mut cycle = afc_cycle::default();

@@ -1,7 +1,7 @@
 //! The wire contract through the C ABI: a plant side and a controller side on one namespace
 //! exchange samples and events; the rules of the Rust side hold (one publisher per channel,
-//! roles, bad names); nothing allocates after open, except `puma_wait` (iceoryx2's timed wait,
-//! once per call, lockstep only).
+//! roles, bad names); nothing allocates after open, `puma_wait` included (it polls the
+//! listener's descriptor instead of iceoryx2's timed wait, which allocates once per call).
 
 use afc::*;
 use realtime::alloc_counter::{CountingAllocator, allocations};
@@ -45,7 +45,8 @@ fn the_two_sides_exchange_samples_and_events_without_allocating() {
             puma_command_v1 { kind: PUMA_EFFORT_VOLTAGE, mode: PUMA_MODE_RUN, ..Default::default() };
         let mut got_command = puma_command_v1::default();
         assert_eq!(puma_receive_state(controller, &mut got_state), PUMA_STATUS_EMPTY);
-        // `wait`: the lockstep path, where iceoryx2 0.9.3's timed wait allocates (checked below).
+        // `wait`: each side sleeps on the other's notification, as a lockstep or a state-woken
+        // loop does.
         let mut round = |k: u64, wait: bool| {
             state.seq = k;
             state.plant_time_s = k as f64 * 1e-3;
@@ -71,18 +72,13 @@ fn the_two_sides_exchange_samples_and_events_without_allocating() {
         }
         let before = allocations();
         for k in 100..3100 {
-            round(k, false);
+            round(k, k % 2 == 0);
         }
-        let after = allocations();
-        assert_eq!(after - before, 0, "{} allocations in 3000 exchanges", after - before);
-        // The one exception, measured: iceoryx2 0.9.3's Listener::timed_wait_one allocates once
-        // per call. puma_wait is for lockstep, which is not real time; the README says so.
-        let before = allocations();
         for k in 3100..3200 {
             round(k, true);
         }
-        let per_wait = (allocations() - before) as f64 / 200.0;
-        assert!(per_wait <= 1.0, "puma_wait: {per_wait} allocations per call");
+        let after = allocations();
+        assert_eq!(after - before, 0, "{} allocations in 3100 exchanges, 1600 with waits", after - before);
         // What went out came in, publish_ns stamped on the way.
         assert!(got_state.publish_ns > 0);
         assert_eq!(
