@@ -5,16 +5,24 @@
 #
 # Each repetition runs, in turn, short slices at 1 kHz with the same scheduling settings:
 #   (a) cyclictest (Debian's rt-tests, installed if missing) in the trio's own pattern: two
-#       threads, one per CPU (thread 0 on the plant's, thread 1 on the controller's), with the
-#       loops' priority and memory locking; then one thread, as before;
+#       threads, one per CPU (thread 0 on the plant's, thread 1 on the controller's), both at
+#       the same phase (-d0, as the loops run), with the loops' priority and memory locking:
+#       once as cyclictest runs by default, holding /dev/cpu_dma_latency at 0 (PM QoS: the CPUs
+#       poll when idle), once with --default-system (no PM QoS: the CPUs may halt); then one
+#       thread, as before;
 #   (b) a raw iceoryx2 ping-pong between two processes with the state sample's payload, and the
 #       same over our own state channel, each busy-polling and event-woken;
-#   (c) the trio, real-time mode, scenario D (./run.sh).
+#   (c) the trio, real-time mode, scenario D (./run.sh), woken by its timer (to compare its
+#       wake-ups with cyclictest's): once holding PM QoS (its default), once with --pm-qos off;
+#       then as run.sh runs it by default.
+# Like with like: the trio holding PM QoS is paired with cyclictest's default, the trio without
+# it with cyclictest --default-system, each pair from the same repetition.
 # --repeat N alternates a, b, c, a, b, c, ... so that the machine's drift (its noise changes from
-# minute to minute) hits all alike; every figure is then compared pair by pair (the trio against
-# the cyclictest run of the same repetition), with the median and the range over the pairs.
+# minute to minute) hits all alike; every figure is then compared pair by pair, with the median
+# and the range over the pairs.
 # --rt: SCHED_FIFO 80 (controller 81), mlockall, one CPU per side, for every run alike (the
-#       trio's own default); without it, none of them (the trio with --no-rt).
+#       trio's own default); without it, none of them (the trio with --no-rt, which holds no PM
+#       QoS, against cyclictest --default-system only).
 # --stress: stress-ng (installed if missing) loads both CPUs and 256 MB of memory during every run
 #       (stress-ng --cpu 2 --vm 1 --vm-bytes 256M): the "load held" case of docs/faults.md.
 # Writes DIR/bench.json, DIR/table.md, DIR/percentiles.png, and every run's files in DIR/rep-N.
@@ -56,13 +64,19 @@ cargo build --release -q -p bench -p plant -p controller -p monitor || { echo "b
 bin=target/release
 
 cyc_rt=() pattern_rt=() ping_rt=() run_rt=(--no-rt)
+# The PM QoS variants of each side: cyclictest's default holds it, --default-system does not;
+# the trio holds it by default, --pm-qos off does not. Without --rt only the second pair runs.
+pm_qos_variants=(off)
 if [ "$rt" = 1 ]; then
     cyc_rt=(-p 80 -m -a 1)
     # The trio's pattern: thread k on CPU k, SCHED_FIFO, mlockall (cyclictest gives both threads
-    # priority 80; the loops run at 80 and 81 on separate CPUs, so neither preempts the other).
+    # priority 80; the loops run at 80 and 81 on separate CPUs, so neither preempts the other),
+    # both threads at the same phase (-d0: cyclictest's default -d500 runs the second thread
+    # every 1.5 ms, which is not the loops' pattern).
     pattern_rt=(-p 80 -m -a 0,1)
     ping_rt=(--fifo 80 --mlock --cpu 0 --pong-cpu 1)
     run_rt=()
+    pm_qos_variants=(held off)
 fi
 
 stress_pid=""
@@ -83,19 +97,23 @@ fail() { stop_stress; echo "bench.sh: $*" >&2; exit 1; }
 for k in $(seq "$repeat"); do
     d="$out/rep-$k"
     mkdir -p "$d"
-    echo "bench.sh: repetition $k/$repeat: (a) cyclictest in the trio's pattern (2 threads), ${duration} s" >&2
-    start_stress
-    cyclictest -t2 -i1000 -D "${duration}" -q -h 100000 --histfile="$d/cyclictest-pattern.hist" "${pattern_rt[@]}" \
-        >"$d/cyclictest-pattern.log" 2>&1 || fail "cyclictest (pattern) failed (see $d/cyclictest-pattern.log)"
-    stop_stress
-    "$bin/puma-bench" cyclictest --histfile "$d/cyclictest-pattern.hist" --out "$d/cyclictest-pattern.json" \
-        || fail "reading cyclictest's histogram (pattern)"
+    for qos in "${pm_qos_variants[@]}"; do
+        name=cyclictest-pattern qos_args=()
+        [ "$qos" = off ] && name=cyclictest-pattern-no-pm-qos qos_args=(--default-system)
+        echo "bench.sh: repetition $k/$repeat: (a) cyclictest in the trio's pattern (2 threads, -d0), PM QoS $qos, ${duration} s" >&2
+        start_stress
+        cyclictest -t2 -d0 -i1000 -D "${duration}" -q -h 100000 --histfile="$d/$name.hist" "${pattern_rt[@]}" "${qos_args[@]}" \
+            >"$d/$name.log" 2>&1 || fail "cyclictest (pattern, PM QoS $qos) failed (see $d/$name.log)"
+        stop_stress
+        "$bin/puma-bench" cyclictest --histfile "$d/$name.hist" --pm-qos "$qos" --out "$d/$name.json" \
+            || fail "reading cyclictest's histogram ($name)"
+    done
     echo "bench.sh: repetition $k/$repeat: (a) cyclictest, one thread, ${duration} s" >&2
     start_stress
     cyclictest -t1 -i1000 -D "${duration}" -q -h 100000 --histfile="$d/cyclictest.hist" "${cyc_rt[@]}" >"$d/cyclictest.log" 2>&1 \
         || fail "cyclictest failed (see $d/cyclictest.log)"
     stop_stress
-    "$bin/puma-bench" cyclictest --histfile "$d/cyclictest.hist" --out "$d/cyclictest.json" || fail "reading cyclictest's histogram"
+    "$bin/puma-bench" cyclictest --histfile "$d/cyclictest.hist" --pm-qos held --out "$d/cyclictest.json" || fail "reading cyclictest's histogram"
     for channel in raw ours; do
         for wake in busy event; do
             echo "bench.sh: repetition $k/$repeat: (b) ping-pong, $channel channel, $wake, ${duration} s" >&2
@@ -105,9 +123,20 @@ for k in $(seq "$repeat"); do
             stop_stress
         done
     done
-    echo "bench.sh: repetition $k/$repeat: (c) the trio, scenario D, ${duration} s" >&2
+    for qos in "${pm_qos_variants[@]}"; do
+        name=trio qos_args=()
+        [ "$qos" = off ] && name=trio-no-pm-qos
+        [ "$qos" = off ] && [ "$rt" = 1 ] && qos_args=(--pm-qos off)
+        echo "bench.sh: repetition $k/$repeat: (c) the trio, scenario D, timer wake-ups, PM QoS $qos, ${duration} s" >&2
+        start_stress
+        ./run.sh --no-build --scenario D --duration "$duration" "${run_rt[@]}" --wake timer "${qos_args[@]}" --out "$d/$name" \
+            2>"$d/$name.log" || { stop_stress; fail "the trio failed (see $d/$name.log)"; }
+        stop_stress
+    done
+    echo "bench.sh: repetition $k/$repeat: (c) the trio as run.sh runs it, ${duration} s" >&2
     start_stress
-    ./run.sh --no-build --scenario D --duration "$duration" "${run_rt[@]}" --out "$d/trio" 2>"$d/trio.log" || { stop_stress; fail "the trio failed (see $d/trio.log)"; }
+    ./run.sh --no-build --scenario D --duration "$duration" "${run_rt[@]}" --out "$d/trio-default" 2>"$d/trio-default.log" \
+        || { stop_stress; fail "the trio failed (see $d/trio-default.log)"; }
     stop_stress
 done
 

@@ -225,17 +225,21 @@ if [ "$lockstep" = 1 ]; then
     wait "${pid[plant]}" "${pid[controller]}" 2>/dev/null
 else
     # Wait for the duration, or until a loop process ends early; a supervised one is restarted.
-    now_ms() { date +%s%3N; }
-    started_ms=$(now_ms)
+    # Milliseconds from bash's own clock into $now: no process forked on the loops' CPUs.
+    now_ms() { local t=${EPOCHREALTIME/[.,]/}; now=$((t / 1000)); }
+    # A pipe nobody writes: `read -t` on it sleeps without forking sleep(1).
+    exec {nap_fd}<> <(:)
+    nap() { read -r -t "$1" -u "$nap_fd" _ || true; }
+    now_ms; started_ms=$now
     end_ms=$(( started_ms + $(awk "BEGIN{printf \"%d\", $duration * 1000}") ))
     outages=() gave_up=""
     declare -A restart_times=()
     next_status_ms=$((started_ms + 1000))
-    while [ "$interrupted" = 0 ] && [ "$(now_ms)" -lt "$end_ms" ] && [ -z "$gave_up" ]; do
+    while now_ms && [ "$interrupted" = 0 ] && [ "$now" -lt "$end_ms" ] && [ -z "$gave_up" ]; do
         if [ -f "$stop_file" ]; then
             echo "run.sh: stop asked from the dashboard; stopping the trio" >&2; break
         fi
-        if [ "$(now_ms)" -ge "$next_status_ms" ]; then
+        if [ "$now" -ge "$next_status_ms" ]; then
             print_status; next_status_ms=$((next_status_ms + 1000))
         fi
         for name in plant controller monitor; do
@@ -247,7 +251,7 @@ else
                 [ "$name" = monitor ] && { exit_rc[$name]=$rc; pid[$name]=""; continue; }  # noticed at the end
                 exit_rc[$name]=$rc; gave_up=$name; break
             fi
-            died_ms=$(now_ms)
+            now_ms; died_ms=$now
             # The restarts within the window, this one included.
             recent=() 
             for t in ${restart_times[$name]:-}; do [ $((died_ms - t)) -le $((restart_window * 1000)) ] && recent+=("$t"); done
@@ -272,11 +276,11 @@ else
                 [ "$interrupted" = 1 ] && break
                 gave_up=$name; break
             fi
-            up_ms=$(now_ms)
+            now_ms; up_ms=$now
             outages+=("{\"process\":\"$name\",\"exit_status\":$rc,\"signal\":$([ "$rc" -gt 128 ] && echo $((rc - 128)) || echo null),\"at_s\":$(( died_ms - started_ms ))e-3,\"down_ms\":$(( up_ms - died_ms )),\"restarted\":true,\"log\":\"${log[$name]##*/}\"}")
             echo "run.sh: $name is back after $(( up_ms - died_ms )) ms" >&2
         done
-        sleep 0.05
+        nap 0.05
     done
 fi
 stop controller plant

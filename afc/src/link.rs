@@ -202,10 +202,15 @@ pub struct LinkCounters {
     pub plant_lost_events: u64,
     /// Times a plant was (re-)acquired.
     pub acquisitions: u64,
-    /// Cycles whose host woke a whole period or more after the deadline ([`LinkFlags::LATE`]):
-    /// the machine held the thread (on a hypervisor guest, the vCPU was taken away).
+    /// Cycles that started a whole period or more late: the host woke that late
+    /// ([`LinkFlags::LATE`]) or skipped periods before it. The machine held the thread (on a
+    /// hypervisor guest, the vCPU was taken away), or the loop overran.
     #[cfg_attr(feature = "serde", serde(default))]
     pub late_wakeups: u64,
+    /// The longest time without a fresh sample while the plant was followed (ns): the stall
+    /// that `lost_after_ns` must ride out.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub longest_silence_ns: u64,
 }
 
 /// Where the link stands.
@@ -238,6 +243,7 @@ pub struct Link {
     last_fresh_ns: u64,
     lost: bool,
     shut_down: bool,
+    last_was_late: bool,
     counters: LinkCounters,
 }
 
@@ -260,6 +266,7 @@ impl Link {
             last_fresh_ns: 0,
             lost: false,
             shut_down: false,
+            last_was_late: false,
             counters: LinkCounters::default(),
         }
     }
@@ -361,6 +368,9 @@ impl Link {
                 let silent_ns = now_ns
                     .saturating_sub(self.last_fresh_ns)
                     .max(self.stale_run.saturating_mul(self.settings.period_ns));
+                if self.last_seq.is_some() && !self.shut_down {
+                    self.counters.longest_silence_ns = self.counters.longest_silence_ns.max(silent_ns);
+                }
                 // Lost means it was there: not before the first sample was used.
                 if silent_ns >= self.settings.lost_after_ns && !self.shut_down && self.last_seq.is_some() {
                     if !self.lost {
@@ -378,10 +388,16 @@ impl Link {
                 }
             }
         }
-        if timing.wake_ns.saturating_sub(timing.deadline_ns) >= self.settings.period_ns {
+        // Late: woke a whole period after the deadline, or periods were skipped before this
+        // cycle (the skip after a late wake-up is the same stall, counted once).
+        let late = timing.wake_ns.saturating_sub(timing.deadline_ns) >= self.settings.period_ns;
+        if late {
             cycle.flags |= LinkFlags::LATE;
+        }
+        if late || (timing.skipped > 0 && !self.last_was_late) {
             self.counters.late_wakeups += 1;
         }
+        self.last_was_late = late;
         self.counters.cycles += 1;
         self.counters.skipped_periods += timing.skipped;
         cycle

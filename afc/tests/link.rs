@@ -261,6 +261,7 @@ fn a_silence_shorter_than_the_timeout_rides_on_the_last_effort_without_learning(
         assert_eq!(cycle.flags & LinkFlags::PLANT_LOST, 0);
     }
     assert_eq!((link.state(), link.counters().plant_lost_events), (LinkState::Stale, 0));
+    assert_eq!(link.counters().longest_silence_ns, 19 * PERIOD_NS, "the gap ridden out");
     assert_eq!(c.theta(), &theta, "no adaptation without a fresh sample");
     // It comes back: tracking, and the step integrates the whole gap (clamped to max_dt_s).
     link.offer(&sample(20, EPOCH));

@@ -62,6 +62,10 @@ enum Command {
         /// Result file (JSON).
         #[arg(long)]
         out: PathBuf,
+        /// Whether cyclictest held PM QoS (`held`: its default, /dev/cpu_dma_latency at 0;
+        /// `off`: run with --default-system), recorded beside its figures.
+        #[arg(long, value_parser = ["held", "off"], default_value = "held")]
+        pm_qos: String,
         /// The interval cyclictest ran at (us).
         #[arg(long, default_value_t = 1000)]
         interval_us: u64,
@@ -124,7 +128,7 @@ fn run(cli: Cli) -> Result<()> {
             let (_report, _hold) = rt.apply("puma-bench pong", None).map_err(anyhow::Error::msg)?;
             pingpong::pong(&ns, channel, wake)
         }
-        Command::Cyclictest { histfile, out, interval_us } => {
+        Command::Cyclictest { histfile, out, interval_us, pm_qos } => {
             let text = std::fs::read_to_string(&histfile)
                 .with_context(|| format!("reading {}", histfile.display()))?;
             let per_thread = bench::cyclictest::parse_threads(&text, interval_us)?;
@@ -147,6 +151,7 @@ fn run(cli: Cli) -> Result<()> {
                 "over_one_period": c.over_one_period,
                 "overflows": c.overflows,
                 "interval_us": interval_us,
+                "pm_qos": if pm_qos == "held" { "held at 0 us (cyclictest's default)" } else { "off (--default-system)" },
                 "threads": threads,
             });
             write(&out, value, &c.latency)

@@ -93,10 +93,42 @@ struct Rep {
     dir: PathBuf,
     cyclictest: Value,
     /// cyclictest in the trio's pattern: two threads, one per CPU (thread 0 on the plant's,
-    /// thread 1 on the controller's), with the trio's scheduling.
+    /// thread 1 on the controller's), with the trio's scheduling, holding PM QoS (its default);
+    /// `Null` where the run had none (without `--rt`).
     pattern: Value,
+    /// The same with `--default-system`: no PM QoS.
+    pattern_no_pm_qos: Value,
     ipc: Vec<(String, Value)>,
+    /// The trio woken by its timer, holding PM QoS (its default); `Null` where not run.
     trio: Value,
+    /// The trio woken by its timer, `--pm-qos off`.
+    trio_no_pm_qos: Value,
+    /// The trio as `run.sh` runs it by default.
+    trio_default: Value,
+}
+
+/// Which trio run pairs with which cyclictest run: like with like in PM QoS.
+const PAIRINGS: [(&str, &str); 2] =
+    [("", "PM QoS held on both sides"), ("_no_pm_qos", "no PM QoS on either side")];
+
+impl Rep {
+    /// The pair of a pairing: (the trio, cyclictest in its pattern).
+    fn pair(&self, suffix: &str) -> (&Value, &Value) {
+        match suffix {
+            "" => (&self.trio, &self.pattern),
+            _ => (&self.trio_no_pm_qos, &self.pattern_no_pm_qos),
+        }
+    }
+
+    /// The trio run the one-figure comparisons use: the one holding PM QoS if there is one.
+    fn main_trio(&self) -> &Value {
+        if self.trio.is_null() { &self.trio_no_pm_qos } else { &self.trio }
+    }
+}
+
+/// Reads a JSON file, or `Null` where it does not exist.
+fn read_optional(path: &Path) -> Result<Value> {
+    if path.exists() { read(path) } else { Ok(Value::Null) }
 }
 
 fn reps(dir: &Path) -> Result<Vec<Rep>> {
@@ -114,13 +146,20 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
                 ipc.push((name.replace('-', "_"), read(&p)?));
             }
         }
-        out.push(Rep {
+        let r = Rep {
             cyclictest: read(&rep.join("cyclictest.json"))?,
-            pattern: read(&rep.join("cyclictest-pattern.json"))?,
-            trio: read(&rep.join("trio").join("summary.json"))?,
+            pattern: read_optional(&rep.join("cyclictest-pattern.json"))?,
+            pattern_no_pm_qos: read_optional(&rep.join("cyclictest-pattern-no-pm-qos.json"))?,
+            trio: read_optional(&rep.join("trio").join("summary.json"))?,
+            trio_no_pm_qos: read_optional(&rep.join("trio-no-pm-qos").join("summary.json"))?,
+            trio_default: read_optional(&rep.join("trio-default").join("summary.json"))?,
             ipc,
             dir: rep,
-        });
+        };
+        if r.main_trio().is_null() || (r.pattern.is_null() && r.pattern_no_pm_qos.is_null()) {
+            bail!("{}: no trio run or no cyclictest run in the trio's pattern", r.dir.display());
+        }
+        out.push(r);
         k += 1;
     }
     if out.is_empty() {
@@ -137,13 +176,34 @@ fn per_100k(count: f64, cycles: f64) -> f64 {
     if cycles > 0.0 { count * 1e5 / cycles } else { f64::NAN }
 }
 
+/// The figures of a trio run that tell whether it tracked as the simulator does.
+fn outcome(trio: &Value) -> Value {
+    if trio.is_null() {
+        return Value::Null;
+    }
+    let ticks = f(&trio["plant"]["ticks"]);
+    json!({
+        "wake": trio["controller"]["wake"],
+        "last_2s_max_error_mm": 1e3 * f(&trio["tracking"]["task_error_m"]["steady_max"]),
+        "brakes_for_lost_commands": trio["plant"]["brakes_for_lost_commands"],
+        "plant_lost_events": trio["controller"]["plant_lost_events"],
+        "late_commands_per_10k": if ticks > 0.0 { 1e4 * f(&trio["plant"]["late_commands"]) / ticks } else { f64::NAN },
+        "deadline_misses": trio["controller"]["deadline_misses"],
+        "sensor_to_actuator_us": trio["latency"]["sensor_to_actuator_us"],
+        "state_to_wake_us": trio["controller"]["state_to_wake_us"],
+        "stalls": trio["stalls"],
+        "rt_options": trio["rt_options"],
+    })
+}
+
 /// Builds the report; returns `bench.json`'s value.
 pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     let reps = reps(dir)?;
     let mut runs = Vec::new();
     // Per repetition: the figures side by side.
     for (k, r) in reps.iter().enumerate() {
-        let c = &r.trio["controller"];
+        let trio = r.main_trio();
+        let c = &trio["controller"];
         let cycles = f(&c["cycles"]);
         let breakdown = json!({
             "wake_up": c["wake_latency_us"],
@@ -151,12 +211,13 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             "compute": c["compute_us"],
             "publish": c["publish_us"],
             "state_age_at_drain": c["state_age_us"],
-            "plant_tick_to_command_applied": r.trio["latency"]["sensor_to_actuator_us"],
+            "plant_tick_to_command_applied": trio["latency"]["sensor_to_actuator_us"],
         });
         runs.push(json!({
             "rep": k + 1,
             "cyclictest": r.cyclictest,
             "cyclictest_pattern": r.pattern,
+            "cyclictest_pattern_no_pm_qos": r.pattern_no_pm_qos,
             "ipc": r.ipc.iter().map(|(n, v)| (n.clone(), v.clone())).collect::<serde_json::Map<_, _>>(),
             "trio": {
                 "cycles": c["cycles"],
@@ -165,10 +226,13 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
                 "skipped_periods": c["skipped_periods"],
                 "wake_latency_us": c["wake_latency_us"],
                 "compute_us": c["compute_us"],
-                "sensor_to_actuator_us": r.trio["latency"]["sensor_to_actuator_us"],
-                "rt_options": r.trio["rt_options"],
+                "sensor_to_actuator_us": trio["latency"]["sensor_to_actuator_us"],
+                "rt_options": trio["rt_options"],
                 "breakdown_us": breakdown,
             },
+            "trio_no_pm_qos": outcome(&r.trio_no_pm_qos),
+            "trio_timer": outcome(&r.trio),
+            "trio_default": outcome(&r.trio_default),
         }));
     }
     // Ratios, ours over the reference, pair by pair, then the median.
@@ -184,22 +248,43 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         ratio(
             format!("wake_latency_{p}"),
             reps.iter()
-                .map(|r| (f(&r.trio["controller"]["wake_latency_us"][p]), f(&r.cyclictest["latency_us"][p])))
+                .map(|r| {
+                    (f(&r.main_trio()["controller"]["wake_latency_us"][p]), f(&r.cyclictest["latency_us"][p]))
+                })
                 .collect(),
         );
     }
     // Like with like: the controller's wake-up against cyclictest's thread on the controller's
-    // CPU, the plant's against the thread on the plant's, from the two-thread run.
-    let thread = |r: &Rep, t: usize, p: &str| f(&r.pattern["threads"][t]["latency_us"][p]);
-    for p in PCTS {
-        ratio(
-            format!("wake_latency_vs_pattern_{p}"),
-            reps.iter().map(|r| (f(&r.trio["controller"]["wake_latency_us"][p]), thread(r, 1, p))).collect(),
-        );
-        ratio(
-            format!("plant_tick_vs_pattern_{p}"),
-            reps.iter().map(|r| (f(&r.trio["plant"]["tick_latency_us"][p]), thread(r, 0, p))).collect(),
-        );
+    // CPU, the plant's against the thread on the plant's, from the two-thread run with the same
+    // PM QoS, in the same repetition.
+    let thread = |pattern: &Value, t: usize, p: &str| f(&pattern["threads"][t]["latency_us"][p]);
+    let paired = |suffix: &'static str| {
+        reps.iter().filter(move |r| !r.pair(suffix).0.is_null() && !r.pair(suffix).1.is_null())
+    };
+    for (suffix, _) in PAIRINGS {
+        if paired(suffix).next().is_none() {
+            continue;
+        }
+        for p in PCTS {
+            ratio(
+                format!("wake_latency_vs_pattern{suffix}_{p}"),
+                paired(suffix)
+                    .map(|r| {
+                        let (trio, pattern) = r.pair(suffix);
+                        (f(&trio["controller"]["wake_latency_us"][p]), thread(pattern, 1, p))
+                    })
+                    .collect(),
+            );
+            ratio(
+                format!("plant_tick_vs_pattern{suffix}_{p}"),
+                paired(suffix)
+                    .map(|r| {
+                        let (trio, pattern) = r.pair(suffix);
+                        (f(&trio["plant"]["tick_latency_us"][p]), thread(pattern, 0, p))
+                    })
+                    .collect(),
+            );
+        }
     }
     for wake in ["busy", "event"] {
         for p in PCTS {
@@ -218,18 +303,29 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         }
     }
     let misses =
-        |r: &Rep| per_100k(f(&r.trio["controller"]["deadline_misses"]), f(&r.trio["controller"]["cycles"]));
+        |trio: &Value| per_100k(f(&trio["controller"]["deadline_misses"]), f(&trio["controller"]["cycles"]));
     let over = |r: &Rep| per_100k(f(&r.cyclictest["over_one_period"]), f(&r.cyclictest["cycles"]));
-    ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(r), over(r))).collect());
-    let over_pattern = |r: &Rep| {
-        per_100k(f(&r.pattern["threads"][1]["over_one_period"]), f(&r.pattern["threads"][1]["cycles"]))
+    ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(r.main_trio()), over(r))).collect());
+    let over_pattern = |pattern: &Value| {
+        per_100k(f(&pattern["threads"][1]["over_one_period"]), f(&pattern["threads"][1]["cycles"]))
     };
     // Differences, not ratios (both are often 0): controller minus cyclictest, pair by pair.
-    let differences: Vec<f64> = reps.iter().map(|r| misses(r) - over_pattern(r)).collect();
-    let mut entry = spread(&differences);
-    entry["pairs"] = json!(reps.iter().map(|r| json!([misses(r), over_pattern(r)])).collect::<Vec<_>>());
-    entry["differences"] = json!(differences);
-    ratios.insert("deadline_misses_minus_pattern_per_100k".into(), entry);
+    for (suffix, _) in PAIRINGS {
+        let pairs: Vec<(f64, f64)> = paired(suffix)
+            .map(|r| {
+                let (trio, pattern) = r.pair(suffix);
+                (misses(trio), over_pattern(pattern))
+            })
+            .collect();
+        if pairs.is_empty() {
+            continue;
+        }
+        let differences: Vec<f64> = pairs.iter().map(|(a, b)| a - b).collect();
+        let mut entry = spread(&differences);
+        entry["pairs"] = json!(pairs.iter().map(|(a, b)| json!([a, b])).collect::<Vec<_>>());
+        entry["differences"] = json!(differences);
+        ratios.insert(format!("deadline_misses_minus_pattern{suffix}_per_100k"), entry);
+    }
 
     // Side by side: the median over repetitions of each figure.
     let med = |get: &dyn Fn(&Rep) -> f64| median(reps.iter().map(get).collect());
@@ -238,13 +334,18 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     };
     let ipc_block =
         |name: &'static str| block(&move |r, p| ipc_of(r, name).map_or(f64::NAN, |v| f(&v["one_way_us"][p])));
+    let of_default = |key: &'static str| med(&move |r| f(&outcome(&r.trio_default)[key]));
     let side = json!({
         "wake_latency_us": {
             "cyclictest": block(&|r, p| f(&r.cyclictest["latency_us"][p])),
-            "cyclictest_pattern_plant_cpu": block(&|r, p| thread(r, 0, p)),
-            "cyclictest_pattern_controller_cpu": block(&|r, p| thread(r, 1, p)),
+            "cyclictest_pattern_plant_cpu": block(&|r, p| thread(&r.pattern, 0, p)),
+            "cyclictest_pattern_controller_cpu": block(&|r, p| thread(&r.pattern, 1, p)),
             "controller": block(&|r, p| f(&r.trio["controller"]["wake_latency_us"][p])),
             "plant": block(&|r, p| f(&r.trio["plant"]["tick_latency_us"][p])),
+            "cyclictest_pattern_no_pm_qos_plant_cpu": block(&|r, p| thread(&r.pattern_no_pm_qos, 0, p)),
+            "cyclictest_pattern_no_pm_qos_controller_cpu": block(&|r, p| thread(&r.pattern_no_pm_qos, 1, p)),
+            "controller_no_pm_qos": block(&|r, p| f(&r.trio_no_pm_qos["controller"]["wake_latency_us"][p])),
+            "plant_no_pm_qos": block(&|r, p| f(&r.trio_no_pm_qos["plant"]["tick_latency_us"][p])),
         },
         "one_way_latency_us": {
             "raw_busy": ipc_block("raw_busy"),
@@ -252,27 +353,40 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             "raw_event": ipc_block("raw_event"),
             "ours_event": ipc_block("ours_event"),
         },
-        "controller_compute_us": block(&|r, p| f(&r.trio["controller"]["compute_us"][p])),
-        "sensor_to_actuator_us": block(&|r, p| f(&r.trio["latency"]["sensor_to_actuator_us"][p])),
+        "controller_compute_us": block(&|r, p| f(&r.main_trio()["controller"]["compute_us"][p])),
+        "sensor_to_actuator_us": block(&|r, p| f(&r.main_trio()["latency"]["sensor_to_actuator_us"][p])),
         "deadline_misses_per_100k": {
-            "controller": med(&misses),
+            "controller": med(&|r| misses(r.main_trio())),
             "cyclictest_over_one_period": med(&over),
-            "cyclictest_pattern_over_one_period": med(&over_pattern),
+            "cyclictest_pattern_over_one_period": med(&|r| over_pattern(&r.pattern)),
+            "cyclictest_pattern_no_pm_qos_over_one_period": med(&|r| over_pattern(&r.pattern_no_pm_qos)),
+        },
+        // The trio as run.sh runs it by default: does it track as the simulator does?
+        "trio_default": {
+            "wake": reps[0].trio_default["controller"]["wake"],
+            "last_2s_max_error_mm": of_default("last_2s_max_error_mm"),
+            "late_commands_per_10k": of_default("late_commands_per_10k"),
+            "brakes_for_lost_commands": of_default("brakes_for_lost_commands"),
+            "sensor_to_actuator_us": block(&|r, p| f(&r.trio_default["latency"]["sensor_to_actuator_us"][p])),
         },
     });
     let r = |name: &str| ratios.get(name).and_then(|v| v["median"].as_f64());
-    let period_us = 1000.0;
     let goal = |text: &str, measured: Option<f64>, limit: f64| json!({ "goal": text, "measured": measured, "limit": limit, "met": measured.map(|m| m <= limit) });
     let latch_us = f(&settings["latch_us"]);
     let latch_us = if latch_us.is_finite() { latch_us } else { 250.0 };
     let goals = vec![
         goal(
-            "controller wake-up p99 / same-pattern cyclictest p99 (controller's CPU) <= 1.1, median of pairs",
+            "controller wake-up p99 / same-pattern cyclictest p99 (controller's CPU), both holding PM QoS, <= 1.1, median of pairs",
             r("wake_latency_vs_pattern_p99"),
             1.1,
         ),
         goal(
-            "deadline misses per 100k - same-pattern cyclictest over-one-period per 100k <= 0, median of pairs",
+            "controller wake-up p99 / same-pattern cyclictest p99 (controller's CPU), neither holding PM QoS, <= 1.1, median of pairs",
+            r("wake_latency_vs_pattern_no_pm_qos_p99"),
+            1.1,
+        ),
+        goal(
+            "deadline misses per 100k - same-pattern cyclictest over-one-period per 100k <= 0, PM QoS held, median of pairs",
             r("deadline_misses_minus_pattern_per_100k"),
             0.0,
         ),
@@ -288,23 +402,27 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         ),
         goal(
             "controller compute p99.9 < 5 us",
-            med(&|r| f(&r.trio["controller"]["compute_us"]["p999"])),
+            med(&|r| f(&r.main_trio()["controller"]["compute_us"]["p999"])),
             5.0,
         ),
         goal(
-            "sensor-to-actuator p99 <= latch + 50 us",
-            med(&|r| f(&r.trio["latency"]["sensor_to_actuator_us"]["p99"])),
+            "sensor-to-actuator p99 <= latch + 50 us (the trio as run.sh runs it)",
+            med(&|r| f(&r.trio_default["latency"]["sensor_to_actuator_us"]["p99"])),
             latch_us + 50.0,
         ),
-        goal("controller wake latency p99 / one-thread cyclictest p99 <= 1.1", r("wake_latency_p99"), 1.1),
+        goal(
+            "last-2-s max error <= 0.05 mm (1.5x offline; the trio as run.sh runs it), median of repetitions",
+            of_default("last_2s_max_error_mm"),
+            0.05,
+        ),
     ];
-    let _ = period_us;
-    let fifo = reps
-        .iter()
-        .all(|r| r.trio["rt_options"]["controller"]["fifo"].as_str().is_some_and(|s| s.starts_with("on")));
+    let fifo = reps.iter().all(|r| {
+        r.main_trio()["rt_options"]["controller"]["fifo"].as_str().is_some_and(|s| s.starts_with("on"))
+    });
     let bench = json!({
         "machine": machine(fifo),
         "settings": settings,
+        "pairings": PAIRINGS.iter().map(|(s, what)| json!({"suffix": s, "pm_qos": what})).collect::<Vec<_>>(),
         "side_by_side": side,
         "ratios": ratios,
         "goals": goals,
@@ -334,15 +452,28 @@ fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
 fn plot(dir: &Path, rep: &Path) -> Result<()> {
     let curves = [
         ("cyclictest wake-up, one thread", rep.join("cyclictest.hgrm")),
-        ("cyclictest wake-up, trio's pattern (2 threads)", rep.join("cyclictest-pattern.hgrm")),
-        ("controller wake-up", rep.join("trio").join("controller_wake_latency.hgrm")),
+        ("cyclictest wake-up, trio's pattern (2 threads), PM QoS held", rep.join("cyclictest-pattern.hgrm")),
+        ("controller wake-up, PM QoS held", rep.join("trio").join("controller_wake_latency.hgrm")),
+        ("cyclictest wake-up, trio's pattern, no PM QoS", rep.join("cyclictest-pattern-no-pm-qos.hgrm")),
+        ("controller wake-up, no PM QoS", rep.join("trio-no-pm-qos").join("controller_wake_latency.hgrm")),
         ("raw iceoryx2 one-way, busy", rep.join("ipc-raw-busy.hgrm")),
         ("state channel one-way, busy", rep.join("ipc-ours-busy.hgrm")),
         ("raw iceoryx2 one-way, event", rep.join("ipc-raw-event.hgrm")),
         ("state channel one-way, event", rep.join("ipc-ours-event.hgrm")),
         ("sensor to actuator", rep.join("trio").join("sensor_to_actuator.hgrm")),
     ];
-    let colors = [RED, RGBColor(140, 86, 75), BLUE, GREEN, MAGENTA, CYAN, RGBColor(255, 127, 14), BLACK];
+    let colors = [
+        RED,
+        RGBColor(140, 86, 75),
+        BLUE,
+        RGBColor(188, 189, 34),
+        RGBColor(127, 127, 255),
+        GREEN,
+        MAGENTA,
+        CYAN,
+        RGBColor(255, 127, 14),
+        BLACK,
+    ];
     let path = dir.join("percentiles.png");
     let root = BitMapBackend::new(&path, (1100, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
@@ -392,6 +523,11 @@ fn fmt(v: &Value) -> String {
     }
 }
 
+/// A small number with four significant digits (an error in mm).
+fn fmt4(v: &Value) -> String {
+    v.as_f64().filter(|x| x.is_finite()).map_or("-".into(), |x| format!("{x:.4}"))
+}
+
 /// The README table.
 pub fn table(bench: &Value) -> String {
     let m = &bench["machine"];
@@ -421,27 +557,34 @@ pub fn table(bench: &Value) -> String {
             fmt(&block["max"])
         )
     };
-    out += &row("cyclictest wake-up, one thread", &s["wake_latency_us"]["cyclictest"], None);
-    out += &row(
-        "cyclictest wake-up, trio's pattern, controller's CPU",
-        &s["wake_latency_us"]["cyclictest_pattern_controller_cpu"],
-        None,
-    );
-    out += &row(
-        "controller wake-up (ratio: against the pattern)",
-        &s["wake_latency_us"]["controller"],
-        Some("wake_latency_vs_pattern"),
-    );
-    out += &row(
-        "cyclictest wake-up, trio's pattern, plant's CPU",
-        &s["wake_latency_us"]["cyclictest_pattern_plant_cpu"],
-        None,
-    );
-    out += &row(
-        "plant wake-up (ratio: against the pattern)",
-        &s["wake_latency_us"]["plant"],
-        Some("plant_tick_vs_pattern"),
-    );
+    let w = &s["wake_latency_us"];
+    out += &row("cyclictest wake-up, one thread", &w["cyclictest"], None);
+    for (suffix, what) in PAIRINGS {
+        if w[format!("controller{suffix}")]["p50"].is_null() {
+            continue;
+        }
+        let key = |name: &str| format!("{name}{suffix}");
+        out += &row(
+            &format!("cyclictest wake-up, trio's pattern, controller's CPU ({what})"),
+            &w[format!("cyclictest_pattern{suffix}_controller_cpu")],
+            None,
+        );
+        out += &row(
+            &format!("controller wake-up, timer ({what}; ratio: against the pattern)"),
+            &w[key("controller")],
+            Some(&format!("wake_latency_vs_pattern{suffix}")),
+        );
+        out += &row(
+            &format!("cyclictest wake-up, trio's pattern, plant's CPU ({what})"),
+            &w[format!("cyclictest_pattern{suffix}_plant_cpu")],
+            None,
+        );
+        out += &row(
+            &format!("plant wake-up ({what}; ratio: against the pattern)"),
+            &w[key("plant")],
+            Some(&format!("plant_tick_vs_pattern{suffix}")),
+        );
+    }
     out += &row("raw iceoryx2 one-way, busy-polling", &s["one_way_latency_us"]["raw_busy"], None);
     out += &row(
         "state channel one-way, busy-polling",
@@ -455,20 +598,34 @@ pub fn table(bench: &Value) -> String {
         Some("one_way_event"),
     );
     out += &row("controller compute", &s["controller_compute_us"], None);
-    out += &row("sensor to actuator", &s["sensor_to_actuator_us"], None);
+    out += &row("sensor to actuator (timer wake-ups)", &s["sensor_to_actuator_us"], None);
+    let t = &s["trio_default"];
+    out += &row(
+        &format!(
+            "sensor to actuator (as run.sh runs it: woken by the {})",
+            t["wake"].as_str().unwrap_or("?")
+        ),
+        &t["sensor_to_actuator_us"],
+        None,
+    );
     let d = &s["deadline_misses_per_100k"];
     let ranges = |name: &str| {
         let v = &r[name];
         format!("median {}, range {} to {}", fmt(&v["median"]), fmt(&v["min"]), fmt(&v["max"]))
     };
     out += &format!(
-        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair: {}; plant's: {}.\n\n",
+        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU, PM QoS held), {} (no PM QoS); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair, PM QoS held: {}; neither holding it: {}. Plant's, PM QoS held: {}.\n\nThe trio as run.sh runs it (median of repetitions): last-2-s max error {} mm, late commands {} per 10 000 ticks, brakes for lost commands {}.\n\n",
         fmt(&d["controller"]),
         fmt(&d["cyclictest_over_one_period"]),
         fmt(&d["cyclictest_pattern_over_one_period"]),
+        fmt(&d["cyclictest_pattern_no_pm_qos_over_one_period"]),
         ranges("deadline_misses_minus_pattern_per_100k"),
         ranges("wake_latency_vs_pattern_p99"),
+        ranges("wake_latency_vs_pattern_no_pm_qos_p99"),
         ranges("plant_tick_vs_pattern_p99"),
+        fmt4(&t["last_2s_max_error_mm"]),
+        fmt(&t["late_commands_per_10k"]),
+        fmt(&t["brakes_for_lost_commands"]),
     );
     out += "| goal | measured | met |\n| --- | --- | --- |\n";
     for g in bench["goals"].as_array().into_iter().flatten() {

@@ -46,10 +46,12 @@ struct RunArgs {
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
     #[arg(long)]
     duration: Option<f64>,
-    /// What starts a cycle: timer (at each plant tick plus --offset-us) or state (as soon as
-    /// the plant's state for the tick arrives, its <ns>/state_ready notification; at the latest
-    /// at the tick plus --offset-us).
-    #[arg(long, value_enum, default_value_t = WakeOn::Timer)]
+    /// What starts a cycle: state (the default: as soon as the plant's state for the tick
+    /// arrives, its <ns>/state_ready notification; at the latest at the tick plus --offset-us)
+    /// or timer (at each plant tick plus --offset-us). Measured in interleaved pairs on the
+    /// README's machine, state wake-ups answer 60 us after the sample at p99 instead of a fixed
+    /// 100 us, and miss the plant's latch less often (the README's "A real run").
+    #[arg(long, value_enum, default_value_t = WakeOn::State)]
     wake: WakeOn,
     /// The cycle's deadline after each plant tick (us): when a timer cycle wakes, and the latest
     /// a state-woken cycle waits for its state. Default: 100 (timer), 200 (state). The state

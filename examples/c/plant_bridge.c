@@ -59,11 +59,12 @@ static void sleep_until(uint64_t t) {
 /* Absolute deadlines epoch + k period; a late wake-up skips the missed periods and counts them. */
 typedef struct {
     uint64_t epoch_ns, period_ns, next, skipped_total, late_wakeups;
+    int last_was_late;
 } schedule;
 
 static schedule schedule_new(uint64_t epoch_ns, uint64_t period_ns) {
     uint64_t now = now_ns();
-    schedule s = {epoch_ns, period_ns, 0, 0, 0};
+    schedule s = {epoch_ns, period_ns, 0, 0, 0, 0};
     if (now > epoch_ns) s.next = (now - epoch_ns + period_ns - 1) / period_ns;
     return s;
 }
@@ -84,7 +85,11 @@ static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64
     }
     if (stop_requested) return 0;
     *wake = now_ns();
-    if (*wake - *deadline >= s->period_ns) s->late_wakeups++;
+    /* Late: woke a period after the deadline, or skipped periods (not the skip that follows a
+     * late wake-up: the same stall). */
+    int late = *wake - *deadline >= s->period_ns;
+    if (late || (*skipped > 0 && !s->last_was_late)) s->late_wakeups++;
+    s->last_was_late = late;
     s->skipped_total += *skipped;
     s->next++;
     return 1;
@@ -92,7 +97,7 @@ static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64
 
 typedef struct {
     uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, command_lost_events, skipped_periods,
-        late_commands, late_wakeups;
+        late_commands, late_wakeups, longest_command_gap;
 } report;
 
 typedef struct {
@@ -154,6 +159,7 @@ static void set_brake(bridge *b, uint32_t joints) {
  * or not: the command in force within the grace window, the brake after it. */
 static void arm_command(bridge *b, int fresh) {
     b->stale_run = fresh ? 0 : b->stale_run + 1;
+    if (b->have_command && b->stale_run > b->r.longest_command_gap) b->r.longest_command_gap = b->stale_run;
     int lost = b->have_command && b->stale_run >= b->grace_periods;
     if (lost && !b->lost) b->r.command_lost_events++;
     b->lost = lost;
@@ -469,13 +475,14 @@ int main(int argc, char **argv) {
                     "\"pm_qos\": \"%s\"},\n"
                     "  \"report\": {\"ticks\": %llu, \"stale_command_ticks\": %llu, \"rejected_commands\": %llu, "
                     "\"command_lost_ticks\": %llu, \"command_lost_events\": %llu, \"skipped_periods\": %llu, "
-                    "\"late_commands\": %llu, \"late_wakeups\": %llu},\n"
+                    "\"late_commands\": %llu, \"late_wakeups\": %llu, \"longest_command_gap\": %llu},\n"
                     "  \"resident_kb\": {\"start\": %ld, \"end\": %ld}\n}\n",
                     scenario, fifo_s, cpu_s, mlock_s, timer_slack, pm_qos_s, (unsigned long long)b.r.ticks,
                     (unsigned long long)b.r.stale_command_ticks, (unsigned long long)b.r.rejected_commands,
                     (unsigned long long)b.r.command_lost_ticks, (unsigned long long)b.r.command_lost_events,
                     (unsigned long long)b.r.skipped_periods, (unsigned long long)b.r.late_commands,
-                    (unsigned long long)b.r.late_wakeups, rss_start, rss_end);
+                    (unsigned long long)b.r.late_wakeups, (unsigned long long)b.r.longest_command_gap, rss_start,
+                    rss_end);
             fclose(f);
         }
     }

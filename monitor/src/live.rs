@@ -92,9 +92,10 @@ pub struct Status {
 pub struct Stalls {
     /// Steal time of all CPUs since the monitor started (ms, 10 ms resolution), if readable.
     pub steal_ms: Option<f64>,
-    /// Plant ticks that woke a whole period or more late.
+    /// Plant ticks that started a whole period or more late (woke that late, or skipped
+    /// periods before them).
     pub plant_late_wakeups: u64,
-    /// Controller cycles that woke a whole period or more late.
+    /// Controller cycles that started a whole period or more late.
     pub controller_late_wakeups: u64,
 }
 

@@ -564,6 +564,13 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             "steal_resolution_ms": steal.as_ref().map(|c| c.resolution_ms()),
             "plant_late_wakeups": p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
             "controller_late_wakeups": c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
+            "plant_skipped_periods": p.map(|p| p.skipped_periods),
+            "controller_skipped_periods": c.map(|c| c.skipped_periods),
+            // The longest gaps the loops rode out: periods the plant ran without a fresh command
+            // (its grace window must be longer), and the controller's longest time without a
+            // fresh state (its state timeout must be longer).
+            "plant_longest_command_gap_ms": p.map(|p| p.longest_command_gap as f64 * period_s * 1e3),
+            "controller_longest_state_gap_ms": c.map(|c| c.longest_silence_ns as f64 * 1e-6),
         },
         "monitor": {
             "samples": rec.samples(),

@@ -84,10 +84,14 @@ pub struct Recorder {
     pub state_wake: Histogram<u64>,
     /// Cycles the state woke before their deadline.
     pub woken_by_state: u64,
-    /// Plant ticks that woke a whole period or more late (seen on the wire).
+    /// Plant ticks that started a whole period or more late (seen on the wire): woke that late,
+    /// or periods were skipped before them.
     pub plant_late_ticks: u64,
-    /// Controller cycles that woke a whole period or more late (seen on the wire).
+    /// Controller cycles that started a whole period or more late (seen on the wire).
     pub controller_late_cycles: u64,
+    plant_last_late: bool,
+    controller_last_late: bool,
+    last_plant_time_s: Option<f64>,
     /// Controller drain of the state subscriber, wake to drained (ns).
     pub drain: Histogram<u64>,
     /// Controller compute time, drained to command ready (ns).
@@ -130,6 +134,9 @@ impl Recorder {
             woken_by_state: 0,
             plant_late_ticks: 0,
             controller_late_cycles: 0,
+            plant_last_late: false,
+            controller_last_late: false,
+            last_plant_time_s: None,
             drain: hgrm::new_histogram(),
             compute: hgrm::new_histogram(),
             publish: hgrm::new_histogram(),
@@ -179,14 +186,22 @@ impl Recorder {
             self.epoch = s.tick_epoch_ns;
             self.epochs_seen += 1;
             self.state_gaps.last = None;
+            self.last_plant_time_s = None;
         }
         self.state_gaps.see(s.seq);
         if s.deadline_ns > 0 && s.sampled_ns >= s.deadline_ns {
             let _ = self.tick.record_correct(s.sampled_ns - s.deadline_ns, self.period_ns);
-            if s.sampled_ns - s.deadline_ns >= self.period_ns {
-                self.plant_late_ticks += 1;
-            }
         }
+        // Late: woke a period after the deadline, or periods skipped before it (its clock jumped
+        // by more than a period), not counting the skip that follows a late wake-up.
+        let late = s.deadline_ns > 0 && s.sampled_ns >= s.deadline_ns + self.period_ns;
+        let skipped =
+            self.last_plant_time_s.is_some_and(|t| s.plant_time_s - t > 1.5e-9 * self.period_ns as f64);
+        if late || (skipped && !self.plant_last_late) {
+            self.plant_late_ticks += 1;
+        }
+        self.plant_last_late = late;
+        self.last_plant_time_s = Some(s.plant_time_s);
         if s.command_seq != u64::MAX
             && s.command_applied_ns != self.last_command_applied
             && s.command_state_sampled_ns > 0
@@ -226,9 +241,12 @@ impl Recorder {
                 let _ = self.state_wake.record(t.wake_ns - t.state_sampled_ns);
             }
         }
-        if t.flags & faults::LATE != 0 {
+        let late = t.flags & faults::LATE != 0;
+        let skipped = self.last_telemetry.is_some_and(|l| t.skipped_periods > l.skipped_periods);
+        if late || (skipped && !self.controller_last_late) {
             self.controller_late_cycles += 1;
         }
+        self.controller_last_late = late;
         if t.drained_ns >= t.wake_ns {
             let _ = self.drain.record(t.drained_ns - t.wake_ns);
         }

@@ -222,6 +222,9 @@ impl Emulator {
     /// stays; after it, the brake.
     fn arm_command(&mut self, fresh: bool) {
         self.stale_run = if fresh { 0 } else { self.stale_run + 1 };
+        if self.command.is_some() {
+            self.report.longest_command_gap = self.report.longest_command_gap.max(self.stale_run);
+        }
         let lost = self.command.is_some() && self.stale_run >= self.grace_periods;
         if lost && !self.lost {
             self.report.command_lost_events += 1;

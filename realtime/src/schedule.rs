@@ -41,6 +41,7 @@ pub struct Schedule {
     next_index: u64,
     skipped_total: u64,
     late_wakeups: u64,
+    last_was_late: bool,
 }
 
 impl Schedule {
@@ -49,7 +50,7 @@ impl Schedule {
         let period_ns = period_ns.max(1);
         let now = monotonic_ns();
         let next_index = if now <= epoch_ns { 0 } else { (now - epoch_ns).div_ceil(period_ns) };
-        Self { epoch_ns, period_ns, next_index, skipped_total: 0, late_wakeups: 0 }
+        Self { epoch_ns, period_ns, next_index, skipped_total: 0, late_wakeups: 0, last_was_late: false }
     }
 
     /// The period (ns).
@@ -67,7 +68,9 @@ impl Schedule {
         self.skipped_total
     }
 
-    /// Wake-ups that came a whole period or more after their deadline.
+    /// Cycles that started a whole period or more after their time: the wake-up came that late,
+    /// or periods were skipped before it (a stall while the loop was working). The skip that
+    /// follows a late wake-up is the same stall and is not counted again.
     pub fn late_wakeups(&self) -> u64 {
         self.late_wakeups
     }
@@ -108,9 +111,11 @@ impl Schedule {
             return None;
         }
         let wake = Wake { index: self.next_index, deadline_ns, wake_ns: monotonic_ns(), skipped, early };
-        if wake.late_by_a_period(self.period_ns) {
+        let late = wake.late_by_a_period(self.period_ns);
+        if late || (skipped > 0 && !self.last_was_late) {
             self.late_wakeups += 1;
         }
+        self.last_was_late = late;
         self.skipped_total += skipped;
         self.next_index += 1;
         Some(wake)

@@ -45,9 +45,17 @@ fn a_wake_up_a_period_late_is_counted() {
         .unwrap();
     assert!(late.late_by_a_period(PERIOD_NS), "{late:?}");
     assert_eq!(schedule.late_wakeups(), 1);
-    // The next deadline passed a whole period ago: the next wait skips it, and counts it.
+    // The next deadline passed a whole period ago: the next wait skips it, and counts it as
+    // skipped, but it is the same stall: still one late wake-up.
     let next = schedule.wait().unwrap();
     assert!(next.skipped >= 1, "{next:?}");
+    assert_eq!((schedule.skipped_total(), schedule.late_wakeups()), (next.skipped, 1));
+    // A stall while the loop works (after its wake-up, before its next wait): the skip is the
+    // only sign of it, and it counts.
+    realtime::clock::sleep_until(monotonic_ns() + 3 * PERIOD_NS);
+    let after_work_stall = schedule.wait().unwrap();
+    assert!(after_work_stall.skipped >= 2, "{after_work_stall:?}");
+    assert_eq!(schedule.late_wakeups(), 2);
 }
 
 #[test]

@@ -35,9 +35,13 @@ pub struct PlantCounters {
     /// Commands that arrived after the latch of the state they answer (applied at the next).
     #[serde(default)]
     pub late_commands: u64,
-    /// Ticks whose wake-up came a whole period or more late: the machine held the plant.
+    /// Ticks that started a whole period or more late: the machine held the plant.
     #[serde(default)]
     pub late_wakeups: u64,
+    /// The longest run of periods the plant ran without a fresh command: the gap the grace
+    /// window must ride out.
+    #[serde(default)]
+    pub longest_command_gap: u64,
 }
 
 /// `plant.json`.

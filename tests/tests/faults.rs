@@ -414,8 +414,8 @@ fn overload_counts_every_missed_period_and_keeps_the_grid() {
     );
     assert!(skipped as f64 > 0.3 * cycles as f64, "the overruns are counted: {skipped} of {cycles}");
     // No drift: every deadline is on the grid epoch + offset + k period.
-    // The controller's default --offset-us.
-    let offset = 100_000;
+    // The controller's default --offset-us (woken by the state, bounded 200 us after the tick).
+    let offset = 200_000;
     assert!(
         seen.iter().all(|t| (t.deadline_ns - epoch - offset).is_multiple_of(1_000_000)),
         "deadlines stay on the grid"
