@@ -337,8 +337,12 @@ c, t = s["controller"], s["tracking"]
 e = t.get("task_error_m") or {}
 st = s.get("stalls") or {}
 steal = st.get("steal_ms")
-print(f'run.sh: {c["cycles"]} cycles, {c["deadline_misses"]} deadline misses, wake latency p50/p99/max '
-      f'{c["wake_latency_us"]["p50"]:.0f}/{c["wake_latency_us"]["p99"]:.0f}/{c["wake_latency_us"]["max"]:.0f} us, '
+# What paced the loop: the state's arrival (the default), or the timer.
+w, what = c["wake_latency_us"], "wake latency"
+if (c.get("state_to_wake_us") or {}).get("count", 0) > w.get("count", 0):
+    w, what = c["state_to_wake_us"], "state to wake-up"
+print(f'run.sh: {c["cycles"]} cycles, {c["deadline_misses"]} deadline misses, {what} p50/p99/max '
+      f'{w["p50"]:.0f}/{w["p99"]:.0f}/{w["max"]:.0f} us, '
       f'lost samples {s["monitor"]["lost_samples"]}; task error rms {1e3*e.get("rms", float("nan")):.3f} mm, '
       f'last 2 s max {1e3*e.get("steady_max", float("nan")):.4f} mm', file=sys.stderr)
 print(f'run.sh: the machine: steal {"?" if steal is None else f"{steal:.0f}"} ms, late wake-ups plant '

@@ -87,9 +87,9 @@ static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64
     *wake = now_ns();
     /* Late: woke a period after the deadline, or skipped periods (not the skip that follows a
      * late wake-up: the same stall). */
-    int late = *wake - *deadline >= s->period_ns;
-    if (late || (*skipped > 0 && !s->last_was_late)) s->late_wakeups++;
-    s->last_was_late = late;
+    int woke_late = *wake - *deadline >= s->period_ns;
+    if (woke_late || (*skipped > 0 && !s->last_was_late)) s->late_wakeups++;
+    s->last_was_late = woke_late;
     s->skipped_total += *skipped;
     s->next++;
     return 1;

@@ -61,7 +61,12 @@ pub fn point_of(j: &Joined, task_space: bool) -> live::TelemetryPoint {
         applied: r.applied.into(),
         saturated: r.saturated,
         flags: t.flags,
-        wake_us: us(t.wake_ns, t.deadline_ns),
+        // Woken by the state (before the deadline): how long after the state's sampling.
+        wake_us: if t.wake_ns < t.deadline_ns {
+            us(t.wake_ns, t.state_sampled_ns)
+        } else {
+            us(t.wake_ns, t.deadline_ns)
+        },
         compute_us: us(t.computed_ns, t.drained_ns),
         state_age_us: us(t.drained_ns, t.state_sampled_ns),
         late_cycles: t.late_cycles,

@@ -40,7 +40,8 @@ pub struct TelemetryPoint {
     pub saturated: [bool; 3],
     /// The controller's flag word (wire::payload::faults bits).
     pub flags: u32,
-    /// Wake-up latency of this cycle (us).
+    /// Wake-up latency of this cycle (us): after the deadline for a timer wake-up, after the
+    /// state's sampling for a cycle the state woke.
     pub wake_us: f64,
     /// Compute time of this cycle (us).
     pub compute_us: f64,
@@ -73,8 +74,11 @@ pub struct Status {
     pub lost: u64,
     /// Rows joined.
     pub rows: u64,
-    /// Controller wake-up latency so far.
+    /// Controller wake-up latency so far: the timer wake-ups, after their deadline.
     pub wake_us: Percentiles,
+    /// The cycles the state woke: from the state's sampling to the wake-up.
+    #[serde(default)]
+    pub state_wake_us: Percentiles,
     /// Deadline misses.
     pub deadline_misses: u64,
     /// Latest true error (m or rad).
@@ -97,6 +101,18 @@ pub struct Stalls {
     pub plant_late_wakeups: u64,
     /// Controller cycles that started a whole period or more late.
     pub controller_late_wakeups: u64,
+}
+
+impl Status {
+    /// The wake-ups that paced the loop, and what they are measured from: the state's
+    /// sampling when the state woke most cycles, else the deadline.
+    pub fn pacing_wake(&self) -> (&'static str, &Percentiles) {
+        if self.state_wake_us.count > self.wake_us.count {
+            ("state to wake", &self.state_wake_us)
+        } else {
+            ("wake", &self.wake_us)
+        }
+    }
 }
 
 impl Stalls {

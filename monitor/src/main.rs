@@ -191,13 +191,14 @@ impl Outlet {
 fn status_line(s: &Status) -> String {
     let faults: Vec<String> = s.faults.iter().map(|f| format!("{}x{}", f.kind, f.count)).collect();
     let unit = if s.task_space { "mm" } else { "mrad" };
+    let (what, wake) = s.pacing_wake();
     format!(
-        "puma-monitor: t={:6.1}s  task error {:8.3} {unit}  wake p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  {}  faults [{}]",
+        "puma-monitor: t={:6.1}s  task error {:8.3} {unit}  {what} p50/p99/max {:.0}/{:.0}/{:.0} us  misses {}  lost {}  {}  faults [{}]",
         s.elapsed_s,
         s.error.unwrap_or(f64::NAN) * 1e3,
-        s.wake_us.p50,
-        s.wake_us.p99,
-        s.wake_us.max,
+        wake.p50,
+        wake.p99,
+        wake.max,
         s.deadline_misses,
         s.lost,
         s.stalls,
@@ -368,6 +369,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
         lost: rec.lost(),
         rows: rec.rows(),
         wake_us: hgrm::percentiles(&rec.wake),
+        state_wake_us: hgrm::percentiles(&rec.state_wake),
         deadline_misses: rec.last_telemetry().map_or(0, |t| t.late_cycles),
         error: rec.latest_error(),
         faults: rec.faults(),
@@ -612,13 +614,20 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             e.map_or(f64::NAN, |e| e.steady_max * 1e3)
         ),
         format!(
-            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, {}, faults {}",
+            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, {}{}, faults {}",
             wake.p50,
             wake.p99,
             wake.max,
             summary["controller"]["deadline_misses"],
             rec.lost(),
             stalls,
+            match hgrm::percentiles(&rec.state_wake) {
+                w if w.count > 0 => format!(
+                    ", {} cycles woken by the state: state to wake-up p50/p99/max {:.0}/{:.0}/{:.0} us",
+                    w.count, w.p50, w.p99, w.max
+                ),
+                _ => String::new(),
+            },
             rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect::<Vec<_>>().join(" ")
         ),
     ];

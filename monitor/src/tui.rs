@@ -180,15 +180,22 @@ fn draw_theta(frame: &mut Frame, area: Rect, view: &LiveView) {
 }
 
 fn draw_wake(frame: &mut Frame, area: Rect, view: &LiveView) {
-    let block = Block::bordered().title("wake-up (controller, us)");
+    let pacing = view.status.as_ref().map(|s| s.pacing_wake());
+    let title = match pacing {
+        Some(("state to wake", _)) => "wake-up (controller, us after the state)",
+        _ => "wake-up (controller, us)",
+    };
+    let block = Block::bordered().title(title);
     let inner = block.inner(area);
     frame.render_widget(block, area);
     let [text, spark] = Layout::vertical([Constraint::Length(2), Constraint::Min(1)]).areas(inner);
-    let line = match view.status.as_ref() {
-        Some(s) => format!(
-            "p50 {:.0}  p99 {:.0}  p99.9 {:.0}  max {:.0}  (n {})",
-            s.wake_us.p50, s.wake_us.p99, s.wake_us.p999, s.wake_us.max, s.wake_us.count
-        ),
+    let line = match pacing {
+        Some((_, w)) => {
+            format!(
+                "p50 {:.0}  p99 {:.0}  p99.9 {:.0}  max {:.0}  (n {})",
+                w.p50, w.p99, w.p999, w.max, w.count
+            )
+        }
         None => "no status yet".to_owned(),
     };
     let now = view

@@ -47,6 +47,7 @@ fn status() -> Status {
         lost: 7,
         rows: 3000,
         wake_us: Percentiles { p50: 41.0, p99: 63.0, p999: 88.0, max: 412.0, count: 3000 },
+        state_wake_us: Percentiles::default(),
         deadline_misses: 2,
         error: Some(3.4e-5),
         faults: vec![Fault { kind: "plant_lost".into(), count: 3, first_s: 1.25, last_s: 2.5 }],

@@ -11,7 +11,7 @@ pub fn new_histogram() -> Histogram<u64> {
 }
 
 /// Percentiles in microseconds.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
 pub struct Percentiles {
     /// Median.
     pub p50: f64,
