@@ -39,7 +39,8 @@ need(b, "side_by_side.deadline_misses_per_100k.controller")
 need(b, "side_by_side.deadline_misses_per_100k.cyclictest_over_one_period")
 need(b, "side_by_side.deadline_misses_per_100k.cyclictest_pattern_over_one_period")
 need(b, "side_by_side.deadline_misses_per_100k.cyclictest_pattern_no_pm_qos_over_one_period")
-for key in ["wake", "last_2s_max_error_mm", "late_commands_per_10k", "brakes_for_lost_commands"]:
+for key in ["wake", "last_2s_max_error_mm", "late_commands_per_10k", "cyclictest_over_150_us_per_10k",
+            "brakes_for_lost_commands"]:
     need(b, f"side_by_side.trio_default.{key}")
 for r in ["wake_latency_p99", "wake_latency_vs_pattern_p99", "plant_tick_vs_pattern_p99",
           "wake_latency_vs_pattern_no_pm_qos_p99", "plant_tick_vs_pattern_no_pm_qos_p99", "one_way_busy_p50",

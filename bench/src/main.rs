@@ -140,6 +140,10 @@ fn run(cli: Cli) -> Result<()> {
                         "cycles": t.latency.len(),
                         "latency_us": record::hgrm::percentiles(&t.latency),
                         "over_one_period": t.over_one_period,
+                        // Wake-ups this late would make a command woken 100 us after the
+                        // tick miss the plant's 250 us latch: the machine's share of the
+                        // trio's late commands.
+                        "over_150_us": t.latency.count_between(150_000, u64::MAX),
                         "overflows": t.overflows,
                     })
                 })

@@ -366,6 +366,12 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             "wake": reps[0].trio_default["controller"]["wake"],
             "last_2s_max_error_mm": of_default("last_2s_max_error_mm"),
             "late_commands_per_10k": of_default("late_commands_per_10k"),
+            // The machine's floor for them: cyclictest's wake-ups 150 us late or more, on the
+            // controller's CPU in the trio's pattern, in the same minutes.
+            "cyclictest_over_150_us_per_10k": med(&|r| {
+                let t = &r.pattern["threads"][1];
+                1e4 * f(&t["over_150_us"]) / f(&t["cycles"])
+            }),
             "brakes_for_lost_commands": of_default("brakes_for_lost_commands"),
             "sensor_to_actuator_us": block(&|r, p| f(&r.trio_default["latency"]["sensor_to_actuator_us"][p])),
         },
@@ -614,7 +620,7 @@ pub fn table(bench: &Value) -> String {
         format!("median {}, range {} to {}", fmt(&v["median"]), fmt(&v["min"]), fmt(&v["max"]))
     };
     out += &format!(
-        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU, PM QoS held), {} (no PM QoS); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair, PM QoS held: {}; neither holding it: {}. Plant's, PM QoS held: {}.\n\nThe trio as run.sh runs it (median of repetitions): last-2-s max error {} mm, late commands {} per 10 000 ticks, brakes for lost commands {}.\n\n",
+        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU, PM QoS held), {} (no PM QoS); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair, PM QoS held: {}; neither holding it: {}. Plant's, PM QoS held: {}.\n\nThe trio as run.sh runs it (median of repetitions): last-2-s max error {} mm, late commands {} per 10 000 ticks (cyclictest's wake-ups 150 us late or more, which would miss the latch: {} per 10 000), brakes for lost commands {}.\n\n",
         fmt(&d["controller"]),
         fmt(&d["cyclictest_over_one_period"]),
         fmt(&d["cyclictest_pattern_over_one_period"]),
@@ -625,6 +631,7 @@ pub fn table(bench: &Value) -> String {
         ranges("plant_tick_vs_pattern_p99"),
         fmt4(&t["last_2s_max_error_mm"]),
         fmt(&t["late_commands_per_10k"]),
+        fmt(&t["cyclictest_over_150_us_per_10k"]),
         fmt(&t["brakes_for_lost_commands"]),
     );
     out += "| goal | measured | met |\n| --- | --- | --- |\n";
