@@ -68,8 +68,9 @@ struct RunArgs {
     /// Declare the plant lost after this long without a fresh state (ms): then hold commands
     /// and PLANT_LOST. Until then the last effort goes out again and the adaptation waits. On
     /// a hypervisor guest a plant's vCPU is taken for a few milliseconds now and then; that is
-    /// not a lost plant.
-    #[arg(long, default_value_t = 20.0)]
+    /// not a lost plant. The default is twice the longest such gap measured in quiet runs on the
+    /// README's machine (2026-12-15), as the plant's --command-timeout-ms.
+    #[arg(long, default_value_t = 30.0)]
     state_timeout_ms: f64,
     /// Give up when no plant publishes within this long at start (s).
     #[arg(long, default_value_t = 30.0)]

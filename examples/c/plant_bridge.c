@@ -19,7 +19,7 @@
  *   cc -O2 examples/c/plant_bridge.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o plant_bridge
  * Run, beside `puma-controller run` and `puma-monitor` on the same namespace:
  *   ./plant_bridge --scenario D --ns puma [--lockstep --duration 10] [--out DIR]
- *                  [--command-timeout-ms 20] [--fifo 80] [--mlock] [--cpu 0] [--pm-qos global|cpu|off]
+ *                  [--command-timeout-ms 30] [--fifo 80] [--mlock] [--cpu 0] [--pm-qos global|cpu|off]
  */
 #define _GNU_SOURCE
 #include "afc.h"
@@ -326,7 +326,7 @@ static char *read_file(const char *path) {
 static void usage(void) {
     fprintf(stderr,
             "usage: plant_bridge [--scenario A|B|C|D|E|D-torque|FILE] [--ns NAME] [--lockstep] [--duration S]\n"
-            "                    [--out DIR] [--command-timeout-ms MS (0-50, default 20)] [--fifo PRIO] [--mlock]\n"
+            "                    [--out DIR] [--command-timeout-ms MS (0-50, default 30)] [--fifo PRIO] [--mlock]\n"
             "                    [--cpu N] [--pm-qos global|cpu|off]\n");
 }
 
@@ -334,7 +334,7 @@ int main(int argc, char **argv) {
     const char *scenario = "D", *ns = "puma", *out = NULL;
     int lockstep = 0, mlock = 0, fifo = 0, cpu = -1;
     const char *pm_qos = "off";
-    double duration = 0.0, timeout_ms = 20.0;
+    double duration = 0.0, timeout_ms = 30.0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (!strcmp(a, "--lockstep")) lockstep = 1;

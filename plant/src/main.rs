@@ -63,10 +63,11 @@ struct RunArgs {
     /// The grace window (ms): hold the command in force while the plant runs this long of
     /// periods in a row without a fresh command, then brake. Counted in periods the plant ran,
     /// so its own late wake-ups never count. A drive rides out short gaps the same way (an
-    /// EtherCAT SyncManager watchdog defaults to about 100 ms). The default keeps a quiet run
-    /// from braking on this machine's stalls, which reach a few milliseconds (see the README),
-    /// and still brakes within 20 ms of a controller that died. At most 50.
-    #[arg(long, default_value_t = 20.0)]
+    /// EtherCAT SyncManager watchdog defaults to about 100 ms). The default is twice the longest
+    /// gap measured in quiet runs on the README's machine (15 ms without a command, in 10 runs
+    /// of 60 s and 70 of 10 s, 2026-12-15), so that a quiet run never brakes, and it still brakes
+    /// within 30 ms of a controller that died. At most 50.
+    #[arg(long, default_value_t = 30.0)]
     command_timeout_ms: f64,
     /// Real-time options.
     #[command(flatten)]

@@ -62,8 +62,8 @@ fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters()
         during.iter().position(|t| t.flags & faults::PLANT_LOST != 0).expect("plant_lost is flagged");
     let lost_after = during[first_lost].cycle - last_good.cycle;
     eprintln!("plant killed: plant_lost flagged {lost_after} cycles after the last state");
-    // The default timeout is 20 ms, measured on the controller's clock: about 20 cycles.
-    assert!(lost_after <= 20 + 3, "noticed after {lost_after} cycles (default timeout 20 ms)");
+    // The default timeout is 30 ms, measured on the controller's clock: about 30 cycles.
+    assert!(lost_after <= 30 + 3, "noticed after {lost_after} cycles (default timeout 30 ms)");
     assert!(during.len() > 300, "the controller kept its timing: {} cycles in 0.5 s", during.len());
     let held: Vec<&TelemetryV1> = during.iter().filter(|t| t.flags & faults::PLANT_LOST != 0).collect();
     assert!(held.iter().all(|t| t.theta == last_good.theta), "no adaptation while the plant is lost");
@@ -104,10 +104,10 @@ fn controller_killed_plant_brakes_flags_and_a_new_controller_takes_over() {
     let during = collect(&states, Duration::from_millis(500));
     let lost = during.iter().find(|s| s.faults & faults::COMMAND_LOST != 0).expect("command_lost is flagged");
     let braked_ms = (lost.sampled_ns - lost.command_applied_ns) as f64 / 1e6;
-    eprintln!("controller killed: brake {braked_ms:.1} ms after the last fresh command (grace window 20 ms)");
-    // The grace window is counted in periods the plant ran: 20 of them, plus the plant's own
+    eprintln!("controller killed: brake {braked_ms:.1} ms after the last fresh command (grace window 30 ms)");
+    // The grace window is counted in periods the plant ran: 30 of them, plus the plant's own
     // stalls, which the window rides out.
-    assert!(braked_ms < 60.0);
+    assert!(braked_ms < 80.0);
     assert!(during.iter().rev().take(100).all(|s| s.faults & faults::BRAKED != 0), "braked and holding");
     assert!(during.len() > 300, "the plant keeps publishing: {} states in 0.5 s", during.len());
     let mut c2 = controller(&ns, &out, "controller2.log", &[]);
@@ -217,7 +217,7 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
     let bad_window: Vec<&TelemetryV1> = seen.iter().filter(|t| (500..1100).contains(&t.cycle)).collect();
     assert!(
         bad_window.iter().all(|t| t.flags & faults::PLANT_LOST != 0),
-        "after 20 ms of bad samples: the safe state (hold)"
+        "after 30 ms of bad samples: the safe state (hold)"
     );
     let recovered: Vec<&TelemetryV1> = seen.iter().filter(|t| (1300..1550).contains(&t.state_seq)).collect();
     assert!(
