@@ -265,25 +265,22 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         if paired(suffix).next().is_none() {
             continue;
         }
-        for p in PCTS {
-            ratio(
-                format!("wake_latency_vs_pattern{suffix}_{p}"),
-                paired(suffix)
-                    .map(|r| {
-                        let (trio, pattern) = r.pair(suffix);
-                        (f(&trio["controller"]["wake_latency_us"][p]), thread(pattern, 1, p))
-                    })
-                    .collect(),
-            );
-            ratio(
-                format!("plant_tick_vs_pattern{suffix}_{p}"),
-                paired(suffix)
-                    .map(|r| {
-                        let (trio, pattern) = r.pair(suffix);
-                        (f(&trio["plant"]["tick_latency_us"][p]), thread(pattern, 0, p))
-                    })
-                    .collect(),
-            );
+        // (the ratio's name, the trio's figure, cyclictest's thread on the same CPU)
+        for (name, process, figure, cpu) in [
+            ("wake_latency_vs_pattern", "controller", "wake_latency_us", 1),
+            ("plant_tick_vs_pattern", "plant", "tick_latency_us", 0),
+        ] {
+            for p in PCTS {
+                ratio(
+                    format!("{name}{suffix}_{p}"),
+                    paired(suffix)
+                        .map(|r| {
+                            let (trio, pattern) = r.pair(suffix);
+                            (f(&trio[process][figure][p]), thread(pattern, cpu, p))
+                        })
+                        .collect(),
+                );
+            }
         }
     }
     for wake in ["busy", "event"] {
@@ -569,27 +566,22 @@ pub fn table(bench: &Value) -> String {
         if w[format!("controller{suffix}")]["p50"].is_null() {
             continue;
         }
-        let key = |name: &str| format!("{name}{suffix}");
-        out += &row(
-            &format!("cyclictest wake-up, trio's pattern, controller's CPU ({what})"),
-            &w[format!("cyclictest_pattern{suffix}_controller_cpu")],
-            None,
-        );
-        out += &row(
-            &format!("controller wake-up, timer ({what}; ratio: against the pattern)"),
-            &w[key("controller")],
-            Some(&format!("wake_latency_vs_pattern{suffix}")),
-        );
-        out += &row(
-            &format!("cyclictest wake-up, trio's pattern, plant's CPU ({what})"),
-            &w[format!("cyclictest_pattern{suffix}_plant_cpu")],
-            None,
-        );
-        out += &row(
-            &format!("plant wake-up ({what}; ratio: against the pattern)"),
-            &w[key("plant")],
-            Some(&format!("plant_tick_vs_pattern{suffix}")),
-        );
+        for (who, cpu, ratio) in [
+            ("controller", "controller", "wake_latency_vs_pattern"),
+            ("plant", "plant", "plant_tick_vs_pattern"),
+        ] {
+            out += &row(
+                &format!("cyclictest wake-up, trio's pattern, {cpu}'s CPU ({what})"),
+                &w[format!("cyclictest_pattern{suffix}_{cpu}_cpu")],
+                None,
+            );
+            let timer = if who == "controller" { ", timer" } else { "" };
+            out += &row(
+                &format!("{who} wake-up{timer} ({what}; ratio: against the pattern)"),
+                &w[format!("{who}{suffix}")],
+                Some(&format!("{ratio}{suffix}")),
+            );
+        }
     }
     out += &row("raw iceoryx2 one-way, busy-polling", &s["one_way_latency_us"]["raw_busy"], None);
     out += &row(
