@@ -763,7 +763,7 @@ afc_status afc_restore(afc_controller *controller, const afc_snapshot *snapshot)
 
 // A link waiting for its first sample; `*out` is a handle to free with [`afc_link_free`].
 // The plant is lost after `lost_after_ns` without a fresh sample, measured on the times the
-// host gives [`afc_link_cycle`] (at least one period; 20 ms in the trio): a plant that stalls
+// host gives [`afc_link_cycle`] (at least one period; 30 ms in the trio): a plant that stalls
 // for less rides on the last effort.
 //
 // # Safety
