@@ -1,4 +1,5 @@
-//! `afc::Controller::step` for each law (and both readings for the task-space laws).
+//! `afc::Controller::step` for each law (and both readings for the task-space laws), and the
+//! improved law with the kinematic estimator learning on every step.
 //!
 //! Run: `cargo bench -p afc --bench step`
 
@@ -26,6 +27,7 @@ fn bench(c: &mut Criterion) {
         ("step_inverse_jacobian_sensor", Config::paper_c(), task),
         ("step_improved_sensor", Config::paper_d(), task),
         ("step_improved_model", Config::paper_d().with_reading(Reading::Model), task),
+        ("step_improved_sensor_estimator", Config::paper_d().with_estimator(afc::EstimatorConfig::RLS), task),
     ];
     for (name, config, input) in cases {
         assert_eq!(config.law == Law::Joint, name == "step_joint");

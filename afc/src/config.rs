@@ -5,6 +5,7 @@
 //! `with_*` methods build on them.
 
 use crate::adaptation::Law;
+use crate::estimator::{EstimatorConfig, EstimatorKind};
 
 /// Where the task-space position `X` comes from (the two readings the paper does not separate).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -71,6 +72,10 @@ pub struct Config {
     /// forward-Euler step over a long gap would otherwise jump the rule centres.
     #[cfg_attr(feature = "serde", serde(default = "default_max_dt_s"))]
     pub max_dt_s: f64,
+    /// Beyond the paper: the arm's lengths learned online ([`crate::estimator`]); off by
+    /// default. A scenario file's `[controller.estimator]`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub estimator: EstimatorConfig,
 }
 
 /// 1 kHz.
@@ -111,6 +116,7 @@ impl Config {
             dead_zone: 0.0,
             period_s: DEFAULT_PERIOD_S,
             max_dt_s: DEFAULT_MAX_DT_S,
+            estimator: EstimatorConfig::OFF,
         }
     }
 
@@ -166,6 +172,11 @@ impl Config {
         Self { period_s, max_dt_s: 2.0 * period_s, ..self }
     }
 
+    /// With a kinematic estimator.
+    pub const fn with_estimator(self, estimator: EstimatorConfig) -> Self {
+        Self { estimator, ..self }
+    }
+
     /// With the options beyond the paper.
     pub const fn with_options(self, projection_bound: Option<f64>, sigma: f64, dead_zone: f64) -> Self {
         Self { projection_bound, sigma, dead_zone, ..self }
@@ -199,6 +210,24 @@ impl Config {
             self.max_dt_s >= self.period_s && self.max_dt_s <= 1.0,
             "period_s <= max_dt_s <= 1 s",
         )?;
+        self.estimator.validate(&self.dh_factors)?;
+        if self.estimator.kind != EstimatorKind::Off {
+            let incompatible = |why| crate::ConfigError::Incompatible {
+                key: "estimator.kind",
+                value: self.estimator.kind.name(),
+                why,
+            };
+            if !self.law.is_task_space() {
+                return Err(incompatible(
+                    "the joint law uses no kinematic model, so there are no lengths to learn",
+                ));
+            }
+            if self.reading == Reading::Model {
+                return Err(incompatible(
+                    "under the model reading no X is measured, so there is nothing to learn the lengths from (use reading = \"sensor\")",
+                ));
+            }
+        }
         // k1, k2 and Q are checked by the solve.
         crate::Lyapunov::solve(self.k1, self.k2, self.q).map(|_| ())
     }

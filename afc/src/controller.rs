@@ -10,6 +10,9 @@
 //! 2. per joint, `u_i = theta_i^T eps(e_i, edot_i)` (eq. 4);
 //! 3. the adaptation law of [`crate::adaptation`], integrated over the measured `dt`.
 //!
+//! With a kinematic estimator ([`crate::estimator`]) the model's lengths are updated first,
+//! from the measured `X` and `q`, and step 1 uses the new model.
+//!
 //! `step` never allocates, never panics, makes no system call and runs in bounded time (no
 //! loop depends on the data). A non-finite input, a stale one (`dt <= 0`), or a Jacobian that
 //! cannot be inverted holds the previous effort, skips the adaptation, and says so in
@@ -18,6 +21,7 @@
 use crate::adaptation::{self, AdaptationOptions, Law};
 use crate::config::{Config, Reading};
 use crate::error::{ConfigError, RestoreError};
+use crate::estimator::{Estimator, EstimatorKind};
 use crate::fuzzy::{self, RULES, Theta};
 use crate::lyapunov::Lyapunov;
 use crate::reference::RefPoint;
@@ -94,6 +98,9 @@ impl Flags {
     pub const DT_CLAMPED: u32 = 1 << 3;
     /// The host asked to hold the adaptation; the effort was computed.
     pub const ADAPTATION_HELD: u32 = 1 << 4;
+    /// The kinematic estimator updated the model's lengths this step (it was on and the arm
+    /// moved; see [`crate::estimator`]).
+    pub const ESTIMATE_UPDATED: u32 = 1 << 5;
     /// The flags that mean the effort is the previous one.
     pub const HELD: u32 = Self::NON_FINITE_INPUT | Self::SINGULAR_JACOBIAN | Self::STALE_INPUT;
 
@@ -121,12 +128,15 @@ pub struct Output {
     pub e: Vector3,
     /// Joint error rate fed to the fuzzy systems (rad/s).
     pub edot: Vector3,
+    /// The factors (a2, a3, d3, d4) of the model this step used: the estimate with an
+    /// estimator, the configured `dh_factors` without.
+    pub factors: [f64; 4],
     /// What happened.
     pub flags: Flags,
 }
 
-/// Format version of [`Snapshot`]; bumped when its meaning changes.
-pub const SNAPSHOT_VERSION: u32 = 1;
+/// Format version of [`Snapshot`]; bumped when its meaning changes. 2: the model's factors.
+pub const SNAPSHOT_VERSION: u32 = 2;
 
 /// The learned state of a controller: enough to resume it elsewhere or after a restart.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,6 +152,15 @@ pub struct Snapshot {
     pub cycles: u64,
     /// The last effort (V or N m): a restored controller holds it until its first step.
     pub last_effort: [f64; 3],
+    /// The model's factors (a2, a3, d3, d4): what an estimator has learned. Absent from a
+    /// version-1 file, which is then refused for its version.
+    #[cfg_attr(feature = "serde", serde(default = "unknown_factors"))]
+    pub dh_factors: [f64; 4],
+}
+
+#[cfg(feature = "serde")]
+fn unknown_factors() -> [f64; 4] {
+    [f64::NAN; 4]
 }
 
 /// The controller: configure with [`Controller::new`], then [`Controller::step`] every period.
@@ -178,6 +197,7 @@ pub struct Controller {
     theta: [Theta; 3],
     cycles: u64,
     last_effort: Vector3,
+    estimator: Estimator,
 }
 
 impl Controller {
@@ -200,6 +220,7 @@ impl Controller {
             theta: [theta0; 3],
             cycles: 0,
             last_effort: Vector3::zeros(),
+            estimator: Estimator::new(config.estimator, config.dh_factors),
             config,
         })
     }
@@ -214,9 +235,18 @@ impl Controller {
         &self.lyapunov
     }
 
-    /// The controller's own kinematic model.
+    /// The controller's own kinematic model (with an estimator, the current estimate).
     pub fn model(&self) -> &ArmGeometry {
         &self.model
+    }
+
+    /// The factors (a2, a3, d3, d4) of the model: the estimate, or the configured ones.
+    pub fn factors(&self) -> [f64; 4] {
+        self.estimator.factors()
+    }
+
+    fn estimating(&self) -> bool {
+        self.config.estimator.kind != EstimatorKind::Off
     }
 
     /// The current rule centres of each joint.
@@ -234,11 +264,13 @@ impl Controller {
         self.cycles
     }
 
-    /// Back to the configured start: `theta0`, no steps, zero effort.
+    /// Back to the configured start: `theta0`, no steps, zero effort, the configured model.
     pub fn reset(&mut self) {
         self.theta = [self.theta0; 3];
         self.cycles = 0;
         self.last_effort = Vector3::zeros();
+        self.estimator.set_factors(self.config.dh_factors);
+        self.model = self.estimator.model();
     }
 
     /// The learned state, to restore here or in another controller of the same law.
@@ -249,11 +281,14 @@ impl Controller {
             theta: self.theta,
             cycles: self.cycles,
             last_effort: self.last_effort.into(),
+            dh_factors: self.estimator.factors(),
         }
     }
 
     /// Resumes from a snapshot; refuses one of another version or law, or with a non-finite
-    /// value, and then changes nothing.
+    /// value, and then changes nothing. With an estimator the model resumes from the
+    /// snapshot's factors (which must lie in its box), as the prior of a new fit; without one
+    /// the configured model stays, the snapshot's factors being those of its own configuration.
     pub fn restore(&mut self, snapshot: &Snapshot) -> Result<(), RestoreError> {
         if snapshot.version != SNAPSHOT_VERSION {
             return Err(RestoreError::Version { found: snapshot.version, expected: SNAPSHOT_VERSION });
@@ -269,16 +304,31 @@ impl Controller {
         if let Some(joint) = snapshot.last_effort.iter().position(|v| !v.is_finite()) {
             return Err(RestoreError::NonFinite { joint, index: RULES });
         }
+        if let Some(joint) = snapshot.dh_factors.iter().position(|v| !v.is_finite()) {
+            return Err(RestoreError::NonFinite { joint, index: RULES + 1 });
+        }
+        let [lo, hi] = self.config.estimator.factor_box;
+        if self.estimating()
+            && let Some((index, &value)) =
+                snapshot.dh_factors.iter().enumerate().find(|(_, f)| !(lo..=hi).contains(*f))
+        {
+            return Err(RestoreError::FactorOutsideBox { index, value });
+        }
         self.theta = snapshot.theta;
         self.cycles = snapshot.cycles;
         self.last_effort = Vector3::from(snapshot.last_effort);
+        if self.estimating() {
+            self.estimator.set_factors(snapshot.dh_factors);
+            self.model = self.estimator.model();
+        }
         Ok(())
     }
 
     /// One control period. Never allocates, never panics.
     pub fn step(&mut self, input: &Input) -> Output {
         self.cycles += 1;
-        let mut out = Output { effort: self.last_effort, ..Default::default() };
+        let mut out =
+            Output { effort: self.last_effort, factors: self.estimator.factors(), ..Default::default() };
         let task_space = self.config.law.is_task_space();
         let finite = |v: &Vector3| v.iter().all(|x| x.is_finite());
         if !(input.dt_s.is_finite() && input.dt_s > 0.0) {
@@ -298,6 +348,13 @@ impl Controller {
         } else {
             input.dt_s
         };
+        // The lengths first, so that this step's Jhat (and the model reading's X) come from
+        // the newest estimate.
+        if task_space && self.estimating() && self.estimator.update(&input.q, &input.qd, &input.x) {
+            self.model = self.estimator.model();
+            out.factors = self.estimator.factors();
+            out.flags.0 |= Flags::ESTIMATE_UPDATED;
+        }
         let reference = &input.reference;
         let [p12, p22] = self.lyapunov.p_n();
         // The per-joint errors and the scalar each joint's adaptation follows.

@@ -17,13 +17,23 @@ pub enum ConfigError {
     /// The controller's kinematic model could not be built.
     #[error("the controller's kinematic model: {0}")]
     Kinematics(#[from] kinematics::KinematicsError),
+    /// A setting that the rest of the configuration rules out.
+    #[error("`{key}` = {value}: {why}")]
+    Incompatible {
+        /// Which setting (`estimator.kind`).
+        key: &'static str,
+        /// Its value, as named in a scenario file.
+        value: &'static str,
+        /// Why it cannot be, and what to change.
+        why: &'static str,
+    },
 }
 
 impl ConfigError {
     /// The setting's name, if the error is about one.
     pub fn key(&self) -> Option<&'static str> {
         match self {
-            Self::OutOfRange { key, .. } => Some(key),
+            Self::OutOfRange { key, .. } | Self::Incompatible { key, .. } => Some(key),
             Self::Kinematics(_) => Some("dh_factors"),
         }
     }
@@ -48,12 +58,20 @@ pub enum RestoreError {
         /// This controller's.
         expected: crate::Law,
     },
-    /// A rule centre or the last effort is NaN or infinite.
+    /// A rule centre, the last effort or a model factor is NaN or infinite.
     #[error("snapshot holds a non-finite value (joint {joint}, index {index})")]
     NonFinite {
-        /// Joint (0-based).
+        /// Joint (0-based), or the factor's index (a2, a3, d3, d4) for the model's factors.
         joint: usize,
-        /// Rule index (0 to 8), or 9 for the last effort.
+        /// Rule index (0 to 8), 9 for the last effort, 10 for the model's factors.
         index: usize,
+    },
+    /// A model factor outside the estimator's box.
+    #[error("snapshot's model factor {index} (a2, a3, d3, d4) is {value}, outside the estimator's box")]
+    FactorOutsideBox {
+        /// The factor's index (0: a2, 1: a3, 2: d3, 3: d4).
+        index: usize,
+        /// Its value.
+        value: f64,
     },
 }

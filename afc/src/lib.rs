@@ -10,6 +10,8 @@
 //! - [`controller`], the lifecycle: [`Controller::new`] (configure, may fail), then
 //!   [`Controller::step`] every period (never fails, never allocates), with
 //!   [`Controller::reset`], [`Controller::snapshot`] and [`Controller::restore`];
+//! - [`estimator`], beyond the paper: the arm's lengths learned online (a gradient law with
+//!   projection on the wrist centre, linear in the lengths);
 //! - [`link`], the pure logic of a controller's link to its plant (acquire, lock, stale, lost,
 //!   re-acquire), with no I/O and no clock: times and samples in, commands out.
 //!
@@ -25,6 +27,7 @@ pub mod adaptation;
 pub mod config;
 pub mod controller;
 mod error;
+pub mod estimator;
 pub mod fuzzy;
 pub mod link;
 pub mod lyapunov;
@@ -35,6 +38,7 @@ pub use adaptation::{AdaptationOptions, Law};
 pub use config::{Config, Reading};
 pub use controller::{Controller, Flags, Input, Output, SampleClock, Snapshot};
 pub use error::{ConfigError, RestoreError};
+pub use estimator::{EstimatorConfig, EstimatorKind};
 pub use kinematics::{Matrix3, Vector3};
 pub use lyapunov::Lyapunov;
 pub use reference::{CirclePhase, RefPoint, Reference};

@@ -1,5 +1,6 @@
 //! `Controller::step` and `Link::cycle` never touch the heap, for every law and both readings,
-//! bad inputs included: counted by a global allocator over 25 000 steps.
+//! the kinematic estimator on and off, bad inputs included: counted by a global allocator over
+//! 30 000 steps.
 
 use afc::link::{Link, LinkSettings, PlantSample, Timing};
 use afc::{Config, Controller, Input, Law, Reading, Reference};
@@ -27,6 +28,8 @@ fn step_and_link_cycle_do_not_allocate() {
             controllers.push((Controller::new(config).unwrap(), circle));
         }
     }
+    let estimating = options(Config::paper_d()).with_estimator(afc::EstimatorConfig::RLS);
+    controllers.push((Controller::new(estimating).unwrap(), circle));
     let mut link = Link::new(LinkSettings { period_ns: 1_000_000, lost_after_ns: 3_000_000 });
     let mut linked = Controller::new(Config::paper_d()).unwrap();
     let q0 = ArmGeometry::PUMA560.inverse(&circle.at(0.0).pos, IkBranch::default()).unwrap();

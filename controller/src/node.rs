@@ -24,7 +24,7 @@ use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::FileDescriptorBased;
 use realtime::{Schedule, monotonic_ns, signals};
 use wire::channels::Ipc;
-use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV1, faults};
+use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV2, faults};
 use wire::{Channels, WireError};
 
 pub use record::report::WakeOn;
@@ -96,7 +96,7 @@ pub struct Node {
     reference: Reference,
     link: Link,
     commands: Publisher<Ipc, CommandV1, ()>,
-    telemetry: Publisher<Ipc, TelemetryV1, ()>,
+    telemetry: Publisher<Ipc, TelemetryV2, ()>,
     states: Subscriber<Ipc, StateV1, ()>,
     /// The plant's "state published" notifications, when the state wakes the cycle.
     state_ready: Option<Listener<Ipc>>,
@@ -204,7 +204,7 @@ impl Node {
         }
         let counters = self.link.counters();
         let mut command = CommandV1::hold(counters.cycles - 1, self.settings.kind, 0);
-        let mut tel = TelemetryV1::empty();
+        let mut tel = TelemetryV2::empty();
         if cycle.mode == Mode::Run {
             command.mode = CommandMode::Run as u32;
             command.effort = cycle.effort;
@@ -241,6 +241,7 @@ impl Node {
         tel.published_ns = published_ns;
         tel.effort = command.effort;
         tel.theta = *self.controller.theta();
+        tel.factors = self.controller.factors();
         tel.late_cycles = counters.deadline_misses;
         tel.skipped_periods = counters.skipped_periods;
         tel.stale_state_cycles = counters.stale_state_cycles;

@@ -6,10 +6,12 @@
  * Build (from the repository's root, after `cargo build --release -p afc-ffi`):
  *   cc -O2 examples/c/closed_loop.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o closed_loop
  * Run:
- *   ./closed_loop [SCENARIO [SECONDS]]      (default: D 10)
+ *   ./closed_loop [SCENARIO [SECONDS]]      (default: D 10; SCENARIO a built-in name or a file,
+ *                                            e.g. scenarios/D-estimator.toml)
  *
  * stdout: one JSON line, the run's true task error as `puma-sim run D` reports it in
- * summary.json (rms, max, and max over the last 2 s), to the last bit.
+ * summary.json (rms, max, and max over the last 2 s), to the last bit, and the controller's
+ * model factors at the end (what a kinematic estimator learned; the configured ones without).
  * stderr: the time of each afc_step call through the ABI (p50, p99, max), measured here.
  */
 #include "afc.h"
@@ -34,6 +36,24 @@ static uint64_t now_ns(void) {
     return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
 }
 
+/* The whole file, or NULL. */
+static char *read_file(const char *path) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = n >= 0 ? malloc((size_t)n + 1) : NULL;
+    if (text && fread(text, 1, (size_t)n, f) == (size_t)n) {
+        text[n] = 0;
+    } else {
+        free(text);
+        text = NULL;
+    }
+    fclose(f);
+    return text;
+}
+
 static int by_value(const void *a, const void *b) {
     uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
     return (x > y) - (x < y);
@@ -43,8 +63,10 @@ int main(int argc, char **argv) {
     const char *name = argc > 1 ? argv[1] : "D";
     double seconds = argc > 2 ? atof(argv[2]) : 10.0;
     const char *toml = afc_builtin_scenario(name);
+    char *file = NULL;
+    if (toml == NULL) toml = file = read_file(name);
     if (toml == NULL || !(seconds > 0.0 && seconds <= 3600.0)) {
-        fprintf(stderr, "usage: closed_loop [A|B|C|D|E|D-torque [SECONDS (0 to 3600)]]\n");
+        fprintf(stderr, "usage: closed_loop [A|B|C|D|E|D-torque|FILE [SECONDS (0 to 3600)]]\n");
         return 2;
     }
 
@@ -70,6 +92,7 @@ int main(int argc, char **argv) {
     afc_plant_state state;
     afc_plant_sample(plant, &state);
     double last_time_s = NAN;
+    double factors[4] = {NAN, NAN, NAN, NAN};
     long done = 0;
     for (long k = 0; k < steps; k++) {
         afc_reference_point reference;
@@ -82,7 +105,7 @@ int main(int argc, char **argv) {
         memcpy(input.ref_acc, reference.acc, sizeof input.ref_acc);
         memcpy(input.q, state.q_measured, sizeof input.q);
         memcpy(input.qd, state.qd, sizeof input.qd);
-        memcpy(input.x, state.x, sizeof input.x);
+        memcpy(input.x, state.x_measured, sizeof input.x); /* what the sensor measures */
         memcpy(input.xd, state.xd, sizeof input.xd);
         input.hold_adaptation = state.braked != 0;
         afc_output output;
@@ -92,6 +115,7 @@ int main(int argc, char **argv) {
         if (check(status, "afc_step")) {
             return 1;
         }
+        memcpy(factors, output.factors, sizeof factors);
         /* The true task error, as the simulator's metrics compute it. */
         double ex = reference.pos[0] - state.x[0];
         double ey = reference.pos[1] - state.x[1];
@@ -115,8 +139,9 @@ int main(int argc, char **argv) {
             steady = fmax(steady, error_m[k]);
         }
     }
-    printf("{\"scenario\":\"%s\",\"steps\":%ld,\"task_error_m\":{\"rms\":%.17g,\"max\":%.17g,\"steady_max\":%.17g}}\n",
-           name, done, sqrt(sum / (double)done), max, steady);
+    printf("{\"scenario\":\"%s\",\"steps\":%ld,\"task_error_m\":{\"rms\":%.17g,\"max\":%.17g,\"steady_max\":%.17g},"
+           "\"factors\":[%.17g,%.17g,%.17g,%.17g]}\n",
+           name, done, sqrt(sum / (double)done), max, steady, factors[0], factors[1], factors[2], factors[3]);
     qsort(step_ns, (size_t)done, sizeof(uint64_t), by_value);
     fprintf(stderr, "closed_loop: afc_step through the C ABI, %ld calls: p50 %.0f ns, p99 %.0f ns, max %.0f ns\n",
             done, (double)step_ns[done / 2], (double)step_ns[(long)((double)(done - 1) * 0.99)],
@@ -127,5 +152,6 @@ int main(int argc, char **argv) {
     free(time_s);
     free(error_m);
     free(step_ns);
+    free(file);
     return done == steps ? 0 : 1;
 }

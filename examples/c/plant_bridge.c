@@ -202,7 +202,7 @@ static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint6
     st.sampled_ns = sampled;
     memcpy(st.q, s->q_measured, sizeof st.q);
     memcpy(st.qd, s->qd, sizeof st.qd);
-    memcpy(st.x, s->x, sizeof st.x);
+    memcpy(st.x, s->x_measured, sizeof st.x);
     memcpy(st.xd, s->xd, sizeof st.xd);
     memcpy(st.q_true, s->q, sizeof st.q_true);
     memcpy(st.motor_current_a, s->motor_current_a, sizeof st.motor_current_a);

@@ -24,17 +24,18 @@ pub mod tui;
 
 pub use recorder::{GapCounter, Joined, Recorder};
 
-use wire::payload::TelemetryV1;
+use wire::payload::TelemetryV2;
 
 /// The learned state a telemetry sample shows, as a snapshot for `--restore`: the rule centres
-/// after that cycle, the cycles run, the effort sent.
-pub fn snapshot_of(law: afc::Law, t: &TelemetryV1) -> afc::Snapshot {
+/// and the model's factors after that cycle, the cycles run, the effort sent.
+pub fn snapshot_of(law: afc::Law, t: &TelemetryV2) -> afc::Snapshot {
     afc::Snapshot {
         version: afc::controller::SNAPSHOT_VERSION,
         law,
         theta: t.theta,
         cycles: t.cycle + 1,
         last_effort: t.effort,
+        dh_factors: t.factors,
     }
 }
 
@@ -71,5 +72,6 @@ pub fn point_of(j: &Joined, task_space: bool) -> live::TelemetryPoint {
         state_age_us: us(t.drained_ns, t.state_sampled_ns),
         late_cycles: t.late_cycles,
         theta: t.theta,
+        factors: t.factors,
     }
 }

@@ -51,6 +51,13 @@ pub struct TelemetryPoint {
     pub late_cycles: u64,
     /// Rule centres after the cycle.
     pub theta: [[f64; 9]; 3],
+    /// The controller's model factors (a2, a3, d3, d4) after the cycle.
+    #[serde(default = "unknown_factors")]
+    pub factors: [f64; 4],
+}
+
+fn unknown_factors() -> [f64; 4] {
+    [f64::NAN; 4]
 }
 
 /// The run's status, once a second under `puma/<ns>/status`.

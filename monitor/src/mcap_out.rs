@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
-use wire::payload::{CommandV1, StateV1, TelemetryV1};
+use wire::payload::{CommandV1, StateV1, TelemetryV2};
 
 /// The topics.
 pub const STATE_TOPIC: &str = "/puma/state";
@@ -77,6 +77,7 @@ struct TelemetryMsg<'a> {
     edot: &'a [f64; 3],
     effort: &'a [f64; 3],
     theta: &'a [[f64; 9]; 3],
+    factors: &'a [f64; 4],
     late_cycles: u64,
     skipped_periods: u64,
     stale_state_cycles: u64,
@@ -161,6 +162,8 @@ fn telemetry_schema() -> Vec<u8> {
             "effort": vec3("command before saturation (V or N m)"),
             "theta": { "type": "array", "description": "rule centres, 9 per joint",
                        "items": { "type": "array", "items": { "type": "number" }, "minItems": 9, "maxItems": 9 } },
+            "factors": { "type": "array", "items": { "type": "number" }, "minItems": 4, "maxItems": 4,
+                         "description": "the controller's model factors (a2, a3, d3, d4): the estimate, or the configured ones" },
             "late_cycles": integer("deadline misses so far"),
             "skipped_periods": integer("periods skipped so far"),
             "stale_state_cycles": integer("cycles without a fresh state so far"),
@@ -279,7 +282,7 @@ impl McapSink {
     }
 
     /// Records a telemetry sample.
-    pub fn telemetry(&mut self, t: &TelemetryV1) -> mcap::McapResult<()> {
+    pub fn telemetry(&mut self, t: &TelemetryV2) -> mcap::McapResult<()> {
         let us = crate::elapsed_us;
         self.encode(&TelemetryMsg {
             cycle: t.cycle,
@@ -295,6 +298,7 @@ impl McapSink {
             edot: &t.edot,
             effort: &t.effort,
             theta: &t.theta,
+            factors: &t.factors,
             late_cycles: t.late_cycles,
             skipped_periods: t.skipped_periods,
             stale_state_cycles: t.stale_state_cycles,

@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
-use wire::payload::{CommandV1, StateV1, TelemetryV1};
+use wire::payload::{CommandV1, StateV1, TelemetryV2};
 use wire::{Channels, Role};
 
 /// One sample, in the order received.
@@ -25,7 +25,7 @@ pub enum Sample {
     /// From the controller.
     Command(CommandV1),
     /// From the controller.
-    Telemetry(TelemetryV1),
+    Telemetry(TelemetryV2),
 }
 
 /// What [`Receiver::next`] found.

@@ -12,7 +12,7 @@ use kinematics::{ArmGeometry, IkBranch, Vector3};
 use record::{TraceRow, hgrm};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
-use wire::payload::{CommandV1, StateV1, TelemetryV1, faults};
+use wire::payload::{CommandV1, StateV1, TelemetryV2, faults};
 
 /// States kept for the join: 4 s at 1 kHz, as many as a subscriber's buffer holds.
 pub const STATE_RING: usize = wire::channels::MAX_BUFFER;
@@ -59,7 +59,7 @@ pub struct Joined {
     /// The row.
     pub row: TraceRow,
     /// The controller's sample of that cycle.
-    pub telemetry: TelemetryV1,
+    pub telemetry: TelemetryV2,
 }
 
 const FAULT_BITS: [(u32, &str); 8] = [
@@ -107,7 +107,7 @@ pub struct Recorder {
     period_ns: u64,
     states: Box<[Option<StateLite>]>,
     newest_state: Option<(u64, u64)>,
-    pending: VecDeque<TelemetryV1>,
+    pending: VecDeque<TelemetryV2>,
     epoch: u64,
     /// Per channel.
     pub state_gaps: GapCounter,
@@ -117,7 +117,7 @@ pub struct Recorder {
     pub telemetry_gaps: GapCounter,
     faults: BTreeMap<&'static str, Fault>,
     last_command_applied: u64,
-    last_telemetry: Option<TelemetryV1>,
+    last_telemetry: Option<TelemetryV2>,
     last_error_m: Option<f64>,
     epochs_seen: u64,
     rows: u64,
@@ -215,7 +215,9 @@ impl Recorder {
             epoch: s.tick_epoch_ns,
             seq: s.seq,
             time_s: s.plant_time_s,
-            x: s.x,
+            // The true wrist centre, from the true joint angles (the published `x` is the
+            // sensor's, with its noise): the same computation as the emulator's, to the bit.
+            x: ArmGeometry::PUMA560.at_unchecked(&Vector3::from(s.q_true)).position().into(),
             q_true: s.q_true,
             applied: s.applied_effort,
             torque: s.joint_torque_nm,
@@ -231,7 +233,7 @@ impl Recorder {
 
     /// Records a telemetry sample; its row comes out of [`Recorder::drain_rows`] once the state
     /// after the one it answered has arrived.
-    pub fn telemetry(&mut self, t: &TelemetryV1) {
+    pub fn telemetry(&mut self, t: &TelemetryV2) {
         self.telemetry_gaps.see(t.cycle);
         if t.wake_ns >= t.deadline_ns {
             let _ = self.wake.record_correct(t.wake_ns - t.deadline_ns, self.period_ns);
@@ -304,7 +306,7 @@ impl Recorder {
         Ok(())
     }
 
-    fn row(&self, t: &TelemetryV1, s: &StateLite, next: Option<&StateLite>) -> TraceRow {
+    fn row(&self, t: &TelemetryV2, s: &StateLite, next: Option<&StateLite>) -> TraceRow {
         let nan = [f64::NAN; 3];
         let reference = Vector3::from(t.reference);
         let q_ref = if self.task_space {
@@ -325,6 +327,7 @@ impl Recorder {
             torque: Vector3::from(next.map_or(nan, |n| n.torque)),
             saturated: [sat & 1 != 0, sat & 2 != 0, sat & 4 != 0],
             theta: t.theta,
+            factors: t.factors,
         }
     }
 
@@ -354,7 +357,7 @@ impl Recorder {
     }
 
     /// The last telemetry sample.
-    pub fn last_telemetry(&self) -> Option<&TelemetryV1> {
+    pub fn last_telemetry(&self) -> Option<&TelemetryV2> {
         self.last_telemetry.as_ref()
     }
 

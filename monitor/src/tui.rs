@@ -175,7 +175,11 @@ fn draw_theta(frame: &mut Frame, area: Rect, view: &LiveView) {
         }
         lines.push(Line::from(spans));
     }
-    let title = format!("theta (27 rule centres, colour scale +-{scale:.1})");
+    let factors = view.latest().map_or([f64::NAN; 4], |p| p.factors);
+    let title = format!(
+        "theta (27 rule centres, colour scale +-{scale:.1})  model factors a2 {:.4} a3 {:.4} d3 {:.4} d4 {:.4}",
+        factors[0], factors[1], factors[2], factors[3]
+    );
     frame.render_widget(Paragraph::new(lines).block(Block::bordered().title(title)), area);
 }
 

@@ -31,6 +31,7 @@ fn recorded() -> Vec<TelemetryPoint> {
             state_age_us: 5.0,
             late_cycles: 2,
             theta: r.theta,
+            factors: r.factors,
         })
         .collect()
 }
@@ -86,6 +87,8 @@ fn the_dashboard_shows_every_pane_with_the_recorded_numbers() {
         let expected: Vec<f64> = last.theta[j].iter().map(|v| format!("{v:.2}").parse().unwrap()).collect();
         assert_eq!(shown, expected, "theta of joint {}: {line}", j + 1);
     }
+    // The model's factors in the theta pane's title (D's fixed 1.5x model).
+    assert!(text.contains("model factors a2 1.5000 a3 1.5000 d3 1.5000 d4 1.5000"), "{text}");
     // The applied effort of each joint against the 40 V limit.
     for j in 0..3 {
         let label = format!("J{} applied {:+7.2} / 40.0", j + 1, last.applied[j]);

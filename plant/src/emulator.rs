@@ -295,7 +295,7 @@ impl Emulator {
             publish_ns: 0,
             q: sample.q_measured.into(),
             qd: sample.qd.into(),
-            x: sample.x.into(),
+            x: sample.x_measured.into(),
             xd: sample.xd.into(),
             q_true: sample.q.into(),
             motor_current_a: sample.motor_current_a.into(),

@@ -6,6 +6,7 @@
 //! - [`friction`], viscous and smoothed asymmetric Coulomb friction;
 //! - [`motor`], voltage-driven DC motors and ideal torque drives;
 //! - [`integrator`], classical Runge-Kutta (RK4);
+//! - [`noise`], seeded measurement noise on the published `x` and `q` (off by default);
 //! - [`plant`], the emulator, one control period per [`Plant::tick`];
 //! - [`model_tool`], `puma-plant model`, JSON lines in and out.
 
@@ -19,6 +20,7 @@ pub mod friction;
 pub mod integrator;
 pub mod model_tool;
 pub mod motor;
+pub mod noise;
 pub mod params;
 pub mod plant;
 

@@ -16,6 +16,7 @@ use crate::integrator::rk4_step;
 use crate::motor::{
     Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
 };
+use crate::noise::SensorNoise;
 use crate::params::{DRIVES, JOINT_LIMITS_RAD};
 use kinematics::{ArmGeometry, Vector3};
 use nalgebra::SVector;
@@ -60,6 +61,9 @@ pub struct PlantConfig {
     /// Scenario disturbances (`[[plant.disturbance]]`).
     #[serde(default, rename = "disturbance")]
     pub disturbances: heapless::Vec<Disturbance, MAX_DISTURBANCES>,
+    /// Measurement noise on the published `x` and `q` (`[plant.noise]`); none by default.
+    #[serde(default)]
+    pub noise: SensorNoise,
     /// Control period: the length of one tick (s).
     #[serde(skip, default = "default_period_s")]
     pub period_s: f64,
@@ -93,6 +97,7 @@ impl PlantConfig {
             torque_limit_motor_nm: DEFAULT_MOTOR_TORQUE_LIMIT_NM,
             motor: MotorConstants::ASSUMED,
             disturbances: heapless::Vec::new(),
+            noise: SensorNoise::OFF,
             period_s: default_period_s(),
             q0,
             qd0: Vector3::zeros(),
@@ -159,6 +164,19 @@ impl PlantConfig {
                 return Err(PlantError::Config { key, value: *x, expected: "finite" });
             }
         }
+        let n = &self.noise;
+        range(
+            "noise.position_m",
+            n.position_m,
+            n.position_m.is_finite() && (0.0..=0.1).contains(&n.position_m),
+            "0 to 0.1 m",
+        )?;
+        range(
+            "noise.angle_rad",
+            n.angle_rad,
+            n.angle_rad.is_finite() && (0.0..=0.1).contains(&n.angle_rad),
+            "0 to 0.1 rad",
+        )?;
         for d in &self.disturbances {
             range(
                 "disturbance.start_s",
@@ -205,12 +223,15 @@ pub struct PlantSample {
     pub time_s: f64,
     /// True joint angles (rad).
     pub q: Vector3,
-    /// Joint angles as the encoders report them: `q` plus any position disturbance (rad).
+    /// Joint angles as the encoders report them: `q` plus any position disturbance and the
+    /// angle noise (rad).
     pub q_measured: Vector3,
     /// Joint speeds (rad/s).
     pub qd: Vector3,
     /// True wrist-centre position (m, shoulder frame), from the true kinematics of `q`.
     pub x: Vector3,
+    /// The wrist-centre position as the sensor measures it: `x` plus the position noise.
+    pub x_measured: Vector3,
     /// True wrist-centre velocity (m/s).
     pub xd: Vector3,
     /// Armature current, motor side (A).
@@ -447,12 +468,26 @@ impl Plant {
                 Actuator::Torque { .. } => torque[j] = self.applied[j],
             }
         }
+        let x = arm.position();
+        let (mut x_measured, mut q_measured) = (x, q + offset);
+        // Only a noise asked for is added: adding 0.0 would turn a -0.0 into 0.0.
+        let noise = &self.config.noise;
+        if noise.position_m > 0.0 || noise.angle_rad > 0.0 {
+            let (dx, dq) = noise.at(self.ticks);
+            if noise.position_m > 0.0 {
+                x_measured += Vector3::from(dx);
+            }
+            if noise.angle_rad > 0.0 {
+                q_measured += Vector3::from(dq);
+            }
+        }
         PlantSample {
             time_s: self.time_s,
             q,
-            q_measured: q + offset,
+            q_measured,
             qd,
-            x: arm.position(),
+            x,
+            x_measured,
             xd: arm.velocity(&qd),
             motor_current_a: i.component_mul(&self.gear_sign),
             motor_voltage_v: voltage,

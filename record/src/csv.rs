@@ -27,6 +27,7 @@ pub fn header(task_space: bool) -> String {
     for j in 1..=3 {
         cols.extend((1..=9).map(|k| format!("theta{j}_{k}")));
     }
+    cols.extend(["a2", "a3", "d3", "d4"].map(|l| format!("factor_{l}")));
     cols.join(",")
 }
 
@@ -41,7 +42,7 @@ pub fn write_row(w: &mut impl Write, r: &TraceRow) -> io::Result<()> {
     for s in r.saturated {
         write!(w, ",{}", u8::from(s))?;
     }
-    for x in r.theta.iter().flatten() {
+    for x in r.theta.iter().flatten().chain(&r.factors) {
         write!(w, ",{x}")?;
     }
     writeln!(w)

@@ -12,6 +12,7 @@
 
 use crate::row::TraceRow;
 use afc::{CirclePhase, Lyapunov, Reading, Reference};
+use kinematics::ArmGeometry;
 use scenario::{Actuation, PlantSection, Scenario};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -113,6 +114,65 @@ pub struct Summary {
     pub realtime_factor: f64,
     /// The plant's error, if the run ended early.
     pub plant_error: Option<String>,
+    /// What the kinematic estimator learned; null without one.
+    #[serde(default)]
+    pub estimation: Option<Estimation>,
+}
+
+/// What a run's kinematic estimator learned ([`afc::estimator`]).
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct Estimation {
+    /// The estimator (`rls`).
+    pub kind: String,
+    /// The model's factors (a2, a3, d3, d4) at the end; the truth is 1.
+    pub factors_final: [f64; 4],
+    /// From when on every factor stayed within 1 % of the truth (s); null if not at the end.
+    pub factors_within_1pct_s: Option<f64>,
+    /// From when on the model's wrist centre at the arm's joint angles stayed within 0.1 mm of
+    /// the true one (s): what the motion can determine, when it cannot determine every length.
+    pub fit_within_0p1mm_s: Option<f64>,
+    /// The model's wrist-centre error at the end (m).
+    pub fit_error_final_m: f64,
+}
+
+/// Follows the model's factors through the rows.
+#[derive(Debug, Clone, Copy)]
+struct EstimationTracker {
+    kind: afc::EstimatorKind,
+    factors: [f64; 4],
+    fit_error_m: f64,
+    /// The last time each condition failed (s), if it ever did.
+    factors_last_off: Option<f64>,
+    fit_last_off: Option<f64>,
+    rows: u64,
+}
+
+impl EstimationTracker {
+    fn push(&mut self, r: &TraceRow) {
+        let n = ArmGeometry::PUMA560;
+        let [a2, a3, d3, d4] = r.factors;
+        let model =
+            ArmGeometry { a2_m: n.a2_m * a2, a3_m: n.a3_m * a3, d3_m: n.d3_m * d3, d4_m: n.d4_m * d4 };
+        self.fit_error_m = (model.at_unchecked(&r.q).position() - r.x_true).norm();
+        if !r.factors.iter().all(|f| (f - 1.0).abs() < 0.01) {
+            self.factors_last_off = Some(r.t);
+        }
+        // A NaN fit counts as off.
+        if self.fit_error_m.is_nan() || self.fit_error_m >= 1e-4 {
+            self.fit_last_off = Some(r.t);
+        }
+        self.factors = r.factors;
+        self.rows += 1;
+    }
+
+    /// The first time after which a condition held to the end, given its last failure.
+    fn held_from(last_off: Option<f64>, period_s: f64, end_s: f64) -> Option<f64> {
+        match last_off {
+            None => Some(0.0),
+            Some(t) if t + period_s < end_s => Some(t + period_s),
+            Some(_) => None,
+        }
+    }
 }
 
 /// Sum of squares, count and maximum of a stream of values.
@@ -170,6 +230,7 @@ pub struct Summariser {
     last_t: Option<f64>,
     window: VecDeque<SteadyEntry>,
     window_capacity: usize,
+    estimation: Option<EstimationTracker>,
 }
 
 impl Summariser {
@@ -199,6 +260,15 @@ impl Summariser {
             last_t: None,
             window: VecDeque::with_capacity(capacity),
             window_capacity: capacity,
+            estimation: (config.estimator.kind != afc::EstimatorKind::Off && config.law.is_task_space())
+                .then_some(EstimationTracker {
+                    kind: config.estimator.kind,
+                    factors: config.dh_factors,
+                    fit_error_m: f64::NAN,
+                    factors_last_off: None,
+                    fit_last_off: None,
+                    rows: 0,
+                }),
         }
     }
 
@@ -209,6 +279,9 @@ impl Summariser {
 
     /// Adds a row.
     pub fn push(&mut self, r: &TraceRow) {
+        if let Some(e) = self.estimation.as_mut() {
+            e.push(r);
+        }
         let task_space = self.config.law.is_task_space();
         let task = r.task_error().norm();
         let task_model = r.task_error_model().norm();
@@ -335,6 +408,17 @@ impl Summariser {
             wall_time_s,
             realtime_factor: simulated_s / wall_time_s.max(1e-9),
             plant_error: failure.map(str::to_owned),
+            estimation: self.estimation.filter(|e| e.rows > 0).map(|e| Estimation {
+                kind: e.kind.name().to_owned(),
+                factors_final: e.factors,
+                factors_within_1pct_s: EstimationTracker::held_from(
+                    e.factors_last_off,
+                    cfg.period_s,
+                    simulated_s,
+                ),
+                fit_within_0p1mm_s: EstimationTracker::held_from(e.fit_last_off, cfg.period_s, simulated_s),
+                fit_error_final_m: e.fit_error_m,
+            }),
         }
     }
 }

@@ -29,6 +29,9 @@ pub struct TraceRow {
     pub saturated: [bool; 3],
     /// Rule centres of the three joints.
     pub theta: [[f64; RULES]; 3],
+    /// The controller's model factors (a2, a3, d3, d4) after the period: the kinematic
+    /// estimator's estimate, or the configured ones.
+    pub factors: [f64; 4],
 }
 
 impl TraceRow {

@@ -63,6 +63,18 @@ pub enum ScenarioError {
         /// What is allowed.
         expected: String,
     },
+    /// A setting the rest of the scenario rules out.
+    #[error("{file}: `{key}` = {value}: {why}")]
+    Incompatible {
+        /// The scenario file.
+        file: String,
+        /// The full key, e.g. `controller.estimator.kind`.
+        key: String,
+        /// Its value.
+        value: String,
+        /// Why it cannot be, and what to change.
+        why: String,
+    },
     /// A `--set key=value` override that does not apply.
     #[error("override `{0}`: {1}")]
     Override(String, String),
@@ -241,8 +253,10 @@ impl<P: PlantSection> Scenario<P> {
 }
 
 /// Sets `a.b.c = value` in the table; the value is parsed as TOML (`20`, `"model"`, `[1, 2]`),
-/// or taken as a bare string when it does not parse (`reading=model`). A key that the schema
-/// does not know is then refused by the schema itself.
+/// or taken as a bare string when it does not parse (`reading=model`). A sub-table the file
+/// does not have is created (`controller.estimator.kind=rls` on a file without
+/// `[controller.estimator]`); a key that the schema does not know is then refused by the
+/// schema itself.
 fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), ScenarioError> {
     let fail = |why: &str| ScenarioError::Override(assignment.to_owned(), why.to_owned());
     let (key, raw) =
@@ -254,7 +268,11 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scena
     let mut parts: Vec<&str> = key.trim().split('.').collect();
     let last = parts.pop().filter(|k| !k.is_empty()).ok_or_else(|| fail("empty key"))?;
     let mut node = table;
-    for part in parts {
+    for (depth, part) in parts.into_iter().enumerate() {
+        // A top-level section must exist; a sub-table of one may be created.
+        if depth > 0 && !node.contains_key(part) {
+            node.insert(part.to_owned(), toml::Value::Table(toml::Table::new()));
+        }
         node = node
             .get_mut(part)
             .and_then(|v| v.as_table_mut())
@@ -278,6 +296,12 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         afc::ConfigError::Kinematics(e) => {
             out_of_range(format!("{section}.dh_factors"), "(see expected)".into(), e.to_string())
         }
+        afc::ConfigError::Incompatible { key, value, why } => ScenarioError::Incompatible {
+            file: source.to_owned(),
+            key: format!("{section}.{key}"),
+            value: value.to_owned(),
+            why: why.to_owned(),
+        },
     };
     if !(f.duration_s.is_finite() && f.duration_s > 0.0 && f.duration_s <= 3600.0) {
         return Err(out_of_range(

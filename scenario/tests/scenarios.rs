@@ -79,6 +79,30 @@ fn overrides_apply_and_bad_ones_are_named() {
 }
 
 #[test]
+fn the_kinematic_estimator_is_a_sub_table_and_refused_where_it_cannot_work() {
+    let estimator = Scenario::load("D", &["controller.estimator.kind=rls".into()]).unwrap();
+    assert_eq!(estimator.controller.estimator.kind, afc::EstimatorKind::Rls);
+    assert_eq!(Scenario::load("D", &[]).unwrap().controller.estimator.kind, afc::EstimatorKind::Off);
+    let file = Scenario::load("scenarios/D-estimator.toml", &[]);
+    let file = file.or_else(|_| Scenario::load("../scenarios/D-estimator.toml", &[])).unwrap();
+    assert_eq!((file.controller.estimator, file.name.as_str()), (afc::EstimatorConfig::RLS, "D-estimator"));
+    // Under the model reading no X is measured: refused, naming the key and why.
+    let e = Scenario::load("D", &["controller.estimator.kind=rls".into(), "controller.reading=model".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`controller.estimator.kind` = rls") && e.contains("model reading"), "{e}");
+    let e = Scenario::load(
+        "D",
+        &["controller.estimator.kind=rls".into(), "controller.estimator.prior_sd=0".into()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("controller.estimator.prior_sd"), "{e}");
+    let e = Scenario::load("D", &["controller.estimator.kinds=rls".into()]).unwrap_err().to_string();
+    assert!(e.contains("kinds"), "{e}");
+}
+
+#[test]
 fn an_unknown_scenario_is_named() {
     let e = Scenario::load("Z", &[]).unwrap_err().to_string();
     assert!(e.contains("unknown scenario `Z`"), "{e}");

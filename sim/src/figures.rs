@@ -191,6 +191,20 @@ pub fn draw_all(
         (0..9).map(|k| series(trace, format!("theta{}", k + 1), move |r| r.theta[j][k])).collect()
     });
     per_joint_chart(&out("theta.png"), "Rule centres", "theta (V or N m)", theta_panels)?;
+    // With a kinematic estimator: the model's factors while they are learned (the truth is 1).
+    if trace.first().zip(trace.last()).is_some_and(|(a, b)| a.factors != b.factors) {
+        let start: Vec<TraceRow> = trace.iter().take_while(|r| r.t <= 1.0).copied().collect();
+        let names = ["a2", "a3", "d3", "d4"];
+        let factors: Vec<Series> =
+            (0..4).map(|k| series(&start, format!("{} factor", names[k]), move |r| r.factors[k])).collect();
+        line_chart(
+            &out("factors.png"),
+            "The model's length factors as the estimator learns them (truth: 1)",
+            "t (s)",
+            "factor",
+            &factors,
+        )?;
+    }
     if task_space {
         path_3d(&out("path_3d.png"), trace)?;
         let xy = vec![

@@ -47,10 +47,14 @@ enum Command {
         #[arg(long)]
         no_figures: bool,
     },
-    /// Monte Carlo over random DH factors in [0.5, 1.5], on every core; writes sweep.json.
+    /// Monte Carlo over random DH factors in [0.5, 1.5] (or --factor-range), on every core;
+    /// writes sweep.json and figures.
     Sweep {
         /// A, B, C, D, E, D-torque, or a path to a scenario TOML file.
         scenario: String,
+        /// The range every factor is drawn from: LOW HIGH, with 0 < LOW < HIGH <= 10.
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], default_values_t = sweep::DEFAULT_FACTOR_RANGE)]
+        factor_range: Vec<f64>,
         /// Number of trials.
         #[arg(long, default_value_t = 100)]
         trials: usize,
@@ -240,24 +244,33 @@ fn run() -> Result<()> {
             );
             eprintln!("  wrote {}", out.display());
         }
-        Command::Sweep { scenario, trials, seed, out, reading, set } => {
+        Command::Sweep { scenario, factor_range, trials, seed, out, reading, set } => {
             if trials == 0 {
                 bail!("--trials must be at least 1");
             }
+            let range = [factor_range[0], factor_range[1]];
+            if !(range[0].is_finite()
+                && range[1].is_finite()
+                && 0.0 < range[0]
+                && range[0] < range[1]
+                && range[1] <= 10.0)
+            {
+                bail!("--factor-range {} {}: expected 0 < LOW < HIGH <= 10", range[0], range[1]);
+            }
             let scenario = load(&scenario, reading, &set)?;
             eprintln!(
-                "puma-sim: sweep of {} over {trials} random DH factor sets, seed {seed}",
-                scenario.name
+                "puma-sim: sweep of {} over {trials} random DH factor sets in [{}, {}], seed {seed}",
+                scenario.name, range[0], range[1]
             );
             let progress = Progress::new(trials as u64);
-            let summary = sweep::sweep(&scenario, trials, seed, |done, _| progress.set(done as u64))
+            let summary = sweep::sweep(&scenario, trials, seed, range, |done, _| progress.set(done as u64))
                 .map_err(anyhow::Error::msg)?;
             progress.finish();
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let path = out.join("sweep.json");
             std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
                 .with_context(|| format!("writing {}", path.display()))?;
-            figures_of_trials(&out, &summary.trial, "")?;
+            figures_of_trials(&out, &summary.trial, range, "")?;
             eprintln!(
                 "  success (stable, < 0.1 mm, no saturation after {} s): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; {:.1} trials/s on {} threads ({:.2} per thread); wrote {}",
                 sweep::TRANSIENT_S,
@@ -269,6 +282,18 @@ fn run() -> Result<()> {
                 summary.trials_per_second_per_thread,
                 path.display()
             );
+            if let Some(e) = summary.estimation {
+                eprintln!(
+                    "  estimator: every factor within 1 % at the end in {:.1} % of the trials (median from {} s), the model's wrist centre within 0.1 mm in {:.1} % (median from {} s); steering margin of the learned models: min {:.3}, median {:.3}, negative in {:.1} %",
+                    e.factors_within_1pct_rate * 100.0,
+                    e.factors_within_1pct_median_s.map_or("-".into(), |t| format!("{t:.3}")),
+                    e.fit_within_0p1mm_rate * 100.0,
+                    e.fit_within_0p1mm_median_s.map_or("-".into(), |t| format!("{t:.3}")),
+                    e.steering_margin_end_min,
+                    e.steering_margin_end_median,
+                    e.negative_margin_end_rate * 100.0
+                );
+            }
         }
         Command::Tune { scenario: name, out, train, seed, random, refine, holdout, holdout_seed } => {
             let scenario = load(&name, None, &[])?;
@@ -328,7 +353,7 @@ fn run() -> Result<()> {
                 "cost (failure fraction + 0.1 x error score)",
                 &[curve("candidate", &|e| e.score.cost), curve("best so far", &|e| e.best_cost)],
             )?;
-            figures_of_trials(&out, &result.holdout_trials, "holdout_")?;
+            figures_of_trials(&out, &result.holdout_trials, sweep::DEFAULT_FACTOR_RANGE, "holdout_")?;
             let g = &result.best.gains;
             eprintln!(
                 "  chosen: gamma*q11 {:.4e}, q22/q11 {:.4e}, a {:.5}, b {:.5}\n  training success {:.1} % (own gains {:.1} %); held-out success {:.1} % (own gains {:.1} %), stable {:.1} %, saturated after {} s {:.1} %\n  {:.1} trials/s, {:.0} s; wrote {} and {}",
@@ -356,7 +381,12 @@ fn run() -> Result<()> {
 /// The CDF of the steady error and the success rate against each DH factor and against the
 /// steering margin, as `<prefix>sweep_cdf.png`, `<prefix>sweep_factors.png` and
 /// `<prefix>sweep_margin.png`.
-fn figures_of_trials(out: &std::path::Path, trials: &[sweep::Trial], prefix: &str) -> Result<()> {
+fn figures_of_trials(
+    out: &std::path::Path,
+    trials: &[sweep::Trial],
+    range: [f64; 2],
+    prefix: &str,
+) -> Result<()> {
     let mut sorted: Vec<f64> = trials.iter().map(|t| t.outcome.steady_max_m * 1e3).collect();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len() as f64;
@@ -371,12 +401,12 @@ fn figures_of_trials(out: &std::path::Path, trials: &[sweep::Trial], prefix: &st
         "fraction of trials",
         &[cdf],
     )?;
-    // Which length hurts most: the success rate in ten bins of each factor.
+    // Which length hurts most: the success rate in ten bins of each factor, over the range drawn.
     let names = ["a2", "a3", "d3", "d4"];
     let by_factor: Vec<figures::Series> = (0..4)
         .map(|f| figures::Series {
             label: names[f].into(),
-            points: success_in_bins(trials, [0.5, 1.5], 10, |t| t.dh_factors[f]),
+            points: success_in_bins(trials, range, 10, |t| t.dh_factors[f]),
         })
         .collect();
     figures::line_chart(

@@ -62,7 +62,7 @@ pub fn simulate(
             reference,
             q: sample.q_measured,
             qd: sample.qd,
-            x: sample.x,
+            x: sample.x_measured,
             xd: sample.xd,
             hold_adaptation: sample.braked.iter().any(|&b| b),
         };
@@ -84,6 +84,7 @@ pub fn simulate(
             torque: Vector3::zeros(),
             saturated: [false; 3],
             theta: *controller.theta(),
+            factors: controller.factors(),
         };
         match plant.tick(&out.effort) {
             Ok(next) => {

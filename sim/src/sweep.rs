@@ -1,5 +1,6 @@
-//! Monte Carlo over the controller's DH errors: every factor drawn uniformly in [0.5, 1.5]
-//! (seeded, ChaCha8, so a seed gives the same trials on any machine), each trial a full run,
+//! Monte Carlo over the controller's DH errors: every factor drawn uniformly in [0.5, 1.5], or
+//! another range (seeded, ChaCha8, so a seed gives the same trials on any machine), each trial
+//! a full run,
 //! spread over every core. A trial succeeds when it stays stable, its steady-state true task
 //! error is below 0.1 mm, and no drive saturates after the start transient (the first second).
 
@@ -28,6 +29,21 @@ pub struct Outcome {
     pub late_saturation_fraction: f64,
     /// Stable, below [`SUCCESS_ERROR_M`], and no saturation after the transient.
     pub success: bool,
+    /// What the kinematic estimator learned, when the scenario has one.
+    pub estimation: Option<EstimationOutcome>,
+}
+
+/// What a trial's kinematic estimator learned.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EstimationOutcome {
+    /// The model's factors at the end (the truth is 1).
+    pub factors_final: [f64; 4],
+    /// From when on every factor stayed within 1 % of the truth (s); null if not at the end.
+    pub factors_within_1pct_s: Option<f64>,
+    /// From when on the model's wrist centre stayed within 0.1 mm of the truth (s).
+    pub fit_within_0p1mm_s: Option<f64>,
+    /// The steering margin of the model learned by the end (see [`Steering`]).
+    pub steering_margin_end: f64,
 }
 
 /// How well the controller's model steers, along the reference: with `e = Jhat^-1 E`, a joint
@@ -90,11 +106,18 @@ pub fn judge(scenario: &Scenario) -> Result<Outcome, String> {
     )?;
     let steady_max_m = summary.task_error_m.map_or(f64::NAN, |e| e.steady_max);
     let late_saturation_fraction = late_saturated as f64 / late.max(1) as f64;
+    let estimation = summary.estimation.as_ref().map(|e| EstimationOutcome {
+        factors_final: e.factors_final,
+        factors_within_1pct_s: e.factors_within_1pct_s,
+        fit_within_0p1mm_s: e.fit_within_0p1mm_s,
+        steering_margin_end: steering(&scenario.with_dh_factors(e.factors_final)).gain_margin,
+    });
     Ok(Outcome {
         stable: summary.stable,
         steady_max_m,
         late_saturation_fraction,
         success: summary.stable && steady_max_m < SUCCESS_ERROR_M && late_saturated == 0,
+        estimation,
     })
 }
 
@@ -188,6 +211,8 @@ pub struct SweepSummary {
     pub trials: usize,
     /// Seed.
     pub seed: u64,
+    /// The range every factor was drawn from.
+    pub factor_range: [f64; 2],
     /// Success threshold (m).
     pub success_error_m: f64,
     /// The start transient (s) after which no drive may saturate.
@@ -198,6 +223,10 @@ pub struct SweepSummary {
     pub stable_rate: f64,
     /// Percentiles of the steady-state error (m) over all trials: p0, p10, p50, p90, p100.
     pub steady_error_percentiles_m: [f64; 5],
+    /// Fraction of trials with a drive saturated after the transient.
+    pub late_saturation_rate: f64,
+    /// The kinematic estimator over the trials, when the scenario has one.
+    pub estimation: Option<EstimationRates>,
     /// Worker threads used (one per core).
     pub threads: usize,
     /// Wall time (s).
@@ -210,23 +239,75 @@ pub struct SweepSummary {
     pub trial: Vec<Trial>,
 }
 
-/// The factors of each trial, drawn in order from the seed.
-pub fn draw_factors(trials: usize, seed: u64) -> Vec<LengthFactors> {
+/// The kinematic estimator over a sweep's trials.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EstimationRates {
+    /// Fraction of trials whose every factor ended within 1 % of the truth.
+    pub factors_within_1pct_rate: f64,
+    /// Median time from which every factor stayed within 1 %, over those trials (s).
+    pub factors_within_1pct_median_s: Option<f64>,
+    /// Fraction of trials whose model's wrist centre ended within 0.1 mm of the truth.
+    pub fit_within_0p1mm_rate: f64,
+    /// Median time from which it stayed so, over those trials (s).
+    pub fit_within_0p1mm_median_s: Option<f64>,
+    /// Smallest steering margin of the models learned by the end, and the median.
+    pub steering_margin_end_min: f64,
+    /// The median of the same.
+    pub steering_margin_end_median: f64,
+    /// Fraction of trials whose learned model still steers some direction the wrong way.
+    pub negative_margin_end_rate: f64,
+}
+
+impl EstimationRates {
+    fn of(trials: &[Trial]) -> Option<Self> {
+        let e: Vec<&EstimationOutcome> =
+            trials.iter().filter_map(|t| t.outcome.estimation.as_ref()).collect();
+        if e.is_empty() {
+            return None;
+        }
+        let n = e.len() as f64;
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            (!v.is_empty()).then(|| v[v.len() / 2])
+        };
+        let factors: Vec<f64> = e.iter().filter_map(|e| e.factors_within_1pct_s).collect();
+        let fit: Vec<f64> = e.iter().filter_map(|e| e.fit_within_0p1mm_s).collect();
+        let margins: Vec<f64> = e.iter().map(|e| e.steering_margin_end).collect();
+        Some(Self {
+            factors_within_1pct_rate: factors.len() as f64 / n,
+            factors_within_1pct_median_s: median(factors),
+            fit_within_0p1mm_rate: fit.len() as f64 / n,
+            fit_within_0p1mm_median_s: median(fit),
+            steering_margin_end_min: margins.iter().copied().fold(f64::INFINITY, f64::min),
+            steering_margin_end_median: median(margins.clone()).unwrap_or(f64::NAN),
+            // A NaN margin (the model singular on the circle) counts as negative.
+            negative_margin_end_rate: margins.iter().filter(|m| m.is_nan() || **m <= 0.0).count() as f64 / n,
+        })
+    }
+}
+
+/// The factors drawn by default: 50 % either way, the paper's uncertainty.
+pub const DEFAULT_FACTOR_RANGE: [f64; 2] = [0.5, 1.5];
+
+/// The factors of each trial, drawn in order from the seed, uniformly in `range`.
+pub fn draw_factors(trials: usize, seed: u64, range: [f64; 2]) -> Vec<LengthFactors> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     (0..trials)
-        .map(|_| LengthFactors::from_array(std::array::from_fn(|_| rng.random_range(0.5..=1.5))))
+        .map(|_| LengthFactors::from_array(std::array::from_fn(|_| rng.random_range(range[0]..=range[1]))))
         .collect()
 }
 
-/// Runs the sweep; `progress(done, total)` is called after every trial.
+/// Runs the sweep, every factor drawn in `range`; `progress(done, total)` is called after
+/// every trial.
 pub fn sweep(
     scenario: &Scenario,
     trials: usize,
     seed: u64,
+    range: [f64; 2],
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<SweepSummary, String> {
     let started = std::time::Instant::now();
-    let factors = draw_factors(trials, seed);
+    let factors = draw_factors(trials, seed, range);
     let threads = threads_for(trials);
     let trial = run_trials(scenario, &factors, |done| progress(done, trials))?;
     let wall_time_s = started.elapsed().as_secs_f64();
@@ -243,11 +324,16 @@ pub fn sweep(
         scenario: scenario.name.clone(),
         trials,
         seed,
+        factor_range: range,
         success_error_m: SUCCESS_ERROR_M,
         transient_s: TRANSIENT_S,
         success_rate: trial.iter().filter(|t| t.outcome.success).count() as f64 / n,
         stable_rate: trial.iter().filter(|t| t.outcome.stable).count() as f64 / n,
         steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
+        late_saturation_rate: trial.iter().filter(|t| t.outcome.late_saturation_fraction > 0.0).count()
+            as f64
+            / n,
+        estimation: EstimationRates::of(&trial),
         threads,
         wall_time_s,
         trials_per_second: trials as f64 / wall_time_s.max(1e-9),

@@ -201,7 +201,7 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
         return Err("--train and --holdout must be at least 1".into());
     }
     let started = std::time::Instant::now();
-    let train = sweep::draw_factors(options.train, options.seed);
+    let train = sweep::draw_factors(options.train, options.seed, sweep::DEFAULT_FACTOR_RANGE);
     let mut trials = 0usize;
     let mut evaluations: Vec<Evaluation> = Vec::new();
     let mut evaluate = |gains: Gains, phase: &'static str| -> Result<Evaluation, String> {
@@ -263,7 +263,8 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
     }
 
     progress(&format!("  held-out: {} draws, seed {}", options.holdout, options.holdout_seed));
-    let holdout_draws = sweep::draw_factors(options.holdout, options.holdout_seed);
+    let holdout_draws =
+        sweep::draw_factors(options.holdout, options.holdout_seed, sweep::DEFAULT_FACTOR_RANGE);
     let holdout_trials = sweep::run_trials(&best.gains.apply(scenario), &holdout_draws, |_| {})?;
     let held: Vec<Outcome> = holdout_trials.iter().map(|t| t.outcome).collect();
     let held_start = outcomes(scenario, &start.gains, &holdout_draws)?;

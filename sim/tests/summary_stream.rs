@@ -125,6 +125,28 @@ pub fn summarise(
         wall_time_s,
         realtime_factor: simulated_s / wall_time_s.max(1e-9),
         plant_error: failure.map(str::to_owned),
+        estimation: (cfg.estimator.kind != afc::EstimatorKind::Off && !trace.is_empty()).then(|| {
+            let fit = |r: &TraceRow| {
+                let model = kinematics::ArmGeometry::PUMA560
+                    .scaled(kinematics::LengthFactors::from_array(r.factors))
+                    .unwrap();
+                (model.forward(&r.q).unwrap() - r.x_true).norm()
+            };
+            // From when on a condition held to the end: just after its last failure.
+            let held = |ok: &dyn Fn(&TraceRow) -> bool| match trace.iter().rposition(|r| !ok(r)) {
+                None => Some(0.0),
+                Some(i) if i + 1 < trace.len() => Some(trace[i].t + cfg.period_s),
+                Some(_) => None,
+            };
+            let last = trace.last().unwrap();
+            record::metrics::Estimation {
+                kind: cfg.estimator.kind.name().into(),
+                factors_final: last.factors,
+                factors_within_1pct_s: held(&|r| r.factors.iter().all(|f| (f - 1.0).abs() < 0.01)),
+                fit_within_0p1mm_s: held(&|r| fit(r) < 1e-4),
+                fit_error_final_m: fit(last),
+            }
+        }),
     }
 }
 
@@ -144,6 +166,9 @@ fn streaming_summary_equals_the_batch_one_on_every_scenario() {
         check(name, &[], 3.0);
     }
     check("D", &["controller.reading=model"], 3.0);
+    // With the kinematic estimator: what it learned, and from when.
+    check("D", &["controller.estimator.kind=rls"], 3.0);
+    check("E", &["controller.estimator.kind=rls"], 3.0);
 }
 
 #[test]

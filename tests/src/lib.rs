@@ -213,7 +213,7 @@ pub mod peers {
     use iceoryx2::port::publisher::Publisher;
     use iceoryx2::port::subscriber::Subscriber;
     use wire::channels::Ipc;
-    use wire::payload::{CommandV1, StateV1, TelemetryV1};
+    use wire::payload::{CommandV1, StateV1, TelemetryV2};
     use wire::{Channels, Role};
 
     /// The test's own ports on a namespace.
@@ -244,7 +244,7 @@ pub mod peers {
         }
 
         /// A telemetry subscriber with a large buffer.
-        pub fn telemetry(&self) -> Subscriber<Ipc, TelemetryV1, ()> {
+        pub fn telemetry(&self) -> Subscriber<Ipc, TelemetryV2, ()> {
             self.channels.telemetry_subscriber(wire::channels::MAX_BUFFER).expect("telemetry subscriber")
         }
     }

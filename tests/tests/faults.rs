@@ -8,7 +8,7 @@ use system_tests::peers::{Peer, drain};
 use system_tests::{
     Proc, SIGINT, SIGKILL, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn,
 };
-use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV1, faults};
+use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV2, faults};
 
 fn plant(ns: &str, out: &std::path::Path, log: &str, extra: &[&str]) -> Proc {
     let mut args = vec!["run", "--ns", ns, "--out", out.to_str().unwrap()];
@@ -65,7 +65,7 @@ fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters()
     // The default timeout is 30 ms, measured on the controller's clock: about 30 cycles.
     assert!(lost_after <= 30 + 3, "noticed after {lost_after} cycles (default timeout 30 ms)");
     assert!(during.len() > 300, "the controller kept its timing: {} cycles in 0.5 s", during.len());
-    let held: Vec<&TelemetryV1> = during.iter().filter(|t| t.flags & faults::PLANT_LOST != 0).collect();
+    let held: Vec<&TelemetryV2> = during.iter().filter(|t| t.flags & faults::PLANT_LOST != 0).collect();
     assert!(held.iter().all(|t| t.theta == last_good.theta), "no adaptation while the plant is lost");
     let theta0 = afc::fuzzy::theta0();
     assert_ne!(last_good.theta[0], theta0, "the parameters had adapted");
@@ -214,12 +214,12 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
     eprintln!("bad states: {rejected} rejected of 800 bad");
     assert!(rejected >= 700, "rejected and counted: {rejected}");
     assert!(seen.iter().any(|t| t.flags & faults::STATE_REJECTED != 0));
-    let bad_window: Vec<&TelemetryV1> = seen.iter().filter(|t| (500..1100).contains(&t.cycle)).collect();
+    let bad_window: Vec<&TelemetryV2> = seen.iter().filter(|t| (500..1100).contains(&t.cycle)).collect();
     assert!(
         bad_window.iter().all(|t| t.flags & faults::PLANT_LOST != 0),
         "after 30 ms of bad samples: the safe state (hold)"
     );
-    let recovered: Vec<&TelemetryV1> = seen.iter().filter(|t| (1300..1550).contains(&t.state_seq)).collect();
+    let recovered: Vec<&TelemetryV2> = seen.iter().filter(|t| (1300..1550).contains(&t.state_seq)).collect();
     assert!(
         recovered.len() > 200 && recovered.iter().all(|t| t.flags & faults::PLANT_LOST == 0),
         "recovers on good states"

@@ -47,6 +47,16 @@ fn the_lockstep_trio_equals_the_offline_simulator_with_the_latch_a_whole_period_
 }
 
 #[test]
+fn the_lockstep_trio_with_the_kinematic_estimator_equals_the_offline_simulator() {
+    // The estimate travels in the telemetry (TelemetryV2.factors) into trace.csv.
+    lockstep_equals_the_simulator(
+        PlantSide::Rust,
+        "lockstep-estimator",
+        &["--set", "controller.estimator.kind=rls"],
+    );
+}
+
+#[test]
 fn the_lockstep_trio_with_the_c_drive_bridge_equals_the_offline_simulator() {
     lockstep_equals_the_simulator(PlantSide::CBridge, "c-lockstep", &[]);
 }

@@ -8,7 +8,7 @@
 //! [`MAX_BUFFER`]; publishers overwrite the oldest sample of a full buffer (safe overflow), so
 //! a stalled monitor loses samples (and counts the gaps) but never blocks the loop.
 
-use crate::payload::{CommandV1, StateV1, TelemetryV1};
+use crate::payload::{CommandV1, StateV1, TelemetryV2};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
@@ -157,7 +157,7 @@ pub struct Channels {
     pub node: Node<Ipc>,
     state: publish_subscribe::PortFactory<Ipc, StateV1, ()>,
     command: publish_subscribe::PortFactory<Ipc, CommandV1, ()>,
-    telemetry: publish_subscribe::PortFactory<Ipc, TelemetryV1, ()>,
+    telemetry: publish_subscribe::PortFactory<Ipc, TelemetryV2, ()>,
     state_ready: event::PortFactory<Ipc>,
     command_ready: event::PortFactory<Ipc>,
 }
@@ -234,7 +234,7 @@ impl Channels {
             .map_err(|error| WireError::Node { name: node_name.clone(), error, hint: owner_hint() })?;
         let state = Self::pubsub::<StateV1>(&node, ns, "state")?;
         let command = Self::pubsub::<CommandV1>(&node, ns, "command")?;
-        let telemetry = Self::pubsub::<TelemetryV1>(&node, ns, "telemetry")?;
+        let telemetry = Self::pubsub::<TelemetryV2>(&node, ns, "telemetry")?;
         let state_ready = Self::event(&node, ns, "state_ready")?;
         let command_ready = Self::event(&node, ns, "command_ready")?;
         Ok(Self { ns: ns.to_owned(), node, state, command, telemetry, state_ready, command_ready })
@@ -329,7 +329,7 @@ impl Channels {
     }
 
     /// The telemetry publisher (the controller's).
-    pub fn telemetry_publisher(&self) -> Result<Publisher<Ipc, TelemetryV1, ()>, WireError> {
+    pub fn telemetry_publisher(&self) -> Result<Publisher<Ipc, TelemetryV2, ()>, WireError> {
         self.publisher(&self.telemetry, "telemetry", "controller")
     }
 
@@ -344,7 +344,7 @@ impl Channels {
     }
 
     /// A telemetry subscriber.
-    pub fn telemetry_subscriber(&self, buffer: usize) -> Result<Subscriber<Ipc, TelemetryV1, ()>, WireError> {
+    pub fn telemetry_subscriber(&self, buffer: usize) -> Result<Subscriber<Ipc, TelemetryV2, ()>, WireError> {
         self.subscriber(&self.telemetry, "telemetry", buffer)
     }
 

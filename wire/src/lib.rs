@@ -16,4 +16,4 @@ pub mod channels;
 pub mod payload;
 
 pub use channels::{Channels, Role, WireError, cleanup_dead_nodes};
-pub use payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV1, faults};
+pub use payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV2, faults};

@@ -3,7 +3,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Fault and status bits, in [`StateV1::faults`] and [`TelemetryV1::flags`].
+/// Fault and status bits, in [`StateV1::faults`] and [`TelemetryV2::flags`].
 pub mod faults {
     /// Plant: no fresh command within the command timeout; the brake is on.
     pub const COMMAND_LOST: u32 = 1 << 0;
@@ -133,11 +133,11 @@ pub struct CommandV1 {
     pub reserved: u32,
 }
 
-/// What the controller did in one cycle, for the monitor.
+/// What the controller did in one cycle, for the monitor. Version 2 added the model's factors.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("puma::TelemetryV1")]
-pub struct TelemetryV1 {
+#[type_name("puma::TelemetryV2")]
+pub struct TelemetryV2 {
     /// Cycle sequence number (equals the command's).
     pub cycle: u64,
     /// The cycle's absolute deadline (CLOCK_MONOTONIC ns).
@@ -170,6 +170,9 @@ pub struct TelemetryV1 {
     pub effort: [f64; 3],
     /// Rule centres of the three joints.
     pub theta: [[f64; 9]; 3],
+    /// The controller's model factors (a2, a3, d3, d4) after the cycle: the kinematic
+    /// estimator's estimate, or the configured ones.
+    pub factors: [f64; 4],
     /// Cumulative cycles that woke a whole period late or later.
     pub late_cycles: u64,
     /// Cumulative periods skipped by overruns.
@@ -238,7 +241,7 @@ impl CommandV1 {
     }
 }
 
-impl TelemetryV1 {
+impl TelemetryV2 {
     /// A zeroed telemetry sample.
     pub const fn empty() -> Self {
         Self {
@@ -258,6 +261,7 @@ impl TelemetryV1 {
             edot: [0.0; 3],
             effort: [0.0; 3],
             theta: [[0.0; 9]; 3],
+            factors: [f64::NAN; 4],
             late_cycles: 0,
             skipped_periods: 0,
             stale_state_cycles: 0,

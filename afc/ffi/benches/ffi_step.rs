@@ -1,5 +1,6 @@
 //! `afc_step` through the C ABI against `afc::Controller::step` called from Rust, interleaved
-//! in one run, on the same input (scenario D's controller, the arm on the circle).
+//! in one run, on the same input (scenario D's controller, the arm on the circle), with the
+//! kinematic estimator off (the paper's law) and on.
 //!
 //! Run: `cargo bench -p afc-ffi --bench ffi_step`
 
@@ -8,11 +9,17 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
+    group(c, "step_improved_sensor", afc_core::EstimatorConfig::OFF);
+    group(c, "step_improved_sensor_estimator", afc_core::EstimatorConfig::RLS);
+}
+
+fn group(c: &mut Criterion, name: &str, estimator: afc_core::EstimatorConfig) {
     let mut config = std::mem::MaybeUninit::<afc_config>::uninit();
     // SAFETY: a valid out pointer.
     assert_eq!(unsafe { afc::afc_config_preset(3, config.as_mut_ptr()) }, afc_status::AFC_STATUS_OK);
     // SAFETY: filled by the call above.
-    let config = unsafe { config.assume_init() };
+    let mut config = unsafe { config.assume_init() };
+    config.estimator_kind = estimator.kind as u32;
     let mut handle: *mut afc_controller = std::ptr::null_mut();
     // SAFETY: valid pointers.
     assert_eq!(unsafe { afc::afc_controller_new(&config, &mut handle) }, afc_status::AFC_STATUS_OK);
@@ -31,12 +38,12 @@ fn bench(c: &mut Criterion) {
         ..Default::default()
     };
     let mut out = afc_output::default();
-    let mut group = c.benchmark_group("step_improved_sensor");
+    let mut group = c.benchmark_group(name);
     group.bench_function("c_abi", |b| {
         // SAFETY: a live handle and valid pointers.
         b.iter(|| unsafe { afc::afc_step(handle, black_box(&input), &mut out) })
     });
-    let mut rust = afc_core::Controller::new(afc_core::Config::paper_d()).unwrap();
+    let mut rust = afc_core::Controller::new(afc_core::Config::paper_d().with_estimator(estimator)).unwrap();
     let rust_input = afc_core::Input {
         dt_s: 1e-3,
         reference: circle,

@@ -26,6 +26,9 @@
 // The host held the adaptation.
 #define AFC_FLAG_ADAPTATION_HELD (1 << 4)
 
+// The kinematic estimator updated the model's lengths this step.
+#define AFC_FLAG_ESTIMATE_UPDATED (1 << 5)
+
 // The flags that mean the effort is the previous one.
 #define AFC_FLAG_HELD ((AFC_FLAG_NON_FINITE_INPUT | AFC_FLAG_SINGULAR_JACOBIAN) | AFC_FLAG_STALE_INPUT)
 
@@ -445,6 +448,16 @@ typedef struct {
   double period_s;
   // Longest `dt` the adaptation integrates in one step (s).
   double max_dt_s;
+  // An [`afc_estimator`]; off in every preset.
+  uint32_t estimator_kind;
+  // The prior's standard deviation of each length, relative to it.
+  double estimator_prior_sd;
+  // The sensor noise the estimator assumes (m).
+  double estimator_noise_sd_m;
+  // The box the estimated factors are projected into, `[lowest, highest]`.
+  double estimator_factor_box[2];
+  // The estimator updates only while `|qd|` is at least this (rad/s).
+  double estimator_min_speed_rad_s;
 } afc_config;
 
 // One step's input (`afc::Input`).
@@ -481,6 +494,8 @@ typedef struct {
   double e[3];
   // Joint error rate (rad/s).
   double edot[3];
+  // The model's factors (a2, a3, d3, d4) this step used: the estimate, or the configured.
+  double factors[4];
   // `AFC_FLAG_*` bits.
   uint32_t flags;
 } afc_output;
@@ -507,6 +522,8 @@ typedef struct {
   uint64_t cycles;
   // The last effort.
   double last_effort[3];
+  // The model's factors (a2, a3, d3, d4): what an estimator learned.
+  double dh_factors[4];
 } afc_snapshot;
 
 // A plant sample as a host received it, for the link.
@@ -571,6 +588,9 @@ typedef struct {
   double qd[3];
   // True wrist-centre position (m).
   double x[3];
+  // The wrist-centre position as the sensor measures it: `x` plus the scenario's
+  // `[plant.noise]` (what a bridge publishes).
+  double x_measured[3];
   // True wrist-centre velocity (m/s).
   double xd[3];
   // The command in force over the last tick, after saturation.

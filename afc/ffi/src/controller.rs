@@ -3,7 +3,10 @@
 //! (`afc_reference_at`), and the learned state (`afc_reset`, `afc_snapshot_take`, `afc_restore`).
 
 use crate::{afc_status, fail, guarded, text};
-use afc_core::{Config, Controller, Input, Law, Reading, RefPoint, Reference, Snapshot, Vector3};
+use afc_core::{
+    Config, Controller, EstimatorConfig, EstimatorKind, Input, Law, Reading, RefPoint, Reference, Snapshot,
+    Vector3,
+};
 use afc_status::*;
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -28,6 +31,17 @@ pub enum afc_reading {
     AFC_READING_SENSOR = 0,
     /// From the measured joints through the controller's own model.
     AFC_READING_MODEL = 1,
+}
+
+/// The kinematic estimator (the `estimator_kind` field): beyond the paper, the arm's lengths
+/// learned online from the measured `x` (sensor reading only).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum afc_estimator {
+    /// Off: the configured model throughout (the paper's law).
+    AFC_ESTIMATOR_OFF = 0,
+    /// Recursive least squares on the wrist centre.
+    AFC_ESTIMATOR_RLS = 1,
 }
 
 /// The paper's runs, for [`afc_config_preset`].
@@ -80,6 +94,16 @@ pub struct afc_config {
     pub period_s: f64,
     /// Longest `dt` the adaptation integrates in one step (s).
     pub max_dt_s: f64,
+    /// An [`afc_estimator`]; off in every preset.
+    pub estimator_kind: u32,
+    /// The prior's standard deviation of each length, relative to it.
+    pub estimator_prior_sd: f64,
+    /// The sensor noise the estimator assumes (m).
+    pub estimator_noise_sd_m: f64,
+    /// The box the estimated factors are projected into, `[lowest, highest]`.
+    pub estimator_factor_box: [f64; 2],
+    /// The estimator updates only while `|qd|` is at least this (rad/s).
+    pub estimator_min_speed_rad_s: f64,
 }
 
 /// One step's input (`afc::Input`).
@@ -120,6 +144,8 @@ pub struct afc_output {
     pub e: [f64; 3],
     /// Joint error rate (rad/s).
     pub edot: [f64; 3],
+    /// The model's factors (a2, a3, d3, d4) this step used: the estimate, or the configured.
+    pub factors: [f64; 4],
     /// `AFC_FLAG_*` bits.
     pub flags: u32,
 }
@@ -137,6 +163,8 @@ pub const AFC_FLAG_STALE_INPUT: u32 = 1 << 2;
 pub const AFC_FLAG_DT_CLAMPED: u32 = 1 << 3;
 /// The host held the adaptation.
 pub const AFC_FLAG_ADAPTATION_HELD: u32 = 1 << 4;
+/// The kinematic estimator updated the model's lengths this step.
+pub const AFC_FLAG_ESTIMATE_UPDATED: u32 = 1 << 5;
 /// The flags that mean the effort is the previous one.
 pub const AFC_FLAG_HELD: u32 = AFC_FLAG_NON_FINITE_INPUT | AFC_FLAG_SINGULAR_JACOBIAN | AFC_FLAG_STALE_INPUT;
 
@@ -154,6 +182,8 @@ pub struct afc_snapshot {
     pub cycles: u64,
     /// The last effort.
     pub last_effort: [f64; 3],
+    /// The model's factors (a2, a3, d3, d4): what an estimator learned.
+    pub dh_factors: [f64; 4],
 }
 
 /// A reference at one instant.
@@ -200,6 +230,11 @@ fn to_c(c: &Config) -> afc_config {
         dead_zone: c.dead_zone,
         period_s: c.period_s,
         max_dt_s: c.max_dt_s,
+        estimator_kind: c.estimator.kind as u32,
+        estimator_prior_sd: c.estimator.prior_sd,
+        estimator_noise_sd_m: c.estimator.noise_sd_m,
+        estimator_factor_box: c.estimator.factor_box,
+        estimator_min_speed_rad_s: c.estimator.min_speed_rad_s,
     }
 }
 
@@ -208,6 +243,9 @@ fn from_c(c: &afc_config) -> Result<Config, afc_status> {
         law_of(c.law).ok_or_else(|| fail(AFC_STATUS_BAD_ENUM, format!("law = {}: not an afc_law", c.law)))?;
     let reading = reading_of(c.reading)
         .ok_or_else(|| fail(AFC_STATUS_BAD_ENUM, format!("reading = {}: not an afc_reading", c.reading)))?;
+    let kind = [EstimatorKind::Off, EstimatorKind::Rls].get(c.estimator_kind as usize).copied().ok_or_else(
+        || fail(AFC_STATUS_BAD_ENUM, format!("estimator_kind = {}: not an afc_estimator", c.estimator_kind)),
+    )?;
     Ok(Config {
         law,
         reading,
@@ -227,6 +265,13 @@ fn from_c(c: &afc_config) -> Result<Config, afc_status> {
         dead_zone: c.dead_zone,
         period_s: c.period_s,
         max_dt_s: c.max_dt_s,
+        estimator: EstimatorConfig {
+            kind,
+            prior_sd: c.estimator_prior_sd,
+            noise_sd_m: c.estimator_noise_sd_m,
+            factor_box: c.estimator_factor_box,
+            min_speed_rad_s: c.estimator_min_speed_rad_s,
+        },
     })
 }
 
@@ -392,6 +437,7 @@ pub unsafe extern "C" fn afc_step(
                 task_error: o.task_error.into(),
                 e: o.e.into(),
                 edot: o.edot.into(),
+                factors: o.factors,
                 flags: o.flags.0,
             };
             AFC_STATUS_OK
@@ -457,6 +503,7 @@ pub unsafe extern "C" fn afc_snapshot_take(
         theta: s.theta,
         cycles: s.cycles,
         last_effort: s.last_effort,
+        dh_factors: s.dh_factors,
     };
     AFC_STATUS_OK
 }
@@ -484,6 +531,7 @@ pub unsafe extern "C" fn afc_restore(
             theta: s.theta,
             cycles: s.cycles,
             last_effort: s.last_effort,
+            dh_factors: s.dh_factors,
         };
         match c.controller.restore(&snapshot) {
             Ok(()) => AFC_STATUS_OK,

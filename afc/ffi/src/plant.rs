@@ -23,6 +23,9 @@ pub struct afc_plant_state {
     pub qd: [f64; 3],
     /// True wrist-centre position (m).
     pub x: [f64; 3],
+    /// The wrist-centre position as the sensor measures it: `x` plus the scenario's
+    /// `[plant.noise]` (what a bridge publishes).
+    pub x_measured: [f64; 3],
     /// True wrist-centre velocity (m/s).
     pub xd: [f64; 3],
     /// The command in force over the last tick, after saturation.
@@ -115,6 +118,7 @@ fn plant_state(s: &plant::PlantSample) -> afc_plant_state {
         q_measured: s.q_measured.into(),
         qd: s.qd.into(),
         x: s.x.into(),
+        x_measured: s.x_measured.into(),
         xd: s.xd.into(),
         applied_effort: s.applied_effort.into(),
         joint_torque_nm: s.joint_torque_nm.into(),

@@ -73,6 +73,24 @@ fn the_c_closed_loop_equals_the_simulator_to_the_last_bit() {
 }
 
 #[test]
+fn the_c_closed_loop_learns_the_arm_s_lengths_as_the_simulator_does() {
+    let file = repo_root().join("scenarios/D-estimator.toml");
+    let out = Command::new(closed_loop()).arg(&file).output().expect("closed_loop runs");
+    assert!(out.status.success(), "closed_loop failed: {}", String::from_utf8_lossy(&out.stderr));
+    let c: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+    let factors: Vec<f64> = c["factors"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    // From the 1.5x model to the true arm: every factor within 1 % after 10 s.
+    assert!(factors.iter().all(|f| (f - 1.0).abs() < 0.01), "factors {factors:?}");
+    let scenario = sim::Scenario::load(file.to_str().unwrap(), &[]).unwrap();
+    let summary = sim::run(&scenario, None, |_| {}).unwrap().summary;
+    let learned = summary.estimation.expect("the scenario has an estimator").factors_final;
+    assert_eq!(factors, learned.to_vec(), "the same estimate as the simulator's, to the bit");
+    let steady = c["task_error_m"]["steady_max"].as_f64().unwrap();
+    assert_eq!(steady.to_bits(), summary.task_error_m.unwrap().steady_max.to_bits());
+    assert!(steady < 1e-4, "and it tracks: {steady} m");
+}
+
+#[test]
 fn the_c_example_names_a_bad_argument() {
     let out = Command::new(closed_loop()).arg("Z").output().unwrap();
     assert_eq!(out.status.code(), Some(2));
