@@ -17,7 +17,9 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 #[test]
 fn plant_and_controller_loop_bodies_do_not_allocate() {
     let ns = system_tests::namespace("noalloc");
-    let scenario = scenario::Scenario::<PlantConfig>::load("D", &[]).unwrap();
+    // With the kinematic estimator on, the heaviest controller step there is.
+    let scenario =
+        scenario::Scenario::<PlantConfig>::load("D", &["controller.estimator.kind=rls".into()]).unwrap();
     let plant_channels = Channels::open(&ns, Role::Plant).unwrap();
     let controller_channels = Channels::open(&ns, Role::Controller).unwrap();
     let monitor_channels = Channels::open(&ns, Role::Monitor).unwrap();
