@@ -60,7 +60,7 @@ install cyclictest rt-tests
 [ "$stress" = 1 ] && install stress-ng stress-ng
 
 echo "bench.sh: building (release)" >&2
-cargo build --release -q -p bench -p plant -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
+cargo build --release -q -p bench -p emulator -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
 bin=target/release
 
 cyc_rt=() pattern_rt=() ping_rt=() run_rt=(--no-rt)

@@ -101,7 +101,7 @@ monitor_features=()
 [ ${#zenoh_args[@]} -gt 0 ] && monitor_features=(--features monitor/zenoh)
 if [ "$build" = 1 ]; then
     echo "run.sh: building (release)" >&2
-    if ! cargo build --release -q -p plant -p controller -p monitor "${monitor_features[@]}"; then
+    if ! cargo build --release -q -p emulator -p controller -p monitor "${monitor_features[@]}"; then
         echo "run.sh: the build failed" >&2; exit 1
     fi
 fi
@@ -112,8 +112,9 @@ done
 plant_cmd=("$bin/puma-plant" run)
 if [ "$plant_kind" = c ]; then
     command -v cc >/dev/null 2>&1 || { echo "run.sh: --plant c needs a C compiler (cc)" >&2; exit 1; }
-    if ! cargo build --release -q -p afc-ffi \
-        || ! cc -O2 examples/c/plant_bridge.c -Iafc/ffi/include "$bin/libafc.a" -lm -lpthread -ldl -o "$bin/plant_bridge"; then
+    if ! cargo build --release -q -p afc-capi --features full \
+        || ! cc -O2 examples/c/plant_bridge.c -Icapi/include -DAFC_FEATURE_SCENARIO -DAFC_FEATURE_EMULATOR \
+            -DAFC_FEATURE_WIRE "$bin/libafc_capi.a" -lm -lpthread -ldl -o "$bin/plant_bridge"; then
         echo "run.sh: building the C plant bridge failed" >&2; exit 1
     fi
     plant_cmd=("$bin/plant_bridge")

@@ -7,7 +7,7 @@ message, and message counts equal to the counts in summary.json.
     python3 tools/check_mcap.py [RUN_DIR]
 
 Without RUN_DIR it first runs a 2 s lockstep trio into target/mcap-check (the binaries must be
-built: cargo build --release -p plant -p controller -p monitor).
+built: cargo build --release -p emulator -p controller -p monitor).
 """
 import json
 import subprocess

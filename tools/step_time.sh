@@ -10,13 +10,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 reps=${1:-3}
-cargo build --release -q -p afc-ffi
-cc -O2 examples/c/closed_loop.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o target/release/closed_loop
+cargo build --release -q -p afc-capi --features full
+cc -O2 examples/c/closed_loop.c -Icapi/include -DAFC_FEATURE_SCENARIO -DAFC_FEATURE_EMULATOR \
+    target/release/libafc_capi.a -lm -lpthread -ldl -o target/release/closed_loop
 median() { sort -n | awk '{a[NR]=$1} END {m=(NR%2)?a[(NR+1)/2]:(a[NR/2]+a[NR/2+1])/2; printf "%.1f (%.1f to %.1f)", m, a[1], a[NR]}'; }
 estimate() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['median']['point_estimate'])" "$1"; }
 rows=()
 for r in $(seq 1 "$reps"); do
-    cargo bench -q -p afc-ffi --bench ffi_step -- --noplot >/dev/null 2>&1
+    cargo bench -q -p afc-capi --bench ffi_step -- --noplot >/dev/null 2>&1
     row=""
     for group in step_improved_sensor step_improved_sensor_estimator; do
         row+="$(estimate target/criterion/$group/rust/new/estimates.json) "

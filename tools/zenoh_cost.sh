@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 pairs=${1:-3} seconds=${2:-20}
 shift $(( $# > 2 ? 2 : $# ))
 [ "${1:-}" = "--" ] && shift
-cargo build --release -q -p plant -p controller -p monitor --features monitor/zenoh
+cargo build --release -q -p emulator -p controller -p monitor --features monitor/zenoh
 out=target/zenoh-cost
 rm -rf "$out" && mkdir -p "$out"
 port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')

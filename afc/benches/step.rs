@@ -19,7 +19,7 @@ fn bench(c: &mut Criterion) {
         qd: Vector3::new(0.1, -0.2, 0.3),
         x: ArmGeometry::PUMA560.forward(&q).unwrap(),
         xd: Vector3::new(0.01, 0.02, 0.0),
-        hold_adaptation: false,
+        hold_adaptation: [false; 3],
     };
     let joint = Input { reference: Reference::paper_joint().at(0.0), ..task };
     let cases = [

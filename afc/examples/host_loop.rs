@@ -77,7 +77,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             qd: sample.qd,
             x: sample.x,
             xd: sample.xd,
-            hold_adaptation: sample.braked.iter().any(|&b| b),
+            hold_adaptation: sample.braked,
         });
         step_ns.push(now_ns() - woke);
         held += u64::from(out.flags.held());

@@ -44,10 +44,11 @@ pub struct Input {
     pub x: Vector3,
     /// Measured wrist-centre velocity (m/s); likewise.
     pub xd: Vector3,
-    /// Hold the adaptation this period: the plant says it is not following the commands
-    /// (braked, or without commands), so the error is not the controller's to learn from.
-    /// Without this, a braked arm winds the rule centres up without bound.
-    pub hold_adaptation: bool,
+    /// Hold the adaptation of each joint this period: the plant says the joint is not
+    /// following the commands (braked, or without commands), so its error is not the
+    /// controller's to learn from. Without this, a braked arm winds the rule centres up without
+    /// bound. Brakes act per joint, and so does this.
+    pub hold_adaptation: [bool; 3],
 }
 
 /// The measured `dt` of successive samples, as [`Input::dt_s`] wants it: the time since the
@@ -96,7 +97,7 @@ impl Flags {
     pub const STALE_INPUT: u32 = 1 << 2;
     /// `dt` was longer than `max_dt_s`; the adaptation integrated `max_dt_s`.
     pub const DT_CLAMPED: u32 = 1 << 3;
-    /// The host asked to hold the adaptation; the effort was computed.
+    /// The host asked to hold the adaptation of a joint or more; the effort was computed.
     pub const ADAPTATION_HELD: u32 = 1 << 4;
     /// The kinematic estimator updated the model's lengths this step (it was on and the arm
     /// moved; see [`crate::estimator`]).
@@ -392,14 +393,14 @@ impl Controller {
             out.edot = reference.vel - input.qd;
             w = out.e * p12 + out.edot * p22;
         }
-        if input.hold_adaptation {
+        if input.hold_adaptation.iter().any(|&h| h) {
             out.flags.0 |= Flags::ADAPTATION_HELD;
         }
-        let adapting = !input.hold_adaptation && w.norm() >= self.options.dead_zone;
+        let adapting = w.norm() >= self.options.dead_zone;
         for i in 0..3 {
             let eps = fuzzy::firing(out.e[i], out.edot[i], self.config.a_rad, self.config.b_rad_s);
             out.effort[i] = fuzzy::output(&self.theta[i], &eps);
-            if self.config.adapt[i] && adapting {
+            if self.config.adapt[i] && adapting && !input.hold_adaptation[i] {
                 adaptation::update(
                     &mut self.theta[i],
                     &self.theta0,

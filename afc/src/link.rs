@@ -299,8 +299,21 @@ impl Link {
         self.pending.filter(|s| !s.shutting_down).map(|s| (s.tick_epoch_ns, s.period_ns))
     }
 
-    /// One cycle: steps the controller on the newest sample offered, or holds.
+    /// One cycle: steps the controller on the newest sample offered, or holds; the reference is
+    /// `reference` at the sample's plant time.
     pub fn cycle(&mut self, controller: &mut Controller, reference: &Reference, timing: Timing) -> Cycle {
+        self.cycle_with(controller, |t| reference.at(t), timing)
+    }
+
+    /// As [`Link::cycle`], with the reference from the host: `reference(t)` at the plant time
+    /// `t` of the sample the controller steps on (called once, and only when it steps). A host
+    /// with its own trajectory (a ros2_control controller's command interface) gives it here.
+    pub fn cycle_with(
+        &mut self,
+        controller: &mut Controller,
+        reference: impl FnOnce(f64) -> RefPoint,
+        timing: Timing,
+    ) -> Cycle {
         let mut cycle = Cycle {
             mode: Mode::Hold,
             effort: [0.0; 3],
@@ -335,7 +348,7 @@ impl Link {
                 self.stale_run = 0;
                 self.last_fresh_ns = now_ns;
                 self.last_seq = Some(s.seq);
-                cycle.reference = reference.at(s.time_s);
+                cycle.reference = reference(s.time_s);
                 let out = controller.step(&crate::Input {
                     dt_s,
                     reference: cycle.reference,
@@ -343,7 +356,7 @@ impl Link {
                     qd: Vector3::from(s.qd),
                     x: Vector3::from(s.x),
                     xd: Vector3::from(s.xd),
-                    hold_adaptation: s.not_following,
+                    hold_adaptation: [s.not_following; 3],
                 });
                 if out.flags.held() {
                     cycle.flags |= LinkFlags::OUTPUT_HELD;

@@ -264,12 +264,23 @@ fn bad_configuration_is_named() {
 fn hold_adaptation_freezes_the_rule_centres_but_not_the_output() {
     let mut c = Controller::new(config(Law::Joint)).unwrap();
     let input = |hold| Input { hold_adaptation: hold, ..joint_input(1e-3) };
-    let held = c.step(&input(true));
+    let held = c.step(&input([true; 3]));
     assert!(held.flags.contains(Flags::ADAPTATION_HELD) && !held.flags.held());
     assert_eq!(c.theta(), &[fuzzy::theta0(); 3], "no update while the plant is not following");
     assert!(held.effort.norm() > 0.0, "the controller still computes its command");
-    c.step(&input(false));
+    c.step(&input([false; 3]));
     assert_ne!(c.theta()[0], fuzzy::theta0(), "and adapts again once it is");
+}
+
+#[test]
+fn the_adaptation_is_held_per_joint() {
+    // Joint 1 braked, joint 3 free (joint 2 does not adapt in simulation A's configuration).
+    let mut c = Controller::new(config(Law::Joint)).unwrap();
+    let before = *c.theta();
+    let out = c.step(&Input { hold_adaptation: [true, false, false], ..joint_input(1e-3) });
+    assert!(out.flags.contains(Flags::ADAPTATION_HELD));
+    assert_eq!(c.theta()[0], before[0], "the braked joint keeps its centres");
+    assert_ne!(c.theta()[2], before[2], "the free one learns");
 }
 
 #[test]

@@ -53,7 +53,7 @@ fn input(s: &PlantSample, dt_s: f64) -> Input {
         qd: s.qd.into(),
         x: s.x.into(),
         xd: s.xd.into(),
-        hold_adaptation: s.not_following,
+        hold_adaptation: [s.not_following; 3],
     }
 }
 

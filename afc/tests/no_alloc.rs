@@ -47,7 +47,7 @@ fn step_and_link_cycle_do_not_allocate() {
                 qd: Vector3::new(0.1, 0.0, -0.1),
                 x,
                 xd: Vector3::zeros(),
-                hold_adaptation: k % 7 == 0,
+                hold_adaptation: [k % 7 == 0, false, k % 5 == 0],
             };
             checksum += c.step(&input).effort.sum();
             if k % 100 == 0 {

@@ -3,8 +3,12 @@
  * emulator (the robot's stand-in, behind the same ABI): scenario D, 10 s at 1 kHz, as fast
  * as it computes (the emulator's time is simulated; a real host would sleep to its deadlines).
  *
- * Build (from the repository's root, after `cargo build --release -p afc-ffi`):
- *   cc -O2 examples/c/closed_loop.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o closed_loop
+ * Build against the installed library (tools/install-capi.sh --prefix PREFIX --features emulator):
+ *   cc -O2 examples/c/closed_loop.c $(pkg-config --cflags --libs afc) -Wl,-rpath,PREFIX/lib -lm -o closed_loop
+ * (PKG_CONFIG_PATH=PREFIX/lib/pkgconfig), or in the source tree, after
+ * `cargo build --release -p afc-capi --features full`:
+ *   cc -O2 examples/c/closed_loop.c -Icapi/include -DAFC_FEATURE_SCENARIO -DAFC_FEATURE_EMULATOR \
+ *      target/release/libafc_capi.a -lm -lpthread -ldl -o closed_loop
  * Run:
  *   ./closed_loop [SCENARIO [SECONDS]]      (default: D 10; SCENARIO a built-in name or a file,
  *                                            e.g. scenarios/D-estimator.toml)
@@ -107,7 +111,7 @@ int main(int argc, char **argv) {
         memcpy(input.qd, state.qd, sizeof input.qd);
         memcpy(input.x, state.x_measured, sizeof input.x); /* what the sensor measures */
         memcpy(input.xd, state.xd, sizeof input.xd);
-        input.hold_adaptation = state.braked != 0;
+        input.hold_adaptation = state.braked; /* per joint: bit j holds joint j + 1 */
         afc_output output;
         uint64_t t0 = now_ns();
         afc_status status = afc_step(controller, &input, &output);

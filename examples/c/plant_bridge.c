@@ -15,8 +15,12 @@
  * The physics is the PUMA 560 emulator through the afc C ABI: the stand-in for real drives.
  * Replace afc_plant_* with your drives' read and write, and the rest stays.
  *
- * Build (from the repository's root, after `cargo build --release -p afc-ffi`):
- *   cc -O2 examples/c/plant_bridge.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o plant_bridge
+ * Build against the installed library (tools/install-capi.sh --prefix PREFIX --features full):
+ *   cc -O2 examples/c/plant_bridge.c $(pkg-config --cflags --libs afc) -Wl,-rpath,PREFIX/lib -lm -o plant_bridge
+ * (PKG_CONFIG_PATH=PREFIX/lib/pkgconfig), or in the source tree, after
+ * `cargo build --release -p afc-capi --features full`:
+ *   cc -O2 examples/c/plant_bridge.c -Icapi/include -DAFC_FEATURE_SCENARIO -DAFC_FEATURE_EMULATOR -DAFC_FEATURE_WIRE \
+ *      target/release/libafc_capi.a -lm -lpthread -ldl -o plant_bridge
  * Run, beside `puma-controller run` and `puma-monitor` on the same namespace:
  *   ./plant_bridge --scenario D --ns puma [--lockstep --duration 10] [--out DIR]
  *                  [--command-timeout-ms 30] [--fifo 80] [--mlock] [--cpu 0] [--pm-qos global|cpu|off]

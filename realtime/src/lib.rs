@@ -20,7 +20,9 @@ pub mod signals;
 pub mod steal;
 
 pub use clock::monotonic_ns;
-pub use options::{Granted, RtArgs, RtHold, RtOptions, RtReport};
+#[cfg(feature = "cli")]
+pub use options::RtArgs;
+pub use options::{Granted, RtHold, RtOptions, RtReport};
 pub use pm_qos::PmQos;
 pub use schedule::{Schedule, Wake};
 

@@ -187,6 +187,7 @@ impl RtOptions {
 /// process asks for its SCHED_FIFO priority, its CPU, mlockall and a PM QoS request at start,
 /// reports what was granted, and goes on without what the OS refuses (saying so). `--no-rt`
 /// opts out; `--fifo`, `--cpu` and `--pm-qos` override the process's defaults.
+#[cfg(feature = "cli")]
 #[derive(Debug, Clone, Copy, Default, clap::Args)]
 pub struct RtArgs {
     /// SCHED_FIFO priority (1-99), instead of the process's default.
@@ -215,6 +216,7 @@ pub struct RtArgs {
     pub strict: bool,
 }
 
+#[cfg(feature = "cli")]
 impl RtArgs {
     /// Applies the options over `defaults` (the process's own, `None` where the loop needs no
     /// real-time scheduling, as in lockstep); every refusal is said on stderr, prefixed with

@@ -26,7 +26,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 /// How a loop keeps its CPU out of deep idle states.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum PmQos {
     /// No request: the governor may halt the CPU between periods.
     #[default]

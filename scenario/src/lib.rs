@@ -52,10 +52,13 @@ pub enum ScenarioError {
         message: String,
     },
     /// A value out of its range.
-    #[error("{file}: `{key}` = {value} is out of range: expected {expected}")]
+    #[error("{file}{}: `{key}` = {value} is out of range: expected {expected}", AtLine(*.line))]
     OutOfRange {
         /// The scenario file.
         file: String,
+        /// The line of the file where the key is written (from 1); `None` when it is not
+        /// written there (a default, or set by an override).
+        line: Option<usize>,
         /// The full key, e.g. `controller.gamma`.
         key: String,
         /// The offending value, as written.
@@ -64,10 +67,12 @@ pub enum ScenarioError {
         expected: String,
     },
     /// A setting the rest of the scenario rules out.
-    #[error("{file}: `{key}` = {value}: {why}")]
+    #[error("{file}{}: `{key}` = {value}: {why}", AtLine(*.line))]
     Incompatible {
         /// The scenario file.
         file: String,
+        /// The line of the file where the key is written, as for `OutOfRange`.
+        line: Option<usize>,
         /// The full key, e.g. `controller.estimator.kind`.
         key: String,
         /// Its value.
@@ -78,6 +83,55 @@ pub enum ScenarioError {
     /// A `--set key=value` override that does not apply.
     #[error("override `{0}`: {1}")]
     Override(String, String),
+}
+
+/// `:line` after a file name, when the line is known.
+struct AtLine(Option<usize>);
+
+impl std::fmt::Display for AtLine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(line) => write!(f, ":{line}"),
+            None => Ok(()),
+        }
+    }
+}
+
+impl ScenarioError {
+    /// Fills in the line of the text where the offending key is written (a range or
+    /// compatibility error), unless an override set it.
+    fn locate(mut self, text: &str, overrides: &[String]) -> Self {
+        if let ScenarioError::OutOfRange { key, line, .. } | ScenarioError::Incompatible { key, line, .. } =
+            &mut self
+        {
+            let overridden = overrides.iter().any(|o| o.split('=').next().is_some_and(|k| k.trim() == key));
+            if !overridden {
+                *line = line_of(text, key);
+            }
+        }
+        self
+    }
+}
+
+/// The line (from 1) where the dotted `key` (`controller.gamma`, `plant.motor.v_max_volts`)
+/// is written in the TOML `text`, if it is.
+pub fn line_of(text: &str, key: &str) -> Option<usize> {
+    use toml::de::{DeTable, DeValue};
+    let document = DeTable::parse(text).ok()?;
+    let mut table = document.get_ref();
+    let mut parts = key.split('.').peekable();
+    while let Some(part) = parts.next() {
+        let value = table.get(part)?;
+        if parts.peek().is_none() {
+            let start = value.span().start;
+            return Some(text[..start.min(text.len())].matches('\n').count() + 1);
+        }
+        match value.get_ref() {
+            DeValue::Table(inner) => table = inner,
+            _ => return None,
+        }
+    }
+    None
 }
 
 /// A value out of range inside a section: what a section's check reports.
@@ -239,7 +293,7 @@ impl<P: PlantSection> Scenario<P> {
                 ScenarioError::Override(overrides.join(" "), e.message().to_owned())
             })?
         };
-        let mut scenario = build(source, file)?;
+        let mut scenario = build(source, file).map_err(|e| e.locate(text, overrides))?;
         scenario.overrides = overrides.to_vec();
         Ok(scenario)
     }
@@ -285,6 +339,7 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scena
 fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P>, ScenarioError> {
     let out_of_range = |key: String, value: String, expected: String| ScenarioError::OutOfRange {
         file: source.to_owned(),
+        line: None,
         key,
         value,
         expected,
@@ -298,6 +353,7 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         }
         afc::ConfigError::Incompatible { key, value, why } => ScenarioError::Incompatible {
             file: source.to_owned(),
+            line: None,
             key: format!("{section}.{key}"),
             value: value.to_owned(),
             why: why.to_owned(),

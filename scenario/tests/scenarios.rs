@@ -59,6 +59,36 @@ fn unknown_keys_wrong_types_and_bad_values_are_named() {
     }
 }
 
+/// The line (from 1) of the first line of `text` that starts with `prefix`.
+fn line_starting(text: &str, prefix: &str) -> usize {
+    text.lines().position(|l| l.trim_start().starts_with(prefix)).expect("the line is in the text") + 1
+}
+
+#[test]
+fn a_value_out_of_range_is_named_with_its_line() {
+    for (from, to, key) in [
+        ("gamma = 20.0", "gamma = -1.0", "controller.gamma"),
+        ("substeps = 4", "substeps = 0", "plant.substeps"),
+        ("v_max_volts = 40.0", "v_max_volts = 0.0", "plant.motor.v_max_volts"),
+        ("radius_m = 0.203", "radius_m = -0.2", "reference.radius_m"),
+    ] {
+        let text = GOOD.replace(from, to);
+        let line = line_starting(&text, to);
+        let e = error(&text);
+        assert!(
+            e.starts_with(&format!("bad.toml:{line}: `{key}`")),
+            "expected bad.toml:{line}: `{key}` in: {e}"
+        );
+        assert_eq!(scenario::line_of(&text, key), Some(line));
+    }
+    // Set by an override, the key is not on a line of the file: the file alone is named.
+    let e = Scenario::load("D", &["controller.gamma=-3".into()]).unwrap_err().to_string();
+    assert!(e.starts_with("scenarios/D.toml: `controller.gamma` = -3"), "{e}");
+    // A key the file does not write has no line.
+    assert_eq!(scenario::line_of(GOOD, "controller.sigma"), None);
+    assert_eq!(scenario::line_of("not toml [", "controller.gamma"), None);
+}
+
 #[test]
 fn overrides_apply_and_bad_ones_are_named() {
     let s = Scenario::load("D", &["controller.gamma=30".into(), "controller.reading=model".into()]).unwrap();

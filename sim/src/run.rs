@@ -64,7 +64,7 @@ pub fn simulate(
             qd: sample.qd,
             x: sample.x_measured,
             xd: sample.xd,
-            hold_adaptation: sample.braked.iter().any(|&b| b),
+            hold_adaptation: sample.braked,
         };
         let out = controller.step(&input);
         let q_ref = if task_space {

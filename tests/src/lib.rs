@@ -261,8 +261,8 @@ pub mod peers {
     }
 }
 
-/// `examples/c/plant_bridge.c`, built once per test run: `libafc.a` by cargo (a no-op when
-/// fresh), then the README's `cc` line, into the binaries' folder. Panics with the compiler's
+/// `examples/c/plant_bridge.c`, built once per test run: the C library with all its parts by
+/// cargo (a no-op when fresh), then the `cc` line of run.sh, into the binaries' folder. Panics with the compiler's
 /// output when it fails.
 pub fn c_plant_bridge() -> &'static std::path::Path {
     static BRIDGE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
@@ -271,15 +271,19 @@ pub fn c_plant_bridge() -> &'static std::path::Path {
         let release = dir.file_name().is_some_and(|n| n == "release");
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut build = Command::new(cargo);
-        build.args(["build", "-q", "-p", "afc-ffi"]).current_dir(repo_root());
+        build.args(["build", "-q", "-p", "afc-capi", "--features", "full"]).current_dir(repo_root());
         if release {
             build.arg("--release");
         }
-        assert!(build.status().expect("cargo runs").success(), "cargo build -p afc-ffi failed");
+        assert!(
+            build.status().expect("cargo runs").success(),
+            "cargo build -p afc-capi --features full failed"
+        );
         let out = dir.join("plant_bridge");
         let cc = Command::new("cc")
-            .args(["-O2", "-Wall", "-Wextra", "-Werror", "examples/c/plant_bridge.c", "-Iafc/ffi/include"])
-            .arg(dir.join("libafc.a"))
+            .args(["-O2", "-Wall", "-Wextra", "-Werror", "examples/c/plant_bridge.c", "-Icapi/include"])
+            .args(["-DAFC_FEATURE_SCENARIO", "-DAFC_FEATURE_EMULATOR", "-DAFC_FEATURE_WIRE"])
+            .arg(dir.join("libafc_capi.a"))
             .args(["-lm", "-lpthread", "-ldl", "-o"])
             .arg(&out)
             .current_dir(repo_root())

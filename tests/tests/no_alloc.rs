@@ -5,8 +5,8 @@
 
 use afc::Controller;
 use controller::{Node, NodeSettings, WakeOn};
+use emulator::{Emulator, EmulatorSettings};
 use plant::PlantConfig;
-use plant::emulator::{Emulator, EmulatorSettings};
 use realtime::alloc_counter::{CountingAllocator, allocations};
 use wire::payload::EffortKindWire;
 use wire::{Channels, Role};

@@ -52,7 +52,7 @@ fn first_step_from(start: Option<&afc::Snapshot>) -> [[f64; 9]; 3] {
         qd: sample.qd,
         x: sample.x,
         xd: sample.xd,
-        hold_adaptation: false,
+        hold_adaptation: [false; 3],
     });
     *controller.theta()
 }

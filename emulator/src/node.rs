@@ -5,7 +5,7 @@
 //! then; at the latch `kT + L` (an absolute-deadline sleep) it takes the freshest command,
 //! which answers that state when the controller was in time, and integrates the period
 //! `[kT, (k+1)T)`: until `L` with the command in force, from `L` with the new one
-//! ([`crate::Plant::tick`]). The state at `(k+1)T` is thus ready before its deadline. The dead
+//! ([`plant::Plant::tick`]). The state at `(k+1)T` is thus ready before its deadline. The dead
 //! time from sensor to actuator is `L` (one sub-step by default) instead of a whole period;
 //! `L = T` gives the old behaviour. A command that arrives after its latch is applied at the
 //! next one and counted (`late_commands`, flag `LATE_COMMAND`). After each state it notifies
@@ -20,9 +20,9 @@
 //! Lockstep: the plant publishes state `k`, notifies, and advances only when the command that
 //! answers state `k` has arrived; the trio then reproduces the offline simulator exactly.
 
-use crate::motor::EffortKind;
-use crate::plant::{Plant, PlantConfig, PlantSample};
 use kinematics::Vector3;
+use plant::motor::EffortKind;
+use plant::{Plant, PlantConfig, PlantSample};
 use realtime::{Schedule, monotonic_ns, signals};
 use wire::channels::Ipc;
 use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, faults};
@@ -39,7 +39,7 @@ use iceoryx2::port::{LoanError, SendError};
 pub enum EmulatorError {
     /// The plant's configuration was refused.
     #[error(transparent)]
-    Config(#[from] crate::PlantError),
+    Config(#[from] plant::PlantError),
     /// Opening the ports failed.
     #[error(transparent)]
     Wire(#[from] WireError),

@@ -1,8 +1,9 @@
 //! The C ABI called as a C host calls it: configuration errors named, null pointers refused,
 //! presets equal to the core's, snapshot and restore, the link, and no allocation in the
-//! real-time calls (afc_step, afc_reference_at, afc_link_offer, afc_link_cycle).
+//! real-time calls (afc_step, afc_reference_at, afc_reference_eval, afc_link_offer, afc_link_cycle,
+//! afc_link_cycle_at, afc_model_forward, afc_model_jacobian, and failing calls' messages).
 
-use afc::*;
+use afc_capi::*;
 use realtime::alloc_counter::{CountingAllocator, allocations};
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
@@ -79,17 +80,23 @@ fn bad_configuration_is_named_and_nothing_is_created() {
     // SAFETY: a valid out pointer.
     assert_eq!(unsafe { afc_config_preset(9, &mut c) }, AFC_STATUS_BAD_ENUM);
     let text =
-        CString::new(include_str!("../../../scenarios/D.toml").replace("k1 = 20.0", "k1 = -20.0")).unwrap();
+        CString::new(include_str!("../../scenarios/D.toml").replace("k1 = 20.0", "k1 = -20.0")).unwrap();
     // SAFETY: valid pointers.
     assert_eq!(unsafe { afc_controller_from_scenario(text.as_ptr(), &mut h) }, AFC_STATUS_SCENARIO);
-    assert!(last_error().contains("controller.k1"), "{}", last_error());
+    // The key and its line: the header's promise.
+    let line = text.to_str().unwrap().lines().position(|l| l.starts_with("k1 = -20.0")).unwrap() + 1;
+    assert!(last_error().starts_with(&format!("scenario:{line}: `controller.k1`")), "{}", last_error());
     let mut p = null_mut();
     let text =
-        CString::new(include_str!("../../../scenarios/D.toml").replace("substeps = 4", "substeps = 0"))
-            .unwrap();
+        CString::new(include_str!("../../scenarios/D.toml").replace("substeps = 4", "substeps = 0")).unwrap();
     // SAFETY: valid pointers.
     assert_eq!(unsafe { afc_plant_from_scenario(text.as_ptr(), &mut p) }, AFC_STATUS_SCENARIO);
-    assert!(p.is_null() && last_error().contains("plant.substeps"), "{}", last_error());
+    let line = text.to_str().unwrap().lines().position(|l| l.starts_with("substeps = 0")).unwrap() + 1;
+    assert!(
+        p.is_null() && last_error().starts_with(&format!("scenario:{line}: `plant.substeps`")),
+        "{}",
+        last_error()
+    );
     // SAFETY: null name.
     assert!(unsafe { afc_builtin_scenario(null()) }.is_null());
     // SAFETY: a NUL-terminated name.
@@ -113,7 +120,9 @@ fn null_pointers_are_refused_not_dereferenced() {
         assert_eq!(afc_reset(null_mut()), AFC_STATUS_NULL_POINTER);
         assert_eq!(afc_restore(d, null()), AFC_STATUS_NULL_POINTER);
         assert_eq!(afc_plant_tick(null_mut(), null(), null_mut()), AFC_STATUS_NULL_POINTER);
-        assert_eq!(afc_link_offer(null_mut(), null()), u32::MAX);
+        let mut offer = afc_offer::AFC_OFFER_OLD;
+        assert_eq!(afc_link_offer(null_mut(), null(), &mut offer), AFC_STATUS_NULL_POINTER);
+        assert!(last_error().contains("afc_link_offer"), "{}", last_error());
         afc_controller_free(null_mut());
         afc_plant_free(null_mut());
         afc_link_free(null_mut());
@@ -173,11 +182,18 @@ fn snapshot_restore_and_reset_through_the_abi() {
 fn the_real_time_calls_do_not_allocate() {
     let controller = scenario_d();
     let linked = scenario_d();
-    let toml = CString::new(include_str!("../../../scenarios/D.toml")).unwrap();
+    let toml = CString::new(include_str!("../../scenarios/D.toml")).unwrap();
     let mut plant = null_mut();
     let mut link = null_mut();
+    // A plugin's controller, from a C struct, with its own reference and link.
+    let (mut own, mut own_link) = (null_mut(), null_mut());
+    let mut circle = std::mem::MaybeUninit::uninit();
     // SAFETY: live handles and valid pointers throughout.
     unsafe {
+        assert_eq!(afc_controller_new(&preset(afc_preset::AFC_PRESET_D), &mut own), AFC_STATUS_OK);
+        assert_eq!(afc_link_new(1_000_000, 30_000_000, &mut own_link), AFC_STATUS_OK);
+        assert_eq!(afc_reference_preset(afc_preset::AFC_PRESET_D as u32, circle.as_mut_ptr()), AFC_STATUS_OK);
+        let circle = circle.assume_init();
         assert_eq!(afc_plant_from_scenario(toml.as_ptr(), &mut plant), AFC_STATUS_OK);
         assert_eq!(afc_link_new(1_000_000, 3_000_000, &mut link), AFC_STATUS_OK);
         let mut state = afc_plant_state::default();
@@ -211,10 +227,26 @@ fn the_real_time_calls_do_not_allocate() {
                 ..Default::default()
             };
             if !k.is_multiple_of(10) {
-                afc_link_offer(link, &sample);
+                let mut offer = afc_offer::AFC_OFFER_OLD;
+                assert_eq!(afc_link_offer(link, &sample, &mut offer), AFC_STATUS_OK);
+                assert_eq!(offer, afc_offer::AFC_OFFER_ACCEPTED);
+                assert_eq!(afc_link_offer(own_link, &sample, &mut offer), AFC_STATUS_OK);
             }
             let deadline = 1 + k * 1_000_000;
             assert_eq!(afc_link_cycle(link, linked, deadline, deadline, 0, &mut cycle), AFC_STATUS_OK);
+            // The plugin's calls: the model's kinematics, the host's reference, and failing
+            // calls, whose messages are static.
+            let (mut x, mut j) = ([0.0; 3], [0.0; 9]);
+            assert_eq!(afc_model_forward(controller, &state.q_measured, &mut x), AFC_STATUS_OK);
+            assert_eq!(afc_model_jacobian(controller, &state.q_measured, &mut j), AFC_STATUS_OK);
+            let mut host = afc_reference_point::default();
+            assert_eq!(afc_reference_eval(&circle, state.time_s, &mut host), AFC_STATUS_OK);
+            assert_eq!(afc_step(null_mut(), &input, &mut out), AFC_STATUS_NULL_POINTER);
+            assert_eq!(afc_reference_at(own, 0.0, &mut host), AFC_STATUS_NO_REFERENCE);
+            assert_eq!(
+                afc_link_cycle_at(own_link, own, &host, deadline, deadline, 0, &mut cycle),
+                AFC_STATUS_OK
+            );
             afc_link_published(link, deadline, deadline + 1000);
             assert_eq!(afc_plant_tick(plant, out.effort.as_ptr(), state), AFC_STATUS_OK);
         };
@@ -230,6 +262,8 @@ fn the_real_time_calls_do_not_allocate() {
         assert!(state.time_s > 5.0 && cycle.mode == afc_mode::AFC_MODE_RUN as u32);
         afc_plant_free(plant);
         afc_link_free(link);
+        afc_link_free(own_link);
+        afc_controller_free(own);
         afc_controller_free(controller);
         afc_controller_free(linked);
     }

@@ -1,13 +1,18 @@
-//! The controller's ABI: configure (`afc_config_preset`, `afc_controller_new`,
-//! `afc_controller_from_scenario`), the real-time step (`afc_step`), the scenario's reference
-//! (`afc_reference_at`), and the learned state (`afc_reset`, `afc_snapshot_take`, `afc_restore`).
+//! The controller's ABI: configure (`afc_config_preset`, `afc_config_validate`,
+//! `afc_controller_new`, `afc_controller_from_scenario`), the real-time step (`afc_step`), the
+//! scenario's reference (`afc_reference_at`), the learned state (`afc_reset`,
+//! `afc_snapshot_take`, `afc_restore`), and the controller's own model (`afc_model_forward`,
+//! `afc_model_jacobian`).
 
-use crate::{afc_status, fail, guarded, text};
+#[cfg(feature = "scenario")]
+use crate::text;
+use crate::{afc_status, fail, fail_static, guarded};
 use afc_core::{
     Config, Controller, EstimatorConfig, EstimatorKind, Input, Law, Reading, RefPoint, Reference, Snapshot,
     Vector3,
 };
 use afc_status::*;
+#[cfg(feature = "scenario")]
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -126,7 +131,8 @@ pub struct afc_input {
     pub x: [f64; 3],
     /// Measured wrist-centre velocity (m/s).
     pub xd: [f64; 3],
-    /// Non-zero: hold the adaptation (the plant is braked or without commands).
+    /// Bit `j` set: hold the adaptation of joint `j + 1` this step (it is braked, or the plant
+    /// is without commands: [`AFC_HOLD_ALL`]).
     pub hold_adaptation: u32,
 }
 
@@ -165,6 +171,8 @@ pub const AFC_FLAG_DT_CLAMPED: u32 = 1 << 3;
 pub const AFC_FLAG_ADAPTATION_HELD: u32 = 1 << 4;
 /// The kinematic estimator updated the model's lengths this step.
 pub const AFC_FLAG_ESTIMATE_UPDATED: u32 = 1 << 5;
+/// `afc_input.hold_adaptation`: hold every joint's adaptation.
+pub const AFC_HOLD_ALL: u32 = 0b111;
 /// The flags that mean the effort is the previous one.
 pub const AFC_FLAG_HELD: u32 = AFC_FLAG_NON_FINITE_INPUT | AFC_FLAG_SINGULAR_JACOBIAN | AFC_FLAG_STALE_INPUT;
 
@@ -306,6 +314,27 @@ fn boxed_controller(out: *mut *mut afc_controller, controller: afc_controller) -
     AFC_STATUS_OK
 }
 
+/// Checks a configuration as [`afc_controller_new`] would, without making a controller (a
+/// plugin's `on_configure` can refuse a bad parameter before anything exists):
+/// `AFC_STATUS_CONFIG` naming the key, `AFC_STATUS_BAD_ENUM`, or `AFC_STATUS_OK`.
+///
+/// # Safety
+/// `config` is null or points to an `afc_config`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_config_validate(config: *const afc_config) -> afc_status {
+    guarded(|| {
+        // SAFETY: the caller's contract.
+        let Some(config) = (unsafe { config.as_ref() }) else {
+            return fail(AFC_STATUS_NULL_POINTER, "afc_config_validate: config is null");
+        };
+        match from_c(config).map(|c| c.validate()) {
+            Ok(Ok(())) => AFC_STATUS_OK,
+            Ok(Err(e)) => fail(AFC_STATUS_CONFIG, e),
+            Err(status) => status,
+        }
+    })
+}
+
 /// Configures a controller: every range check, the Lyapunov solve. On success `*out` is a
 /// handle to free with [`afc_controller_free`]; on failure `*out` is left as it was.
 ///
@@ -338,8 +367,11 @@ pub unsafe extern "C" fn afc_controller_new(
 /// Configures a controller from a scenario file's text: its `[controller]` section, and its
 /// `[reference]` as the reference generator of [`afc_reference_at`].
 ///
+/// In the `scenario` build only (`AFC_FEATURE_SCENARIO`).
+///
 /// # Safety
 /// `toml` is null or a NUL-terminated string; `out` is null or writable.
+#[cfg(feature = "scenario")]
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_controller_from_scenario(
     toml: *const c_char,
@@ -414,7 +446,7 @@ pub unsafe extern "C" fn afc_step(
     // SAFETY: the caller's contract.
     let (Some(c), Some(input), Some(out)) = (unsafe { (controller.as_mut(), input.as_ref(), out.as_mut()) })
     else {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_step: a null pointer (controller, input or out)");
     };
     let input = Input {
         dt_s: input.dt_s,
@@ -427,7 +459,7 @@ pub unsafe extern "C" fn afc_step(
         qd: Vector3::from(input.qd),
         x: Vector3::from(input.x),
         xd: Vector3::from(input.xd),
-        hold_adaptation: input.hold_adaptation != 0,
+        hold_adaptation: std::array::from_fn(|j| input.hold_adaptation & (1 << j) != 0),
     };
     match catch_unwind(AssertUnwindSafe(|| c.controller.step(&input))) {
         Ok(o) => {
@@ -442,12 +474,12 @@ pub unsafe extern "C" fn afc_step(
             };
             AFC_STATUS_OK
         }
-        Err(_) => AFC_STATUS_PANIC,
+        Err(_) => fail_static(AFC_STATUS_PANIC, c"afc_step: a bug: a panic inside afc"),
     }
 }
 
 /// The scenario's reference at time `t_s`: the controller must come from
-/// [`afc_controller_from_scenario`]. Allocation-free.
+/// `afc_controller_from_scenario` (else `AFC_STATUS_NO_REFERENCE`). Allocation-free.
 ///
 /// # Safety
 /// `controller` is null or a live handle; `out` is null or writable.
@@ -459,9 +491,14 @@ pub unsafe extern "C" fn afc_reference_at(
 ) -> afc_status {
     // SAFETY: the caller's contract.
     let (Some(c), Some(out)) = (unsafe { (controller.as_ref(), out.as_mut()) }) else {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_reference_at: a null pointer (controller or out)");
     };
-    let Some(reference) = c.reference else { return AFC_STATUS_NO_REFERENCE };
+    let Some(reference) = c.reference else {
+        return fail_static(
+            AFC_STATUS_NO_REFERENCE,
+            c"afc_reference_at: this controller has no reference (it was made from an afc_config, not a scenario)",
+        );
+    };
     let p = reference.at(t_s);
     *out = afc_reference_point { pos: p.pos.into(), vel: p.vel.into(), acc: p.acc.into() };
     AFC_STATUS_OK
@@ -479,7 +516,7 @@ pub unsafe extern "C" fn afc_reset(controller: *mut afc_controller) -> afc_statu
             c.controller.reset();
             AFC_STATUS_OK
         }
-        None => AFC_STATUS_NULL_POINTER,
+        None => fail_static(AFC_STATUS_NULL_POINTER, c"afc_reset: controller is null"),
     }
 }
 
@@ -494,7 +531,10 @@ pub unsafe extern "C" fn afc_snapshot_take(
 ) -> afc_status {
     // SAFETY: the caller's contract.
     let (Some(c), Some(out)) = (unsafe { (controller.as_ref(), out.as_mut()) }) else {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_snapshot_take: a null pointer (controller or out)",
+        );
     };
     let s = c.controller.snapshot();
     *out = afc_snapshot {
@@ -538,4 +578,67 @@ pub unsafe extern "C" fn afc_restore(
             Err(e) => fail(AFC_STATUS_RESTORE, e),
         }
     })
+}
+
+/// The wrist centre (m) of the controller's own kinematic model at the joint angles `q`
+/// (rad): with the kinematic estimator, the current estimate; else the configured model.
+/// Under the model reading it is the `X` the controller regulates, so a plugin's `on_activate`
+/// holds the pose the arm is in by taking it as the reference (under the sensor reading, the
+/// measured `x` is that `X`). Allocation-free.
+///
+/// # Safety
+/// `controller` is null or a live handle; `q` is null or points to 3 doubles; `x` is null or
+/// writable for 3 doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_model_forward(
+    controller: *const afc_controller,
+    q: *const [f64; 3],
+    x: *mut [f64; 3],
+) -> afc_status {
+    // SAFETY: the caller's contract.
+    let (Some(c), Some(q), Some(x)) = (unsafe { (controller.as_ref(), q.as_ref(), x.as_mut()) }) else {
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_model_forward: a null pointer (controller, q or x)",
+        );
+    };
+    match c.controller.model().forward(&Vector3::from(*q)) {
+        Ok(p) => {
+            *x = p.into();
+            AFC_STATUS_OK
+        }
+        Err(_) => fail_static(AFC_STATUS_CONFIG, c"afc_model_forward: q is not finite"),
+    }
+}
+
+/// The Jacobian `dX/dq` (m/rad, row-major: `j[3 * row + column]`) of the controller's own
+/// model at `q`, as [`afc_model_forward`]'s. Allocation-free.
+///
+/// # Safety
+/// `controller` is null or a live handle; `q` is null or points to 3 doubles; `j` is null or
+/// writable for 9 doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_model_jacobian(
+    controller: *const afc_controller,
+    q: *const [f64; 3],
+    j: *mut [f64; 9],
+) -> afc_status {
+    // SAFETY: the caller's contract.
+    let (Some(c), Some(q), Some(j)) = (unsafe { (controller.as_ref(), q.as_ref(), j.as_mut()) }) else {
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_model_jacobian: a null pointer (controller, q or j)",
+        );
+    };
+    match c.controller.model().jacobian(&Vector3::from(*q)) {
+        Ok(m) => {
+            for row in 0..3 {
+                for col in 0..3 {
+                    j[3 * row + col] = m[(row, col)];
+                }
+            }
+            AFC_STATUS_OK
+        }
+        Err(_) => fail_static(AFC_STATUS_CONFIG, c"afc_model_jacobian: q is not finite"),
+    }
 }

@@ -5,8 +5,8 @@
 //! `"tau":[3]`; one JSON object per valid line out. A bad line gets a message on the error
 //! stream naming its line number and the problem, and is otherwise skipped. SI units.
 
-use crate::dynamics::Dynamics;
 use kinematics::{ArmGeometry, Matrix3, Vector3};
+use plant::dynamics::Dynamics;
 use serde::Serialize;
 use std::io::{self, BufRead, Write};
 
@@ -72,7 +72,7 @@ pub fn answer_line(dynamics: &Dynamics, line: &str) -> Result<ModelAnswer, Strin
     let (q, qd, qdd) = (required("q")?, required("qd")?, required("qdd")?);
     let tau_in = vector("tau")?;
 
-    let e = |err: crate::PlantError| err.to_string();
+    let e = |err: plant::PlantError| err.to_string();
     let arm = ArmGeometry::PUMA560.at(&q).map_err(|err| err.to_string())?;
     let forward = match tau_in {
         Some(tau) => Some(dynamics.forward(&q, &qd, &tau).map_err(e)?),

@@ -1,5 +1,5 @@
 //! `include/afc.h` is what cbindgen generates from this crate's source today. Regenerate it
-//! with `AFC_BLESS=1 cargo test -p afc-ffi --test header`.
+//! with `AFC_BLESS=1 cargo test -p afc-capi --test header`.
 
 use std::path::Path;
 
@@ -22,6 +22,6 @@ fn the_checked_in_header_is_current() {
     let checked_in = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         checked_in == generated,
-        "afc/ffi/include/afc.h is not current: regenerate it with `AFC_BLESS=1 cargo test -p afc-ffi --test header`"
+        "capi/include/afc.h is not current: regenerate it with `AFC_BLESS=1 cargo test -p afc-capi --test header`"
     );
 }

@@ -1,19 +1,17 @@
-//! The C example, compiled with `cc` against the generated header and `libafc.a` by the
-//! README's command line, run, and checked: its figures equal the simulator's to the last bit.
+//! The C example, compiled with `cc` against the source tree's header and the library built
+//! with all its parts (`libafc_capi.a`), run, and checked: its figures equal the simulator's to
+//! the last bit. (`tests/install.rs` builds it against the installed library, through
+//! pkg-config.)
 
+mod common;
+
+use common::{assert_equals_puma_sim_d, profile_dir, repo_root};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-/// `target/<profile>`, next to this test's executable.
-fn profile_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable");
-    exe.parent().and_then(Path::parent).expect("target/<profile>/deps/<test>").to_path_buf()
-}
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+/// The defines of a library built with `--features full`.
+const FEATURES: [&str; 3] = ["-DAFC_FEATURE_SCENARIO", "-DAFC_FEATURE_EMULATOR", "-DAFC_FEATURE_WIRE"];
 
 /// The closed-loop example, compiled once for all the tests of this file.
 fn closed_loop() -> &'static Path {
@@ -21,25 +19,28 @@ fn closed_loop() -> &'static Path {
     PROGRAM.get_or_init(|| compile("closed_loop"))
 }
 
-/// Builds `libafc.a` (a no-op when fresh) and compiles `examples/c/<name>.c` against it.
+/// Builds the library with all its parts (a no-op when fresh) and compiles `examples/c/<name>.c`
+/// against it.
 fn compile(name: &str) -> PathBuf {
     let profile = profile_dir();
     let release = profile.file_name().is_some_and(|n| n == "release");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut build = Command::new(cargo);
-    build.args(["build", "-p", "afc-ffi"]).current_dir(repo_root());
+    build.args(["build", "-p", "afc-capi", "--features", "full"]).current_dir(repo_root());
     if release {
         build.arg("--release");
     }
-    assert!(build.status().expect("cargo runs").success(), "cargo build -p afc-ffi failed");
-    let library = profile.join("libafc.a");
+    assert!(build.status().expect("cargo runs").success(), "cargo build -p afc-capi --features full failed");
+    let library = profile.join("libafc_capi.a");
     assert!(library.exists(), "{} was not built", library.display());
     let out = profile.join(format!("{name}-example"));
-    // The README's line: cc -O2 examples/c/closed_loop.c -Iafc/ffi/include target/release/libafc.a -lm -lpthread -ldl -o closed_loop
+    // The source tree's header: the parts the library holds are defined here (an installed
+    // library's afc_features.h defines them).
     let status = Command::new("cc")
         .args(["-O2", "-Wall", "-Wextra", "-Werror"])
         .arg(format!("examples/c/{name}.c"))
-        .args(["-Iafc/ffi/include"])
+        .args(FEATURES)
+        .args(["-Icapi/include"])
         .arg(&library)
         .args(["-lm", "-lpthread", "-ldl", "-o"])
         .arg(&out)
@@ -60,16 +61,7 @@ fn the_c_closed_loop_equals_the_simulator_to_the_last_bit() {
     assert_eq!(stdout.lines().count(), 1, "one JSON line: {stdout}");
     let c: serde_json::Value = serde_json::from_str(&stdout).expect("JSON");
     assert_eq!(c["scenario"], "D");
-    assert_eq!(c["steps"], 10000);
-
-    let scenario = sim::Scenario::load("D", &[]).unwrap();
-    let summary = sim::run(&scenario, None, |_| {}).unwrap().summary;
-    let sim = summary.task_error_m.expect("D is in task space");
-    let bits = |key: &str| c["task_error_m"][key].as_f64().expect("a number").to_bits();
-    assert_eq!(bits("rms"), sim.rms.to_bits(), "rms: C {} vs sim {}", c["task_error_m"]["rms"], sim.rms);
-    assert_eq!(bits("max"), sim.max.to_bits(), "max");
-    assert_eq!(bits("steady_max"), sim.steady_max.to_bits(), "steady_max");
-    assert!(sim.steady_max < 1e-4, "and it is the paper's result: {} m", sim.steady_max);
+    assert_equals_puma_sim_d("closed_loop", &c);
 }
 
 #[test]

@@ -2,7 +2,7 @@
 //! robot's drives (`afc_plant_from_scenario`, `afc_plant_sample`, `afc_plant_tick`,
 //! `afc_plant_set_brake`, `afc_plant_drives`).
 
-use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, afc_status, fail, guarded, text};
+use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, afc_status, fail, fail_static, guarded, text};
 use afc_core::Vector3;
 use afc_status::*;
 use plant::{Plant, PlantConfig};
@@ -67,6 +67,8 @@ pub struct afc_plant {
 
 /// The emulator of a scenario's plant, at rest at the scenario's start: the robot's stand-in.
 ///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+///
 /// # Safety
 /// `toml` is null or a NUL-terminated string; `out` is null or writable.
 #[unsafe(no_mangle)]
@@ -100,6 +102,8 @@ pub unsafe extern "C" fn afc_plant_from_scenario(
 
 /// Frees an emulator (null is ignored).
 ///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+///
 /// # Safety
 /// `plant` is null or a handle from this library, not used afterwards.
 #[unsafe(no_mangle)]
@@ -132,13 +136,15 @@ fn plant_state(s: &plant::PlantSample) -> afc_plant_state {
 
 /// What the emulator's sensors show now.
 ///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+///
 /// # Safety
 /// `plant` is null or a live handle; `out` is null or writable.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_plant_sample(plant: *const afc_plant, out: *mut afc_plant_state) -> afc_status {
     // SAFETY: the caller's contract.
     let (Some(p), Some(out)) = (unsafe { (plant.as_ref(), out.as_mut()) }) else {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_plant_sample: a null pointer (plant or out)");
     };
     *out = plant_state(&p.plant.sample());
     AFC_STATUS_OK
@@ -146,6 +152,8 @@ pub unsafe extern "C" fn afc_plant_sample(plant: *const afc_plant, out: *mut afc
 
 /// Advances the emulator one period with `effort` (3 values, joint sense) held throughout.
 /// A non-finite effort or a diverging step is refused and nothing changes.
+///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
 ///
 /// # Safety
 /// `plant` is null or a live handle; `effort` is null or points to 3 doubles; `out` is null
@@ -158,10 +166,10 @@ pub unsafe extern "C" fn afc_plant_tick(
 ) -> afc_status {
     // SAFETY: the caller's contract.
     let (Some(p), Some(out)) = (unsafe { (plant.as_mut(), out.as_mut()) }) else {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_plant_tick: a null pointer (plant or out)");
     };
     if effort.is_null() {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_plant_tick: effort is null");
     }
     // SAFETY: non-null, 3 doubles by the caller's contract.
     let effort = Vector3::from(unsafe { *effort.cast::<[f64; 3]>() });
@@ -171,11 +179,13 @@ pub unsafe extern "C" fn afc_plant_tick(
             AFC_STATUS_OK
         }
         Ok(Err(e)) => fail(AFC_STATUS_PLANT, e),
-        Err(_) => AFC_STATUS_PANIC,
+        Err(_) => fail_static(AFC_STATUS_PANIC, c"afc_plant_tick: a bug: a panic inside the emulator"),
     }
 }
 
 /// The emulator's unit of command, drive limits and period.
+///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
 ///
 /// # Safety
 /// `plant` is null or a live handle; `out` is null or writable.
@@ -183,7 +193,7 @@ pub unsafe extern "C" fn afc_plant_tick(
 pub unsafe extern "C" fn afc_plant_drives(plant: *const afc_plant, out: *mut afc_drives) -> afc_status {
     // SAFETY: the caller's contract.
     let (Some(p), Some(out)) = (unsafe { (plant.as_ref(), out.as_mut()) }) else {
-        return AFC_STATUS_NULL_POINTER;
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_plant_drives: a null pointer (plant or out)");
     };
     *out = afc_drives {
         effort_kind: match p.plant.config().actuation {
@@ -200,12 +210,16 @@ pub unsafe extern "C" fn afc_plant_drives(plant: *const afc_plant, out: *mut afc
 
 /// Engages (bit set) or releases the brake of each joint; engaging stops the joint at once.
 ///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+///
 /// # Safety
 /// `plant` is null or a live handle.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_plant_set_brake(plant: *mut afc_plant, joints: u32) -> afc_status {
     // SAFETY: the caller's contract.
-    let Some(p) = (unsafe { plant.as_mut() }) else { return AFC_STATUS_NULL_POINTER };
+    let Some(p) = (unsafe { plant.as_mut() }) else {
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_plant_set_brake: plant is null");
+    };
     p.plant.set_brake(core::array::from_fn(|j| joints & (1 << j) != 0));
     AFC_STATUS_OK
 }

@@ -3,7 +3,7 @@
 //! roles, bad names); nothing allocates after open, `puma_wait` included (it polls the
 //! listener's descriptor instead of iceoryx2's timed wait, which allocates once per call).
 
-use afc::*;
+use afc_capi::*;
 use realtime::alloc_counter::{CountingAllocator, allocations};
 use std::ffi::{CStr, CString};
 use std::ptr::null_mut;

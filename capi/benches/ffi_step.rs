@@ -2,9 +2,9 @@
 //! in one run, on the same input (scenario D's controller, the arm on the circle), with the
 //! kinematic estimator off (the paper's law) and on.
 //!
-//! Run: `cargo bench -p afc-ffi --bench ffi_step`
+//! Run: `cargo bench -p afc-capi --bench ffi_step`
 
-use afc::{afc_config, afc_controller, afc_input, afc_output, afc_status};
+use afc_capi::{afc_config, afc_controller, afc_input, afc_output, afc_status};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -16,13 +16,13 @@ fn bench(c: &mut Criterion) {
 fn group(c: &mut Criterion, name: &str, estimator: afc_core::EstimatorConfig) {
     let mut config = std::mem::MaybeUninit::<afc_config>::uninit();
     // SAFETY: a valid out pointer.
-    assert_eq!(unsafe { afc::afc_config_preset(3, config.as_mut_ptr()) }, afc_status::AFC_STATUS_OK);
+    assert_eq!(unsafe { afc_capi::afc_config_preset(3, config.as_mut_ptr()) }, afc_status::AFC_STATUS_OK);
     // SAFETY: filled by the call above.
     let mut config = unsafe { config.assume_init() };
     config.estimator_kind = estimator.kind as u32;
     let mut handle: *mut afc_controller = std::ptr::null_mut();
     // SAFETY: valid pointers.
-    assert_eq!(unsafe { afc::afc_controller_new(&config, &mut handle) }, afc_status::AFC_STATUS_OK);
+    assert_eq!(unsafe { afc_capi::afc_controller_new(&config, &mut handle) }, afc_status::AFC_STATUS_OK);
     let circle = afc_core_reference();
     let q = kinematics::ArmGeometry::PUMA560.inverse(&circle.pos, kinematics::IkBranch::default()).unwrap()
         + kinematics::Vector3::repeat(0.01);
@@ -41,7 +41,7 @@ fn group(c: &mut Criterion, name: &str, estimator: afc_core::EstimatorConfig) {
     let mut group = c.benchmark_group(name);
     group.bench_function("c_abi", |b| {
         // SAFETY: a live handle and valid pointers.
-        b.iter(|| unsafe { afc::afc_step(handle, black_box(&input), &mut out) })
+        b.iter(|| unsafe { afc_capi::afc_step(handle, black_box(&input), &mut out) })
     });
     let mut rust = afc_core::Controller::new(afc_core::Config::paper_d().with_estimator(estimator)).unwrap();
     let rust_input = afc_core::Input {
@@ -51,12 +51,12 @@ fn group(c: &mut Criterion, name: &str, estimator: afc_core::EstimatorConfig) {
         qd: kinematics::Vector3::new(0.1, -0.2, 0.3),
         x,
         xd: kinematics::Vector3::new(0.01, 0.02, 0.0),
-        hold_adaptation: false,
+        hold_adaptation: [false; 3],
     };
     group.bench_function("rust", |b| b.iter(|| rust.step(black_box(&rust_input))));
     group.finish();
     // SAFETY: the handle is not used afterwards.
-    unsafe { afc::afc_controller_free(handle) };
+    unsafe { afc_capi::afc_controller_free(handle) };
 }
 
 fn afc_core_reference() -> afc_core::RefPoint {

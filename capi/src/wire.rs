@@ -4,14 +4,16 @@
 //! channel, dead-node cleanup at open, typed status codes, no allocation after open.
 //!
 //! It lives in this crate, not a sibling, so that a C program links one Rust library (two Rust
-//! static libraries in one program each carry the Rust runtime, and collide). The core `afc`
-//! stays free of iceoryx2; only this C library carries it.
+//! static libraries in one program each carry the Rust runtime, and collide): the feature
+//! `wire` builds it in. The core `afc` stays free of iceoryx2; only a `wire` build of this C
+//! library carries it.
 //!
 //! The structs mirror `wire::StateV1` and `wire::CommandV1` field for field; the layout numbers
 //! below are checked against both at compile time (here, with `offset_of!`, and in C, with
 //! `_Static_assert` in the header), so a sample is passed to iceoryx2 as it is.
 
-use crate::fail_with;
+use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, fail_static, fail_with};
+use std::ffi::CStr;
 use std::ffi::c_char;
 use std::mem::{align_of, offset_of, size_of};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -48,10 +50,6 @@ pub const PUMA_FAULT_OUTPUT_HELD: u32 = 1 << 10;
 /// Controller: the cycle woke a whole period or more after its deadline.
 pub const PUMA_FAULT_LATE: u32 = 1 << 11;
 
-/// `puma_command_v1.kind`: volts, joint sense.
-pub const PUMA_EFFORT_VOLTAGE: u32 = 0;
-/// `puma_command_v1.kind`: newton metres at the joint.
-pub const PUMA_EFFORT_TORQUE: u32 = 1;
 /// `puma_command_v1.mode`: apply the effort.
 pub const PUMA_MODE_RUN: u32 = 0;
 /// `puma_command_v1.mode`: hold the joints (brake); the effort is ignored.
@@ -355,15 +353,15 @@ pub struct puma_wire {
     _channels: Channels,
 }
 
-/// Sends one sample; allocation-free on success.
+/// Sends one sample; allocation-free, its failure too (`failed`, a static message).
 fn send<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend>(
     publisher: &Pub<T>,
     value: T,
-    what: &str,
+    failed: &'static CStr,
 ) -> puma_status {
     match publisher.send_copy(value) {
         Ok(_) => PUMA_STATUS_OK,
-        Err(e) => fail_with(PUMA_STATUS_SEND, format!("sending {what}: {e:?}")),
+        Err(_) => fail_static(PUMA_STATUS_SEND, failed),
     }
 }
 
@@ -372,7 +370,7 @@ fn take<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend, C>(
     subscriber: &Sub<T>,
     out: &mut C,
     mirror: impl Fn(T) -> C,
-    what: &str,
+    failed: &'static CStr,
 ) -> puma_status {
     match subscriber.receive() {
         Ok(Some(sample)) => {
@@ -380,7 +378,7 @@ fn take<T: std::fmt::Debug + Copy + iceoryx2::prelude::ZeroCopySend, C>(
             PUMA_STATUS_OK
         }
         Ok(None) => PUMA_STATUS_EMPTY,
-        Err(e) => fail_with(PUMA_STATUS_RECEIVE, format!("receiving {what}: {e:?}")),
+        Err(_) => fail_static(PUMA_STATUS_RECEIVE, failed),
     }
 }
 
@@ -417,12 +415,16 @@ fn open(ns: &str, role: puma_role) -> Result<puma_wire, WireError> {
 }
 
 /// The message of the last error on this thread (the same store as `afc_last_error`).
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 #[unsafe(no_mangle)]
 pub extern "C" fn puma_last_error() -> *const c_char {
     crate::afc_last_error()
 }
 
 /// The name of a status, e.g. "PUMA_STATUS_PUBLISHER_TAKEN" (a static string).
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 #[unsafe(no_mangle)]
 pub extern "C" fn puma_status_name(status: u32) -> *const c_char {
     let names: [&'static std::ffi::CStr; 13] = [
@@ -447,6 +449,8 @@ pub extern "C" fn puma_status_name(status: u32) -> *const c_char {
 /// first, then creates the ports. A second plant (or controller) on the same namespace is
 /// refused with `PUMA_STATUS_PUBLISHER_TAKEN`. On success `*out` is a handle for
 /// `puma_wire_close`; nothing allocates after this call.
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 ///
 /// # Safety
 /// `ns` is null or a NUL-terminated string; `out` is null or writable.
@@ -488,6 +492,8 @@ pub unsafe extern "C" fn puma_wire_open(
 
 /// Closes the namespace: the ports and the node go; the other side sees this one gone.
 ///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
+///
 /// # Safety
 /// `wire` is null or a handle from `puma_wire_open`, not used afterwards.
 #[unsafe(no_mangle)]
@@ -501,6 +507,8 @@ pub unsafe extern "C" fn puma_wire_close(wire: *mut puma_wire) {
 /// Plant: publishes a state; `publish_ns` is stamped with CLOCK_MONOTONIC as it goes out.
 /// Allocation-free.
 ///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
+///
 /// # Safety
 /// `wire` is null or a live handle; `state` is null or points to a `puma_state_v1`.
 #[unsafe(no_mangle)]
@@ -510,17 +518,24 @@ pub unsafe extern "C" fn puma_publish_state(
 ) -> puma_status {
     // SAFETY: the caller's contract.
     let (Some(w), Some(state)) = (unsafe { (wire.as_mut(), state.as_ref()) }) else {
-        return PUMA_STATUS_NULL_POINTER;
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_publish_state: a null pointer");
     };
-    let Ports::Plant { states, .. } = &w.ports else { return PUMA_STATUS_WRONG_ROLE };
+    let Ports::Plant { states, .. } = &w.ports else {
+        return fail_static(
+            PUMA_STATUS_WRONG_ROLE,
+            c"puma_publish_state: this wire was opened for the other role",
+        );
+    };
     // SAFETY: the same layout, checked at compile time above.
     let mut s: StateV1 = unsafe { std::mem::transmute::<puma_state_v1, StateV1>(*state) };
     s.publish_ns = realtime::monotonic_ns();
-    send(states, s, "a state")
+    send(states, s, c"puma_publish_state: iceoryx2 could not send the state")
 }
 
 /// Plant: takes the oldest command not yet taken into `*out`; `PUMA_STATUS_EMPTY` when there is
 /// none. Call it until empty to drain, and keep the newest you accept. Allocation-free.
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 ///
 /// # Safety
 /// `wire` is null or a live handle; `out` is null or writable.
@@ -531,14 +546,26 @@ pub unsafe extern "C" fn puma_receive_command(
 ) -> puma_status {
     // SAFETY: the caller's contract.
     let (Some(w), Some(out)) = (unsafe { (wire.as_mut(), out.as_mut()) }) else {
-        return PUMA_STATUS_NULL_POINTER;
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_receive_command: a null pointer");
     };
-    let Ports::Plant { commands, .. } = &w.ports else { return PUMA_STATUS_WRONG_ROLE };
+    let Ports::Plant { commands, .. } = &w.ports else {
+        return fail_static(
+            PUMA_STATUS_WRONG_ROLE,
+            c"puma_receive_command: this wire was opened for the other role",
+        );
+    };
     // SAFETY: the same layout, checked at compile time above.
-    take(commands, out, |c| unsafe { std::mem::transmute::<CommandV1, puma_command_v1>(c) }, "a command")
+    take(
+        commands,
+        out,
+        |c| unsafe { std::mem::transmute::<CommandV1, puma_command_v1>(c) },
+        c"puma_receive_command: iceoryx2 could not receive a command",
+    )
 }
 
 /// Controller: publishes a command; `publish_ns` is stamped as it goes out. Allocation-free.
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 ///
 /// # Safety
 /// `wire` is null or a live handle; `command` is null or points to a `puma_command_v1`.
@@ -549,16 +576,23 @@ pub unsafe extern "C" fn puma_publish_command(
 ) -> puma_status {
     // SAFETY: the caller's contract.
     let (Some(w), Some(command)) = (unsafe { (wire.as_mut(), command.as_ref()) }) else {
-        return PUMA_STATUS_NULL_POINTER;
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_publish_command: a null pointer");
     };
-    let Ports::Controller { commands, .. } = &w.ports else { return PUMA_STATUS_WRONG_ROLE };
+    let Ports::Controller { commands, .. } = &w.ports else {
+        return fail_static(
+            PUMA_STATUS_WRONG_ROLE,
+            c"puma_publish_command: this wire was opened for the other role",
+        );
+    };
     // SAFETY: the same layout, checked at compile time above.
     let mut c: CommandV1 = unsafe { std::mem::transmute::<puma_command_v1, CommandV1>(*command) };
     c.publish_ns = realtime::monotonic_ns();
-    send(commands, c, "a command")
+    send(commands, c, c"puma_publish_command: iceoryx2 could not send the command")
 }
 
 /// Controller: takes the oldest state not yet taken; `PUMA_STATUS_EMPTY` when there is none.
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 ///
 /// # Safety
 /// `wire` is null or a live handle; `out` is null or writable.
@@ -566,25 +600,39 @@ pub unsafe extern "C" fn puma_publish_command(
 pub unsafe extern "C" fn puma_receive_state(wire: *mut puma_wire, out: *mut puma_state_v1) -> puma_status {
     // SAFETY: the caller's contract.
     let (Some(w), Some(out)) = (unsafe { (wire.as_mut(), out.as_mut()) }) else {
-        return PUMA_STATUS_NULL_POINTER;
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_receive_state: a null pointer");
     };
-    let Ports::Controller { states, .. } = &w.ports else { return PUMA_STATUS_WRONG_ROLE };
+    let Ports::Controller { states, .. } = &w.ports else {
+        return fail_static(
+            PUMA_STATUS_WRONG_ROLE,
+            c"puma_receive_state: this wire was opened for the other role",
+        );
+    };
     // SAFETY: the same layout, checked at compile time above.
-    take(states, out, |s| unsafe { std::mem::transmute::<StateV1, puma_state_v1>(s) }, "a state")
+    take(
+        states,
+        out,
+        |s| unsafe { std::mem::transmute::<StateV1, puma_state_v1>(s) },
+        c"puma_receive_state: iceoryx2 could not receive a state",
+    )
 }
 
-/// Lockstep: tells the other side a sample is out (the plant notifies `state_ready`, the
-/// controller `command_ready`).
+/// Tells the other side a sample is out (the plant notifies `state_ready` after each state, for
+/// a controller that wakes on it; the controller `command_ready`, for lockstep).
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
 ///
 /// # Safety
 /// `wire` is null or a live handle.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn puma_notify(wire: *mut puma_wire) -> puma_status {
     // SAFETY: the caller's contract.
-    let Some(w) = (unsafe { wire.as_mut() }) else { return PUMA_STATUS_NULL_POINTER };
+    let Some(w) = (unsafe { wire.as_mut() }) else {
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_notify: wire is null");
+    };
     match w.notifier.notify() {
         Ok(_) => PUMA_STATUS_OK,
-        Err(e) => fail_with(PUMA_STATUS_EVENT, format!("notifying: {e:?}")),
+        Err(_) => fail_static(PUMA_STATUS_EVENT, c"puma_notify: iceoryx2 could not notify"),
     }
 }
 
@@ -593,19 +641,28 @@ pub unsafe extern "C" fn puma_notify(wire: *mut puma_wire) -> puma_status {
 /// controller may wake on the state this way, bounded by its deadline). It does not allocate:
 /// it polls the listener's descriptor (`ppoll`), then takes the notification without blocking.
 ///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
+///
 /// # Safety
 /// `wire` is null or a live handle.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn puma_wait(wire: *mut puma_wire, timeout_ns: u64) -> puma_status {
     use iceoryx2::prelude::FileDescriptorBased;
     // SAFETY: the caller's contract.
-    let Some(w) = (unsafe { wire.as_mut() }) else { return PUMA_STATUS_NULL_POINTER };
+    let Some(w) = (unsafe { wire.as_mut() }) else {
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_wait: wire is null");
+    };
     let deadline_ns = realtime::monotonic_ns().saturating_add(timeout_ns);
     loop {
         match w.listener.try_wait_one() {
             Ok(Some(_)) => return PUMA_STATUS_OK,
             Ok(None) => {}
-            Err(e) => return fail_with(PUMA_STATUS_EVENT, format!("waiting: {e:?}")),
+            Err(_) => {
+                return fail_static(
+                    PUMA_STATUS_EVENT,
+                    c"puma_wait: iceoryx2 could not take the notification",
+                );
+            }
         }
         // SAFETY: the descriptor is only polled; it lives as long as the listener.
         let fd = unsafe { w.listener.file_descriptor().native_handle() };
@@ -615,7 +672,9 @@ pub unsafe extern "C" fn puma_wait(wire: *mut puma_wire, timeout_ns: u64) -> pum
             return match w.listener.try_wait_one() {
                 Ok(Some(_)) => PUMA_STATUS_OK,
                 Ok(None) => PUMA_STATUS_EMPTY,
-                Err(e) => fail_with(PUMA_STATUS_EVENT, format!("waiting: {e:?}")),
+                Err(_) => {
+                    fail_static(PUMA_STATUS_EVENT, c"puma_wait: iceoryx2 could not take the notification")
+                }
             };
         }
     }

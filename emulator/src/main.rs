@@ -2,8 +2,8 @@
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
+use emulator::{Emulator, EmulatorSettings};
 use plant::PlantConfig;
-use plant::emulator::{Emulator, EmulatorSettings};
 use realtime::{PmQos, RtArgs, RtOptions, signals};
 use record::report::ResidentKb;
 use std::io::{self, BufWriter};
@@ -93,9 +93,12 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<ExitCode> {
     match Cli::parse().command {
         Command::Model => {
-            let rejected =
-                plant::model_tool::run(io::stdin().lock(), BufWriter::new(io::stdout().lock()), io::stderr())
-                    .context("reading queries from stdin or writing answers to stdout")?;
+            let rejected = emulator::model_tool::run(
+                io::stdin().lock(),
+                BufWriter::new(io::stdout().lock()),
+                io::stderr(),
+            )
+            .context("reading queries from stdin or writing answers to stdout")?;
             if rejected > 0 {
                 eprintln!("puma-plant model: {rejected} line(s) rejected");
                 return Ok(ExitCode::FAILURE);

@@ -1,8 +1,9 @@
 //! The link logic's ABI (`afc::link`): for a C host that receives plant samples itself, the
 //! acquisition, staleness, loss and re-acquisition the trio's controller node runs.
 
-use crate::{afc_controller, afc_status, fail, guarded};
-use afc_core::link::{Event, Link, LinkSettings, Mode, Offer, PlantSample, Timing};
+use crate::{afc_controller, afc_reference_point, afc_status, fail, fail_static, guarded};
+use afc_core::link::{Cycle, Event, Link, LinkSettings, Mode, Offer, PlantSample, Timing};
+use afc_core::{RefPoint, Vector3};
 use afc_status::*;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -137,15 +138,27 @@ pub unsafe extern "C" fn afc_link_free(link: *mut afc_link) {
     }
 }
 
-/// Offers a received sample; call it for every sample received since the last cycle. Returns
-/// an [`afc_offer`] (or `u32::MAX` for a null pointer). Allocation-free.
+/// Offers a received sample; call it for every sample received since the last cycle. `*result`
+/// receives what the link did with it (an [`afc_offer`]); a rejected sample is not an error,
+/// it is counted and flagged at the next cycle. Allocation-free.
 ///
 /// # Safety
-/// `link` is null or a live handle; `sample` is null or points to an `afc_link_sample`.
+/// `link` is null or a live handle; `sample` is null or points to an `afc_link_sample`;
+/// `result` is null or writable.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn afc_link_offer(link: *mut afc_link, sample: *const afc_link_sample) -> u32 {
+pub unsafe extern "C" fn afc_link_offer(
+    link: *mut afc_link,
+    sample: *const afc_link_sample,
+    result: *mut afc_offer,
+) -> afc_status {
     // SAFETY: the caller's contract.
-    let (Some(l), Some(s)) = (unsafe { (link.as_mut(), sample.as_ref()) }) else { return u32::MAX };
+    let (Some(l), Some(s), Some(result)) = (unsafe { (link.as_mut(), sample.as_ref(), result.as_mut()) })
+    else {
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_link_offer: a null pointer (link, sample or result)",
+        );
+    };
     let sample = PlantSample {
         seq: s.seq,
         tick_epoch_ns: s.tick_epoch_ns,
@@ -160,40 +173,17 @@ pub unsafe extern "C" fn afc_link_offer(link: *mut afc_link, sample: *const afc_
         not_following: s.not_following != 0,
         shutting_down: s.shutting_down != 0,
     };
-    (match l.link.offer(&sample) {
+    *result = match l.link.offer(&sample) {
         Offer::Accepted => afc_offer::AFC_OFFER_ACCEPTED,
         Offer::Implausible => afc_offer::AFC_OFFER_IMPLAUSIBLE,
         Offer::WrongPeriod => afc_offer::AFC_OFFER_WRONG_PERIOD,
         Offer::Old => afc_offer::AFC_OFFER_OLD,
-    }) as u32
+    };
+    AFC_STATUS_OK
 }
 
-/// One cycle of the link: steps the controller on the newest sample offered, with the
-/// controller's scenario reference, or holds. Allocation-free.
-///
-/// # Safety
-/// `link` and `controller` are null or live handles; `out` is null or writable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn afc_link_cycle(
-    link: *mut afc_link,
-    controller: *mut afc_controller,
-    deadline_ns: u64,
-    wake_ns: u64,
-    skipped: u64,
-    out: *mut afc_cycle,
-) -> afc_status {
-    // SAFETY: the caller's contract.
-    let (Some(l), Some(c), Some(out)) = (unsafe { (link.as_mut(), controller.as_mut(), out.as_mut()) })
-    else {
-        return AFC_STATUS_NULL_POINTER;
-    };
-    let Some(reference) = c.reference else { return AFC_STATUS_NO_REFERENCE };
-    let timing = Timing { deadline_ns, wake_ns, skipped };
-    let Ok(cycle) = catch_unwind(AssertUnwindSafe(|| l.link.cycle(&mut c.controller, &reference, timing)))
-    else {
-        return AFC_STATUS_PANIC;
-    };
-    *out = afc_cycle {
+fn to_c_cycle(cycle: &Cycle) -> afc_cycle {
+    afc_cycle {
         mode: match cycle.mode {
             Mode::Run => afc_mode::AFC_MODE_RUN as u32,
             Mode::Hold => afc_mode::AFC_MODE_HOLD as u32,
@@ -209,7 +199,84 @@ pub unsafe extern "C" fn afc_link_cycle(
             _ => 0,
         },
         lost: u32::from(cycle.event == Some(Event::Lost)),
+    }
+}
+
+/// One cycle of the link: steps the controller on the newest sample offered, with the
+/// controller's scenario reference at the sample's time, or holds. The controller must come
+/// from a scenario (else `AFC_STATUS_NO_REFERENCE`; a host with its own reference calls
+/// [`afc_link_cycle_at`]). Allocation-free.
+///
+/// # Safety
+/// `link` and `controller` are null or live handles; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_link_cycle(
+    link: *mut afc_link,
+    controller: *mut afc_controller,
+    deadline_ns: u64,
+    wake_ns: u64,
+    skipped: u64,
+    out: *mut afc_cycle,
+) -> afc_status {
+    // SAFETY: the caller's contract.
+    let (Some(l), Some(c), Some(out)) = (unsafe { (link.as_mut(), controller.as_mut(), out.as_mut()) })
+    else {
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_link_cycle: a null pointer (link, controller or out)",
+        );
     };
+    let Some(reference) = c.reference else {
+        return fail_static(
+            AFC_STATUS_NO_REFERENCE,
+            c"afc_link_cycle: this controller has no reference (made from an afc_config): use afc_link_cycle_at",
+        );
+    };
+    let timing = Timing { deadline_ns, wake_ns, skipped };
+    let Ok(cycle) = catch_unwind(AssertUnwindSafe(|| l.link.cycle(&mut c.controller, &reference, timing)))
+    else {
+        return fail_static(AFC_STATUS_PANIC, c"afc_link_cycle: a bug: a panic inside afc");
+    };
+    *out = to_c_cycle(&cycle);
+    AFC_STATUS_OK
+}
+
+/// As [`afc_link_cycle`], with the host's own reference (joint angles for the joint law, the
+/// wrist centre for the task-space laws), which is what a ros2_control controller has: any
+/// controller, from an `afc_config` or a scenario. `reference` is the reference at the time of
+/// the newest sample offered (its `time_s`), which the cycle steps on; it is not read when the
+/// cycle holds. Allocation-free.
+///
+/// # Safety
+/// `link` and `controller` are null or live handles; `reference` is null or points to an
+/// `afc_reference_point`; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_link_cycle_at(
+    link: *mut afc_link,
+    controller: *mut afc_controller,
+    reference: *const afc_reference_point,
+    deadline_ns: u64,
+    wake_ns: u64,
+    skipped: u64,
+    out: *mut afc_cycle,
+) -> afc_status {
+    // SAFETY: the caller's contract.
+    let (Some(l), Some(c), Some(r), Some(out)) =
+        (unsafe { (link.as_mut(), controller.as_mut(), reference.as_ref(), out.as_mut()) })
+    else {
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_link_cycle_at: a null pointer (link, controller, reference or out)",
+        );
+    };
+    let point = RefPoint { pos: Vector3::from(r.pos), vel: Vector3::from(r.vel), acc: Vector3::from(r.acc) };
+    let timing = Timing { deadline_ns, wake_ns, skipped };
+    let Ok(cycle) =
+        catch_unwind(AssertUnwindSafe(|| l.link.cycle_with(&mut c.controller, |_| point, timing)))
+    else {
+        return fail_static(AFC_STATUS_PANIC, c"afc_link_cycle_at: a bug: a panic inside afc");
+    };
+    *out = to_c_cycle(&cycle);
     AFC_STATUS_OK
 }
 
@@ -229,6 +296,6 @@ pub unsafe extern "C" fn afc_link_published(
             l.link.published(deadline_ns, published_ns);
             AFC_STATUS_OK
         }
-        None => AFC_STATUS_NULL_POINTER,
+        None => fail_static(AFC_STATUS_NULL_POINTER, c"afc_link_published: link is null"),
     }
 }
