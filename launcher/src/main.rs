@@ -1,0 +1,780 @@
+//! `puma-launch`: runs the trio (plant emulator, 1 kHz controller, monitor) over iceoryx2 and
+//! leaves the summary, the histograms, the recordings and the processes' logs in an output
+//! folder. `./run.sh` is this program under the name users type.
+//!
+//! It builds (unless `--no-build`), starts the monitor, then the plant, then the controller,
+//! each once the previous one has said `<name>: ready` on its stdout; then it blocks in one
+//! `poll(2)` on the children's pidfds, SIGINT/SIGTERM and the dashboard's stop request until
+//! the run's end, a death, or a restart falls due. What to do about a death is the pure state
+//! machine of [`supervise`].
+
+mod child;
+mod supervise;
+mod wait;
+
+use anyhow::{Context, Result};
+use child::{Child, Readiness};
+use clap::{Parser, ValueEnum};
+use std::collections::HashMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use supervise::{Decision, Outage, Policy, Process, Supervision, Supervisor};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PlantKind {
+    /// puma-plant, the emulator.
+    Rust,
+    /// examples/c/plant_bridge.c, the wire contract spoken from C (built with cc).
+    C,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Respawn {
+    Plant,
+    Controller,
+    Monitor,
+    /// The three.
+    All,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PmQos {
+    Global,
+    Cpu,
+    Off,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Wake {
+    Timer,
+    State,
+}
+
+/// Runs the trio (plant emulator, 1 kHz controller, monitor) over iceoryx2 and leaves the
+/// summary (JSON), histograms (.hgrm), recordings (trace.csv, run.mcap) and the processes'
+/// logs in an output folder.
+#[derive(Debug, Parser)]
+#[command(
+    name = "run.sh",
+    after_help = "Real-time options are the default (as ros2_control_node does): SCHED_FIFO (plant 80, controller 81), \
+mlockall, plant on CPU 0 and controller on CPU 1, and a PM QoS request that keeps the CPUs polling when idle (polling \
+burns an idle CPU's core while the trio runs). What the OS refuses is reported and the run goes on; summary.json says \
+what was granted. The monitor runs at nice 10.\n\nA supervised process (--respawn) that dies is restarted while the \
+others go on, after 100 ms, doubling per restart up to 2 s; at most --max-restarts within --restart-window s, then the \
+run ends, naming it. A restarted controller resumes from the monitor's theta_snapshot.json. The outages are in \
+summary.json under \"supervision\".\n\nExit status: 0 when every process succeeded; 1 naming the process that failed; \
+2 for a bad option; 130 when interrupted."
+)]
+struct Args {
+    /// A built-in scenario (A, B, C, D, E, D-torque) or a scenario file.
+    #[arg(long, default_value = "D")]
+    scenario: String,
+    /// Seconds to run (simulated time under --lockstep).
+    #[arg(long, default_value = "10", allow_hyphen_values = true)]
+    duration: String,
+    /// The output folder [default: out/run-<date>-<time>].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Real-time options (the default; accepted for scripts).
+    #[arg(long)]
+    rt: bool,
+    /// None of the real-time options.
+    #[arg(long)]
+    no_rt: bool,
+    /// The plant advances only when the controller has answered: deterministic, equal to
+    /// `puma-sim run` sample for sample.
+    #[arg(long)]
+    lockstep: bool,
+    /// The iceoryx2 namespace [default: puma-<pid>].
+    #[arg(long)]
+    ns: Option<String>,
+    /// How the controller measures the wrist centre (sensor or model).
+    #[arg(long)]
+    reading: Option<String>,
+    /// Who plays the plant.
+    #[arg(long, value_enum, default_value = "rust")]
+    plant: PlantKind,
+    /// Restart this process when it dies (repeatable).
+    #[arg(long, value_enum)]
+    respawn: Vec<Respawn>,
+    /// Restarts allowed within the window.
+    #[arg(long, default_value_t = 5)]
+    max_restarts: u32,
+    /// The restart window (s).
+    #[arg(long, default_value_t = 60)]
+    restart_window: u64,
+    /// The live dashboard (q stops the trio cleanly, p freezes the view).
+    #[arg(long)]
+    tui: bool,
+    /// The monitor also publishes read-only telemetry over Zenoh, listening here.
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_listen: Vec<String>,
+    /// The monitor also publishes read-only telemetry over Zenoh, connecting here.
+    #[arg(long, value_name = "ENDPOINT")]
+    zenoh_connect: Vec<String>,
+    /// Run the binaries next to this one as they are.
+    #[arg(long)]
+    no_build: bool,
+    /// The PM QoS request of the loops (global: /dev/cpu_dma_latency at 0; cpu: only their CPUs).
+    #[arg(long, value_enum)]
+    pm_qos: Option<PmQos>,
+    /// What starts a controller cycle: the plant's state as it arrives, or a timer.
+    #[arg(long, value_enum)]
+    wake: Option<Wake>,
+    /// The name the messages carry (run.sh passes its own).
+    #[arg(long = "as", hide = true, default_value = "puma-launch")]
+    name: String,
+}
+
+/// Where the launcher's own messages go: stderr, or (while the dashboard owns the terminal)
+/// `run.sh.log` in the output folder.
+static MESSAGES: Mutex<Option<File>> = Mutex::new(None);
+static NAME: Mutex<String> = Mutex::new(String::new());
+
+fn say(message: impl std::fmt::Display) {
+    let name = NAME.lock().map(|n| n.clone()).unwrap_or_default();
+    let line = format!("{name}: {message}\n");
+    match MESSAGES.lock().as_deref_mut() {
+        Ok(Some(file)) => {
+            let _ = file.write_all(line.as_bytes());
+        }
+        _ => eprint!("{line}"),
+    }
+}
+
+/// The exit status of a run (run.sh's).
+const FAILED: i32 = 1;
+const BAD_OPTION: i32 = 2;
+const INTERRUPTED: i32 = 130;
+
+fn main() {
+    let args = match Args::try_parse() {
+        Ok(args) => args,
+        Err(e) => {
+            let code = if e.use_stderr() { BAD_OPTION } else { 0 };
+            let _ = e.print();
+            std::process::exit(code);
+        }
+    };
+    *NAME.lock().expect("not poisoned") = args.name.clone();
+    let code = match run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            say(format!("{e:#}"));
+            FAILED
+        }
+    };
+    std::process::exit(code);
+}
+
+/// The options the processes get, from the launcher's.
+struct Plan {
+    duration_s: f64,
+    out: PathBuf,
+    bin: PathBuf,
+    ns: String,
+    mode: &'static str,
+    monitor: Vec<String>,
+    plant_cmd: Vec<String>,
+    plant: Vec<String>,
+    controller: Vec<String>,
+    supervised: Vec<Process>,
+    stop_file: PathBuf,
+}
+
+fn bad_option(message: impl std::fmt::Display) -> Result<i32> {
+    say(message);
+    Ok(BAD_OPTION)
+}
+
+fn run(args: Args) -> Result<i32> {
+    let duration_s: f64 = match args.duration.parse() {
+        Ok(d) if d > 0.0 && f64::is_finite(d) => d,
+        _ => {
+            return bad_option(format!(
+                "--duration '{}': expected a positive number of seconds",
+                args.duration
+            ));
+        }
+    };
+    let mut supervised: Vec<Process> = Vec::new();
+    for r in &args.respawn {
+        let named: &[Process] = match r {
+            Respawn::Plant => &[Process::Plant],
+            Respawn::Controller => &[Process::Controller],
+            Respawn::Monitor => &[Process::Monitor],
+            Respawn::All => &Process::ALL,
+        };
+        for p in named {
+            if !supervised.contains(p) {
+                supervised.push(*p);
+            }
+        }
+    }
+    if args.lockstep && !supervised.is_empty() {
+        return bad_option("--respawn is for real-time runs (a lockstep run is a deterministic replay)");
+    }
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/run-{}", local_timestamp())));
+    if std::fs::create_dir_all(&out).is_err() {
+        return bad_option(format!("cannot create {}", out.display()));
+    }
+    let bin = std::env::current_exe()
+        .context("the launcher's own path")?
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+
+    if !args.no_build {
+        build(&args, &bin)?;
+    }
+    for b in ["puma-plant", "puma-controller", "puma-monitor"] {
+        if !bin.join(b).is_file() {
+            say(format!("missing binary {}", bin.join(b).display()));
+            return Ok(FAILED);
+        }
+    }
+    let plan = plan(&args, duration_s, out, bin, supervised);
+    launch(&args, &plan)
+}
+
+/// `cargo build` of the trio, and the C plant bridge with `cc` for `--plant c`.
+fn build(args: &Args, bin: &Path) -> Result<()> {
+    let cargo = |a: &[&str]| Command::new("cargo").args(a).status();
+    say("building (release)");
+    let mut trio = vec!["build", "--release", "-q", "-p", "emulator", "-p", "controller", "-p", "monitor"];
+    if !args.zenoh_listen.is_empty() || !args.zenoh_connect.is_empty() {
+        trio.extend(["--features", "monitor/zenoh"]);
+    }
+    match cargo(&trio) {
+        Err(_) => anyhow::bail!("cargo not found on PATH; install the Rust toolchain (rustup) first"),
+        Ok(s) if !s.success() => anyhow::bail!("the build failed"),
+        Ok(_) => {}
+    }
+    if args.plant == PlantKind::C {
+        let built = cargo(&["build", "--release", "-q", "-p", "afc-capi", "--features", "full"])
+            .is_ok_and(|s| s.success())
+            && Command::new("cc")
+                .args([
+                    "-O2",
+                    "examples/c/plant_bridge.c",
+                    "-Icapi/include",
+                    "-DAFC_FEATURE_SCENARIO",
+                    "-DAFC_FEATURE_EMULATOR",
+                ])
+                .arg("-DAFC_FEATURE_WIRE")
+                .arg(bin.join("libafc_capi.a"))
+                .args(["-lm", "-lpthread", "-ldl", "-o"])
+                .arg(bin.join("plant_bridge"))
+                .status()
+                .context("--plant c needs a C compiler (cc)")?
+                .success();
+        anyhow::ensure!(built, "building the C plant bridge failed");
+    }
+    Ok(())
+}
+
+fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Vec<Process>) -> Plan {
+    let ns = args.ns.clone().unwrap_or_else(|| format!("puma-{}", std::process::id()));
+    let s = |v: &[&str]| v.iter().map(|a| a.to_string()).collect::<Vec<_>>();
+    let common = s(&["--scenario", &args.scenario, "--ns", &ns]);
+    let reading = args.reading.as_ref().map(|r| s(&["--reading", r])).unwrap_or_default();
+    let rt = !args.no_rt;
+    let c_plant = args.plant == PlantKind::C;
+    let pm_qos = args.pm_qos.map(|p| p.to_possible_value().expect("a value").get_name().to_owned());
+    // The loop binaries apply their real-time defaults themselves; the C bridge is told them.
+    let (mut plant_rt, mut ctrl_rt) = (Vec::new(), Vec::new());
+    if !rt {
+        ctrl_rt = s(&["--no-rt"]);
+        if !c_plant {
+            plant_rt = s(&["--no-rt"]);
+        }
+    } else if c_plant && !args.lockstep {
+        plant_rt =
+            s(&["--fifo", "80", "--mlock", "--cpu", "0", "--pm-qos", pm_qos.as_deref().unwrap_or("global")]);
+    }
+    if let (Some(p), true, false) = (&pm_qos, rt, args.lockstep) {
+        ctrl_rt.extend(s(&["--pm-qos", p]));
+        if !c_plant {
+            plant_rt.extend(s(&["--pm-qos", p]));
+        }
+    }
+    if let (Some(w), false) = (args.wake, args.lockstep) {
+        ctrl_rt.extend(s(&["--wake", w.to_possible_value().expect("a value").get_name()]));
+    }
+    let (mode, loop_args) = if args.lockstep {
+        ("lockstep", s(&["--lockstep", "--duration", &args.duration]))
+    } else {
+        ("realtime", Vec::new())
+    };
+    let out_arg = s(&["--out", &out.to_string_lossy()]);
+    let stop_file = out.join("stop.request");
+    let mut monitor: Vec<String> = Vec::new();
+    for e in &args.zenoh_listen {
+        monitor.extend(s(&["--zenoh-listen", e]));
+    }
+    for e in &args.zenoh_connect {
+        monitor.extend(s(&["--zenoh-connect", e]));
+    }
+    if args.tui {
+        monitor.extend(s(&["--tui", "--stop-file", &stop_file.to_string_lossy()]));
+    }
+    let monitor = [common.clone(), reading.clone(), monitor, out_arg.clone(), s(&["--mode", mode])].concat();
+    let plant_cmd = if c_plant {
+        vec![bin.join("plant_bridge").to_string_lossy().into_owned()]
+    } else {
+        vec![bin.join("puma-plant").to_string_lossy().into_owned(), "run".into()]
+    };
+    let plant = [common.clone(), plant_rt, loop_args.clone(), out_arg.clone()].concat();
+    let controller = [s(&["run"]), common.clone(), reading, ctrl_rt, loop_args, out_arg].concat();
+    Plan { duration_s, out, bin, ns, mode, monitor, plant_cmd, plant, controller, supervised, stop_file }
+}
+
+/// The running trio.
+struct Trio<'a> {
+    plan: &'a Plan,
+    tui: bool,
+    children: HashMap<Process, Child>,
+    starts: HashMap<Process, u32>,
+    /// Exit statuses of processes that are gone.
+    exited: HashMap<Process, i32>,
+}
+
+impl<'a> Trio<'a> {
+    /// Starts `process` (its K-th restart logs into NAME.restartK.log) and waits until it is
+    /// ready: 20 s at most.
+    fn start(&mut self, process: Process, extra: &[String]) -> Result<bool> {
+        let plan = self.plan;
+        let n = self.starts.entry(process).or_insert(0);
+        let log = if *n == 0 {
+            plan.out.join(format!("{process}.log"))
+        } else {
+            plan.out.join(format!("{process}.restart{n}.log"))
+        };
+        *n += 1;
+        let mut forward: Option<child::Forward> = None;
+        let command = match process {
+            Process::Monitor => {
+                let mut c = Command::new("nice");
+                c.args(["-n", "10"]).arg(plan.bin.join("puma-monitor")).args(&plan.monitor).args(extra);
+                if !self.tui {
+                    // Its status line, on the terminal as it comes (about once a second).
+                    forward = Some(Box::new(|line: &str| {
+                        if line.starts_with("puma-monitor: t=") {
+                            eprintln!("{line}");
+                        }
+                    }));
+                }
+                c
+            }
+            Process::Plant => {
+                let mut c = Command::new(&plan.plant_cmd[0]);
+                c.args(&plan.plant_cmd[1..]).args(&plan.plant).args(extra);
+                c
+            }
+            Process::Controller => {
+                let mut c = Command::new(plan.bin.join("puma-controller"));
+                c.args(&plan.controller).args(extra);
+                c
+            }
+        };
+        let mut child = Child::spawn(command, &log, forward)?;
+        let ready = child.wait_ready(Duration::from_secs(20));
+        let ok = match ready {
+            Readiness::Ready => true,
+            Readiness::Exited => {
+                say(format!("{process} exited before it was ready; its log: {}", log.display()));
+                print_tail(&log, 20);
+                false
+            }
+            Readiness::TimedOut => {
+                say(format!("{process} did not say it was ready within 20 s; its log: {}", log.display()));
+                false
+            }
+        };
+        if !ok && let Some(rc) = child.try_status() {
+            self.exited.insert(process, rc);
+        }
+        self.children.insert(process, child);
+        Ok(ok)
+    }
+
+    /// SIGINT to `processes`, then waits 10 s for each; SIGKILL after.
+    fn stop(&mut self, processes: &[Process]) {
+        for p in processes {
+            if let Some(c) = self.children.get_mut(p) {
+                c.signal(libc::SIGINT);
+            }
+        }
+        for p in processes {
+            if let Some(c) = self.children.get_mut(p) {
+                let rc = c.wait_until(Instant::now() + Duration::from_secs(10)).or_else(|| {
+                    say(format!("{p} did not stop within 10 s of SIGINT; killing it"));
+                    c.signal(libc::SIGKILL);
+                    c.wait_until(Instant::now() + Duration::from_secs(5))
+                });
+                if let Some(rc) = rc {
+                    self.exited.entry(*p).or_insert(rc);
+                }
+            }
+        }
+    }
+
+    fn stop_all(&mut self) {
+        self.stop(&[Process::Controller, Process::Plant]);
+        self.stop(&[Process::Monitor]);
+    }
+
+    fn log_of(&self, p: Process) -> PathBuf {
+        self.children.get(&p).map(|c| c.log.clone()).unwrap_or_else(|| self.plan.out.join(format!("{p}.log")))
+    }
+}
+
+fn print_tail(log: &Path, lines: usize) {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    for line in &all[all.len().saturating_sub(lines)..] {
+        say_raw(line);
+    }
+}
+
+fn say_raw(line: &str) {
+    match MESSAGES.lock().as_deref_mut() {
+        Ok(Some(file)) => {
+            let _ = writeln!(file, "{line}");
+        }
+        _ => eprintln!("{line}"),
+    }
+}
+
+/// How the waiting ended.
+#[derive(Debug, PartialEq)]
+enum End {
+    Duration,
+    Interrupted,
+    StopAsked,
+    /// A process ended the run (an unsupervised one died, or one ran out of restarts).
+    Died(Process),
+    /// Lockstep: the loops finished.
+    Finished,
+}
+
+fn launch(args: &Args, plan: &Plan) -> Result<i32> {
+    // Before any thread: the copying threads inherit the blocked mask.
+    let signals = wait::Signals::block().context("blocking SIGINT and SIGTERM")?;
+    pin_off_the_loop_cpus(!args.no_rt);
+    let _ = std::fs::remove_file(&plan.stop_file);
+    let stop_watch = if args.tui {
+        Some(wait::Created::watch(&plan.out).context("watching the output folder")?)
+    } else {
+        None
+    };
+    let mut trio = Trio {
+        plan,
+        tui: args.tui,
+        children: HashMap::new(),
+        starts: HashMap::new(),
+        exited: HashMap::new(),
+    };
+    let interrupted = || signals.take();
+
+    if !trio.start(Process::Monitor, &[])? || interrupted() {
+        return start_failed(&mut trio, args.tui);
+    }
+    if args.tui {
+        // The dashboard owns the terminal: the launcher's messages go to its log until the end.
+        let log = OpenOptions::new().create(true).append(true).open(plan.out.join("run.sh.log"))?;
+        *MESSAGES.lock().expect("not poisoned") = Some(log);
+    }
+    for p in [Process::Plant, Process::Controller] {
+        if !trio.start(p, &[])? || interrupted() {
+            return start_failed(&mut trio, args.tui);
+        }
+    }
+    let plant_name = Path::new(&plan.plant_cmd[0])
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    say(format!(
+        "scenario {}, {}, {} s, namespace {}, plant: {plant_name}; monitor log: {}",
+        args.scenario,
+        plan.mode,
+        args.duration,
+        plan.ns,
+        plan.out.join("monitor.log").display()
+    ));
+
+    let policy = Policy::new(args.max_restarts, args.restart_window);
+    let mut supervisor = Supervisor::new(policy, &plan.supervised);
+    let started = Instant::now();
+    let ms = |t: Instant| t.duration_since(started).as_millis() as u64;
+    let end_at = started + Duration::from_secs_f64(plan.duration_s);
+    let mut outages: Vec<Outage> = Vec::new();
+    // Restarts due: (process, when, died at, exit status).
+    let mut pending: Vec<(Process, Instant, u64, i32)> = Vec::new();
+    let end = loop {
+        let now = Instant::now();
+        if !args.lockstep && now >= end_at {
+            break End::Duration;
+        }
+        if args.lockstep
+            && [Process::Plant, Process::Controller]
+                .iter()
+                .all(|p| trio.children.get_mut(p).is_none_or(|c| c.try_status().is_some()))
+        {
+            break End::Finished;
+        }
+        // Restarts that fell due.
+        if let Some(i) = pending.iter().position(|&(_, at, ..)| at <= now) {
+            let (p, _, died_ms, rc) = pending.remove(i);
+            let mut extra = Vec::new();
+            if p == Process::Controller && plan.out.join("theta_snapshot.json").exists() {
+                // The learned state as it was at the restart (the monitor goes on rewriting it).
+                let n = trio.starts.get(&p).copied().unwrap_or(1);
+                let copy = plan.out.join(format!("restore.{n}.json"));
+                std::fs::copy(plan.out.join("theta_snapshot.json"), &copy).context("copying the snapshot")?;
+                extra = vec!["--restore".to_owned(), copy.to_string_lossy().into_owned()];
+            }
+            if p == Process::Monitor {
+                extra = vec!["--keep-reports".to_owned()];
+            }
+            trio.exited.remove(&p);
+            if !trio.start(p, &extra)? {
+                break End::Died(p);
+            }
+            supervisor.restarted(p, died_ms);
+            let up_ms = ms(Instant::now());
+            let log = trio.children[&p].log.file_name().map(|n| n.to_string_lossy().into_owned());
+            outages.push(Outage {
+                process: p,
+                exit_status: rc,
+                signal: (rc > 128).then_some(rc - 128),
+                at_s: died_ms as f64 * 1e-3,
+                down_ms: Some(up_ms - died_ms),
+                restarted: true,
+                log,
+            });
+            say(format!("{p} is back after {} ms", up_ms - died_ms));
+            continue;
+        }
+        let mut fds = vec![signals.fd()];
+        if let Some(w) = &stop_watch {
+            fds.push(w.fd());
+        }
+        let live: Vec<(Process, i32)> = trio
+            .children
+            .iter()
+            .filter(|(p, _)| !trio.exited.contains_key(p))
+            .map(|(p, c)| (*p, c.pidfd()))
+            .collect();
+        fds.extend(live.iter().map(|&(_, fd)| fd));
+        let next = pending.iter().map(|&(_, at, ..)| at).min();
+        let until = if args.lockstep { next } else { Some(next.map_or(end_at, |n| n.min(end_at))) };
+        let ready = wait::readable(&fds, until.map(|u| u.saturating_duration_since(Instant::now())));
+        if ready.contains(&signals.fd()) && signals.take() {
+            break End::Interrupted;
+        }
+        if let Some(w) = stop_watch.as_ref().filter(|w| ready.contains(&w.fd())) {
+            w.drain();
+            if plan.stop_file.exists() {
+                say("stop asked from the dashboard; stopping the trio");
+                break End::StopAsked;
+            }
+        }
+        let mut ended = None;
+        for (p, fd) in live {
+            if !ready.contains(&fd) {
+                continue;
+            }
+            let Some(rc) = trio.children.get_mut(&p).and_then(Child::try_status) else { continue };
+            trio.exited.insert(p, rc);
+            let died_ms = ms(Instant::now());
+            match supervisor.exited(p, died_ms) {
+                Decision::Continue => {}
+                Decision::EndRun if args.lockstep => {}
+                Decision::EndRun => {
+                    ended = Some(p);
+                    break;
+                }
+                Decision::GiveUp { restarts } => {
+                    say(format!(
+                        "{p} died again (exit status {rc}) after {restarts} restarts within {} s; giving up",
+                        args.restart_window
+                    ));
+                    outages.push(Outage {
+                        process: p,
+                        exit_status: rc,
+                        signal: (rc > 128).then_some(rc - 128),
+                        at_s: died_ms as f64 * 1e-3,
+                        down_ms: None,
+                        restarted: false,
+                        log: None,
+                    });
+                    ended = Some(p);
+                    break;
+                }
+                Decision::Restart { backoff_ms, .. } => {
+                    let signal = if rc > 128 { format!(", signal {}", rc - 128) } else { String::new() };
+                    say(format!("{p} died (exit status {rc}{signal}); restarting in {backoff_ms} ms"));
+                    pending.push((p, Instant::now() + Duration::from_millis(backoff_ms), died_ms, rc));
+                }
+            }
+        }
+        if let Some(p) = ended {
+            break End::Died(p);
+        }
+    };
+    if end == End::Interrupted {
+        say("interrupted; stopping the trio");
+    }
+    trio.stop_all();
+    *MESSAGES.lock().expect("not poisoned") = None;
+
+    let mut status = 0;
+    for p in [Process::Plant, Process::Controller, Process::Monitor] {
+        let rc = trio.exited.get(&p).copied().unwrap_or(0);
+        if rc != 0 && rc != INTERRUPTED {
+            let log = trio.log_of(p);
+            say(format!("{p} failed (exit status {rc}); its log: {}", log.display()));
+            print_tail(&log, 5);
+            status = FAILED;
+        }
+    }
+    if let End::Died(p) = end
+        && supervisor.supervises(p)
+    {
+        say(format!("{p}: restarts ran out; its last log: {}", trio.log_of(p).display()));
+        status = FAILED;
+    }
+    if end == End::Interrupted {
+        status = INTERRUPTED;
+    }
+    let summary_path = plan.out.join("summary.json");
+    if !summary_path.exists() {
+        say(format!("no summary was written (see {})", plan.out.join("monitor.log").display()));
+        return Ok(if status == 0 { FAILED } else { status });
+    }
+    if !plan.supervised.is_empty() {
+        add_supervision(&summary_path, plan, args, outages)?;
+    }
+    final_lines(&summary_path);
+    say(format!("wrote {}", plan.out.display()));
+    Ok(status)
+}
+
+fn start_failed(trio: &mut Trio, tui: bool) -> Result<i32> {
+    trio.stop_all();
+    if tui {
+        *MESSAGES.lock().expect("not poisoned") = None;
+        print_tail(&trio.plan.out.join("run.sh.log"), 20);
+    }
+    Ok(FAILED)
+}
+
+/// The outages, with what the others did meanwhile, into the summary.
+fn add_supervision(path: &Path, plan: &Plan, args: &Args, outages: Vec<Outage>) -> Result<()> {
+    let lines: String =
+        outages.iter().map(|o| serde_json::to_string(o).expect("serialisable") + "\n").collect();
+    std::fs::write(plan.out.join("outages.jsonl"), lines)?;
+    let text = std::fs::read_to_string(path)?;
+    let mut summary: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?;
+    let fault = |kind: &str| {
+        summary["faults"]
+            .as_array()
+            .and_then(|f| f.iter().find(|f| f["kind"] == kind))
+            .and_then(|f| f["count"].as_u64())
+            .unwrap_or(0)
+    };
+    let mut respawn: Vec<&'static str> = plan.supervised.iter().map(|p| p.name()).collect();
+    respawn.sort_unstable();
+    let supervision = Supervision {
+        respawn,
+        max_restarts: args.max_restarts,
+        restart_window_s: args.restart_window,
+        recovered: outages.iter().all(|o| o.restarted),
+        outages,
+        controller_cycles_held: fault("plant_lost"),
+        plant_ticks_braked_for_lost_commands: fault("command_lost"),
+    };
+    summary["supervision"] = serde_json::to_value(supervision)?;
+    std::fs::write(path, serde_json::to_string_pretty(&summary)?)?;
+    Ok(())
+}
+
+/// The run in two lines: the loop's timing and tracking, and what the machine did.
+fn final_lines(path: &Path) {
+    let Ok(s) = std::fs::read_to_string(path)
+        .map_err(anyhow::Error::from)
+        .and_then(|t| Ok(serde_json::from_str::<serde_json::Value>(&t)?))
+    else {
+        return;
+    };
+    let c = &s["controller"];
+    let e = &s["tracking"]["task_error_m"];
+    let st = &s["stalls"];
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let (mut w, mut what) = (&c["wake_latency_us"], "wake latency");
+    if f(&c["state_to_wake_us"]["count"]) > f(&w["count"]) {
+        (w, what) = (&c["state_to_wake_us"], "state to wake-up");
+    }
+    say(format!(
+        "{} cycles, {} deadline misses, {what} p50/p99/max {:.0}/{:.0}/{:.0} us, lost samples {}; task error rms {:.3} mm, last 2 s max {:.4} mm",
+        c["cycles"],
+        c["deadline_misses"],
+        f(&w["p50"]),
+        f(&w["p99"]),
+        f(&w["max"]),
+        s["monitor"]["lost_samples"],
+        1e3 * f(&e["rms"]),
+        1e3 * f(&e["steady_max"]),
+    ));
+    let steal = st["steal_ms"].as_f64().map_or("?".to_owned(), |v| format!("{v:.0}"));
+    let none = |v: &serde_json::Value| if v.is_null() { "None".to_owned() } else { v.to_string() };
+    say(format!(
+        "the machine: steal {steal} ms, late wake-ups plant {} controller {}; brakes for lost commands {}, plant lost {}",
+        none(&st["plant_late_wakeups"]),
+        none(&st["controller_late_wakeups"]),
+        none(&s["plant"]["brakes_for_lost_commands"]),
+        none(&c["plant_lost_events"]),
+    ));
+}
+
+/// The launcher sleeps in poll(2) nearly all the time; it still keeps off the loops' CPUs
+/// (plant 0, controller 1) when the machine has others. On two CPUs there are none.
+fn pin_off_the_loop_cpus(rt: bool) {
+    if !rt {
+        return;
+    }
+    let Some(cores) = core_affinity::get_core_ids() else { return };
+    let others: Vec<_> = cores.into_iter().filter(|c| c.id > 1).collect();
+    if let Some(first) = others.first() {
+        // One CPU off the loops (the children set their own affinity: the loops pin
+        // themselves; the monitor inherits this one, also off the loops).
+        core_affinity::set_for_current(*first);
+    }
+}
+
+/// `YYYYmmdd-HHMMSS` in local time.
+fn local_timestamp() -> String {
+    // SAFETY: time and localtime_r into a local struct.
+    unsafe {
+        let t = libc::time(std::ptr::null_mut());
+        let mut tm: libc::tm = std::mem::zeroed();
+        if libc::localtime_r(&t, &mut tm).is_null() {
+            return t.to_string();
+        }
+        format!(
+            "{:04}{:02}{:02}-{:02}{:02}{:02}",
+            tm.tm_year + 1900,
+            tm.tm_mon + 1,
+            tm.tm_mday,
+            tm.tm_hour,
+            tm.tm_min,
+            tm.tm_sec
+        )
+    }
+}
