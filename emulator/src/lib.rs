@@ -4,10 +4,12 @@
 //!
 //! - [`node`], the emulator's loop: the output latch, command loss counted as a drive counts
 //!   it, the grace window, lockstep;
+//! - [`checkpoint`], the arm's state kept for a restarted emulator;
 //! - [`model_tool`], `puma-plant model`, JSON lines in and out.
 
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod model_tool;
 pub mod node;
 

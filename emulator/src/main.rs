@@ -2,10 +2,11 @@
 
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
+use emulator::checkpoint::CheckpointFile;
 use emulator::{Emulator, EmulatorSettings};
 use plant::PlantConfig;
 use realtime::{PmQos, RtArgs, RtOptions, signals};
-use record::report::ResidentKb;
+use record::report::{ResidentKb, Resumed};
 use std::io::{self, BufWriter};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -78,6 +79,14 @@ struct RunArgs {
     /// Folder for plant.json (counters and real-time options in force).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Keep the arm's state in this file, every tick (a memory-mapped file: it outlives a
+    /// killed process), for a restarted emulator to resume from.
+    #[arg(long, value_name = "FILE")]
+    checkpoint: Option<PathBuf>,
+    /// Resume the arm from --checkpoint's file, where the previous emulator left it (standing,
+    /// braked until the first command); without a file, start at the scenario's q0.
+    #[arg(long, requires = "checkpoint")]
+    resume: bool,
 }
 
 fn main() -> ExitCode {
@@ -147,6 +156,37 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         lockstep_timeout_ns: 10_000_000_000,
     };
     let mut emulator = Emulator::new(&channels, config, settings)?;
+    let mut resumed = None;
+    if let Some(path) = &args.checkpoint {
+        if args.resume {
+            match CheckpointFile::read(path).unwrap_or_else(|e| {
+                // A torn or foreign file: said, and the arm starts at q0 as without one.
+                eprintln!("puma-plant: {e}; starting at the scenario's q0");
+                None
+            }) {
+                Some(c) => {
+                    emulator.resume(&c)?;
+                    eprintln!(
+                        "puma-plant: resumed the arm from {} at t = {:.3} s, q = [{:.4}, {:.4}, {:.4}] rad, standing and braked",
+                        path.display(),
+                        c.time_s,
+                        c.q[0],
+                        c.q[1],
+                        c.q[2]
+                    );
+                    resumed =
+                        Some(Resumed { time_s: c.time_s, ticks: c.ticks, q: c.q, qd_at_checkpoint: c.qd });
+                }
+                None => eprintln!(
+                    "puma-plant: no checkpoint at {}; starting at the scenario's q0",
+                    path.display()
+                ),
+            }
+        }
+        let file = CheckpointFile::create(path)
+            .with_context(|| format!("creating the checkpoint {}", path.display()))?;
+        emulator.keep_checkpoint(file);
+    }
     let lockstep_ports = match args.lockstep {
         true => Some(channels.command_ready_listener()?),
         false => None,
@@ -173,6 +213,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
             rt_options: rt,
             report,
             resident_kb: ResidentKb { start: rss_start, end: realtime::memory::resident_kb() },
+            resumed,
         };
         let path = dir.join("plant.json");
         record::report::write(&path, &file).with_context(|| format!("writing {}", path.display()))?;

@@ -20,6 +20,7 @@
 //! Lockstep: the plant publishes state `k`, notifies, and advances only when the command that
 //! answers state `k` has arrived; the trio then reproduces the offline simulator exactly.
 
+use crate::checkpoint::{Checkpoint, CheckpointFile};
 use kinematics::Vector3;
 use plant::motor::EffortKind;
 use plant::{Plant, PlantConfig, PlantSample};
@@ -121,6 +122,8 @@ pub struct Emulator {
     latch_ns: u64,
     /// The state at the next deadline, integrated at this tick's latch.
     next: Option<PlantSample>,
+    /// Where the arm's state is kept for a restarted emulator, written every tick.
+    checkpoint: Option<CheckpointFile>,
 }
 
 impl Emulator {
@@ -163,7 +166,31 @@ impl Emulator {
             last_published: StateV1::empty(),
             latch_ns,
             next: None,
+            checkpoint: None,
         })
+    }
+
+    /// Keeps the arm's state in `file` from now on, every tick (see [`crate::checkpoint`]).
+    pub fn keep_checkpoint(&mut self, mut file: CheckpointFile) {
+        // The state it starts from, at once: a process that dies before its first tick leaves
+        // it for the next one.
+        let s = self.plant.sample();
+        file.write(&Checkpoint {
+            ticks: self.plant.ticks(),
+            time_s: s.time_s,
+            q: s.q.into(),
+            qd: s.qd.into(),
+            braked: s.braked.iter().enumerate().map(|(j, &b)| u32::from(b) << j).sum(),
+        });
+        self.checkpoint = Some(file);
+    }
+
+    /// Starts where a previous emulator left the arm: at its joint angles and plant time,
+    /// standing, braked until the first command (as at any start).
+    pub fn resume(&mut self, c: &Checkpoint) -> Result<(), EmulatorError> {
+        self.plant.resume(Vector3::from(c.q), c.time_s, c.ticks)?;
+        self.next = None;
+        Ok(())
     }
 
     /// The counters so far.
@@ -257,13 +284,23 @@ impl Emulator {
     /// Integrates one period with the effort in force. A diverged step is rejected (the state is
     /// held) and flagged.
     fn integrate(&mut self) -> PlantSample {
-        match self.plant.tick(&self.effort) {
+        let sample = match self.plant.tick(&self.effort) {
             Ok(s) => s,
             Err(_) => {
                 self.faults |= faults::DIVERGED;
                 self.plant.sample()
             }
+        };
+        if let Some(file) = &mut self.checkpoint {
+            file.write(&Checkpoint {
+                ticks: self.plant.ticks(),
+                time_s: sample.time_s,
+                q: sample.q.into(),
+                qd: sample.qd.into(),
+                braked: sample.braked.iter().enumerate().map(|(j, &b)| u32::from(b) << j).sum(),
+            });
         }
+        sample
     }
 
     /// Publishes the current state as tick `seq`.

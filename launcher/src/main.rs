@@ -328,7 +328,13 @@ fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Ve
     } else {
         vec![bin.join("puma-plant").to_string_lossy().into_owned(), "run".into()]
     };
-    let plant = [common.clone(), plant_rt, loop_args.clone(), out_arg.clone()].concat();
+    // The emulator keeps the arm's state for a restarted one (the C bridge does not).
+    let checkpoint = if c_plant {
+        Vec::new()
+    } else {
+        s(&["--checkpoint", &out.join("plant.checkpoint").to_string_lossy()])
+    };
+    let plant = [common.clone(), plant_rt, loop_args.clone(), out_arg.clone(), checkpoint].concat();
     let controller = [s(&["run"]), common.clone(), reading, ctrl_rt, loop_args, out_arg].concat();
     Plan { duration_s, out, bin, ns, mode, monitor, plant_cmd, plant, controller, supervised, stop_file }
 }
@@ -467,6 +473,8 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
     let signals = wait::Signals::block().context("blocking SIGINT and SIGTERM")?;
     pin_off_the_loop_cpus(!args.no_rt);
     let _ = std::fs::remove_file(&plan.stop_file);
+    // A fresh run starts the arm at the scenario's q0, whatever an earlier run left.
+    let _ = std::fs::remove_file(plan.out.join("plant.checkpoint"));
     let stop_watch = if args.tui {
         Some(wait::Created::watch(&plan.out).context("watching the output folder")?)
     } else {
@@ -540,6 +548,10 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
             }
             if p == Process::Monitor {
                 extra = vec!["--keep-reports".to_owned()];
+            }
+            if p == Process::Plant && args.plant == PlantKind::Rust {
+                // The arm is where the dead emulator left it.
+                extra = vec!["--resume".to_owned()];
             }
             trio.exited.remove(&p);
             if !trio.start(p, &extra)? {

@@ -351,6 +351,26 @@ impl Plant {
         self.brake
     }
 
+    /// Resumes the arm where a previous run of its software left it: at joint angles `q` and
+    /// plant time `time_s` after `ticks` ticks, standing, with every brake engaged and no
+    /// current, as the arm stood while its software was down (a real arm's brakes hold it when
+    /// its drives lose power). A non-finite value is refused and nothing changes.
+    pub fn resume(&mut self, q: Vector3, time_s: f64, ticks: u64) -> Result<(), PlantError> {
+        if let Some(j) = q.iter().position(|v| !v.is_finite()) {
+            return Err(PlantError::NonFinite { what: "q", joint: j + 1, value: q[j] });
+        }
+        if !time_s.is_finite() {
+            return Err(PlantError::Config { key: "resume time_s", value: time_s, expected: "finite" });
+        }
+        self.x = State::zeros();
+        self.x.fixed_rows_mut::<3>(0).copy_from(&q);
+        self.time_s = time_s;
+        self.ticks = ticks;
+        self.applied = Vector3::zeros();
+        self.set_brake([true; 3]);
+        Ok(())
+    }
+
     /// Advances one period: the command in force until the latch (`latch_substeps` into the
     /// tick), then `effort` (V or N m per joint, joint sense), which stays in force until the
     /// next tick's latch. A non-finite effort is rejected and nothing changes; so is a step

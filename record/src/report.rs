@@ -55,6 +55,22 @@ pub struct PlantReport {
     pub report: PlantCounters,
     /// Resident memory.
     pub resident_kb: ResidentKb,
+    /// Where the arm was when this emulator took it over from a previous one's checkpoint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resumed: Option<Resumed>,
+}
+
+/// A plant resumed from a checkpoint: the arm where the previous emulator left it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Resumed {
+    /// Plant time it resumed at (s).
+    pub time_s: f64,
+    /// Ticks the previous emulators had run.
+    pub ticks: u64,
+    /// Joint angles it resumed at (rad).
+    pub q: [f64; 3],
+    /// Joint speeds when the checkpoint was written (rad/s); it resumed standing, braked.
+    pub qd_at_checkpoint: [f64; 3],
 }
 
 /// Counters of the controller's node: the link's, and the node's own.

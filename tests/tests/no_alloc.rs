@@ -32,6 +32,9 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
         lockstep_timeout_ns: 1_000_000_000,
     };
     let mut emulator = Emulator::new(&plant_channels, scenario.plant.clone(), settings).unwrap();
+    // The arm's checkpoint is written every tick, inside the counted loop.
+    let checkpoint = std::env::temp_dir().join(format!("puma-noalloc-{}.checkpoint", std::process::id()));
+    emulator.keep_checkpoint(emulator::checkpoint::CheckpointFile::create(&checkpoint).unwrap());
     let controller = Controller::new(scenario.controller).unwrap();
     let node_settings = NodeSettings {
         wake: WakeOn::State,
@@ -68,4 +71,7 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
     assert!(runner.report().link.cycles >= 5200 && emulator.report().ticks >= 5200);
     assert_eq!(runner.report().link.stale_state_cycles, 0, "every cycle had a fresh state");
+    let kept = emulator::checkpoint::CheckpointFile::read(&checkpoint).unwrap().expect("a checkpoint");
+    assert!(kept.ticks >= 5200, "the checkpoint followed the ticks: {}", kept.ticks);
+    let _ = std::fs::remove_file(&checkpoint);
 }

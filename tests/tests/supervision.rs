@@ -138,3 +138,79 @@ fn restarts_that_run_out_end_the_run_naming_the_process() {
     assert_eq!(s["supervision"]["recovered"], false);
     assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
 }
+
+/// The arm is where it was across a restart of its emulator: in lockstep, the first state of
+/// a plant started with `--resume` is the dead one's last, at the same plant time, where a
+/// plant without the checkpoint starts again at the scenario's q0.
+#[test]
+fn a_restarted_plant_resumes_the_arm_where_it_was() {
+    use system_tests::peers::{Peer, drain};
+    use system_tests::{Proc, SIGINT, SIGKILL, bin};
+    let _turn = take_turn();
+    let (ns, out) = (namespace("resume"), out_dir("resume"));
+    let probe = Peer::open(&ns);
+    let states = probe.states();
+    let checkpoint = out.join("plant.checkpoint");
+    let ck = checkpoint.to_str().unwrap();
+    let plant = |log: &str, extra: &[&str]| {
+        let mut args = vec!["run", "--ns", &ns, "--lockstep", "--checkpoint", ck];
+        args.extend_from_slice(extra);
+        let mut p = Proc::start("plant", &bin("puma-plant"), &args, &out.join(log));
+        p.wait_ready(Duration::from_secs(20));
+        p
+    };
+    let mut controller = Proc::start(
+        "controller",
+        &bin("puma-controller"),
+        &["run", "--ns", &ns, "--lockstep", "--startup-timeout", "20"],
+        &out.join("controller.log"),
+    );
+    let mut first = plant("plant1.log", &[]);
+    // Let the arm move well away from q0, then kill its emulator.
+    let until = Instant::now() + Duration::from_secs(20);
+    let mut seen = Vec::new();
+    while seen.last().is_none_or(|s: &wire::payload::StateV1| s.plant_time_s < 1.0) {
+        assert!(Instant::now() < until, "the lockstep trio did not reach 1 s of plant time");
+        seen.extend(drain(&states));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    first.signal(SIGKILL);
+    first.wait(Duration::from_secs(5));
+    seen.extend(drain(&states));
+    let last = *seen.iter().max_by_key(|s| s.seq).unwrap();
+    let q0 = seen.iter().min_by_key(|s| s.seq).unwrap().q;
+    let moved = (0..3).map(|j| (last.q[j] - q0[j]).abs()).fold(0.0, f64::max);
+    assert!(moved > 0.1, "the arm moved {moved} rad from q0 before the kill");
+
+    let mut second = plant("plant2.log", &["--resume"]);
+    let until = Instant::now() + Duration::from_secs(20);
+    let resumed = loop {
+        if let Some(s) = drain(&states).into_iter().find(|s| s.seq == 0) {
+            break s;
+        }
+        assert!(Instant::now() < until, "no state from the resumed plant");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // The checkpoint is written as each state is integrated: the resumed arm is at the last
+    // state published, or the one integrated after it (one period on, 1 ms at most).
+    let dt = resumed.plant_time_s - last.plant_time_s;
+    assert!(
+        dt == 0.0 || (dt - 1e-3).abs() < 1e-9,
+        "plant time went from {} to {}",
+        last.plant_time_s,
+        resumed.plant_time_s
+    );
+    let jump = (0..3).map(|j| (resumed.q[j] - last.q[j]).abs()).fold(0.0, f64::max);
+    let speed = (0..3).map(|j| last.qd[j].abs()).fold(0.0, f64::max);
+    assert!(
+        jump <= speed * 1e-3 * 1.5 + 1e-12,
+        "q jumped {jump} rad across the restart (speed {speed} rad/s)"
+    );
+    assert!(resumed.qd.iter().all(|&v| v == 0.0), "it resumes standing: {:?}", resumed.qd);
+    let log = std::fs::read_to_string(out.join("plant2.log")).unwrap();
+    assert!(log.contains("resumed the arm from"), "{log}");
+    second.signal(SIGINT);
+    second.wait(Duration::from_secs(20));
+    controller.signal(SIGINT);
+    controller.wait(Duration::from_secs(20));
+}
