@@ -23,10 +23,32 @@
 //! [`Event::Acquired`]) and the controller keeps its rule centres. A sample that is not
 //! physically plausible is rejected and counted. While the plant says it is braked or without
 //! commands, the controller's adaptation is held (it would wind up against the brake).
+//!
+//! **Re-entry** ([`Link::cycle`], the scenario's reference). The reference runs on its own
+//! clock: plant time, except that it stops while the arm does not follow (braked, or without
+//! commands) once the arm has followed, and then comes back to full speed over
+//! [`REENTRY_RAMP_S`]. A braked arm thus finds its reference where it stopped, standing, and
+//! the reference's speed rises from zero as the arm's can (`tr' = w`, `w` a smoothstep from 0
+//! to 1; the point is `p(tr)`, its velocity `v(tr) w`, its acceleration `a(tr) w^2 + v(tr) w'`),
+//! instead of running on at 0.64 m/s while the arm stands and leaving the controller to chase a
+//! point 100 mm away. After the ramp the reference is `reference(t - offset)`, the offset being
+//! the pause plus half the ramp. A controller that starts on an arm already under way (restarted
+//! from a snapshot: [`Link::rephase_at_entry`]) has no reference clock to continue: it
+//! re-phases the reference from where the arm stands, to the latest time of the last
+//! [`REPHASE_WINDOW_S`] at which the reference passes nearest the arm. Before the arm first
+//! follows (the start of every run) nothing of this applies, so an undisturbed run is the same
+//! to the bit. A host's own reference ([`Link::cycle_with`]) is the host's to re-time.
 
+use crate::config::Reading;
 use crate::controller::{Controller, Output, SampleClock};
 use crate::reference::{RefPoint, Reference};
 use kinematics::Vector3;
+
+/// How long the reference takes to come back to full speed after a pause (s).
+pub const REENTRY_RAMP_S: f64 = 0.5;
+/// How far back [`Link::rephase_at_entry`] looks for the reference's nearest point (s): two
+/// turns of the paper's circle.
+pub const REPHASE_WINDOW_S: f64 = 4.0;
 
 /// Largest joint angle accepted (rad). Joint 1 may turn without end (the paper's circle goes
 /// round the waist axis once every 2 s), so this only catches garbage: a million radians is a
@@ -245,6 +267,112 @@ pub struct Link {
     shut_down: bool,
     last_was_late: bool,
     counters: LinkCounters,
+    clock_of_reference: ReferenceClock,
+}
+
+/// The reference's own clock (see "Re-entry" in the module doc).
+#[derive(Debug, Clone, Copy, Default)]
+struct ReferenceClock {
+    /// The arm has followed: pauses count from then.
+    engaged: bool,
+    /// Outside pauses and ramps, reference time = plant time - `offset_s`.
+    offset_s: f64,
+    /// While the arm does not follow: the reference time it stopped at.
+    paused_at: Option<f64>,
+    /// Coming back to speed: (plant time, reference time) where the ramp began.
+    ramp: Option<(f64, f64)>,
+    /// Re-phase from where the arm stands at the next sample.
+    rephase: bool,
+}
+
+impl ReferenceClock {
+    /// The reference time at plant time `t`, outside a pause: on the ramp, or offset.
+    fn time_at(&self, t: f64) -> f64 {
+        match self.ramp {
+            Some((t0, r0)) => {
+                let u = ((t - t0) / REENTRY_RAMP_S).clamp(0.0, 1.0);
+                r0 + REENTRY_RAMP_S * (u * u * u - 0.5 * u * u * u * u) + (t - t0 - REENTRY_RAMP_S).max(0.0)
+            }
+            None => t - self.offset_s,
+        }
+    }
+
+    /// The reference for a sample at plant time `t`; `here` is where the arm stands in the
+    /// reference's space (joints or the wrist centre).
+    fn point(&mut self, reference: &Reference, t: f64, following: bool, here: Vector3) -> RefPoint {
+        if core::mem::take(&mut self.rephase) {
+            let tr = nearest_time(reference, here, t);
+            self.engaged = true;
+            self.ramp = None;
+            if following {
+                self.offset_s = t - tr;
+            } else {
+                self.paused_at = Some(tr);
+            }
+        }
+        if !self.engaged {
+            if following {
+                self.engaged = true;
+            }
+            return reference.at(t - self.offset_s);
+        }
+        if !following {
+            let tr = match self.paused_at {
+                Some(tr) => tr,
+                None => {
+                    let tr = self.time_at(t);
+                    self.ramp = None;
+                    self.paused_at = Some(tr);
+                    tr
+                }
+            };
+            let p = reference.at(tr);
+            return RefPoint { pos: p.pos, vel: Vector3::zeros(), acc: Vector3::zeros() };
+        }
+        if let Some(tr) = self.paused_at.take() {
+            self.ramp = Some((t, tr));
+        }
+        let Some((t0, r0)) = self.ramp else { return reference.at(t - self.offset_s) };
+        let u = (t - t0) / REENTRY_RAMP_S;
+        if u >= 1.0 {
+            // Up to speed: from now on a constant offset.
+            self.offset_s = t0 - r0 + 0.5 * REENTRY_RAMP_S;
+            self.ramp = None;
+            return reference.at(t - self.offset_s);
+        }
+        let u = u.max(0.0);
+        let w = u * u * (3.0 - 2.0 * u);
+        let dw = 6.0 * u * (1.0 - u) / REENTRY_RAMP_S;
+        let p = reference.at(self.time_at(t));
+        RefPoint { pos: p.pos, vel: p.vel * w, acc: p.acc * (w * w) + p.vel * dw }
+    }
+}
+
+/// The latest time in `[t - REPHASE_WINDOW_S, t]` (not before 0) at which `reference` passes
+/// nearest `here`: a grid of 10 ms, then two refinements (0.5 ms, 20 us). Bounded: 490
+/// evaluations of the reference, some 25 us, once per re-entry.
+fn nearest_time(reference: &Reference, here: Vector3, t: f64) -> f64 {
+    let distance = |tr: f64| (reference.at(tr).pos - here).norm();
+    let from = (t - REPHASE_WINDOW_S).max(0.0);
+    let mut best = (from, f64::INFINITY);
+    let search = |lo: f64, hi: f64, n: usize, best: &mut (f64, f64)| {
+        for k in 0..=n {
+            let tr = lo + (hi - lo) * k as f64 / n as f64;
+            let d = distance(tr);
+            // The latest of (nearly) equal points: the reference at full speed repeats itself.
+            if d <= best.1 + 1e-9 {
+                *best = (tr, d.min(best.1));
+            }
+        }
+    };
+    search(from, t, 400, &mut best);
+    let step = (t - from) / 400.0;
+    let centre = best.0;
+    search((centre - step).max(from), (centre + step).min(t), 40, &mut best);
+    let fine = 2.0 * step / 40.0;
+    let centre = best.0;
+    search((centre - fine).max(from), (centre + fine).min(t), 50, &mut best);
+    best.0
 }
 
 impl Link {
@@ -268,7 +396,15 @@ impl Link {
             shut_down: false,
             last_was_late: false,
             counters: LinkCounters::default(),
+            clock_of_reference: ReferenceClock::default(),
         }
+    }
+
+    /// The controller starts on an arm that may be under way (it was restarted, its learned
+    /// state restored): at the next sample, re-phase the scenario's reference from where the
+    /// arm stands (see "Re-entry" in the module doc).
+    pub fn rephase_at_entry(&mut self) {
+        self.clock_of_reference.rephase = true;
     }
 
     /// Offers a received sample; call it for every sample drained since the last cycle.
@@ -302,7 +438,20 @@ impl Link {
     /// One cycle: steps the controller on the newest sample offered, or holds; the reference is
     /// `reference` at the sample's plant time.
     pub fn cycle(&mut self, controller: &mut Controller, reference: &Reference, timing: Timing) -> Cycle {
-        self.cycle_with(controller, |t| reference.at(t), timing)
+        // The sample the cycle will step on, if any: the reference on the link's own clock.
+        let point = self.pending.filter(|s| !s.shutting_down).map(|s| {
+            let here = match reference {
+                Reference::JointCosine { .. } => Vector3::from(s.q),
+                Reference::Circle { .. } => match controller.config().reading {
+                    Reading::Sensor => Vector3::from(s.x),
+                    Reading::Model => {
+                        controller.model().forward(&Vector3::from(s.q)).unwrap_or(Vector3::from(s.x))
+                    }
+                },
+            };
+            self.clock_of_reference.point(reference, s.time_s, !s.not_following, here)
+        });
+        self.cycle_with(controller, |t| point.unwrap_or_else(|| reference.at(t)), timing)
     }
 
     /// As [`Link::cycle`], with the reference from the host: `reference(t)` at the plant time

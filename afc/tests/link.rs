@@ -297,3 +297,80 @@ fn a_host_that_gives_no_times_loses_the_plant_after_the_timeout_in_periods() {
     }
     assert_eq!(link.cycle(&mut c, &CIRCLE, Timing::default()).event, Some(Event::Lost));
 }
+
+/// Runs cycles on samples `from..to` of one plant, `braked` deciding each one's flag; the
+/// references the controller got.
+fn run_cycles(
+    link: &mut Link,
+    c: &mut Controller,
+    range: std::ops::Range<u64>,
+    braked: impl Fn(u64) -> bool,
+) -> Vec<(f64, afc::RefPoint)> {
+    range
+        .map(|k| {
+            let s = PlantSample { not_following: braked(k), ..sample(k, EPOCH) };
+            link.offer(&s);
+            let cycle = link.cycle(c, &CIRCLE, on_time(k));
+            (s.time_s, cycle.reference)
+        })
+        .collect()
+}
+
+#[test]
+fn an_undisturbed_run_gets_the_reference_at_plant_time_to_the_bit() {
+    let (mut link, mut c) = setup();
+    // Braked until the first command, as every plant starts: before the arm has followed, no
+    // pause counts.
+    for (t, r) in run_cycles(&mut link, &mut c, 0..3000, |k| k < 2) {
+        assert_eq!(r, CIRCLE.at(t), "t = {t}");
+    }
+}
+
+#[test]
+fn after_a_brake_the_reference_waits_where_the_arm_stopped_and_comes_back_to_speed() {
+    let (mut link, mut c) = setup();
+    let braked = |k: u64| (1500..1800).contains(&k);
+    let refs = run_cycles(&mut link, &mut c, 0..4000, braked);
+    let at = |k: usize| refs[k].1;
+    // While braked: the point of the first braked sample, standing.
+    let stopped = CIRCLE.at(1.5).pos;
+    for k in 1500..1800 {
+        assert_eq!(at(k).pos, stopped, "k = {k}");
+        assert_eq!((at(k).vel.norm(), at(k).acc.norm()), (0.0, 0.0));
+    }
+    // Back: from standing, the speed rises smoothly to the circle's over the ramp.
+    assert!(at(1800).vel.norm() < 1e-3, "{}", at(1800).vel.norm());
+    let full = CIRCLE.at(1.0).vel.norm();
+    let speeds: Vec<f64> = (1800..2300).map(|k| at(k).vel.norm()).collect();
+    assert!(speeds.windows(2).all(|w| w[1] >= w[0] - 1e-9), "the speed only rises");
+    assert!((at(2300).vel.norm() - full).abs() < 1e-6 * full, "full speed after the ramp");
+    // The point moves continuously: no step larger than a period at full speed.
+    for k in 1500..2400 {
+        let step = (at(k + 1).pos - at(k).pos).norm();
+        assert!(step <= full * 1e-3 * 1.001, "a jump of {step} m at k = {k}");
+    }
+    // After it: the reference at plant time minus the pause and half the ramp.
+    let offset = 0.3 + 0.5 * afc::link::REENTRY_RAMP_S;
+    for k in [2400_usize, 3000, 3999] {
+        let expected = CIRCLE.at(refs[k].0 - offset);
+        assert!((at(k).pos - expected.pos).norm() < 1e-9, "k = {k}");
+        assert!((at(k).vel - expected.vel).norm() < 1e-9, "k = {k}");
+    }
+}
+
+#[test]
+fn a_restarted_controller_re_phases_the_reference_from_where_the_arm_stands() {
+    let (mut link, mut c) = setup();
+    link.rephase_at_entry();
+    // The arm stands braked at the circle's point of 3.3 s; the plant's time is 3.6 s.
+    let here = CIRCLE.at(3.3).pos;
+    let q = ArmGeometry::PUMA560.inverse(&here, IkBranch::default()).unwrap();
+    let s =
+        PlantSample { time_s: 3.6, q: q.into(), x: here.into(), not_following: true, ..sample(3600, EPOCH) };
+    link.offer(&s);
+    let r = link.cycle(&mut c, &CIRCLE, on_time(0)).reference;
+    assert!((r.pos - here).norm() < 1e-5, "the reference starts {} m from the arm", (r.pos - here).norm());
+    assert_eq!(r.vel.norm(), 0.0, "standing while braked");
+    // Without the re-phase, it would have been 0.3 s of the circle away.
+    assert!((CIRCLE.at(3.6).pos - here).norm() > 0.15);
+}

@@ -184,6 +184,10 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         extra_load_ns: args.extra_load_us * 1000,
     };
     let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
+    if restored.as_ref().is_some_and(|r| r.ok) {
+        // A restarted controller: the arm is wherever the last one left it.
+        node.rephase_at_entry();
+    }
     let lockstep_ports = match args.lockstep {
         true => Some((channels.state_ready_listener()?, channels.command_ready_notifier()?)),
         false => None,

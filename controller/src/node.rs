@@ -160,6 +160,12 @@ impl Node {
         NodeReport { link: self.link.counters(), receive_errors: self.receive_errors }
     }
 
+    /// The controller was restarted on an arm that may be under way: re-phase the reference
+    /// from where the arm stands at the first sample (`afc::link`, "Re-entry").
+    pub fn rephase_at_entry(&mut self) {
+        self.link.rephase_at_entry();
+    }
+
     /// The controller (its adapted parameters).
     pub fn controller(&self) -> &Controller {
         &self.controller
