@@ -1,6 +1,6 @@
 //! The latency benchmark's parts: [`pingpong`] (the transport's own latency), [`cyclictest`]
 //! (the kernel's wake-up latency, from Debian's rt-tests) and [`report`] (bench.json, the
-//! percentile plot and the README table, the trio set beside both).
+//! percentile plot and the table of docs/benchmark.md, the trio set beside both).
 
 #![warn(missing_docs)]
 

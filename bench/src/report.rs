@@ -1,4 +1,4 @@
-//! `bench.json`, the percentile plot and the README table, from a benchmark folder:
+//! `bench.json`, the percentile plot and the table of docs/benchmark.md, from a benchmark folder:
 //! `DIR/rep-N/{cyclictest.json, ipc-*.json, trio/summary.json}` and their `.hgrm` files.
 
 use anyhow::{Context, Result, anyhow, bail};
@@ -531,7 +531,7 @@ fn fmt4(v: &Value) -> String {
     v.as_f64().filter(|x| x.is_finite()).map_or("-".into(), |x| format!("{x:.4}"))
 }
 
-/// The README table.
+/// The table of docs/benchmark.md.
 pub fn table(bench: &Value) -> String {
     let m = &bench["machine"];
     let s = &bench["side_by_side"];

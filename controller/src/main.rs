@@ -49,15 +49,15 @@ struct RunArgs {
     /// What starts a cycle: state (the default: as soon as the plant's state for the tick
     /// arrives, its <ns>/state_ready notification; at the latest at the tick plus --offset-us)
     /// or timer (at each plant tick plus --offset-us). Measured in interleaved pairs on the
-    /// README's machine, state wake-ups answer 60 us after the sample at p99 instead of a fixed
-    /// 100 us, and miss the plant's latch less often (the README's "A real run").
+    /// project machine (docs/trio.md), state wake-ups answer 60 us after the sample at p99 instead of a fixed
+    /// 100 us, and miss the plant's latch less often (docs/trio.md, "A real run").
     #[arg(long, value_enum, default_value_t = WakeOn::State)]
     wake: WakeOn,
     /// The cycle's deadline after each plant tick (us): when a timer cycle wakes, and the latest
     /// a state-woken cycle waits for its state. Default: 100 (timer), 200 (state). The state
     /// must be there (the plant publishes it at the tick plus its own wake-up latency) and the
     /// command must reach the plant before its output latch (plant.latch_substeps: 250 us by
-    /// default). Timer: measured on the README's machine under the default real-time options,
+    /// default). Timer: measured on the project machine (docs/trio.md) under the default real-time options,
     /// 10 s of D (2026-12-14), the plant published 47 / 210 us after the tick (p50 / p99); the
     /// controller woke 48 / 112 / 1093 us late (p50 / p99 / p99.9) and took 5 us to compute
     /// and publish. At 100 us the state was there in 99 % of the cycles and the command made
@@ -69,7 +69,7 @@ struct RunArgs {
     /// and PLANT_LOST. Until then the last effort goes out again and the adaptation waits. On
     /// a hypervisor guest a plant's vCPU is taken for a few milliseconds now and then; that is
     /// not a lost plant. The default is twice the longest such gap measured in quiet runs on the
-    /// README's machine (2026-12-15), as the plant's --command-timeout-ms.
+    /// project machine (docs/trio.md) (2026-12-15), as the plant's --command-timeout-ms.
     #[arg(long, default_value_t = 30.0)]
     state_timeout_ms: f64,
     /// Give up when no plant publishes within this long at start (s).

@@ -65,7 +65,7 @@ struct RunArgs {
     /// periods in a row without a fresh command, then brake. Counted in periods the plant ran,
     /// so its own late wake-ups never count. A drive rides out short gaps the same way (an
     /// EtherCAT SyncManager watchdog defaults to about 100 ms). The default is twice the longest
-    /// gap measured in quiet runs on the README's machine (15 ms without a command, in 10 runs
+    /// gap measured in quiet runs on the project machine (docs/trio.md) (15 ms without a command, in 10 runs
     /// of 60 s and 70 of 10 s, 2026-12-15), so that a quiet run never brakes, and it still brakes
     /// within 30 ms of a controller that died. At most 50.
     #[arg(long, default_value_t = 30.0)]
