@@ -2,7 +2,9 @@
 """Opens a run's run.mcap with Foxglove's Python reader (pip's `mcap`), not the Rust crate the
 tests use, and checks what a Foxglove user relies on: a summary section, JSON messages on the
 three topics with a `jsonschema` schema each, every field the schema names present in every
-message, and message counts equal to the counts in summary.json.
+message, and message counts equal to the counts in summary.json: over every file run.mcap was
+split into (`monitor.recording.mcap_files`), and, for a run that recorded one tick in N
+(`monitor.recording.every`), one in N of them.
 
     python3 tools/check_mcap.py [RUN_DIR]
 
@@ -24,21 +26,32 @@ else:
     subprocess.run([str(root / "run.sh"), "--lockstep", "--duration", "2", "--out", str(run)], check=True)
 
 summary = json.loads((run / "summary.json").read_text())
-with open(run / "run.mcap", "rb") as f:
-    reader = make_reader(f)
-    info = reader.get_summary()
-    assert info is not None and info.statistics is not None, "run.mcap has no summary section"
-    counts = {}
-    for schema, channel, message in reader.iter_messages():
-        assert channel.message_encoding == "json", channel
-        assert schema.encoding == "jsonschema", schema
-        fields = json.loads(schema.data)["properties"].keys()
-        value = json.loads(message.data)
-        missing = [k for k in fields if k not in value]
-        assert not missing, f"{channel.topic}: message {message.sequence} lacks {missing}"
-        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+recording = summary["monitor"].get("recording", {})
+files = recording.get("mcap_files", ["run.mcap"])
+every = recording.get("every", 1)
+counts = {}
+for name in files:
+    with open(run / name, "rb") as f:
+        reader = make_reader(f)
+        info = reader.get_summary()
+        assert info is not None and info.statistics is not None, f"{name} has no summary section"
+        in_file = 0
+        for schema, channel, message in reader.iter_messages():
+            assert channel.message_encoding == "json", channel
+            assert schema.encoding == "jsonschema", schema
+            fields = json.loads(schema.data)["properties"].keys()
+            value = json.loads(message.data)
+            missing = [k for k in fields if k not in value]
+            assert not missing, f"{name} {channel.topic}: message {message.sequence} lacks {missing}"
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            in_file += 1
+        assert info.statistics.message_count == in_file, f"{name}: statistics against its messages"
 
-expected = {f"/puma/{k}": v["received"] for k, v in summary["monitor"]["channels"].items()}
-assert counts == expected, f"run.mcap holds {counts}, summary.json says {expected}"
-assert info.statistics.message_count == sum(counts.values())
-print(f"check_mcap: {run / 'run.mcap'}: {counts}, schemas and summary section as expected")
+received = {f"/puma/{k}": v["received"] for k, v in summary["monitor"]["channels"].items()}
+if every == 1:
+    assert counts == received, f"run.mcap holds {counts}, summary.json says {received}"
+else:
+    for topic, n in received.items():
+        kept = counts.get(topic, 0)
+        assert abs(kept * every - n) <= 2 * every + 10, f"{topic}: {kept} recorded of {n}, one in {every} expected"
+print(f"check_mcap: {run}: {', '.join(files)}: {counts} (one tick in {every}), schemas and summary sections as expected")

@@ -125,6 +125,13 @@ struct Args {
     /// What starts a controller cycle: the plant's state as it arrives, or a timer.
     #[arg(long, value_enum)]
     wake: Option<Wake>,
+    /// Record one tick in N in trace.csv and run.mcap [default: 5 in real time, 1 in lockstep];
+    /// 1 is full rate (875 MB for 10 minutes). The summary is over every tick.
+    #[arg(long, value_name = "N")]
+    record_every: Option<u64>,
+    /// Split run.mcap into files of about this size (run.mcap, run.1.mcap, ...).
+    #[arg(long, value_name = "MB")]
+    mcap_split_mb: Option<u64>,
     /// The name the messages carry (run.sh passes its own).
     #[arg(long = "as", hide = true, default_value = "puma-launch")]
     name: String,
@@ -321,6 +328,12 @@ fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Ve
     }
     if args.tui {
         monitor.extend(s(&["--tui", "--stop-file", &stop_file.to_string_lossy()]));
+    }
+    if let Some(n) = args.record_every {
+        monitor.extend(s(&["--record-every", &n.to_string()]));
+    }
+    if let Some(mb) = args.mcap_split_mb {
+        monitor.extend(s(&["--mcap-split-mb", &mb.to_string()]));
     }
     let monitor = [common.clone(), reading.clone(), monitor, out_arg.clone(), s(&["--mode", mode])].concat();
     let plant_cmd = if c_plant {

@@ -77,6 +77,16 @@ struct Cli {
     /// Rate of the downsampled telemetry (Hz), for Zenoh and the dashboard.
     #[arg(long, default_value_t = 100.0)]
     telemetry_rate: f64,
+    /// Record one tick in N in trace.csv and run.mcap (its state, the command answering it, the
+    /// telemetry of the cycle that answered it); the summary is over every tick. Default: 5 in
+    /// real time (a 10-minute run then leaves some 175 MB, full rate 875 MB), 1 in lockstep (a
+    /// replay compared sample for sample). 1 is full rate.
+    #[arg(long, value_name = "N")]
+    record_every: Option<u64>,
+    /// Split run.mcap into files of about this size (MB): run.mcap, run.1.mcap, run.2.mcap...,
+    /// each a whole MCAP file with its schemas, channels and summary section.
+    #[arg(long, value_name = "MB", default_value_t = 64)]
+    mcap_split_mb: u64,
 }
 
 fn main() -> ExitCode {
@@ -209,6 +219,8 @@ fn status_line(s: &Status) -> String {
 /// Where the joined rows go: trace.csv, the summary, and (downsampled) the dashboard and Zenoh.
 struct Rows {
     csv: CsvStream,
+    /// One tick in this many goes to trace.csv.
+    record_every: u64,
     summariser: Summariser,
     outlet: Outlet,
     view: LiveView,
@@ -219,7 +231,9 @@ struct Rows {
 
 impl Rows {
     fn push(&mut self, j: &monitor::Joined) -> Result<()> {
-        self.csv.push(&j.row).context("writing trace.csv")?;
+        if recorded(j.telemetry.state_seq, j.telemetry.cycle, self.record_every) {
+            self.csv.push(&j.row).context("writing trace.csv")?;
+        }
         self.summariser.push(&j.row);
         if j.telemetry.cycle.is_multiple_of(self.every) {
             let p = point_of(j, self.task_space);
@@ -310,6 +324,88 @@ fn trim_heap() {
     }
 }
 
+/// Whether the tick of state `seq` is recorded (telemetry that answered no state goes by its
+/// `cycle`).
+fn recorded(seq: u64, cycle: u64, every: u64) -> bool {
+    if seq == u64::MAX { cycle.is_multiple_of(every) } else { seq.is_multiple_of(every) }
+}
+
+/// run.mcap, split into numbered files of about `split_bytes`.
+struct McapFiles {
+    out: PathBuf,
+    scenario: String,
+    namespace: String,
+    split_bytes: u64,
+    sink: Option<McapSink>,
+    files: Vec<String>,
+}
+
+impl McapFiles {
+    fn create(out: &Path, scenario: &str, namespace: &str, split_mb: u64) -> Result<Self> {
+        // An earlier run's continuation files in the same folder are not this run's.
+        for k in 1.. {
+            if std::fs::remove_file(out.join(format!("run.{k}.mcap"))).is_err() {
+                break;
+            }
+        }
+        let mut files = Self {
+            out: out.to_path_buf(),
+            scenario: scenario.to_owned(),
+            namespace: namespace.to_owned(),
+            split_bytes: split_mb.saturating_mul(1 << 20),
+            sink: None,
+            files: Vec::new(),
+        };
+        files.open_next()?;
+        Ok(files)
+    }
+
+    fn open_next(&mut self) -> Result<()> {
+        let name = match self.files.len() {
+            0 => "run.mcap".to_owned(),
+            k => format!("run.{k}.mcap"),
+        };
+        let path = self.out.join(&name);
+        self.sink = Some(
+            McapSink::create(&path, &self.scenario, &self.namespace)
+                .with_context(|| format!("creating {}", path.display()))?,
+        );
+        self.files.push(name);
+        Ok(())
+    }
+
+    fn sink(&mut self) -> &mut McapSink {
+        self.sink.as_mut().expect("a file is open until finish")
+    }
+
+    /// Closes the current file and opens the next once it has reached the split size (its
+    /// size on disk lags by at most a chunk, about 1 MB).
+    fn rotate_if_full(&mut self) -> Result<()> {
+        let current = self.out.join(self.files.last().expect("a file"));
+        if std::fs::metadata(&current).map(|m| m.len()).unwrap_or(0) >= self.split_bytes {
+            self.finish_current()?;
+            self.open_next()?;
+        }
+        Ok(())
+    }
+
+    fn finish_current(&mut self) -> Result<()> {
+        if let Some(sink) = self.sink.take() {
+            let name = self.files.last().expect("a file");
+            sink.finish().with_context(|| format!("writing {}", self.out.join(name).display()))?;
+        }
+        Ok(())
+    }
+
+    /// Finishes the last file; the files and their total size.
+    fn finish(mut self) -> Result<(Vec<String>, u64)> {
+        self.finish_current()?;
+        let bytes =
+            self.files.iter().map(|f| std::fs::metadata(self.out.join(f)).map_or(0, |m| m.len())).sum();
+        Ok((self.files, bytes))
+    }
+}
+
 fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let mut overrides = cli.set.clone();
     if let Some(r) = &cli.reading {
@@ -335,9 +431,10 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let trace_path = out.join("trace.csv");
     let csv = CsvStream::create(&trace_path, task_space)
         .with_context(|| format!("creating {}", trace_path.display()))?;
-    let mcap_path = out.join("run.mcap");
-    let mut mcap = McapSink::create(&mcap_path, &scenario.name, &cli.ns)
-        .with_context(|| format!("creating {}", mcap_path.display()))?;
+    let record_every = cli.record_every.unwrap_or(if cli.mode == "lockstep" { 1 } else { 5 });
+    anyhow::ensure!(record_every >= 1, "--record-every 0: expected 1 (full rate) or more");
+    anyhow::ensure!(cli.mcap_split_mb >= 1, "--mcap-split-mb 0: expected 1 MB or more");
+    let mut mcap = McapFiles::create(out, &scenario.name, &cli.ns, cli.mcap_split_mb)?;
     let outlet = Outlet::open(cli)?;
     let mut dashboard = open_dashboard(cli);
     realtime::ready("puma-monitor");
@@ -391,7 +488,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let mut next_frame = started;
     let mut rss_start_kb = None;
     let mut stop_asked = false;
-    let mut rows = Rows { csv, summariser, outlet, view, every, task_space, points: 0 };
+    let mut rows = Rows { csv, record_every, summariser, outlet, view, every, task_space, points: 0 };
     // The scenario, the unit and the limits are known before the first sample.
     rows.view.status(status_of(&rec, 0.0));
     let mut stopping = false;
@@ -412,15 +509,21 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
                         match sample {
                             Sample::State(s) => {
                                 rec.state(s);
-                                mcap.state(s).context("writing run.mcap")?;
+                                if recorded(s.seq, s.seq, record_every) {
+                                    mcap.sink().state(s).context("writing run.mcap")?;
+                                }
                             }
                             Sample::Command(c) => {
                                 rec.command(c);
-                                mcap.command(c).context("writing run.mcap")?;
+                                if recorded(c.state_seq, c.seq, record_every) {
+                                    mcap.sink().command(c).context("writing run.mcap")?;
+                                }
                             }
                             Sample::Telemetry(t) => {
                                 rec.telemetry(t);
-                                mcap.telemetry(t).context("writing run.mcap")?;
+                                if recorded(t.state_seq, t.cycle, record_every) {
+                                    mcap.sink().telemetry(t).context("writing run.mcap")?;
+                                }
                             }
                         }
                     }
@@ -438,6 +541,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
         if ended {
             break;
         }
+        mcap.rotate_if_full()?;
         if rss_start_kb.is_none() && rec.samples() > 0 {
             rss_start_kb = realtime::memory::resident_kb();
         }
@@ -492,7 +596,8 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     snapshots.finish();
     let trace_rows = csv.rows();
     csv.finish().with_context(|| format!("writing {}", trace_path.display()))?;
-    mcap.finish().with_context(|| format!("writing {}", mcap_path.display()))?;
+    let (mcap_files, mcap_bytes) = mcap.finish()?;
+    let trace_bytes = std::fs::metadata(&trace_path).map_or(0, |m| m.len());
 
     let theta_final = rec.last_telemetry().map_or([[0.0; 9]; 3], |t| t.theta);
     let duration_s = summariser.simulated_s();
@@ -579,6 +684,14 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             "lost_samples": rec.lost(),
             "channels": { "state": rec.state_gaps, "command": rec.command_gaps, "telemetry": rec.telemetry_gaps },
             "trace_rows": trace_rows,
+            // What was recorded: one tick in `every`, run.mcap split into `mcap_files`.
+            "recording": {
+                "every": record_every,
+                "mcap_files": mcap_files,
+                "mcap_bytes": mcap_bytes,
+                "mcap_split_mb": cli.mcap_split_mb,
+                "trace_bytes": trace_bytes,
+            },
             // Downsampled points (--telemetry-rate) for the dashboard and Zenoh.
             "telemetry_points": points,
             "telemetry_rate_hz": cli.telemetry_rate,

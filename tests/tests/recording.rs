@@ -8,10 +8,16 @@ use system_tests::{Proc, SIGINT, bin, namespace, out_dir, read_json, take_turn};
 
 /// A lockstep trio of `seconds` (simulated) on scenario D; returns the output folder.
 fn lockstep(name: &str, seconds: &str) -> std::path::PathBuf {
+    lockstep_with(name, seconds, &[])
+}
+
+/// The same, the monitor with `monitor_extra`.
+fn lockstep_with(name: &str, seconds: &str, monitor_extra: &[&str]) -> std::path::PathBuf {
     let ns = namespace(name);
     let out = out_dir(name);
     let loops = ["--lockstep", "--duration", seconds];
-    let args = system_tests::TrioArgs { monitor: &["--mode", "lockstep"], loops: &loops, controller: &[] };
+    let monitor = [&["--mode", "lockstep"], monitor_extra].concat();
+    let args = system_tests::TrioArgs { monitor: &monitor, loops: &loops, controller: &[] };
     let (mut monitor, mut plant, mut controller): (Proc, Proc, Proc) =
         system_tests::start_trio(&ns, &out, (bin("puma-plant"), &["run"]), args);
     assert!(plant.wait(Duration::from_secs(300)).success(), "plant failed: {}", out.display());
@@ -114,4 +120,104 @@ fn the_monitor_memory_stays_flat_over_a_long_run() {
     let (start60, end60) = resident("flat-60", "60");
     assert!(end60 < start60 + 20 * 1024, "60 s: from {start60} to {end60} kB");
     assert!(end60 < end10 + 4 * 1024, "10 s ended at {end10} kB (from {start10}), 60 s at {end60} kB");
+}
+
+/// Messages per topic in one MCAP file, which must be whole: its summary section's statistics
+/// count what its stream holds.
+fn mcap_counts(path: &Path) -> HashMap<String, u64> {
+    let bytes = std::fs::read(path).unwrap();
+    let stats = mcap::Summary::read(&bytes)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .expect("a summary section")
+        .stats
+        .expect("statistics");
+    let mut counts: HashMap<String, u64> = HashMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        *counts.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
+    }
+    assert_eq!(stats.message_count, counts.values().sum::<u64>(), "{}", path.display());
+    counts
+}
+
+#[test]
+fn run_mcap_splits_into_whole_files_that_together_hold_every_sample() {
+    let _turn = take_turn();
+    let out = lockstep_with("mcap-split", "10", &["--mcap-split-mb", "1"]);
+    let summary = read_json(&out.join("summary.json"));
+    let recording = &summary["monitor"]["recording"];
+    let files: Vec<String> =
+        recording["mcap_files"].as_array().unwrap().iter().map(|f| f.as_str().unwrap().to_owned()).collect();
+    assert!(files.len() >= 3, "10 s at full rate in files of 1 MB: {files:?}");
+    assert_eq!(files[0], "run.mcap");
+    assert_eq!(files[1], "run.1.mcap");
+    let mut total: HashMap<String, u64> = HashMap::new();
+    let mut bytes = 0;
+    for f in &files {
+        let size = std::fs::metadata(out.join(f)).unwrap().len();
+        bytes += size;
+        // About the split size: a chunk more at most.
+        assert!(size < 3 << 20, "{f} is {size} B");
+        for (topic, n) in mcap_counts(&out.join(f)) {
+            *total.entry(topic).or_default() += n;
+        }
+    }
+    assert_eq!(recording["mcap_bytes"], bytes);
+    let channels = &summary["monitor"]["channels"];
+    for (topic, channel) in
+        [("/puma/state", "state"), ("/puma/command", "command"), ("/puma/telemetry", "telemetry")]
+    {
+        assert_eq!(total[topic], channels[channel]["received"].as_u64().unwrap(), "{topic}");
+    }
+}
+
+#[test]
+fn a_real_time_run_records_one_tick_in_five_and_summarises_every_one() {
+    let _turn = take_turn();
+    let (ns, out) = (namespace("rec-every"), out_dir("rec-every"));
+    let args = system_tests::TrioArgs { monitor: &[], loops: &["--duration", "3"], controller: &[] };
+    let (mut monitor, mut plant, mut controller): (Proc, Proc, Proc) =
+        system_tests::start_trio(&ns, &out, (bin("puma-plant"), &["run"]), args);
+    assert!(plant.wait(Duration::from_secs(60)).success());
+    assert!(controller.wait(Duration::from_secs(60)).success());
+    monitor.signal(SIGINT);
+    assert!(monitor.wait(Duration::from_secs(60)).success());
+    let summary = read_json(&out.join("summary.json"));
+    assert_eq!(summary["monitor"]["recording"]["every"], 5);
+    let received = |c: &str| summary["monitor"]["channels"][c]["received"].as_u64().unwrap();
+    let counts = mcap_counts(&out.join("run.mcap"));
+    // One tick in five: the states of seq 0, 5, 10 ..., the commands and telemetry answering them.
+    let states = received("state");
+    assert_eq!(counts["/puma/state"], states.div_ceil(5), "{states} states received");
+    for (topic, channel) in [("/puma/command", "command"), ("/puma/telemetry", "telemetry")] {
+        let (n, all) = (counts[topic], received(channel));
+        assert!(n * 5 >= all.saturating_sub(10) && n * 5 <= all + 10, "{topic}: {n} of {all}");
+    }
+    let (header, rows) = csv_rows(&out.join("trace.csv"));
+    assert_eq!(rows.len() as u64, summary["monitor"]["trace_rows"].as_u64().unwrap());
+    let all = received("telemetry");
+    assert!(
+        rows.len() as u64 * 5 <= all + 10 && rows.len() as u64 * 5 + 20 >= all,
+        "{} rows of {all}",
+        rows.len()
+    );
+    // The summary is over every tick; the rows kept are a fair sample of them: their rms task
+    // error is the summary's within 5 %.
+    let tracking = &summary["tracking"];
+    assert!(tracking["simulated_s"].as_f64().unwrap() > 2.9, "{tracking}");
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let sq: Vec<f64> = rows
+        .iter()
+        .map(|r| {
+            (0..3)
+                .map(|i| {
+                    (r[col(["ref_x_m", "ref_y_m", "ref_z_m"][i])]
+                        - r[col(["x_true_m", "y_true_m", "z_true_m"][i])])
+                    .powi(2)
+                })
+                .sum()
+        })
+        .collect();
+    let rms = (sq.iter().sum::<f64>() / sq.len() as f64).sqrt();
+    let summary_rms = tracking["task_error_m"]["rms"].as_f64().unwrap();
+    assert!((rms / summary_rms - 1.0).abs() < 0.05, "rows {rms} m against the summary's {summary_rms} m");
 }

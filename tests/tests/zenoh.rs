@@ -23,7 +23,8 @@ fn a_viewer_on_another_process_receives_the_telemetry_status_and_summary() {
     let mut monitor = Proc::start(
         "monitor",
         &bin("puma-monitor"),
-        &["--ns", &ns, "--out", o, "--quiet", "--zenoh-listen", &endpoint],
+        // Full rate: every published point is checked against its trace row.
+        &["--ns", &ns, "--out", o, "--quiet", "--record-every", "1", "--zenoh-listen", &endpoint],
         &out.join("monitor.log"),
     );
     monitor.wait_ready(Duration::from_secs(20));
