@@ -50,6 +50,19 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     ((x0, x1.max(x0 + 1e-9)), (y0 - pad, y1 + pad))
 }
 
+/// A tick label with as many decimals as the axis's span needs, and no "-0.0": plotters'
+/// default prints the float noise of a tick at zero as "-0.0".
+fn tick_label(v: f64, span: f64) -> String {
+    let span = if span.is_finite() && span > 0.0 { span } else { 1.0 };
+    let decimals = (-(span / 5.0).log10().floor()).clamp(0.0, 6.0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.starts_with('-') && text[1..].chars().all(|c| c == '0' || c == '.') {
+        text[1..].to_owned()
+    } else {
+        text
+    }
+}
+
 fn draw_lines(
     area: &DrawingArea<BitMapBackend, Shift>,
     title: &str,
@@ -65,7 +78,15 @@ fn draw_lines(
         .y_label_area_size(75)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| anyhow!("{e}"))?;
-    chart.configure_mesh().x_desc(xl).y_desc(yl).draw().map_err(|e| anyhow!("{e}"))?;
+    let (xs, ys) = (x1 - x0, y1 - y0);
+    chart
+        .configure_mesh()
+        .x_desc(xl)
+        .y_desc(yl)
+        .x_label_formatter(&|v| tick_label(*v, xs))
+        .y_label_formatter(&|v| tick_label(*v, ys))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
     for (k, s) in series.iter().enumerate() {
         let color = COLORS[k % COLORS.len()];
         chart
@@ -122,10 +143,11 @@ fn path_3d(path: &Path, trace: &[TraceRow]) -> Result<()> {
         let half = (0.55 * (hi - lo)).max(0.1);
         (mid - half)..(mid + half)
     };
+    let (sx, sy, sz) = (span(0), span(1), span(2));
     let mut chart = ChartBuilder::on(&root)
         .caption("End-point path (shoulder frame, m)", ("sans-serif", 22))
         .margin(20)
-        .build_cartesian_3d(span(0), span(2), span(1))
+        .build_cartesian_3d(sx.clone(), sz.clone(), sy.clone())
         .map_err(|e| anyhow!("{e}"))?;
     chart.with_projection(|mut p| {
         p.pitch = 0.5;
@@ -133,24 +155,50 @@ fn path_3d(path: &Path, trace: &[TraceRow]) -> Result<()> {
         p.scale = 0.85;
         p.into_matrix()
     });
-    chart.configure_axes().x_labels(5).y_labels(5).z_labels(5).draw().map_err(|e| anyhow!("{e}"))?;
-    for (k, (label, f)) in [
-        ("desired", &(|r: &TraceRow| r.reference) as &dyn Fn(&TraceRow) -> kinematics::Vector3),
-        ("actual", &|r: &TraceRow| r.x_true),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        let color = COLORS[k];
-        chart
-            .draw_series(LineSeries::new(
-                pts.iter().map(|r| f(r)).filter(|v| v.iter().all(|x| x.is_finite())).map(|v| (v.x, v.z, v.y)),
-                color.stroke_width(2),
-            ))
-            .map_err(|e| anyhow!("{e}"))?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    let width = |r: &std::ops::Range<f64>| r.end - r.start;
+    let (wx, wy, wz) = (width(&sx), width(&sy), width(&sz));
+    chart
+        .configure_axes()
+        .x_labels(5)
+        .y_labels(5)
+        .z_labels(5)
+        .x_formatter(&|v| tick_label(*v, wx))
+        .y_formatter(&|v| tick_label(*v, wz))
+        .z_formatter(&|v| tick_label(*v, wy))
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    // The axes' names, at their far ends (plotters' 3D axes have no description of their own).
+    let font = ("sans-serif", 18).into_font().color(&BLACK);
+    for (text, at) in [
+        ("x (m)", (sx.end, sz.start, sy.start)),
+        ("z (m)", (sx.start, sz.end, sy.start)),
+        ("y (m)", (sx.start, sz.start, sy.end)),
+    ] {
+        chart.draw_series(std::iter::once(Text::new(text, at, font.clone()))).map_err(|e| anyhow!("{e}"))?;
     }
+    let finite = |v: &kinematics::Vector3| v.iter().all(|x| x.is_finite());
+    // The actual path first, wide; the desired one on top of it, dashed, so that both show
+    // where they coincide.
+    let actual = COLORS[1];
+    chart
+        .draw_series(LineSeries::new(
+            pts.iter().map(|r| r.x_true).filter(finite).map(|v| (v.x, v.z, v.y)),
+            actual.stroke_width(4),
+        ))
+        .map_err(|e| anyhow!("{e}"))?
+        .label("actual")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], actual.stroke_width(4)));
+    let desired = COLORS[0];
+    chart
+        .draw_series(DashedLineSeries::new(
+            pts.iter().map(|r| r.reference).filter(finite).map(|v| (v.x, v.z, v.y)),
+            6,
+            5,
+            desired.stroke_width(2),
+        ))
+        .map_err(|e| anyhow!("{e}"))?
+        .label("desired (dashed)")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], desired.stroke_width(2)));
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
