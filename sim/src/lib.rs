@@ -3,6 +3,7 @@
 
 #![warn(missing_docs)]
 
+pub mod error;
 pub mod figures;
 pub mod output;
 pub mod run;
@@ -10,6 +11,7 @@ pub mod setup;
 pub mod sweep;
 pub mod tune;
 
+pub use error::SimError;
 pub use record::{TraceRow, metrics};
 pub use run::{RunResult, run};
 pub use scenario::ScenarioError;

@@ -198,8 +198,7 @@ fn run() -> Result<()> {
             let result = sim::run(&scenario, duration, |t| {
                 eprint!("\r  t = {t:5.1} / {total} s");
                 std::io::stderr().flush().ok();
-            })
-            .map_err(anyhow::Error::msg)?;
+            })?;
             eprintln!();
             let task_space = scenario.controller.law.is_task_space();
             let writing = std::time::Instant::now();
@@ -263,8 +262,7 @@ fn run() -> Result<()> {
                 scenario.name, range[0], range[1]
             );
             let progress = Progress::new(trials as u64);
-            let summary = sweep::sweep(&scenario, trials, seed, range, |done, _| progress.set(done as u64))
-                .map_err(anyhow::Error::msg)?;
+            let summary = sweep::sweep(&scenario, trials, seed, range, |done, _| progress.set(done as u64))?;
             progress.finish();
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let path = out.join("sweep.json");
@@ -324,15 +322,13 @@ fn run() -> Result<()> {
                 } else {
                     eprintln!("{line}");
                 }
-            })
-            .map_err(anyhow::Error::msg)?;
+            })?;
             std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
             let command = format!(
                 "puma-sim tune {name} --train {train} --seed {seed} --random {random} --refine {refine} --holdout {holdout} --holdout-seed {holdout_seed}"
             );
             let file =
-                tune::tuned_file(&text, &result, scenario.controller.gamma, scenario.duration_s, &command)
-                    .map_err(anyhow::Error::msg)?;
+                tune::tuned_file(&text, &result, scenario.controller.gamma, scenario.duration_s, &command)?;
             let scenario_path = out.join(format!("{}-tuned.toml", scenario.name));
             std::fs::write(&scenario_path, &file)
                 .with_context(|| format!("writing {}", scenario_path.display()))?;

@@ -5,6 +5,7 @@
 //! reference at `t_k` and `dt = t_k - t_k-1` (the nominal period at `k = 0`); the plant holds
 //! `u_k` over `[t_k, t_k+1)`. The trio in lockstep mode does exactly this (`afc::link`).
 
+use crate::SimError;
 use crate::setup::Scenario;
 use afc::{Controller, Input};
 use kinematics::{ArmGeometry, Vector3};
@@ -27,7 +28,7 @@ pub fn run(
     scenario: &Scenario,
     duration_s: Option<f64>,
     progress: impl FnMut(f64),
-) -> Result<RunResult, String> {
+) -> Result<RunResult, SimError> {
     let periods = (duration_s.unwrap_or(scenario.duration_s) / scenario.controller.period_s).round() as usize;
     let mut trace = Vec::with_capacity(periods);
     let summary = simulate(scenario, duration_s, progress, |row| trace.push(*row))?;
@@ -41,11 +42,12 @@ pub fn simulate(
     duration_s: Option<f64>,
     mut progress: impl FnMut(f64),
     mut observe: impl FnMut(&TraceRow),
-) -> Result<Summary, String> {
+) -> Result<Summary, SimError> {
     let duration_s = duration_s.unwrap_or(scenario.duration_s);
-    let mut plant = Plant::new(scenario.plant.clone()).map_err(|e| format!("{}: {e}", scenario.source))?;
-    let mut controller =
-        Controller::new(scenario.controller).map_err(|e| format!("{}: {e}", scenario.source))?;
+    let mut plant = Plant::new(scenario.plant.clone())
+        .map_err(|error| SimError::Plant { file: scenario.source.clone(), error })?;
+    let mut controller = Controller::new(scenario.controller)
+        .map_err(|error| SimError::Controller { file: scenario.source.clone(), error })?;
     let periods = (duration_s / scenario.controller.period_s).round() as usize;
     let task_space = scenario.controller.law.is_task_space();
     let truth = ArmGeometry::PUMA560;

@@ -4,6 +4,7 @@
 //! spread over every core. A trial succeeds when it stays stable, its steady-state true task
 //! error is below 0.1 mm, and no drive saturates after the start transient (the first second).
 
+use crate::SimError;
 use crate::run;
 use crate::setup::Scenario;
 use kinematics::LengthFactors;
@@ -91,7 +92,7 @@ pub fn steering(scenario: &Scenario) -> Steering {
 }
 
 /// Runs `scenario` without keeping its trace and judges it.
-pub fn judge(scenario: &Scenario) -> Result<Outcome, String> {
+pub fn judge(scenario: &Scenario) -> Result<Outcome, SimError> {
     let (mut late, mut late_saturated) = (0u64, 0u64);
     let summary = run::simulate(
         scenario,
@@ -127,7 +128,7 @@ pub fn run_trials(
     scenario: &Scenario,
     factors: &[LengthFactors],
     progress: impl Fn(usize) + Sync,
-) -> Result<Vec<Trial>, String> {
+) -> Result<Vec<Trial>, SimError> {
     let indexed: Vec<(usize, [f64; 4])> = factors.iter().map(|f| f.to_array()).enumerate().collect();
     par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f), progress)
 }
@@ -136,14 +137,14 @@ pub fn run_trials(
 /// `progress(done)` after each. The first error, if any, is returned instead.
 pub fn par_map<T: Sync, R: Send>(
     items: &[T],
-    f: impl Fn(&T) -> Result<R, String> + Sync,
+    f: impl Fn(&T) -> Result<R, SimError> + Sync,
     progress: impl Fn(usize) + Sync,
-) -> Result<Vec<R>, String> {
+) -> Result<Vec<R>, SimError> {
     let threads = threads_for(items.len());
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(items.len()));
-    let first_error: Mutex<Option<String>> = Mutex::new(None);
+    let first_error: Mutex<Option<SimError>> = Mutex::new(None);
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| {
@@ -170,7 +171,7 @@ pub fn par_map<T: Sync, R: Send>(
     if let Some(e) = first_error.into_inner().ok().flatten() {
         return Err(e);
     }
-    let mut results = results.into_inner().map_err(|_| "a worker panicked".to_string())?;
+    let mut results = results.into_inner().map_err(|_| SimError::WorkerPanicked)?;
     results.sort_by_key(|(i, _)| *i);
     Ok(results.into_iter().map(|(_, r)| r).collect())
 }
@@ -196,7 +197,7 @@ pub struct Trial {
 
 impl Trial {
     /// Trial `index` of `scenario` with the model's `dh_factors`, judged.
-    pub fn run(scenario: &Scenario, index: usize, dh_factors: [f64; 4]) -> Result<Self, String> {
+    pub fn run(scenario: &Scenario, index: usize, dh_factors: [f64; 4]) -> Result<Self, SimError> {
         let s = scenario.with_dh_factors(dh_factors);
         Ok(Self { index, dh_factors, outcome: judge(&s)?, steering: steering(&s) })
     }
@@ -305,7 +306,7 @@ pub fn sweep(
     seed: u64,
     range: [f64; 2],
     progress: impl Fn(usize, usize) + Sync,
-) -> Result<SweepSummary, String> {
+) -> Result<SweepSummary, SimError> {
     let started = std::time::Instant::now();
     let factors = draw_factors(trials, seed, range);
     let threads = threads_for(trials);

@@ -19,6 +19,7 @@
 //! The chosen gains are then run on a held-out set drawn from another seed, never seen by the
 //! search: that rate is the one to quote.
 
+use crate::SimError;
 use crate::setup::Scenario;
 use crate::sweep::{self, Outcome, SUCCESS_ERROR_M};
 use kinematics::LengthFactors;
@@ -117,7 +118,11 @@ fn score(outcomes: &[Outcome]) -> Score {
 }
 
 /// Every draw's outcome under `gains`, on every core.
-pub fn outcomes(scenario: &Scenario, gains: &Gains, draws: &[LengthFactors]) -> Result<Vec<Outcome>, String> {
+pub fn outcomes(
+    scenario: &Scenario,
+    gains: &Gains,
+    draws: &[LengthFactors],
+) -> Result<Vec<Outcome>, SimError> {
     let tuned = gains.apply(scenario);
     sweep::par_map(draws, |f| sweep::judge(&tuned.with_dh_factors(f.to_array())), |_| {})
 }
@@ -183,28 +188,24 @@ pub struct TuneResult {
 
 /// Runs the search. `progress(message)` is called after every evaluation with a one-line
 /// account of it.
-pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> Result<TuneResult, String> {
+pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> Result<TuneResult, SimError> {
     if options.seed == options.holdout_seed {
-        return Err(format!(
-            "--holdout-seed {} must differ from --seed: the held-out set must be unseen",
-            options.seed
-        ));
+        return Err(SimError::HoldoutSeedReused(options.seed));
     }
     if !scenario.controller.law.is_task_space() {
-        return Err(format!(
-            "{}: the {} law works in joint space, where the DH factors do not enter; tune searches the task-space laws' gains",
-            scenario.source,
-            scenario.controller.law.name()
-        ));
+        return Err(SimError::JointSpaceLaw {
+            file: scenario.source.clone(),
+            law: scenario.controller.law.name(),
+        });
     }
     if options.train == 0 || options.holdout == 0 {
-        return Err("--train and --holdout must be at least 1".into());
+        return Err(SimError::NoDraws);
     }
     let started = std::time::Instant::now();
     let train = sweep::draw_factors(options.train, options.seed, sweep::DEFAULT_FACTOR_RANGE);
     let mut trials = 0usize;
     let mut evaluations: Vec<Evaluation> = Vec::new();
-    let mut evaluate = |gains: Gains, phase: &'static str| -> Result<Evaluation, String> {
+    let mut evaluate = |gains: Gains, phase: &'static str| -> Result<Evaluation, SimError> {
         let score = score(&outcomes(scenario, &gains, &train)?);
         trials += train.len();
         let best_cost = evaluations.iter().map(|e| e.score.cost).fold(score.cost, f64::min);
@@ -294,14 +295,12 @@ pub fn tuned_file(
     gamma: f64,
     duration_s: f64,
     command: &str,
-) -> Result<String, String> {
-    let mut doc: toml_edit::DocumentMut = text.parse().map_err(|e| format!("the scenario file: {e}"))?;
+) -> Result<String, SimError> {
+    let mut doc: toml_edit::DocumentMut = text.parse()?;
     let g = &result.best.gains;
     let q = g.q(gamma);
-    let controller = doc
-        .get_mut("controller")
-        .and_then(|c| c.as_table_mut())
-        .ok_or("the scenario file has no [controller] table")?;
+    let controller =
+        doc.get_mut("controller").and_then(|c| c.as_table_mut()).ok_or(SimError::NoControllerTable)?;
     let keep = |item: &mut toml_edit::Item, value: toml_edit::Value| {
         let decor = item.as_value().map(|v| v.decor().clone());
         *item = toml_edit::value(value);
