@@ -13,18 +13,8 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 use afc_status::*;
 
-fn last_error() -> String {
-    // SAFETY: afc_last_error returns a NUL-terminated string.
-    unsafe { CStr::from_ptr(afc_last_error()) }.to_string_lossy().into_owned()
-}
-
-fn preset(p: afc_preset) -> afc_config {
-    let mut c = std::mem::MaybeUninit::uninit();
-    // SAFETY: a valid out pointer.
-    assert_eq!(unsafe { afc_config_preset(p as u32, c.as_mut_ptr()) }, AFC_STATUS_OK);
-    // SAFETY: filled above.
-    unsafe { c.assume_init() }
-}
+mod common;
+use common::{last_error, preset};
 
 fn scenario_d() -> *mut afc_controller {
     let mut h = null_mut();

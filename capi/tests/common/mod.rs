@@ -1,7 +1,27 @@
-//! What the tests that build C and C++ programs share: where the repository is, and the check
-//! that a program's figures are `puma-sim run D`'s to the bit.
+//! What the tests share: where the repository is, the check that a program's figures are
+//! `puma-sim run D`'s to the bit, and the ABI's last error and presets from Rust.
+// Each test file uses its part.
+#![allow(dead_code)]
 
+use afc_capi::afc_status::AFC_STATUS_OK;
+use afc_capi::{afc_config, afc_config_preset, afc_last_error, afc_preset};
+use std::ffi::CStr;
 use std::path::{Path, PathBuf};
+
+/// The message of the last failing call on this thread.
+pub fn last_error() -> String {
+    // SAFETY: afc_last_error returns a NUL-terminated string.
+    unsafe { CStr::from_ptr(afc_last_error()) }.to_string_lossy().into_owned()
+}
+
+/// A preset of the paper's runs, through the ABI.
+pub fn preset(p: afc_preset) -> afc_config {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: a valid out pointer.
+    assert_eq!(unsafe { afc_config_preset(p as u32, c.as_mut_ptr()) }, AFC_STATUS_OK);
+    // SAFETY: filled above.
+    unsafe { c.assume_init() }
+}
 
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
