@@ -131,6 +131,16 @@ fn read_optional(path: &Path) -> Result<Value> {
     if path.exists() { read(path) } else { Ok(Value::Null) }
 }
 
+/// A trio run's `summary.json`, read as its type (a summary of another shape is refused, naming
+/// the file and the field), then as the JSON value the tables below pick figures from.
+fn read_trio(path: &Path) -> Result<Value> {
+    if !path.exists() {
+        return Ok(Value::Null);
+    }
+    let summary = record::summary::TrioSummary::read(path).map_err(anyhow::Error::msg)?;
+    Ok(serde_json::to_value(summary)?)
+}
+
 fn reps(dir: &Path) -> Result<Vec<Rep>> {
     let mut out = Vec::new();
     let mut k = 1;
@@ -150,9 +160,9 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
             cyclictest: read(&rep.join("cyclictest.json"))?,
             pattern: read_optional(&rep.join("cyclictest-pattern.json"))?,
             pattern_no_pm_qos: read_optional(&rep.join("cyclictest-pattern-no-pm-qos.json"))?,
-            trio: read_optional(&rep.join("trio").join("summary.json"))?,
-            trio_no_pm_qos: read_optional(&rep.join("trio-no-pm-qos").join("summary.json"))?,
-            trio_default: read_optional(&rep.join("trio-default").join("summary.json"))?,
+            trio: read_trio(&rep.join("trio").join("summary.json"))?,
+            trio_no_pm_qos: read_trio(&rep.join("trio-no-pm-qos").join("summary.json"))?,
+            trio_default: read_trio(&rep.join("trio-default").join("summary.json"))?,
             ipc,
             dir: rep,
         };

@@ -15,6 +15,7 @@ mod wait;
 use anyhow::{Context, Result};
 use child::{Child, Readiness};
 use clap::{Parser, ValueEnum};
+use record::summary::TrioSummary;
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -574,7 +575,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
             let up_ms = ms(Instant::now());
             let log = trio.children[&p].log.file_name().map(|n| n.to_string_lossy().into_owned());
             outages.push(Outage {
-                process: p,
+                process: p.name().into(),
                 exit_status: rc,
                 signal: (rc > 128).then_some(rc - 128),
                 at_s: died_ms as f64 * 1e-3,
@@ -630,7 +631,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                         args.restart_window
                     ));
                     outages.push(Outage {
-                        process: p,
+                        process: p.name().into(),
                         exit_status: rc,
                         signal: (rc > 128).then_some(rc - 128),
                         at_s: died_ms as f64 * 1e-3,
@@ -704,67 +705,55 @@ fn add_supervision(path: &Path, plan: &Plan, args: &Args, outages: Vec<Outage>) 
     let lines: String =
         outages.iter().map(|o| serde_json::to_string(o).expect("serialisable") + "\n").collect();
     std::fs::write(plan.out.join("outages.jsonl"), lines)?;
-    let text = std::fs::read_to_string(path)?;
-    let mut summary: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?;
-    let fault = |kind: &str| {
-        summary["faults"]
-            .as_array()
-            .and_then(|f| f.iter().find(|f| f["kind"] == kind))
-            .and_then(|f| f["count"].as_u64())
-            .unwrap_or(0)
-    };
-    let mut respawn: Vec<&'static str> = plan.supervised.iter().map(|p| p.name()).collect();
+    let mut summary = TrioSummary::read(path).map_err(anyhow::Error::msg)?;
+    let mut respawn: Vec<String> = plan.supervised.iter().map(|p| p.name().to_owned()).collect();
     respawn.sort_unstable();
-    let supervision = Supervision {
+    summary.supervision = Some(Supervision {
         respawn,
         max_restarts: args.max_restarts,
         restart_window_s: args.restart_window,
         recovered: outages.iter().all(|o| o.restarted),
         outages,
-        controller_cycles_held: fault("plant_lost"),
-        plant_ticks_braked_for_lost_commands: fault("command_lost"),
-    };
-    summary["supervision"] = serde_json::to_value(supervision)?;
-    std::fs::write(path, serde_json::to_string_pretty(&summary)?)?;
+        controller_cycles_held: summary.fault_count("plant_lost"),
+        plant_ticks_braked_for_lost_commands: summary.fault_count("command_lost"),
+    });
+    summary.write(path).with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
 /// The run in two lines: the loop's timing and tracking, and what the machine did.
 fn final_lines(path: &Path) {
-    let Ok(s) = std::fs::read_to_string(path)
-        .map_err(anyhow::Error::from)
-        .and_then(|t| Ok(serde_json::from_str::<serde_json::Value>(&t)?))
-    else {
-        return;
+    let s = match TrioSummary::read(path) {
+        Ok(s) => s,
+        Err(e) => return say(e),
     };
-    let c = &s["controller"];
-    let e = &s["tracking"]["task_error_m"];
-    let st = &s["stalls"];
-    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-    let (mut w, mut what) = (&c["wake_latency_us"], "wake latency");
-    if f(&c["state_to_wake_us"]["count"]) > f(&w["count"]) {
-        (w, what) = (&c["state_to_wake_us"], "state to wake-up");
-    }
+    let c = &s.controller;
+    let e = s.tracking.task_error_m.as_ref();
+    let (w, what) = if c.state_to_wake_us.count > c.wake_latency_us.count {
+        (&c.state_to_wake_us, "state to wake-up")
+    } else {
+        (&c.wake_latency_us, "wake latency")
+    };
+    let opt = |v: Option<u64>| v.map_or("None".to_owned(), |v| v.to_string());
     say(format!(
         "{} cycles, {} deadline misses, {what} p50/p99/max {:.0}/{:.0}/{:.0} us, lost samples {}; task error rms {:.3} mm, last 2 s max {:.4} mm",
-        c["cycles"],
-        c["deadline_misses"],
-        f(&w["p50"]),
-        f(&w["p99"]),
-        f(&w["max"]),
-        s["monitor"]["lost_samples"],
-        1e3 * f(&e["rms"]),
-        1e3 * f(&e["steady_max"]),
+        c.cycles,
+        opt(c.deadline_misses),
+        w.p50,
+        w.p99,
+        w.max,
+        s.monitor.lost_samples,
+        e.map_or(f64::NAN, |e| 1e3 * e.rms),
+        e.map_or(f64::NAN, |e| 1e3 * e.steady_max),
     ));
-    let steal = st["steal_ms"].as_f64().map_or("?".to_owned(), |v| format!("{v:.0}"));
-    let none = |v: &serde_json::Value| if v.is_null() { "None".to_owned() } else { v.to_string() };
+    let st = &s.stalls;
+    let steal = st.steal_ms.map_or("?".to_owned(), |v| format!("{v:.0}"));
     say(format!(
         "the machine: steal {steal} ms, late wake-ups plant {} controller {}; brakes for lost commands {}, plant lost {}",
-        none(&st["plant_late_wakeups"]),
-        none(&st["controller_late_wakeups"]),
-        none(&s["plant"]["brakes_for_lost_commands"]),
-        none(&c["plant_lost_events"]),
+        st.plant_late_wakeups,
+        st.controller_late_wakeups,
+        opt(s.plant.brakes_for_lost_commands),
+        opt(c.plant_lost_events),
     ));
 }
 

@@ -9,13 +9,11 @@
 //! or controller ends the run at once; an unsupervised monitor is left dead (the loops do not
 //! need it) and its exit is reported at the end.
 
-use serde::Serialize;
 use std::collections::VecDeque;
 use std::fmt;
 
 /// A process of the trio.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Process {
     /// Started first: it must see every sample.
     Monitor,
@@ -150,44 +148,7 @@ impl Supervisor {
 }
 
 /// One outage of a supervised process, as the summary reports it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Outage {
-    /// Which.
-    pub process: Process,
-    /// Its exit status as a shell reports it (128 + the signal for a signal).
-    pub exit_status: i32,
-    /// The signal that ended it, if one did.
-    pub signal: Option<i32>,
-    /// When it died (s since the trio started).
-    pub at_s: f64,
-    /// From its death until it was ready again (ms); absent when it was not restarted.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub down_ms: Option<u64>,
-    /// Whether it was restarted.
-    pub restarted: bool,
-    /// The restarted process's log file.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub log: Option<String>,
-}
-
-/// The summary's `supervision` section.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Supervision {
-    /// The supervised processes, by name, sorted.
-    pub respawn: Vec<&'static str>,
-    /// The policy's limits.
-    pub max_restarts: u32,
-    /// The window (s).
-    pub restart_window_s: u64,
-    /// Every outage, in order.
-    pub outages: Vec<Outage>,
-    /// Every outage ended in a restart.
-    pub recovered: bool,
-    /// The controller's cycles flagged plant_lost over the run (it held meanwhile).
-    pub controller_cycles_held: u64,
-    /// The plant's ticks flagged command_lost over the run (it braked meanwhile).
-    pub plant_ticks_braked_for_lost_commands: u64,
-}
+pub use record::summary::{Outage, Supervision};
 
 #[cfg(test)]
 mod tests {
@@ -271,7 +232,7 @@ mod tests {
     #[test]
     fn the_supervision_section_serialises_as_the_summary_had_it() {
         let outage = Outage {
-            process: Process::Plant,
+            process: Process::Plant.name().into(),
             exit_status: 137,
             signal: Some(9),
             at_s: 3.001,

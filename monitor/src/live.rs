@@ -6,18 +6,7 @@ use record::hgrm::Percentiles;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// One fault kind seen on the wire.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-pub struct Fault {
-    /// What (`command_lost`, `plant_lost`, ...).
-    pub kind: String,
-    /// Samples that carried it.
-    pub count: u64,
-    /// Plant or controller time when first seen (s).
-    pub first_s: f64,
-    /// Plant or controller time when last seen (s).
-    pub last_s: f64,
-}
+pub use record::summary::Fault;
 
 /// One downsampled controller cycle, as published under `puma/<ns>/telemetry`.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]

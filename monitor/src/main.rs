@@ -12,10 +12,13 @@ use monitor::tui::{Dashboard, Header, Key};
 use monitor::{Recorder, point_of, snapshot_of};
 use realtime::signals;
 use record::csv::CsvStream;
-use record::report::{ControllerReport, PlantReport};
+use record::report::{ControllerReport, PlantReport, ResidentKb};
+use record::summary::{
+    Channels, ControllerSection, Latency, Memory, MonitorSection, PlantSection, Recording, RtOptions,
+    TrioSummary,
+};
 use record::{Summariser, hgrm, snapshot};
 use scenario::{Actuation, DriveView, Scenario};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -623,100 +626,94 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let p = plant.as_ref().map(|p| p.report);
     let steal_per_cpu = steal.as_ref().and_then(|c| c.per_cpu_ms());
     let stalls = stalls_of(&rec);
-    let summary = json!({
-        "scenario": scenario.name,
-        "mode": cli.mode,
-        "namespace": cli.ns,
-        "duration_s": duration_s,
-        "rt_options": { "plant": plant.as_ref().map(|p| &p.rt_options), "controller": ctrl.as_ref().map(|c| &c.rt_options) },
-        "controller": {
-            "cycles": c.map_or(rec.telemetry_gaps.received, |c| c.cycles),
-            "deadline_misses": c.map(|c| c.deadline_misses).or(last.map(|t| t.late_cycles)),
-            "skipped_periods": c.map(|c| c.skipped_periods).or(last.map(|t| t.skipped_periods)),
-            "stale_state_cycles": c.map(|c| c.stale_state_cycles),
-            "rejected_states": c.map(|c| c.rejected_states),
-            // Times the plant was declared lost (hold commands sent).
-            "plant_lost_events": c.map(|c| c.plant_lost_events),
-            "late_wakeups": c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
-            "offset_us": ctrl.as_ref().map(|c| c.offset_us),
-            "wake": ctrl.as_ref().map(|c| c.wake),
-            // Timer wake-ups: at or after the deadline.
-            "wake_latency_us": hgrm::percentiles(&rec.wake),
-            // Cycles the state woke before their deadline, and how long after its sampling.
-            "woken_by_state": rec.woken_by_state,
-            "state_to_wake_us": hgrm::percentiles(&rec.state_wake),
-            "drain_us": hgrm::percentiles(&rec.drain),
-            "compute_us": hgrm::percentiles(&rec.compute),
-            "publish_us": hgrm::percentiles(&rec.publish),
-            "state_age_us": hgrm::percentiles(&rec.state_age),
+    let summary = TrioSummary {
+        scenario: scenario.name.clone(),
+        mode: cli.mode.clone(),
+        namespace: cli.ns.clone(),
+        duration_s,
+        rt_options: RtOptions {
+            plant: plant.as_ref().map(|p| p.rt_options.clone()),
+            controller: ctrl.as_ref().map(|c| c.rt_options.clone()),
         },
-        "plant": {
-            "ticks": p.map_or(rec.state_gaps.received, |p| p.ticks),
-            "stale_command_ticks": p.map(|p| p.stale_command_ticks),
-            "rejected_commands": p.map(|p| p.rejected_commands),
-            "skipped_periods": p.map(|p| p.skipped_periods),
-            // Commands that missed the latch of the state they answer (applied at the next).
-            "late_commands": p.map(|p| p.late_commands),
-            // Times the brake went on because the grace window ran out without a command.
-            "brakes_for_lost_commands": p.map(|p| p.command_lost_events),
-            "late_wakeups": p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
-            "tick_latency_us": hgrm::percentiles(&rec.tick),
+        controller: ControllerSection {
+            cycles: c.map_or(rec.telemetry_gaps.received, |c| c.cycles),
+            deadline_misses: c.map(|c| c.deadline_misses).or(last.map(|t| t.late_cycles)),
+            skipped_periods: c.map(|c| c.skipped_periods).or(last.map(|t| t.skipped_periods)),
+            stale_state_cycles: c.map(|c| c.stale_state_cycles),
+            rejected_states: c.map(|c| c.rejected_states),
+            plant_lost_events: c.map(|c| c.plant_lost_events),
+            late_wakeups: c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
+            offset_us: ctrl.as_ref().map(|c| c.offset_us),
+            wake: ctrl.as_ref().map(|c| c.wake),
+            wake_latency_us: hgrm::percentiles(&rec.wake),
+            woken_by_state: rec.woken_by_state,
+            state_to_wake_us: hgrm::percentiles(&rec.state_wake),
+            drain_us: hgrm::percentiles(&rec.drain),
+            compute_us: hgrm::percentiles(&rec.compute),
+            publish_us: hgrm::percentiles(&rec.publish),
+            state_age_us: hgrm::percentiles(&rec.state_age),
         },
-        "latency": { "sensor_to_actuator_us": hgrm::percentiles(&rec.sensor_to_actuator) },
-        // What the machine, not the loop, did: the hypervisor's steal time over the run, and
-        // the wake-ups that came a whole period or more late.
-        "stalls": {
-            "steal_ms": stalls.steal_ms,
-            "steal_ms_per_cpu": steal_per_cpu,
-            "steal_resolution_ms": steal.as_ref().map(|c| c.resolution_ms()),
-            "plant_late_wakeups": p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
-            "controller_late_wakeups": c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
-            "plant_skipped_periods": p.map(|p| p.skipped_periods),
-            "controller_skipped_periods": c.map(|c| c.skipped_periods),
+        plant: PlantSection {
+            ticks: p.map_or(rec.state_gaps.received, |p| p.ticks),
+            stale_command_ticks: p.map(|p| p.stale_command_ticks),
+            rejected_commands: p.map(|p| p.rejected_commands),
+            skipped_periods: p.map(|p| p.skipped_periods),
+            late_commands: p.map(|p| p.late_commands),
+            brakes_for_lost_commands: p.map(|p| p.command_lost_events),
+            late_wakeups: p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
+            tick_latency_us: hgrm::percentiles(&rec.tick),
+        },
+        latency: Latency { sensor_to_actuator_us: hgrm::percentiles(&rec.sensor_to_actuator) },
+        stalls: record::summary::Stalls {
+            steal_ms: stalls.steal_ms,
+            steal_ms_per_cpu: steal_per_cpu,
+            steal_resolution_ms: steal.as_ref().map(|c| c.resolution_ms()),
+            plant_late_wakeups: p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
+            controller_late_wakeups: c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
+            plant_skipped_periods: p.map(|p| p.skipped_periods),
+            controller_skipped_periods: c.map(|c| c.skipped_periods),
             // The longest gaps the loops rode out: periods the plant ran without a fresh command
             // (its grace window must be longer), and the controller's longest time without a
             // fresh state (its state timeout must be longer).
-            "plant_longest_command_gap_ms": p.map(|p| p.longest_command_gap as f64 * period_s * 1e3),
-            "controller_longest_state_gap_ms": c.map(|c| c.longest_silence_ns as f64 * 1e-6),
+            plant_longest_command_gap_ms: p.map(|p| p.longest_command_gap as f64 * period_s * 1e3),
+            controller_longest_state_gap_ms: c.map(|c| c.longest_silence_ns as f64 * 1e-6),
         },
-        "monitor": {
-            "samples": rec.samples(),
-            "lost_samples": rec.lost(),
-            "channels": { "state": rec.state_gaps, "command": rec.command_gaps, "telemetry": rec.telemetry_gaps },
-            "trace_rows": trace_rows,
-            // What was recorded: one tick in `every`, run.mcap split into `mcap_files`.
-            "recording": {
-                "every": record_every,
-                "mcap_files": mcap_files,
-                "mcap_bytes": mcap_bytes,
-                "mcap_split_mb": cli.mcap_split_mb,
-                "trace_bytes": trace_bytes,
+        monitor: MonitorSection {
+            samples: rec.samples(),
+            lost_samples: rec.lost(),
+            channels: Channels {
+                state: rec.state_gaps.count(),
+                command: rec.command_gaps.count(),
+                telemetry: rec.telemetry_gaps.count(),
             },
-            // Downsampled points (--telemetry-rate) for the dashboard and Zenoh.
-            "telemetry_points": points,
-            "telemetry_rate_hz": cli.telemetry_rate,
-            "plant_restarts": rec.plant_restarts(),
-            // Most samples waiting between the receiving and the recording thread.
-            "receive_queue_peak": receiver.peak_queued,
-            "resident_kb": { "start": rss_start_kb, "end": rss_end_kb },
-            // CPU time of all its threads over the run (s), and what it published over Zenoh.
-            "cpu_s": cpu_seconds(),
-            "zenoh": !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty(),
+            trace_rows,
+            recording: Recording {
+                every: record_every,
+                mcap_files,
+                mcap_bytes,
+                mcap_split_mb: cli.mcap_split_mb,
+                trace_bytes,
+            },
+            telemetry_points: points,
+            telemetry_rate_hz: cli.telemetry_rate,
+            plant_restarts: rec.plant_restarts(),
+            receive_queue_peak: receiver.peak_queued,
+            resident_kb: ResidentKb { start: rss_start_kb, end: rss_end_kb },
+            cpu_s: cpu_seconds(),
+            zenoh: !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty(),
         },
-        // Resident memory at the start of the loop and at its end: flat for all three; the
-        // monitor streams its recordings instead of keeping the samples.
-        "memory_kb": {
-            "plant": plant.as_ref().map(|p| p.resident_kb),
-            "controller": ctrl.as_ref().map(|c| c.resident_kb),
-            "monitor": { "start": rss_start_kb, "end": rss_end_kb },
+        memory_kb: Memory {
+            plant: plant.as_ref().map(|p| p.resident_kb),
+            controller: ctrl.as_ref().map(|c| c.resident_kb),
+            monitor: ResidentKb { start: rss_start_kb, end: rss_end_kb },
         },
-        "tracking": tracking,
-        "faults": rec.faults(),
-    });
+        tracking: tracking.clone(),
+        faults: rec.faults(),
+        supervision: None,
+    };
     let path = out.join("summary.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
-        .with_context(|| format!("writing {}", path.display()))?;
-    outlet.summary(&summary);
+    summary.write(&path).with_context(|| format!("writing {}", path.display()))?;
+    outlet.summary(&serde_json::to_value(&summary)?);
     let wake = hgrm::percentiles(&rec.wake);
     let e = tracking.task_error_m.as_ref();
     let final_lines = [
@@ -731,7 +728,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             wake.p50,
             wake.p99,
             wake.max,
-            summary["controller"]["deadline_misses"],
+            summary.controller.deadline_misses.map_or("null".to_owned(), |d| d.to_string()),
             rec.lost(),
             stalls,
             match hgrm::percentiles(&rec.state_wake) {

@@ -42,6 +42,11 @@ pub struct GapCounter {
 }
 
 impl GapCounter {
+    /// What the summary reports of it.
+    pub fn count(&self) -> record::summary::ChannelCount {
+        record::summary::ChannelCount { received: self.received, lost: self.lost }
+    }
+
     fn see(&mut self, seq: u64) {
         self.received += 1;
         match self.last {

@@ -5,7 +5,8 @@
 //! - [`hgrm`], latency histograms and their percentiles;
 //! - [`report`], the typed reports of the plant and the controller (`plant.json`,
 //!   `controller.json`);
-//! - [`snapshot`], the controller's learned state on disk.
+//! - [`snapshot`], the controller's learned state on disk;
+//! - [`summary`], the trio's `summary.json`, typed.
 
 #![warn(missing_docs)]
 
@@ -15,6 +16,7 @@ pub mod metrics;
 pub mod report;
 pub mod row;
 pub mod snapshot;
+pub mod summary;
 
 pub use metrics::{Summariser, Summary};
 pub use row::TraceRow;

@@ -68,6 +68,8 @@ fn supervised_run(name: &str, kill: &str) -> (PathBuf, serde_json::Value, String
     assert_eq!(code, Some(0), "every outage recovered, so run.sh succeeds: {stderr}");
     assert!(nodes_of(&ns).is_empty(), "nodes left behind: {:?}", nodes_of(&ns));
     let s = read_json(&out.join("summary.json"));
+    let typed = record::summary::TrioSummary::read(&out.join("summary.json")).expect("a TrioSummary");
+    assert!(typed.supervision.is_some(), "the launcher's section, typed");
     (out, s, stderr)
 }
 

@@ -126,6 +126,9 @@ fn realtime_tracks_and_reports(side: PlantSide, name: &str) -> serde_json::Value
     monitor.signal(SIGINT);
     assert!(monitor.wait(Duration::from_secs(30)).success());
     let s = read_json(&out.join("summary.json"));
+    // It is the type the launcher and the benchmark read it as, and writes back the same.
+    let typed = record::summary::TrioSummary::read(&out.join("summary.json")).expect("a TrioSummary");
+    assert_eq!(serde_json::to_value(&typed).unwrap(), s, "the type holds every field");
     for key in [
         "scenario",
         "mode",
