@@ -409,6 +409,168 @@ impl McapFiles {
     }
 }
 
+/// The latency histograms, as `*.hgrm` in HdrHistogram's percentile format.
+fn write_histograms(out: &Path, rec: &Recorder) -> Result<()> {
+    for (name, h) in [
+        ("controller_wake_latency", &rec.wake),
+        ("controller_state_to_wake", &rec.state_wake),
+        ("controller_drain", &rec.drain),
+        ("controller_compute", &rec.compute),
+        ("controller_publish", &rec.publish),
+        ("controller_state_age", &rec.state_age),
+        ("plant_tick_latency", &rec.tick),
+        ("sensor_to_actuator", &rec.sensor_to_actuator),
+    ] {
+        let path = out.join(format!("{name}.hgrm"));
+        std::fs::write(&path, hgrm::percentile_distribution(h))
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// What a run ended with, for its summary.
+struct RunEnd<'a> {
+    scenario: &'a str,
+    period_s: f64,
+    duration_s: f64,
+    rec: &'a Recorder,
+    tracking: &'a record::Summary,
+    trace_rows: u64,
+    recording: Recording,
+    telemetry_points: u64,
+    receive_queue_peak: usize,
+    monitor_kb: ResidentKb,
+    steal: Option<&'a realtime::steal::StealClock>,
+    stalls: Stalls,
+}
+
+/// The summary of a run: the monitor's own figures, with the plant's and the controller's
+/// reports merged in (a missing report leaves its counters null).
+fn summary_of(cli: &Cli, out: &Path, end: &RunEnd) -> TrioSummary {
+    let plant: Option<PlantReport> = read_report(&out.join("plant.json"));
+    let ctrl: Option<ControllerReport> = read_report(&out.join("controller.json"));
+    let (rec, stalls, steal) = (end.rec, &end.stalls, end.steal);
+    let last = rec.last_telemetry().copied();
+    let c = ctrl.as_ref().map(|c| c.report.link);
+    let p = plant.as_ref().map(|p| p.report);
+    let steal_per_cpu = steal.and_then(|c| c.per_cpu_ms());
+    TrioSummary {
+        scenario: end.scenario.to_owned(),
+        mode: cli.mode.clone(),
+        namespace: cli.ns.clone(),
+        duration_s: end.duration_s,
+        rt_options: RtOptions {
+            plant: plant.as_ref().map(|p| p.rt_options.clone()),
+            controller: ctrl.as_ref().map(|c| c.rt_options.clone()),
+        },
+        controller: ControllerSection {
+            cycles: c.map_or(rec.telemetry_gaps.received, |c| c.cycles),
+            deadline_misses: c.map(|c| c.deadline_misses).or(last.map(|t| t.late_cycles)),
+            skipped_periods: c.map(|c| c.skipped_periods).or(last.map(|t| t.skipped_periods)),
+            stale_state_cycles: c.map(|c| c.stale_state_cycles),
+            rejected_states: c.map(|c| c.rejected_states),
+            plant_lost_events: c.map(|c| c.plant_lost_events),
+            late_wakeups: c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
+            offset_us: ctrl.as_ref().map(|c| c.offset_us),
+            wake: ctrl.as_ref().map(|c| c.wake),
+            wake_latency_us: hgrm::percentiles(&rec.wake),
+            woken_by_state: rec.woken_by_state,
+            state_to_wake_us: hgrm::percentiles(&rec.state_wake),
+            drain_us: hgrm::percentiles(&rec.drain),
+            compute_us: hgrm::percentiles(&rec.compute),
+            publish_us: hgrm::percentiles(&rec.publish),
+            state_age_us: hgrm::percentiles(&rec.state_age),
+        },
+        plant: PlantSection {
+            ticks: p.map_or(rec.state_gaps.received, |p| p.ticks),
+            stale_command_ticks: p.map(|p| p.stale_command_ticks),
+            rejected_commands: p.map(|p| p.rejected_commands),
+            skipped_periods: p.map(|p| p.skipped_periods),
+            late_commands: p.map(|p| p.late_commands),
+            brakes_for_lost_commands: p.map(|p| p.command_lost_events),
+            late_wakeups: p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
+            tick_latency_us: hgrm::percentiles(&rec.tick),
+        },
+        latency: Latency { sensor_to_actuator_us: hgrm::percentiles(&rec.sensor_to_actuator) },
+        stalls: record::summary::Stalls {
+            steal_ms: stalls.steal_ms,
+            steal_ms_per_cpu: steal_per_cpu,
+            steal_resolution_ms: steal.map(|c| c.resolution_ms()),
+            plant_late_wakeups: p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
+            controller_late_wakeups: c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
+            plant_skipped_periods: p.map(|p| p.skipped_periods),
+            controller_skipped_periods: c.map(|c| c.skipped_periods),
+            // The longest gaps the loops rode out: periods the plant ran without a fresh command
+            // (its grace window must be longer), and the controller's longest time without a
+            // fresh state (its state timeout must be longer).
+            plant_longest_command_gap_ms: p.map(|p| p.longest_command_gap as f64 * end.period_s * 1e3),
+            controller_longest_state_gap_ms: c.map(|c| c.longest_silence_ns as f64 * 1e-6),
+        },
+        monitor: MonitorSection {
+            samples: rec.samples(),
+            lost_samples: rec.lost(),
+            channels: Channels {
+                state: rec.state_gaps.count(),
+                command: rec.command_gaps.count(),
+                telemetry: rec.telemetry_gaps.count(),
+            },
+            trace_rows: end.trace_rows,
+            recording: end.recording.clone(),
+            telemetry_points: end.telemetry_points,
+            telemetry_rate_hz: cli.telemetry_rate,
+            plant_restarts: rec.plant_restarts(),
+            receive_queue_peak: end.receive_queue_peak,
+            resident_kb: end.monitor_kb,
+            cpu_s: cpu_seconds(),
+            zenoh: !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty(),
+        },
+        memory_kb: Memory {
+            plant: plant.as_ref().map(|p| p.resident_kb),
+            controller: ctrl.as_ref().map(|c| c.resident_kb),
+            monitor: end.monitor_kb,
+        },
+        tracking: end.tracking.clone(),
+        faults: rec.faults(),
+        supervision: None,
+    }
+}
+
+/// The two lines a run ends with, on the terminal and the dashboard.
+fn final_lines(
+    rec: &Recorder,
+    tracking: &record::Summary,
+    summary: &TrioSummary,
+    stalls: &Stalls,
+) -> [String; 2] {
+    let wake = hgrm::percentiles(&rec.wake);
+    let e = tracking.task_error_m.as_ref();
+    [
+        format!(
+            "puma-monitor: final: {} cycles, task error rms {:.3} mm, last 2 s max {:.4} mm",
+            rec.telemetry_gaps.received,
+            e.map_or(f64::NAN, |e| e.rms * 1e3),
+            e.map_or(f64::NAN, |e| e.steady_max * 1e3)
+        ),
+        format!(
+            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, {}{}, faults {}",
+            wake.p50,
+            wake.p99,
+            wake.max,
+            summary.controller.deadline_misses.map_or("null".to_owned(), |d| d.to_string()),
+            rec.lost(),
+            stalls,
+            match hgrm::percentiles(&rec.state_wake) {
+                w if w.count > 0 => format!(
+                    ", {} cycles woken by the state: state to wake-up p50/p99/max {:.0}/{:.0}/{:.0} us",
+                    w.count, w.p50, w.p99, w.max
+                ),
+                _ => String::new(),
+            },
+            rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect::<Vec<_>>().join(" ")
+        ),
+    ]
+}
+
 fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let mut overrides = cli.set.clone();
     if let Some(r) = &cli.reading {
@@ -605,142 +767,32 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     let theta_final = rec.last_telemetry().map_or([[0.0; 9]; 3], |t| t.theta);
     let duration_s = summariser.simulated_s();
     let tracking = summariser.summary(theta_final, None, duration_s, started.elapsed().as_secs_f64());
-    for (name, h) in [
-        ("controller_wake_latency", &rec.wake),
-        ("controller_state_to_wake", &rec.state_wake),
-        ("controller_drain", &rec.drain),
-        ("controller_compute", &rec.compute),
-        ("controller_publish", &rec.publish),
-        ("controller_state_age", &rec.state_age),
-        ("plant_tick_latency", &rec.tick),
-        ("sensor_to_actuator", &rec.sensor_to_actuator),
-    ] {
-        let path = out.join(format!("{name}.hgrm"));
-        std::fs::write(&path, hgrm::percentile_distribution(h))
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    let plant: Option<PlantReport> = read_report(&out.join("plant.json"));
-    let ctrl: Option<ControllerReport> = read_report(&out.join("controller.json"));
-    let last = rec.last_telemetry().copied();
-    let c = ctrl.as_ref().map(|c| c.report.link);
-    let p = plant.as_ref().map(|p| p.report);
-    let steal_per_cpu = steal.as_ref().and_then(|c| c.per_cpu_ms());
-    let stalls = stalls_of(&rec);
-    let summary = TrioSummary {
-        scenario: scenario.name.clone(),
-        mode: cli.mode.clone(),
-        namespace: cli.ns.clone(),
+    write_histograms(out, &rec)?;
+    let end = RunEnd {
+        scenario: &scenario.name,
+        period_s,
         duration_s,
-        rt_options: RtOptions {
-            plant: plant.as_ref().map(|p| p.rt_options.clone()),
-            controller: ctrl.as_ref().map(|c| c.rt_options.clone()),
+        rec: &rec,
+        tracking: &tracking,
+        trace_rows,
+        recording: Recording {
+            every: record_every,
+            mcap_files,
+            mcap_bytes,
+            mcap_split_mb: cli.mcap_split_mb,
+            trace_bytes,
         },
-        controller: ControllerSection {
-            cycles: c.map_or(rec.telemetry_gaps.received, |c| c.cycles),
-            deadline_misses: c.map(|c| c.deadline_misses).or(last.map(|t| t.late_cycles)),
-            skipped_periods: c.map(|c| c.skipped_periods).or(last.map(|t| t.skipped_periods)),
-            stale_state_cycles: c.map(|c| c.stale_state_cycles),
-            rejected_states: c.map(|c| c.rejected_states),
-            plant_lost_events: c.map(|c| c.plant_lost_events),
-            late_wakeups: c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
-            offset_us: ctrl.as_ref().map(|c| c.offset_us),
-            wake: ctrl.as_ref().map(|c| c.wake),
-            wake_latency_us: hgrm::percentiles(&rec.wake),
-            woken_by_state: rec.woken_by_state,
-            state_to_wake_us: hgrm::percentiles(&rec.state_wake),
-            drain_us: hgrm::percentiles(&rec.drain),
-            compute_us: hgrm::percentiles(&rec.compute),
-            publish_us: hgrm::percentiles(&rec.publish),
-            state_age_us: hgrm::percentiles(&rec.state_age),
-        },
-        plant: PlantSection {
-            ticks: p.map_or(rec.state_gaps.received, |p| p.ticks),
-            stale_command_ticks: p.map(|p| p.stale_command_ticks),
-            rejected_commands: p.map(|p| p.rejected_commands),
-            skipped_periods: p.map(|p| p.skipped_periods),
-            late_commands: p.map(|p| p.late_commands),
-            brakes_for_lost_commands: p.map(|p| p.command_lost_events),
-            late_wakeups: p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
-            tick_latency_us: hgrm::percentiles(&rec.tick),
-        },
-        latency: Latency { sensor_to_actuator_us: hgrm::percentiles(&rec.sensor_to_actuator) },
-        stalls: record::summary::Stalls {
-            steal_ms: stalls.steal_ms,
-            steal_ms_per_cpu: steal_per_cpu,
-            steal_resolution_ms: steal.as_ref().map(|c| c.resolution_ms()),
-            plant_late_wakeups: p.map_or(stalls.plant_late_wakeups, |p| p.late_wakeups),
-            controller_late_wakeups: c.map_or(stalls.controller_late_wakeups, |c| c.late_wakeups),
-            plant_skipped_periods: p.map(|p| p.skipped_periods),
-            controller_skipped_periods: c.map(|c| c.skipped_periods),
-            // The longest gaps the loops rode out: periods the plant ran without a fresh command
-            // (its grace window must be longer), and the controller's longest time without a
-            // fresh state (its state timeout must be longer).
-            plant_longest_command_gap_ms: p.map(|p| p.longest_command_gap as f64 * period_s * 1e3),
-            controller_longest_state_gap_ms: c.map(|c| c.longest_silence_ns as f64 * 1e-6),
-        },
-        monitor: MonitorSection {
-            samples: rec.samples(),
-            lost_samples: rec.lost(),
-            channels: Channels {
-                state: rec.state_gaps.count(),
-                command: rec.command_gaps.count(),
-                telemetry: rec.telemetry_gaps.count(),
-            },
-            trace_rows,
-            recording: Recording {
-                every: record_every,
-                mcap_files,
-                mcap_bytes,
-                mcap_split_mb: cli.mcap_split_mb,
-                trace_bytes,
-            },
-            telemetry_points: points,
-            telemetry_rate_hz: cli.telemetry_rate,
-            plant_restarts: rec.plant_restarts(),
-            receive_queue_peak: receiver.peak_queued,
-            resident_kb: ResidentKb { start: rss_start_kb, end: rss_end_kb },
-            cpu_s: cpu_seconds(),
-            zenoh: !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty(),
-        },
-        memory_kb: Memory {
-            plant: plant.as_ref().map(|p| p.resident_kb),
-            controller: ctrl.as_ref().map(|c| c.resident_kb),
-            monitor: ResidentKb { start: rss_start_kb, end: rss_end_kb },
-        },
-        tracking: tracking.clone(),
-        faults: rec.faults(),
-        supervision: None,
+        telemetry_points: points,
+        receive_queue_peak: receiver.peak_queued,
+        monitor_kb: ResidentKb { start: rss_start_kb, end: rss_end_kb },
+        steal: steal.as_ref(),
+        stalls: stalls_of(&rec),
     };
+    let summary = summary_of(cli, out, &end);
     let path = out.join("summary.json");
     summary.write(&path).with_context(|| format!("writing {}", path.display()))?;
     outlet.summary(&serde_json::to_value(&summary)?);
-    let wake = hgrm::percentiles(&rec.wake);
-    let e = tracking.task_error_m.as_ref();
-    let final_lines = [
-        format!(
-            "puma-monitor: final: {} cycles, task error rms {:.3} mm, last 2 s max {:.4} mm",
-            rec.telemetry_gaps.received,
-            e.map_or(f64::NAN, |e| e.rms * 1e3),
-            e.map_or(f64::NAN, |e| e.steady_max * 1e3)
-        ),
-        format!(
-            "puma-monitor: final: wake-up p50/p99/max {:.0}/{:.0}/{:.0} us, deadline misses {}, lost samples {}, {}{}, faults {}",
-            wake.p50,
-            wake.p99,
-            wake.max,
-            summary.controller.deadline_misses.map_or("null".to_owned(), |d| d.to_string()),
-            rec.lost(),
-            stalls,
-            match hgrm::percentiles(&rec.state_wake) {
-                w if w.count > 0 => format!(
-                    ", {} cycles woken by the state: state to wake-up p50/p99/max {:.0}/{:.0}/{:.0} us",
-                    w.count, w.p50, w.p99, w.max
-                ),
-                _ => String::new(),
-            },
-            rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect::<Vec<_>>().join(" ")
-        ),
-    ];
+    let final_lines = final_lines(&rec, &tracking, &summary, &end.stalls);
     if let Some(d) = dashboard {
         d.close(&final_lines);
     }
