@@ -53,5 +53,7 @@ if every == 1:
 else:
     for topic, n in received.items():
         kept = counts.get(topic, 0)
-        assert abs(kept * every - n) <= 2 * every + 10, f"{topic}: {kept} recorded of {n}, one in {every} expected"
+        # Commands and telemetry go by the state they answer: a cycle that answered none, or
+        # answered an old one again after a stall, shifts the count a little.
+        assert abs(kept * every - n) <= n // 100 + 2 * every + 10, f"{topic}: {kept} recorded of {n}, one in {every} expected"
 print(f"check_mcap: {run}: {', '.join(files)}: {counts} (one tick in {every}), schemas and summary sections as expected")

@@ -190,16 +190,13 @@ fn a_real_time_run_records_one_tick_in_five_and_summarises_every_one() {
     assert_eq!(counts["/puma/state"], states.div_ceil(5), "{states} states received");
     for (topic, channel) in [("/puma/command", "command"), ("/puma/telemetry", "telemetry")] {
         let (n, all) = (counts[topic], received(channel));
-        assert!(n * 5 >= all.saturating_sub(10) && n * 5 <= all + 10, "{topic}: {n} of {all}");
+        // They go by the state they answer: a cycle after a stall may answer an old one again.
+        assert!((n * 5).abs_diff(all) <= all / 50 + 10, "{topic}: {n} of {all}");
     }
     let (header, rows) = csv_rows(&out.join("trace.csv"));
     assert_eq!(rows.len() as u64, summary["monitor"]["trace_rows"].as_u64().unwrap());
     let all = received("telemetry");
-    assert!(
-        rows.len() as u64 * 5 <= all + 10 && rows.len() as u64 * 5 + 20 >= all,
-        "{} rows of {all}",
-        rows.len()
-    );
+    assert!((rows.len() as u64 * 5).abs_diff(all) <= all / 50 + 20, "{} rows of {all}", rows.len());
     // The summary is over every tick; the rows kept are a fair sample of them: their rms task
     // error is the summary's within 5 %.
     let tracking = &summary["tracking"];
