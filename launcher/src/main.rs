@@ -14,7 +14,7 @@ mod wait;
 
 use anyhow::{Context, Result};
 use child::{Child, Readiness};
-use clap::{Parser, ValueEnum};
+use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use record::summary::TrioSummary;
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
@@ -160,7 +160,11 @@ const BAD_OPTION: i32 = 2;
 const INTERRUPTED: i32 = 130;
 
 fn main() {
-    let args = match Args::try_parse() {
+    // Under run.sh, the usage names run.sh.
+    let wrapped = std::env::args().collect::<Vec<_>>().windows(2).any(|w| w[0] == "--as" && w[1] == "run.sh");
+    let command = Args::command().bin_name(if wrapped { "run.sh" } else { "puma-launch" });
+    let parsed = command.try_get_matches().and_then(|m| Args::from_arg_matches(&m));
+    let args = match parsed {
         Ok(args) => args,
         Err(e) => {
             let code = if e.use_stderr() { BAD_OPTION } else { 0 };
