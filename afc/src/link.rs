@@ -297,11 +297,17 @@ impl ReferenceClock {
         }
     }
 
-    /// The reference for a sample at plant time `t`; `here` is where the arm stands in the
+    /// The reference for a sample at plant time `t`; `here` gives where the arm stands in the
     /// reference's space (joints or the wrist centre).
-    fn point(&mut self, reference: &Reference, t: f64, following: bool, here: Vector3) -> RefPoint {
+    fn point(
+        &mut self,
+        reference: &Reference,
+        t: f64,
+        following: bool,
+        here: impl FnOnce() -> Vector3,
+    ) -> RefPoint {
         if core::mem::take(&mut self.rephase) {
-            let tr = nearest_time(reference, here, t);
+            let tr = nearest_time(reference, here(), t);
             self.engaged = true;
             self.ramp = None;
             if following {
@@ -440,7 +446,9 @@ impl Link {
     pub fn cycle(&mut self, controller: &mut Controller, reference: &Reference, timing: Timing) -> Cycle {
         // The sample the cycle will step on, if any: the reference on the link's own clock.
         let point = self.pending.filter(|s| !s.shutting_down).map(|s| {
-            let here = match reference {
+            // Where the arm stands, in the reference's space: needed only to re-phase, so not
+            // computed (a forward kinematics under the model reading) on every cycle.
+            let here = || match reference {
                 Reference::JointCosine { .. } => Vector3::from(s.q),
                 Reference::Circle { .. } => match controller.config().reading {
                     Reading::Sensor => Vector3::from(s.x),
