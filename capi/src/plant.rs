@@ -115,7 +115,6 @@ pub unsafe extern "C" fn afc_plant_free(plant: *mut afc_plant) {
 }
 
 fn plant_state(s: &plant::PlantSample) -> afc_plant_state {
-    let bits = |b: [bool; 3]| b.iter().enumerate().map(|(j, &x)| u32::from(x) << j).sum();
     afc_plant_state {
         time_s: s.time_s,
         q: s.q.into(),
@@ -128,9 +127,9 @@ fn plant_state(s: &plant::PlantSample) -> afc_plant_state {
         joint_torque_nm: s.joint_torque_nm.into(),
         motor_current_a: s.motor_current_a.into(),
         motor_voltage_v: s.motor_voltage_v.into(),
-        braked: bits(s.braked),
-        saturated: bits(s.saturated),
-        at_end_stop: bits(s.at_end_stop),
+        braked: plant::joint_mask(s.braked),
+        saturated: plant::joint_mask(s.saturated),
+        at_end_stop: plant::joint_mask(s.at_end_stop),
     }
 }
 

@@ -32,6 +32,19 @@ pub struct Checkpoint {
     pub braked: u32,
 }
 
+impl Checkpoint {
+    /// The state of `sample`, after `ticks` ticks.
+    pub fn of(ticks: u64, sample: &plant::PlantSample) -> Self {
+        Checkpoint {
+            ticks,
+            time_s: sample.time_s,
+            q: sample.q.into(),
+            qd: sample.qd.into(),
+            braked: plant::joint_mask(sample.braked),
+        }
+    }
+}
+
 #[repr(C)]
 #[derive(Clone, Copy)]
 struct Slot {

@@ -174,14 +174,7 @@ impl Emulator {
     pub fn keep_checkpoint(&mut self, mut file: CheckpointFile) {
         // The state it starts from, at once: a process that dies before its first tick leaves
         // it for the next one.
-        let s = self.plant.sample();
-        file.write(&Checkpoint {
-            ticks: self.plant.ticks(),
-            time_s: s.time_s,
-            q: s.q.into(),
-            qd: s.qd.into(),
-            braked: s.braked.iter().enumerate().map(|(j, &b)| u32::from(b) << j).sum(),
-        });
+        file.write(&Checkpoint::of(self.plant.ticks(), &self.plant.sample()));
         self.checkpoint = Some(file);
     }
 
@@ -292,13 +285,7 @@ impl Emulator {
             }
         };
         if let Some(file) = &mut self.checkpoint {
-            file.write(&Checkpoint {
-                ticks: self.plant.ticks(),
-                time_s: sample.time_s,
-                q: sample.q.into(),
-                qd: sample.qd.into(),
-                braked: sample.braked.iter().enumerate().map(|(j, &b)| u32::from(b) << j).sum(),
-            });
+            file.write(&Checkpoint::of(self.plant.ticks(), &sample));
         }
         sample
     }
@@ -345,11 +332,7 @@ impl Emulator {
             stale_command_ticks: self.report.stale_command_ticks,
             rejected_commands: self.report.rejected_commands,
             faults: f,
-            saturated_joints: sample
-                .saturated
-                .iter()
-                .enumerate()
-                .fold(0, |m, (j, &s)| m | (u32::from(s) << j)),
+            saturated_joints: plant::joint_mask(sample.saturated),
         };
         self.send(state)?;
         // A controller may be waiting for it (`--wake state`); with none listening this costs

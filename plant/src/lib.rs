@@ -26,4 +26,4 @@ pub use disturbance::{Disturbance, DisturbanceKind};
 pub use dynamics::Dynamics;
 pub use error::PlantError;
 pub use motor::{Actuator, EffortKind, MotorConstants};
-pub use plant::{Plant, PlantConfig, PlantSample};
+pub use plant::{Plant, PlantConfig, PlantSample, joint_mask};

@@ -216,6 +216,11 @@ impl scenario::PlantSection for PlantConfig {
     }
 }
 
+/// Per-joint flags as a bit mask: bit `j` for joint `j + 1` (the wire's and the C ABI's form).
+pub fn joint_mask(joints: [bool; 3]) -> u32 {
+    joints.iter().enumerate().map(|(j, &b)| u32::from(b) << j).sum()
+}
+
 /// What the plant's sensors and drives show after a tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantSample {
