@@ -122,6 +122,11 @@ impl Child {
         self.status
     }
 
+    /// Its exit status if it has been seen to exit (no system call; see [`Child::try_status`]).
+    pub fn exit_status(&self) -> Option<i32> {
+        self.status
+    }
+
     /// Sends `signal` unless it has been reaped.
     pub fn signal(&mut self, signal: i32) {
         if self.try_status().is_none() {

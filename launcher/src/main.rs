@@ -145,13 +145,7 @@ static NAME: Mutex<String> = Mutex::new(String::new());
 
 fn say(message: impl std::fmt::Display) {
     let name = NAME.lock().map(|n| n.clone()).unwrap_or_default();
-    let line = format!("{name}: {message}\n");
-    match MESSAGES.lock().as_deref_mut() {
-        Ok(Some(file)) => {
-            let _ = file.write_all(line.as_bytes());
-        }
-        _ => eprint!("{line}"),
-    }
+    say_raw(&format!("{name}: {message}"));
 }
 
 /// The exit status of a run (run.sh's).
@@ -361,10 +355,10 @@ fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Ve
 struct Trio<'a> {
     plan: &'a Plan,
     tui: bool,
+    /// The newest process of each kind; a dead one stays until it is restarted, with its exit
+    /// status.
     children: HashMap<Process, Child>,
     starts: HashMap<Process, u32>,
-    /// Exit statuses of processes that are gone.
-    exited: HashMap<Process, i32>,
 }
 
 impl<'a> Trio<'a> {
@@ -419,8 +413,8 @@ impl<'a> Trio<'a> {
                 false
             }
         };
-        if !ok && let Some(rc) = child.try_status() {
-            self.exited.insert(process, rc);
+        if !ok {
+            child.try_status();
         }
         self.children.insert(process, child);
         Ok(ok)
@@ -434,15 +428,12 @@ impl<'a> Trio<'a> {
             }
         }
         for p in processes {
-            if let Some(c) = self.children.get_mut(p) {
-                let rc = c.wait_until(Instant::now() + Duration::from_secs(10)).or_else(|| {
-                    say(format!("{p} did not stop within 10 s of SIGINT; killing it"));
-                    c.signal(libc::SIGKILL);
-                    c.wait_until(Instant::now() + Duration::from_secs(5))
-                });
-                if let Some(rc) = rc {
-                    self.exited.entry(*p).or_insert(rc);
-                }
+            if let Some(c) = self.children.get_mut(p)
+                && c.wait_until(Instant::now() + Duration::from_secs(10)).is_none()
+            {
+                say(format!("{p} did not stop within 10 s of SIGINT; killing it"));
+                c.signal(libc::SIGKILL);
+                c.wait_until(Instant::now() + Duration::from_secs(5));
             }
         }
     }
@@ -455,6 +446,11 @@ impl<'a> Trio<'a> {
     fn log_of(&self, p: Process) -> PathBuf {
         self.children.get(&p).map(|c| c.log.clone()).unwrap_or_else(|| self.plan.out.join(format!("{p}.log")))
     }
+}
+
+/// The signal that ended a process, from its exit status as a shell reports it.
+fn signal_of(exit_status: i32) -> Option<i32> {
+    (exit_status > 128).then_some(exit_status - 128)
 }
 
 fn print_tail(log: &Path, lines: usize) {
@@ -498,13 +494,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
     } else {
         None
     };
-    let mut trio = Trio {
-        plan,
-        tui: args.tui,
-        children: HashMap::new(),
-        starts: HashMap::new(),
-        exited: HashMap::new(),
-    };
+    let mut trio = Trio { plan, tui: args.tui, children: HashMap::new(), starts: HashMap::new() };
     let interrupted = || signals.take();
 
     if !trio.start(Process::Monitor, &[])? || interrupted() {
@@ -571,7 +561,6 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                 // The arm is where the dead emulator left it.
                 extra = vec!["--resume".to_owned()];
             }
-            trio.exited.remove(&p);
             if !trio.start(p, &extra)? {
                 break End::Died(p);
             }
@@ -581,7 +570,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
             outages.push(Outage {
                 process: p.name().into(),
                 exit_status: rc,
-                signal: (rc > 128).then_some(rc - 128),
+                signal: signal_of(rc),
                 at_s: died_ms as f64 * 1e-3,
                 down_ms: Some(up_ms - died_ms),
                 restarted: true,
@@ -597,7 +586,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
         let live: Vec<(Process, i32)> = trio
             .children
             .iter()
-            .filter(|(p, _)| !trio.exited.contains_key(p))
+            .filter(|(_, c)| c.exit_status().is_none())
             .map(|(p, c)| (*p, c.pidfd()))
             .collect();
         fds.extend(live.iter().map(|&(_, fd)| fd));
@@ -620,7 +609,6 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                 continue;
             }
             let Some(rc) = trio.children.get_mut(&p).and_then(Child::try_status) else { continue };
-            trio.exited.insert(p, rc);
             let died_ms = ms(Instant::now());
             match supervisor.exited(p, died_ms) {
                 Decision::Continue => {}
@@ -637,7 +625,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                     outages.push(Outage {
                         process: p.name().into(),
                         exit_status: rc,
-                        signal: (rc > 128).then_some(rc - 128),
+                        signal: signal_of(rc),
                         at_s: died_ms as f64 * 1e-3,
                         down_ms: None,
                         restarted: false,
@@ -646,10 +634,10 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                     ended = Some(p);
                     break;
                 }
-                Decision::Restart { backoff_ms, .. } => {
-                    let signal = if rc > 128 { format!(", signal {}", rc - 128) } else { String::new() };
+                Decision::Restart { at_ms, backoff_ms } => {
+                    let signal = signal_of(rc).map_or(String::new(), |s| format!(", signal {s}"));
                     say(format!("{p} died (exit status {rc}{signal}); restarting in {backoff_ms} ms"));
-                    pending.push((p, Instant::now() + Duration::from_millis(backoff_ms), died_ms, rc));
+                    pending.push((p, started + Duration::from_millis(at_ms), died_ms, rc));
                 }
             }
         }
@@ -665,7 +653,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
 
     let mut status = 0;
     for p in [Process::Plant, Process::Controller, Process::Monitor] {
-        let rc = trio.exited.get(&p).copied().unwrap_or(0);
+        let rc = trio.children.get(&p).and_then(Child::exit_status).unwrap_or(0);
         if rc != 0 && rc != INTERRUPTED {
             let log = trio.log_of(p);
             say(format!("{p} failed (exit status {rc}); its log: {}", log.display()));
