@@ -1,13 +1,14 @@
 //! Plant model timings: inverse dynamics, mass matrix, forward dynamics by both models (the
-//! generated closed form and the Newton-Euler recursion), and one whole 1 ms tick (4 RK4
-//! sub-steps = 16 forward-dynamics calls, motors, end stops) by each.
+//! generated closed form and the Newton-Euler recursion), one whole 1 ms tick (RK4 at 4
+//! sub-steps = 16 forward-dynamics calls, motors, end stops) by each, and the tick under each
+//! integrator with the closed form.
 //!
 //! Run: `cargo bench -p plant --bench dynamics`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use kinematics::Vector3;
 use plant::dynamics::Method;
-use plant::{Dynamics, Plant, PlantConfig};
+use plant::{Dynamics, Integrator, Plant, PlantConfig};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
@@ -34,11 +35,18 @@ fn bench(c: &mut Criterion) {
             b.iter(|| dynamics.forward_unchecked(black_box(&q), black_box(&qd), black_box(&tau), [false; 3]))
         });
     }
-    for (name, method) in [("closed_form", Method::ClosedForm), ("rne", Method::Rne)] {
+    let ticks = [
+        ("4_substeps_closed_form", Method::ClosedForm, Integrator::Rk4),
+        ("4_substeps_rne", Method::Rne, Integrator::Rk4),
+        ("rk4_dp5_closed_form", Method::ClosedForm, Integrator::Rk4Dp5),
+        ("rk4_rk6_closed_form", Method::ClosedForm, Integrator::Rk4Rk6),
+    ];
+    for (name, method, integrator) in ticks {
         let mut config = PlantConfig::puma560_voltage(Vector3::new(0.0, 1.0, -1.0));
         config.dynamics = method;
+        config.integrator = integrator;
         let mut plant = Plant::new(config).unwrap();
-        c.bench_function(&format!("plant_tick_1ms_4_substeps_{name}"), |b| {
+        c.bench_function(&format!("plant_tick_1ms_{name}"), |b| {
             b.iter(|| {
                 // Small alternating voltages keep the arm near its start over millions of ticks.
                 let v = if plant.ticks().is_multiple_of(2) { 1.0 } else { -1.0 };

@@ -6,7 +6,7 @@
 //! - [`dynamics`], Newton-Euler inverse dynamics, mass matrix, forward dynamics, energy;
 //! - [`friction`], viscous and smoothed asymmetric Coulomb friction;
 //! - [`motor`], voltage-driven DC motors and ideal torque drives;
-//! - [`integrator`], classical Runge-Kutta (RK4);
+//! - [`integrator`], explicit Runge-Kutta methods (RK4, and fifth and sixth orders);
 //! - [`noise`], seeded measurement noise on the published `x` and `q` (off by default);
 //! - [`plant`], the emulator, one control period per [`Plant::tick`];
 
@@ -26,4 +26,4 @@ pub use disturbance::{Disturbance, DisturbanceKind};
 pub use dynamics::Dynamics;
 pub use error::PlantError;
 pub use motor::{Actuator, EffortKind, MotorConstants};
-pub use plant::{Plant, PlantConfig, PlantSample, joint_mask};
+pub use plant::{Integrator, Plant, PlantConfig, PlantSample, joint_mask};

@@ -2,7 +2,8 @@
 //! advanced one control period at a time.
 //!
 //! Each [`Plant::tick`] holds the command for the whole period (zero-order hold) and
-//! integrates the 9-state system `[q, qd, i]` with RK4 over `substeps` equal sub-steps. End
+//! integrates the 9-state system `[q, qd, i]`: in two explicit Runge-Kutta steps split at the
+//! drives' latch, or with RK4 over `substeps` equal sub-steps ([`Integrator`]). End
 //! stops are inelastic: a joint that passes its limit is put back on it and its outward speed
 //! is dropped. The brake holds the chosen joints still (their acceleration is constrained to
 //! zero; the others move as the constrained system does). The configuration is checked once,
@@ -12,7 +13,7 @@ use crate::disturbance::{self, Disturbance, DisturbanceKind};
 use crate::dynamics::{Angles, Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
-use crate::integrator::rk4_step;
+use crate::integrator::{DP5, RK6, Tableau, erk_step_from, rk4_step, rk4_step_from};
 use crate::motor::{
     Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
 };
@@ -34,8 +35,13 @@ type State = SVector<f64, 9>;
 pub struct PlantConfig {
     /// How the joints are driven (and so the unit of the commands).
     pub actuation: EffortKind,
-    /// RK4 sub-steps per tick.
+    /// The grid the latch is placed on (`latch_substeps` of `substeps` into the tick); with
+    /// [`Integrator::Rk4`], also its equal sub-steps.
     pub substeps: u32,
+    /// How a tick is integrated: `"rk4_dp5"` (the default) or `"rk4_rk6"`, split at the
+    /// latch, or `"rk4"`, `substeps` equal RK4 steps (every earlier result); see [`Integrator`].
+    #[serde(default)]
+    pub integrator: Integrator,
     /// The forward dynamics' model: `"closed_form"` (default, generated, fast) or `"rne"`
     /// (the Newton-Euler recursion, the reference). Both are the same arm to 1e-12.
     #[serde(default)]
@@ -75,6 +81,45 @@ pub struct PlantConfig {
     pub qd0: Vector3,
 }
 
+/// How a tick is integrated (`plant.integrator`). The error and the speed of each, measured
+/// on the scenarios against a converged reference, are in `docs/model.md` ("Accuracy budget").
+///
+/// The right-hand side is not smooth at the latch (the command steps there), so a step must
+/// end on it. The split schemes integrate the two segments of a tick, `[0, L)` and `[L, T)`,
+/// in one step each: RK4 for a segment of at most a quarter period, the higher-order method
+/// for a longer one. What bounds a longer step is two stiff modes, the Coulomb smoothing's
+/// slope near zero speed (about -800 1/s on joint 3) and the armature (`-R/L` = -500 1/s),
+/// and a joint crossing the smoothing's zone fast (a joint starting from rest), where the
+/// friction turns within a fraction of a millisecond: such a segment is refined into RK4 steps
+/// of an eighth of a period.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Classical RK4 over `substeps` equal sub-steps, the latch on a sub-step boundary: 16
+    /// right-hand sides a tick at 4 sub-steps. Every result made before the split schemes
+    /// existed used it, and it reproduces them exactly.
+    Rk4,
+    /// The default. Split at the latch; a long segment by Dormand and Prince's fifth-order
+    /// method (its fifth-order solution, 6 stages): 10 right-hand sides a tick at the default
+    /// latch.
+    #[default]
+    Rk4Dp5,
+    /// Split at the latch; a long segment by Butcher's sixth-order method of 7 stages: 11
+    /// right-hand sides a tick at the default latch.
+    Rk4Rk6,
+}
+
+impl Integrator {
+    /// The name a scenario file gives it (`plant.integrator`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Rk4 => "rk4",
+            Self::Rk4Dp5 => "rk4_dp5",
+            Self::Rk4Rk6 => "rk4_rk6",
+        }
+    }
+}
+
 fn default_period_s() -> f64 {
     1e-3
 }
@@ -84,12 +129,13 @@ fn default_latch_substeps() -> u32 {
 }
 
 impl PlantConfig {
-    /// The PUMA 560 driven by voltage (the paper's robot), 1 kHz, 4 sub-steps of 0.25 ms,
-    /// every end stop on, starting at rest at `q0`.
+    /// The PUMA 560 driven by voltage (the paper's robot), 1 kHz, the default integrator with
+    /// the latch at a quarter period, every end stop on, starting at rest at `q0`.
     pub fn puma560_voltage(q0: Vector3) -> Self {
         Self {
             actuation: EffortKind::Voltage,
             substeps: 4,
+            integrator: Integrator::default(),
             dynamics: Method::ClosedForm,
             latch_substeps: default_latch_substeps(),
             end_stops: [true; 3],
@@ -256,6 +302,20 @@ pub struct PlantSample {
     pub braked: [bool; 3],
 }
 
+/// The method of a split scheme's long segment.
+enum LongStep {
+    Dp5(Tableau<6>),
+    Rk6(Tableau<7>),
+}
+
+const DP5_STEP: LongStep = LongStep::Dp5(DP5);
+const RK6_STEP: LongStep = LongStep::Rk6(RK6);
+
+/// The refined step of a split scheme where a joint crosses the Coulomb smoothing fast: RK4 at
+/// an eighth of a period, half [`Integrator::Rk4`]'s default sub-step, so that these events
+/// cost a split scheme less error than they cost RK4 at 4 sub-steps.
+const REFINED_STEPS_PER_PERIOD: f64 = 8.0;
+
 /// The emulated arm.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -389,27 +449,10 @@ impl Plant {
         for j in 0..3 {
             (latched.0[j], latched.1[j]) = self.actuators[j].saturate(effort[j]);
         }
-        let h = self.config.period_s / f64::from(self.config.substeps);
         let mut x = self.x;
-        for k in 0..self.config.substeps {
-            if k == self.config.latch_substeps {
-                (self.applied, self.saturated) = latched;
-            }
-            let t = self.time_s + f64::from(k) * h;
-            let push =
-                Vector3::from(disturbance::total(&self.config.disturbances, DisturbanceKind::JointTorque, t));
-            // Every stage lies within a few milliradians of the sub-step's start: its sines and
-            // cosines come from the start's by angle addition.
-            let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
-            let step = rk4_step(&x, h, |s| self.rate(s, &push, &base));
-            x = match step {
-                Ok(x) => x,
-                Err(e) => {
-                    (self.applied, self.saturated) = held;
-                    return Err(e);
-                }
-            };
-            self.apply_end_stops(&mut x);
+        if let Err(e) = self.integrate(&mut x, latched) {
+            (self.applied, self.saturated) = held;
+            return Err(e);
         }
         // L = T: the new command is latched at the tick's end.
         (self.applied, self.saturated) = latched;
@@ -427,6 +470,99 @@ impl Plant {
         self.ticks += 1;
         self.time_s = self.ticks as f64 * self.config.period_s;
         Ok(self.sample())
+    }
+
+    /// Integrates `x` over the tick, latching `latched` at the latch. On an error the caller
+    /// puts the held command back.
+    fn integrate(&mut self, x: &mut State, latched: (Vector3, [bool; 3])) -> Result<(), PlantError> {
+        let (period, n, latch) = (self.config.period_s, self.config.substeps, self.config.latch_substeps);
+        let long = match self.config.integrator {
+            Integrator::Rk4 => {
+                let h = period / f64::from(n);
+                for k in 0..n {
+                    if k == latch {
+                        (self.applied, self.saturated) = latched;
+                    }
+                    self.rk4(x, self.time_s + f64::from(k) * h, h)?;
+                }
+                return Ok(());
+            }
+            Integrator::Rk4Dp5 => &DP5_STEP,
+            Integrator::Rk4Rk6 => &RK6_STEP,
+        };
+        let l = period * f64::from(latch) / f64::from(n);
+        if latch > 0 {
+            self.segment(x, self.time_s, l, long)?;
+        }
+        (self.applied, self.saturated) = latched;
+        if latch < n {
+            self.segment(x, self.time_s + l, period - l, long)?;
+        }
+        Ok(())
+    }
+
+    /// One RK4 step over `[t, t + h)` under the command in force, then the end stops.
+    fn rk4(&mut self, x: &mut State, t: f64, h: f64) -> Result<(), PlantError> {
+        let push = self.push_at(t);
+        // Every stage lies within a few milliradians of the step's start: its sines and
+        // cosines come from the start's by angle addition.
+        let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
+        *x = rk4_step(x, h, |s: &State| self.rate(s, &push, &base))?;
+        self.apply_end_stops(x);
+        Ok(())
+    }
+
+    /// One segment `[t, t + h)` of a split scheme, between the tick's edges and the latch: one
+    /// step, RK4 for a segment of at most a quarter period and `long` for a longer one; or, if
+    /// a joint's speed may cross the Coulomb smoothing's zone within the segment and fast
+    /// ([`Plant::crosses_smoothing`]), RK4 steps of at most an eighth of a period.
+    fn segment(&mut self, x: &mut State, t: f64, h: f64, long: &LongStep) -> Result<(), PlantError> {
+        let push = self.push_at(t);
+        let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
+        // Every explicit method's first stage is the rate at the start: evaluated once, it
+        // decides the refinement and starts the step.
+        let k1 = self.rate(x, &push, &base)?;
+        let period = self.config.period_s;
+        if self.crosses_smoothing(x, &k1, h) {
+            let steps = (h * REFINED_STEPS_PER_PERIOD / period).ceil().max(1.0);
+            let hs = h / steps;
+            *x = rk4_step_from(x, &k1, hs, |s: &State| self.rate(s, &push, &base))?;
+            self.apply_end_stops(x);
+            for k in 1..steps as u32 {
+                self.rk4(x, t + f64::from(k) * hs, hs)?;
+            }
+            return Ok(());
+        }
+        let rate = |s: &State| self.rate(s, &push, &base);
+        *x = if h <= 0.25 * period {
+            rk4_step_from(x, &k1, h, rate)?
+        } else {
+            match long {
+                LongStep::Dp5(t) => erk_step_from(t, x, &k1, h, rate)?,
+                LongStep::Rk6(t) => erk_step_from(t, x, &k1, h, rate)?,
+            }
+        };
+        self.apply_end_stops(x);
+        Ok(())
+    }
+
+    /// Whether a joint, from speed `qd` at acceleration `qdd` (the first stage `k1`), may
+    /// enter the Coulomb smoothing's zone (`|qd| < 20 v_eps`, where `tanh(qd / v_eps)` is not
+    /// yet 1 to the last bit) within `h`, and cross it fast: the speed changes by more than a
+    /// tenth of `v_eps` in the step. There the friction torque turns within a fraction of a
+    /// millisecond, which a long step cannot follow. A joint that rests or moves slowly inside
+    /// the zone (scenario D's joints 2 and 3, always there) needs no refinement.
+    fn crosses_smoothing(&self, x: &State, k1: &State, h: f64) -> bool {
+        let eps = self.config.coulomb_smoothing_rad_s;
+        (0..3).any(|j| {
+            let (speed, change) = (x[3 + j].abs(), k1[3 + j].abs() * h);
+            change > 0.1 * eps && speed < 20.0 * eps + change
+        })
+    }
+
+    /// The external joint torque of the disturbances active at `t` (held over a step).
+    fn push_at(&self, t: f64) -> Vector3 {
+        Vector3::from(disturbance::total(&self.config.disturbances, DisturbanceKind::JointTorque, t))
     }
 
     /// The state derivative at `s` under the held command, with the external torque `push`.

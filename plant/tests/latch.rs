@@ -2,11 +2,18 @@
 //! from the latch with the new one.
 
 use kinematics::Vector3;
-use plant::{Plant, PlantConfig, PlantError};
+use plant::{Integrator, Plant, PlantConfig, PlantError};
 
+/// RK4 at 4 sub-steps, where every latch falls on the same grid of steps: moving it changes
+/// nothing but when the command changes, to the bit.
 fn plant(latch_substeps: u32) -> Plant {
+    plant_with(Integrator::Rk4, latch_substeps)
+}
+
+fn plant_with(integrator: Integrator, latch_substeps: u32) -> Plant {
     let mut config = PlantConfig::puma560_voltage(Vector3::new(0.3, 0.9, -0.4));
     config.latch_substeps = latch_substeps;
+    config.integrator = integrator;
     Plant::new(config).unwrap()
 }
 
@@ -14,6 +21,35 @@ fn plant(latch_substeps: u32) -> Plant {
 fn run(latch_substeps: u32, commands: &[Vector3]) -> Vec<Vector3> {
     let mut p = plant(latch_substeps);
     commands.iter().map(|u| p.tick(u).unwrap().q).collect()
+}
+
+#[test]
+fn every_integrator_is_named_as_a_scenario_names_it() {
+    for integrator in [Integrator::Rk4, Integrator::Rk4Dp5, Integrator::Rk4Rk6] {
+        let named: Integrator = serde_json::from_str(&format!("\"{}\"", integrator.name())).unwrap();
+        assert_eq!(named, integrator);
+    }
+}
+
+#[test]
+fn a_split_scheme_places_the_latch_as_rk4_does() {
+    // The split schemes end a step on the latch wherever it is: they follow RK4's path at
+    // every latch, within their integration error, and a latch moved changes their path.
+    let u = commands();
+    for integrator in [Integrator::Rk4Dp5, Integrator::Rk4Rk6] {
+        for latch in 0..=4 {
+            let mut p = plant_with(integrator, latch);
+            let split: Vec<Vector3> = u.iter().map(|c| p.tick(c).unwrap().q).collect();
+            let rk4 = run(latch, &u);
+            for (k, (a, b)) in split.iter().zip(&rk4).enumerate() {
+                let d = (a - b).norm();
+                assert!(d < 1e-8, "{integrator:?}, latch {latch}, tick {k}: {d:e} rad from RK4");
+            }
+        }
+        let (mut early, mut late) = (plant_with(integrator, 1), plant_with(integrator, 3));
+        let (a, b) = (early.tick(&u[0]).unwrap().q, late.tick(&u[0]).unwrap().q);
+        assert!((a - b).norm() > 1e-7, "{integrator:?}: the latch's place must show");
+    }
 }
 
 fn commands() -> Vec<Vector3> {

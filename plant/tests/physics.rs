@@ -148,6 +148,7 @@ fn run_with_substeps(substeps: u32) -> SVector<f64, 6> {
     let mut config = PlantConfig::puma560_voltage(Vector3::new(0.2, 1.0, -1.0));
     config.qd0 = Vector3::new(0.5, 0.4, 0.8);
     config.substeps = substeps;
+    config.integrator = plant::Integrator::Rk4;
     // The command changes every tick: a latch one sub-step into the tick would sit at another
     // time for each step count. At the tick's start it sits at the same time for all.
     config.latch_substeps = 0;

@@ -1,5 +1,6 @@
-//! Simulator speed: simulated seconds per wall second of `puma-sim run D` (one core), with the
-//! scenario's 4 RK4 sub-steps per tick and with 1 for comparison.
+//! Simulator speed: simulated seconds per wall second of `puma-sim run D` (one core), under
+//! each integrator: the default `rk4_dp5`, `rk4_rk6`, and `rk4` at 4 sub-steps (every earlier
+//! result's).
 //!
 //! Run: `cargo bench -p sim --bench speed`
 
@@ -10,9 +11,10 @@ fn main() {
     // `cargo test --benches` runs this too; one short round then.
     let quick = std::env::args().any(|a| a == "--test");
     let duration = if quick { 0.5 } else { 10.0 };
-    for (label, overrides) in
-        [("4 sub-steps (scenario D)", vec![]), ("1 sub-step", vec!["plant.substeps=1".to_string()])]
+    for (label, integrator) in
+        [("rk4_dp5 (the default)", "rk4_dp5"), ("rk4_rk6", "rk4_rk6"), ("rk4, 4 sub-steps", "rk4")]
     {
+        let overrides = vec![format!("plant.integrator=\"{integrator}\"")];
         let scenario = Scenario::load("D", &overrides).expect("scenario D loads");
         let rounds = if quick { 1 } else { 5 };
         let mut best = f64::MAX;

@@ -233,11 +233,12 @@ fn run() -> Result<()> {
                 s.stability.reasons,
             );
             eprintln!(
-                "  speed: simulation {:.3} s wall for {:.1} s, {:.0}x real time on one core ({:.2} us per period); trace.csv and summary.json {:.3} s; figures {}",
+                "  speed: simulation {:.3} s wall for {:.1} s, {:.0}x real time on one core ({:.2} us per period, integrator {}); trace.csv and summary.json {:.3} s; figures {}",
                 s.wall_time_s,
                 s.simulated_s,
                 s.realtime_factor,
                 s.wall_time_s / (s.simulated_s / scenario.controller.period_s).max(1.0) * 1e6,
+                scenario.plant.integrator.name(),
                 writing_s,
                 if no_figures { "skipped".to_string() } else { format!("{drawing_s:.3} s") }
             );

@@ -1,16 +1,27 @@
-//! The plant's integration error, against a converged reference: scenario D with RK4 at 4
-//! sub-steps a tick (the default) against 64 (the latch kept at 250 us: a quarter of the
-//! sub-steps), where halving the step changes the path by less than 1e-12 m
-//! (docs/model.md, "Accuracy budget"). The default's error is the budget a faster scheme must
-//! keep; RK4's order shows in how the error falls with the step.
+//! The plant's integration error, against a converged reference: scenario D with RK4 at 64
+//! sub-steps a tick (the latch kept at 250 us: a quarter of the sub-steps), where halving the
+//! step changes the path by less than 1e-12 m (docs/model.md, "Accuracy budget"). RK4 at 4
+//! sub-steps, the scheme of every earlier result, set the budget; each integrator is held
+//! within its own measured error, and the default within the budget.
 
 use sim::Scenario;
 
-/// The true wrist-centre path of D with `substeps` RK4 sub-steps a tick.
-fn path(substeps: u32) -> Vec<kinematics::Vector3> {
-    let overrides = [format!("plant.substeps={substeps}"), format!("plant.latch_substeps={}", substeps / 4)];
-    let scenario = Scenario::load("D", &overrides).unwrap();
-    sim::run(&scenario, None, |_| {}).unwrap().trace.iter().map(|r| r.x_true).collect()
+/// The true wrist-centre path of D under `overrides`, and its summary's rms task error.
+fn path(overrides: &[String]) -> (Vec<kinematics::Vector3>, f64) {
+    let scenario = Scenario::load("D", overrides).unwrap();
+    let run = sim::run(&scenario, None, |_| {}).unwrap();
+    let rms = run.summary.task_error_m.expect("D is in task space").rms;
+    (run.trace.iter().map(|r| r.x_true).collect(), rms)
+}
+
+/// RK4 at `substeps` equal sub-steps, the latch at a quarter of the tick.
+fn rk4(substeps: u32) -> Vec<kinematics::Vector3> {
+    path(&[
+        "plant.integrator=\"rk4\"".to_string(),
+        format!("plant.substeps={substeps}"),
+        format!("plant.latch_substeps={}", substeps / 4),
+    ])
+    .0
 }
 
 fn max_distance(a: &[kinematics::Vector3], b: &[kinematics::Vector3]) -> f64 {
@@ -19,12 +30,12 @@ fn max_distance(a: &[kinematics::Vector3], b: &[kinematics::Vector3]) -> f64 {
 }
 
 #[test]
-fn the_default_integration_is_within_its_measured_budget_and_rk4_converges_at_fourth_order() {
-    let reference = path(64);
+fn rk4_is_within_its_measured_budget_and_converges_at_fourth_order() {
+    let reference = rk4(64);
     let (e4, e8, e16) = (
-        max_distance(&path(4), &reference),
-        max_distance(&path(8), &reference),
-        max_distance(&path(16), &reference),
+        max_distance(&rk4(4), &reference),
+        max_distance(&rk4(8), &reference),
+        max_distance(&rk4(16), &reference),
     );
     eprintln!("max |x - x_64|: 4 sub-steps {e4:.3e} m, 8: {e8:.3e} m, 16: {e16:.3e} m");
     // The budget, measured 2026-12-15: 4.1e-10 m over the 10 s.
@@ -35,5 +46,30 @@ fn the_default_integration_is_within_its_measured_budget_and_rk4_converges_at_fo
         assert!((10.0..25.0).contains(&ratio), "error ratio {ratio} on halving the step");
     }
     // And the reference is converged: 128 sub-steps are within 1e-12 m of it.
-    assert!(max_distance(&path(128), &reference) < 1e-12);
+    assert!(max_distance(&rk4(128), &reference) < 1e-12);
+}
+
+#[test]
+fn every_split_scheme_is_within_its_measured_error_and_the_budget() {
+    let reference = rk4(64);
+    let budget = max_distance(&rk4(4), &reference);
+    // Measured 2026-12-15: 1.73e-10 m and 1.49e-10 m (RK4 at 4 sub-steps: 4.11e-10 m).
+    for (integrator, measured) in [("rk4_dp5", 1.73e-10), ("rk4_rk6", 1.49e-10)] {
+        let (path, _) = path(&[format!("plant.integrator=\"{integrator}\"")]);
+        let e = max_distance(&path, &reference);
+        eprintln!("{integrator}: {e:.3e} m from the converged path (rk4 at 4 sub-steps {budget:.3e} m)");
+        assert!(e < 1.25 * measured, "{integrator}: {e} m from the converged path, measured {measured}");
+        assert!(e < budget, "{integrator}: {e} m, beyond RK4's {budget} m");
+    }
+    // The default is the first: a plant section without the key gets it, and D names it.
+    assert_eq!(plant::Integrator::default(), plant::Integrator::Rk4Dp5);
+    assert_eq!(Scenario::load("D", &[]).unwrap().plant.integrator, plant::Integrator::Rk4Dp5);
+}
+
+#[test]
+fn rk4_reproduces_the_earlier_results_exactly() {
+    // D's rms task error as every result before the split schemes reported it (docs/model.md,
+    // "Accuracy budget", 4 sub-steps: 9.001656600276e-3 m, printed to 13 digits).
+    let (_, rms) = path(&["plant.integrator=\"rk4\"".to_string()]);
+    assert!((rms - 9.001656600276e-3).abs() < 1e-15, "rk4's rms {rms:.15e} m");
 }
