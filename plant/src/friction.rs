@@ -30,16 +30,39 @@ pub struct Friction {
     pub coulomb_minus: Vector3,
     /// Smoothing speed `v_eps` (rad/s).
     pub smoothing_rad_s: f64,
+    /// What [`Friction::torque`] reads on every call, computed once: `1 / v_eps`, and the
+    /// Coulomb levels' mean and skew (the same values, to the bit, as computing them there).
+    smoothing: Smoothing,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Smoothing {
+    per_speed: f64,
+    mean: [f64; 3],
+    skew: [f64; 3],
+}
+
+impl Smoothing {
+    fn of(plus: &Vector3, minus: &Vector3, smoothing_rad_s: f64) -> Self {
+        Self {
+            per_speed: 1.0 / smoothing_rad_s,
+            mean: core::array::from_fn(|j| 0.5 * (plus[j] + minus[j])),
+            skew: core::array::from_fn(|j| 0.5 * (plus[j] - minus[j])),
+        }
+    }
 }
 
 impl Friction {
     /// Link-side friction of the given drives, smoothed with `v_eps = smoothing_rad_s`.
     pub fn from_drives(drives: &[DriveTrain; 3], smoothing_rad_s: f64) -> Self {
         let g = |j: usize| drives[j].gear_ratio.abs();
+        let coulomb_plus = Vector3::from_fn(|j, _| drives[j].coulomb_plus_nm * g(j));
+        let coulomb_minus = Vector3::from_fn(|j, _| drives[j].coulomb_minus_nm.abs() * g(j));
         Self {
             viscous: Vector3::from_fn(|j, _| drives[j].viscous_nms_per_rad * g(j) * g(j)),
-            coulomb_plus: Vector3::from_fn(|j, _| drives[j].coulomb_plus_nm * g(j)),
-            coulomb_minus: Vector3::from_fn(|j, _| drives[j].coulomb_minus_nm.abs() * g(j)),
+            smoothing: Smoothing::of(&coulomb_plus, &coulomb_minus, smoothing_rad_s),
+            coulomb_plus,
+            coulomb_minus,
             smoothing_rad_s,
         }
     }
@@ -51,6 +74,7 @@ impl Friction {
             coulomb_plus: Vector3::zeros(),
             coulomb_minus: Vector3::zeros(),
             smoothing_rad_s: DEFAULT_SMOOTHING_RAD_S,
+            smoothing: Smoothing::of(&Vector3::zeros(), &Vector3::zeros(), DEFAULT_SMOOTHING_RAD_S),
         }
     }
 
@@ -58,14 +82,14 @@ impl Friction {
     /// motion: its sign is opposite to `qd`'s.
     #[inline]
     pub fn torque(&self, qd: &Vector3) -> Vector3 {
-        let per_speed = 1.0 / self.smoothing_rad_s;
-        Vector3::from_fn(|j, _| {
-            let s = smooth_sign(qd[j] * per_speed);
-            let mean = 0.5 * (self.coulomb_plus[j] + self.coulomb_minus[j]);
-            let skew = 0.5 * (self.coulomb_plus[j] - self.coulomb_minus[j]);
+        let k = &self.smoothing;
+        let mut torque = Vector3::zeros();
+        for j in 0..3 {
+            let s = smooth_sign(qd[j] * k.per_speed);
             // `0.0 - x` rather than `-x`: no negative zero at rest.
-            0.0 - (self.viscous[j] * qd[j] + mean * s + skew * s * s)
-        })
+            torque[j] = 0.0 - (self.viscous[j] * qd[j] + k.mean[j] * s + k.skew[j] * s * s);
+        }
+        torque
     }
 }
 

@@ -68,8 +68,20 @@ fn every_split_scheme_is_within_its_measured_error_and_the_budget() {
 
 #[test]
 fn rk4_reproduces_the_earlier_results_exactly() {
-    // D's rms task error as every result before the split schemes reported it (docs/model.md,
-    // "Accuracy budget", 4 sub-steps: 9.001656600276e-3 m, printed to 13 digits).
-    let (_, rms) = path(&["plant.integrator=\"rk4\"".to_string()]);
+    // D's true path as every result before the split schemes had it, to the bit: the FNV-1a
+    // hash of the x_true bits of the 10 000 rows of its trace.csv, made by commit bc72508 on
+    // x86-64 with FMA (glibc picks its `exp` and `sin_cos` by the CPU: elsewhere the last bits
+    // may differ, and only the rms below is checked).
+    let (path, rms) = path(&["plant.integrator=\"rk4\"".to_string()]);
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for v in path.iter().flat_map(|x| x.iter()) {
+        hash = (hash ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+    }
+    assert_eq!(path.len(), 10_000);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("fma") {
+        assert_eq!(hash, 0x1b1b_8a51_474f_c257, "rk4's path differs from the earlier one");
+    }
+    // And its rms task error as docs/model.md prints it (13 digits).
     assert!((rms - 9.001656600276e-3).abs() < 1e-15, "rk4's rms {rms:.15e} m");
 }
