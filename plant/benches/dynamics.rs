@@ -1,7 +1,9 @@
 //! Plant model timings: inverse dynamics, mass matrix, forward dynamics by both models (the
 //! generated closed form and the Newton-Euler recursion), one whole 1 ms tick (RK4 at 4
 //! sub-steps = 16 forward-dynamics calls, motors, end stops) by each, and the tick under each
-//! integrator with the closed form.
+//! integrator with the closed form. The ticks' commands alternate every tick near rest, so
+//! that the split schemes refine every segment (a joint crossing the Coulomb smoothing fast):
+//! their worst case. Their cost on a scenario's motion is in `cargo bench -p sim --bench speed`.
 //!
 //! Run: `cargo bench -p plant --bench dynamics`
 

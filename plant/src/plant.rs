@@ -88,10 +88,10 @@ pub struct PlantConfig {
 /// end on it. The split schemes integrate the two segments of a tick, `[0, L)` and `[L, T)`,
 /// in one step each: RK4 for a segment of at most a quarter period, the higher-order method
 /// for a longer one. What bounds a longer step is two stiff modes, the Coulomb smoothing's
-/// slope near zero speed (about -800 1/s on joint 3) and the armature (`-R/L` = -500 1/s),
-/// and a joint crossing the smoothing's zone fast (a joint starting from rest), where the
-/// friction turns within a fraction of a millisecond: such a segment is refined into RK4 steps
-/// of an eighth of a period.
+/// slope near zero speed over the joint's inertia (about -800 1/s on joint 3) and the armature
+/// (`-R/L` = -500 1/s), and a joint crossing the smoothing's zone fast (a joint starting from
+/// rest), where the friction turns within a fraction of a millisecond: such a segment is
+/// refined into RK4 steps of an eighth of a period.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {

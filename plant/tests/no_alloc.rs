@@ -1,8 +1,10 @@
 //! The emulator's tick never touches the heap: a counting global allocator around thousands of
-//! real ticks (voltage and torque drives, disturbances, end stops, the brake) after warm-up.
+//! real ticks (voltage and torque drives, disturbances, end stops, the brake), under every
+//! integrator (the split schemes' refined segments among them: the start from rest), after
+//! one tick of warm-up.
 
 use kinematics::Vector3;
-use plant::{Disturbance, DisturbanceKind, Plant, PlantConfig};
+use plant::{Disturbance, DisturbanceKind, Integrator, Plant, PlantConfig};
 use realtime::alloc_counter::{CountingAllocator, allocations};
 
 #[global_allocator]
@@ -22,7 +24,13 @@ fn ticks_do_not_allocate() {
     voltage
         .add_disturbance(Disturbance { kind: DisturbanceKind::JointTorque, amplitude: [5.0; 3], ..pulse })
         .unwrap();
-    let mut plants = [Plant::new(voltage).unwrap(), Plant::new(PlantConfig::puma560_torque(q0)).unwrap()];
+    let torque = PlantConfig::puma560_torque(q0);
+    let mut plants: Vec<Plant> = [Integrator::Rk4Dp5, Integrator::Rk4Rk6, Integrator::Rk4]
+        .into_iter()
+        .flat_map(|integrator| {
+            [&voltage, &torque].map(|c| Plant::new(PlantConfig { integrator, ..c.clone() }).unwrap())
+        })
+        .collect();
     for plant in &mut plants {
         plant.tick(&Vector3::zeros()).unwrap();
     }
@@ -41,5 +49,5 @@ fn ticks_do_not_allocate() {
     }
     let after = allocations();
     assert!(checksum.is_finite());
-    assert_eq!(after - before, 0, "{} allocations in 12 000 ticks", after - before);
+    assert_eq!(after - before, 0, "{} allocations in 36 000 ticks", after - before);
 }

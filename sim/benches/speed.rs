@@ -1,9 +1,12 @@
 //! Simulator speed: simulated seconds per wall second of `puma-sim run D` (one core), under
 //! each integrator: the default `rk4_dp5`, `rk4_rk6`, and `rk4` at 4 sub-steps (every earlier
-//! result's).
+//! result's); and the plant's tick alone, replaying the commands of that run of D (the mean
+//! over its 10 000 ticks: the split schemes refine the few ticks where a joint starts from
+//! rest, so a tick's cost depends on the motion, and D's is the one that counts).
 //!
 //! Run: `cargo bench -p sim --bench speed`
 
+use plant::Plant;
 use sim::{Scenario, run};
 use std::time::Instant;
 
@@ -29,6 +32,22 @@ fn main() {
             best,
             duration / best,
             best / (duration * 1000.0) * 1e6
+        );
+        let commands: Vec<_> =
+            run(&scenario, Some(duration), |_| {}).expect("run").trace.iter().map(|r| r.command).collect();
+        let mut best = f64::MAX;
+        for _ in 0..rounds {
+            let mut plant = Plant::new(scenario.plant.clone()).expect("plant");
+            let started = Instant::now();
+            for u in &commands {
+                std::hint::black_box(plant.tick(u).expect("tick"));
+            }
+            best = best.min(started.elapsed().as_secs_f64());
+        }
+        println!(
+            "plant tick on D's commands, {label}: {:.3} us (mean of {} ticks, best of {rounds})",
+            best / commands.len() as f64 * 1e6,
+            commands.len()
         );
     }
 }

@@ -53,3 +53,16 @@ fn run_writes_summary_trace_and_figures() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown scenario `nope`"));
 }
+
+#[test]
+fn an_unknown_integrator_is_refused_naming_the_key_and_the_choices() {
+    let out = Command::new(env!("CARGO_BIN_EXE_puma-sim"))
+        .args(["run", "D", "--out", "x", "--no-figures", "--set", "plant.integrator=\"rk5\""])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    for needle in ["plant.integrator", "rk5", "rk4_dp5", "rk4_rk6"] {
+        assert!(err.contains(needle), "{needle} missing from: {err}");
+    }
+}
