@@ -493,14 +493,17 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
     let mut chart = ChartBuilder::on(&root)
         .caption("Latency by percentile (first repetition)", ("sans-serif", 22))
         .margin(15)
+        .margin_right(45)
         .x_label_area_size(45)
         .y_label_area_size(70)
         .build_cartesian_2d((1.0f64..1e6).log_scale(), (0.1f64..1e5).log_scale())
         .map_err(|e| anyhow!("{e}"))?;
     chart
         .configure_mesh()
-        .x_desc("percentile (1/(1-p): 10 = 90 %, 100 = 99 %, 1000 = 99.9 %)")
+        .x_desc("percentile (on a log scale of 1 / (1 - p))")
+        .x_label_formatter(&|x| percentile_label(*x))
         .y_desc("latency (us)")
+        .y_label_formatter(&|y| if *y >= 1.0 { format!("{y:.0}") } else { format!("{y}") })
         .draw()
         .map_err(|e| anyhow!("{e}"))?;
     for ((label, file), color) in curves.iter().zip(colors) {
@@ -526,6 +529,13 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
         .map_err(|e| anyhow!("{e}"))?;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
+}
+
+/// The percentile at `x = 1 / (1 - p)` with as many decimals as it needs: 1 -> "0 %",
+/// 10 -> "90 %", 1000 -> "99.9 %", 1e6 -> "99.9999 %".
+fn percentile_label(x: f64) -> String {
+    let decimals = (x.log10().round() as usize).saturating_sub(2);
+    format!("{:.*} %", decimals, 100.0 * (1.0 - 1.0 / x.max(1.0)))
 }
 
 fn fmt(v: &Value) -> String {
@@ -642,4 +652,16 @@ pub fn table(bench: &Value) -> String {
             &format!("| {} | {} | {} |\n", g["goal"].as_str().unwrap_or(""), fmt(&g["measured"]), g["met"]);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percentile_label;
+
+    #[test]
+    fn percentile_labels_read_as_percentiles() {
+        let labels: Vec<String> =
+            [1.0, 10.0, 100.0, 1e3, 1e4, 1e6].into_iter().map(percentile_label).collect();
+        assert_eq!(labels, ["0 %", "90 %", "99 %", "99.9 %", "99.99 %", "99.9999 %"]);
+    }
 }
