@@ -453,6 +453,20 @@ fn signal_of(exit_status: i32) -> Option<i32> {
     (exit_status > 128).then_some(exit_status - 128)
 }
 
+/// The outage of `p`, which died with `exit_status` at `died_ms` into the run: back at `up_ms`
+/// with its new log, or (`None`) given up.
+fn outage(p: Process, exit_status: i32, died_ms: u64, back: Option<(u64, Option<String>)>) -> Outage {
+    Outage {
+        process: p.name().into(),
+        exit_status,
+        signal: signal_of(exit_status),
+        at_s: died_ms as f64 * 1e-3,
+        down_ms: back.as_ref().map(|(up_ms, _)| up_ms - died_ms),
+        restarted: back.is_some(),
+        log: back.and_then(|(_, log)| log),
+    }
+}
+
 fn print_tail(log: &Path, lines: usize) {
     let text = std::fs::read_to_string(log).unwrap_or_default();
     let all: Vec<&str> = text.lines().collect();
@@ -567,15 +581,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
             supervisor.restarted(p, died_ms);
             let up_ms = ms(Instant::now());
             let log = trio.children[&p].log.file_name().map(|n| n.to_string_lossy().into_owned());
-            outages.push(Outage {
-                process: p.name().into(),
-                exit_status: rc,
-                signal: signal_of(rc),
-                at_s: died_ms as f64 * 1e-3,
-                down_ms: Some(up_ms - died_ms),
-                restarted: true,
-                log,
-            });
+            outages.push(outage(p, rc, died_ms, Some((up_ms, log))));
             say(format!("{p} is back after {} ms", up_ms - died_ms));
             continue;
         }
@@ -622,15 +628,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                         "{p} died again (exit status {rc}) after {restarts} restarts within {} s; giving up",
                         args.restart_window
                     ));
-                    outages.push(Outage {
-                        process: p.name().into(),
-                        exit_status: rc,
-                        signal: signal_of(rc),
-                        at_s: died_ms as f64 * 1e-3,
-                        down_ms: None,
-                        restarted: false,
-                        log: None,
-                    });
+                    outages.push(outage(p, rc, died_ms, None));
                     ended = Some(p);
                     break;
                 }
