@@ -13,7 +13,7 @@ use crate::disturbance::{self, Disturbance, DisturbanceKind};
 use crate::dynamics::{Angles, Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
-use crate::integrator::{DP5, RK6, Tableau, erk_step_from, rk4_step, rk4_step_from};
+use crate::integrator::{DP5, RK6, erk_step_from, rk4_step, rk4_step_from};
 use crate::motor::{
     Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
 };
@@ -302,15 +302,6 @@ pub struct PlantSample {
     pub braked: [bool; 3],
 }
 
-/// The method of a split scheme's long segment.
-enum LongStep {
-    Dp5(Tableau<6>),
-    Rk6(Tableau<7>),
-}
-
-const DP5_STEP: LongStep = LongStep::Dp5(DP5);
-const RK6_STEP: LongStep = LongStep::Rk6(RK6);
-
 /// The refined step of a split scheme where a joint crosses the Coulomb smoothing fast: RK4 at
 /// an eighth of a period, half [`Integrator::Rk4`]'s default sub-step, so that these events
 /// cost a split scheme less error than they cost RK4 at 4 sub-steps.
@@ -476,27 +467,23 @@ impl Plant {
     /// puts the held command back.
     fn integrate(&mut self, x: &mut State, latched: (Vector3, [bool; 3])) -> Result<(), PlantError> {
         let (period, n, latch) = (self.config.period_s, self.config.substeps, self.config.latch_substeps);
-        let long = match self.config.integrator {
-            Integrator::Rk4 => {
-                let h = period / f64::from(n);
-                for k in 0..n {
-                    if k == latch {
-                        (self.applied, self.saturated) = latched;
-                    }
-                    self.rk4(x, self.time_s + f64::from(k) * h, h)?;
+        if self.config.integrator == Integrator::Rk4 {
+            let h = period / f64::from(n);
+            for k in 0..n {
+                if k == latch {
+                    (self.applied, self.saturated) = latched;
                 }
-                return Ok(());
+                self.rk4(x, self.time_s + f64::from(k) * h, h)?;
             }
-            Integrator::Rk4Dp5 => &DP5_STEP,
-            Integrator::Rk4Rk6 => &RK6_STEP,
-        };
+            return Ok(());
+        }
         let l = period * f64::from(latch) / f64::from(n);
         if latch > 0 {
-            self.segment(x, self.time_s, l, long)?;
+            self.segment(x, self.time_s, l)?;
         }
         (self.applied, self.saturated) = latched;
         if latch < n {
-            self.segment(x, self.time_s + l, period - l, long)?;
+            self.segment(x, self.time_s + l, period - l)?;
         }
         Ok(())
     }
@@ -513,10 +500,11 @@ impl Plant {
     }
 
     /// One segment `[t, t + h)` of a split scheme, between the tick's edges and the latch: one
-    /// step, RK4 for a segment of at most a quarter period and `long` for a longer one; or, if
+    /// step, RK4 for a segment of at most a quarter period and the scheme's higher-order method
+    /// for a longer one; or, if
     /// a joint's speed may cross the Coulomb smoothing's zone within the segment and fast
     /// ([`Plant::crosses_smoothing`]), RK4 steps of at most an eighth of a period.
-    fn segment(&mut self, x: &mut State, t: f64, h: f64, long: &LongStep) -> Result<(), PlantError> {
+    fn segment(&mut self, x: &mut State, t: f64, h: f64) -> Result<(), PlantError> {
         let push = self.push_at(t);
         let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
         // Every explicit method's first stage is the rate at the start: evaluated once, it
@@ -534,13 +522,11 @@ impl Plant {
             return Ok(());
         }
         let rate = |s: &State| self.rate(s, &push, &base);
-        *x = if h <= 0.25 * period {
-            rk4_step_from(x, &k1, h, rate)?
-        } else {
-            match long {
-                LongStep::Dp5(t) => erk_step_from(t, x, &k1, h, rate)?,
-                LongStep::Rk6(t) => erk_step_from(t, x, &k1, h, rate)?,
-            }
+        *x = match self.config.integrator {
+            _ if h <= 0.25 * period => rk4_step_from(x, &k1, h, rate)?,
+            Integrator::Rk4Dp5 => erk_step_from(&DP5, x, &k1, h, rate)?,
+            Integrator::Rk4Rk6 => erk_step_from(&RK6, x, &k1, h, rate)?,
+            Integrator::Rk4 => rk4_step_from(x, &k1, h, rate)?,
         };
         self.apply_end_stops(x);
         Ok(())
