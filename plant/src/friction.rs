@@ -19,17 +19,19 @@ use kinematics::Vector3;
 /// Default smoothing speed `v_eps` (rad/s, joint side).
 pub const DEFAULT_SMOOTHING_RAD_S: f64 = 0.01;
 
-/// Link-side friction coefficients of the three joints.
+/// Link-side friction coefficients of the three joints, made by [`Friction::from_drives`] or
+/// [`Friction::none`]. The fields are private: [`Friction::torque`] reads constants derived from
+/// them once, which a changed field would leave stale.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction {
     /// Viscous coefficient `B G^2` (N m s / rad).
-    pub viscous: Vector3,
+    viscous: Vector3,
     /// Coulomb level when moving positive, `|G| Tc+` (N m, > 0).
-    pub coulomb_plus: Vector3,
+    coulomb_plus: Vector3,
     /// Coulomb level when moving negative, `|G| |Tc-|` (N m, > 0).
-    pub coulomb_minus: Vector3,
+    coulomb_minus: Vector3,
     /// Smoothing speed `v_eps` (rad/s).
-    pub smoothing_rad_s: f64,
+    smoothing_rad_s: f64,
     /// What [`Friction::torque`] reads on every call, computed once: `1 / v_eps`, and the
     /// Coulomb levels' mean and skew (the same values, to the bit, as computing them there).
     smoothing: Smoothing,
