@@ -7,8 +7,8 @@
 
 use crate::SimError;
 use crate::setup::Scenario;
-use afc::{Controller, Input};
-use kinematics::{ArmGeometry, Vector3};
+use afc::{Controller, Input, RefPoint, Reference};
+use kinematics::{ArmGeometry, IkBranch, Vector3};
 use plant::{Plant, PlantError};
 use record::{Summariser, Summary, TraceRow};
 use std::time::Instant;
@@ -29,17 +29,99 @@ pub fn run(
     duration_s: Option<f64>,
     progress: impl FnMut(f64),
 ) -> Result<RunResult, SimError> {
-    let periods = (duration_s.unwrap_or(scenario.duration_s) / scenario.controller.period_s).round() as usize;
-    let mut trace = Vec::with_capacity(periods);
-    let summary = simulate(scenario, duration_s, progress, |row| trace.push(*row))?;
+    let mut trace = Vec::with_capacity(periods(scenario, duration_s));
+    let summary = simulate(scenario, duration_s, None, progress, |row| trace.push(*row))?;
     Ok(RunResult { trace, summary })
 }
 
+/// The periods of a run of `scenario` over its duration (or `duration_s` if given).
+fn periods(scenario: &Scenario, duration_s: Option<f64>) -> usize {
+    (duration_s.unwrap_or(scenario.duration_s) / scenario.controller.period_s).round() as usize
+}
+
+/// The reference at every period of a run, with its joint-space image: the same for every
+/// run of a scenario that differs only in the controller (a sweep's trials differ in the
+/// model's lengths, a gain search's candidates in their gains), so such runs compute it once.
+/// A run finds here exactly what it would compute itself; a run of a scenario with another
+/// reference, branch, space or period computes its own.
+#[derive(Debug, Clone)]
+pub struct ReferencePath {
+    of: PathOf,
+    points: Vec<PathPoint>,
+}
+
+/// What a path depends on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PathOf {
+    reference: Reference,
+    branch: IkBranch,
+    task_space: bool,
+    period_s: f64,
+}
+
+impl PathOf {
+    fn of(scenario: &Scenario) -> Self {
+        Self {
+            reference: scenario.reference,
+            branch: scenario.branch,
+            task_space: scenario.controller.law.is_task_space(),
+            period_s: scenario.plant.period_s,
+        }
+    }
+}
+
+/// The reference at a sample time.
+#[derive(Debug, Clone, Copy)]
+struct PathPoint {
+    t: f64,
+    reference: RefPoint,
+    /// The joint reference: the reference itself in joint space, its inverse kinematics on
+    /// the scenario's branch in task space (NaN out of reach).
+    q_ref: Vector3,
+}
+
+impl PathPoint {
+    fn at(scenario: &Scenario, t: f64) -> Self {
+        let reference = scenario.reference.at(t);
+        let q_ref = if scenario.controller.law.is_task_space() {
+            ArmGeometry::PUMA560.inverse(&reference.pos, scenario.branch).unwrap_or(Vector3::repeat(f64::NAN))
+        } else {
+            reference.pos
+        };
+        Self { t, reference, q_ref }
+    }
+}
+
+impl ReferencePath {
+    /// The path of `scenario` over its duration (or `duration_s` if given), at the plant's
+    /// sample times.
+    pub fn new(scenario: &Scenario, duration_s: Option<f64>) -> Self {
+        // The plant's clock: its sample after `k` ticks is at `k * period`.
+        let points = (0..periods(scenario, duration_s))
+            .map(|k| PathPoint::at(scenario, k as f64 * scenario.plant.period_s))
+            .collect();
+        Self { of: PathOf::of(scenario), points }
+    }
+
+    /// Whether a run of `scenario` follows this path.
+    fn fits(&self, scenario: &Scenario) -> bool {
+        self.of == PathOf::of(scenario)
+    }
+
+    /// Period `k`'s point if it is at `t`.
+    fn get(&self, k: usize, t: f64) -> Option<PathPoint> {
+        self.points.get(k).copied().filter(|p| p.t == t)
+    }
+}
+
 /// Runs `scenario` as [`run`] does, but hands each period to `observe` instead of keeping it
-/// (sweeps and the gain search need the summary and a few counts, not the trace).
+/// (sweeps and the gain search need the summary and a few counts, not the trace). The
+/// reference comes from `path` if it is this scenario's and has the period, else it is
+/// computed.
 pub fn simulate(
     scenario: &Scenario,
     duration_s: Option<f64>,
+    path: Option<&ReferencePath>,
     mut progress: impl FnMut(f64),
     mut observe: impl FnMut(&TraceRow),
 ) -> Result<Summary, SimError> {
@@ -48,17 +130,18 @@ pub fn simulate(
         .map_err(|error| SimError::Plant { file: scenario.source.clone(), error })?;
     let mut controller = Controller::new(scenario.controller)
         .map_err(|error| SimError::Controller { file: scenario.source.clone(), error })?;
-    let periods = (duration_s / scenario.controller.period_s).round() as usize;
-    let task_space = scenario.controller.law.is_task_space();
-    let truth = ArmGeometry::PUMA560;
+    let periods = periods(scenario, Some(duration_s));
     let mut summariser = Summariser::new(scenario);
     let mut failure: Option<PlantError> = None;
     let started = Instant::now();
+    let path = path.filter(|p| p.fits(scenario));
     let mut sample = plant.sample();
     let mut clock = afc::SampleClock::new();
     for k in 0..periods {
         let dt_s = clock.dt(sample.time_s, scenario.controller.period_s);
-        let reference = scenario.reference.at(sample.time_s);
+        let PathPoint { reference, q_ref, .. } = path
+            .and_then(|p| p.get(k, sample.time_s))
+            .unwrap_or_else(|| PathPoint::at(scenario, sample.time_s));
         let input = Input {
             dt_s,
             reference,
@@ -69,11 +152,6 @@ pub fn simulate(
             hold_adaptation: sample.braked,
         };
         let out = controller.step(&input);
-        let q_ref = if task_space {
-            truth.inverse(&reference.pos, scenario.branch).unwrap_or(Vector3::repeat(f64::NAN))
-        } else {
-            reference.pos
-        };
         let mut row = TraceRow {
             t: sample.time_s,
             reference: reference.pos,

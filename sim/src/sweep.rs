@@ -5,7 +5,7 @@
 //! error is below 0.1 mm, and no drive saturates after the start transient (the first second).
 
 use crate::SimError;
-use crate::run;
+use crate::run::{self, ReferencePath};
 use crate::setup::Scenario;
 use kinematics::LengthFactors;
 use rand::{Rng, SeedableRng};
@@ -91,12 +91,15 @@ pub fn steering(scenario: &Scenario) -> Steering {
     s
 }
 
-/// Runs `scenario` without keeping its trace and judges it.
-pub fn judge(scenario: &Scenario) -> Result<Outcome, SimError> {
+/// Runs `scenario` without keeping its trace and judges it; the reference comes from `path`
+/// when given (the scenario's own, [`ReferencePath::new`] of it or of a scenario that differs
+/// from it only in the controller).
+pub fn judge(scenario: &Scenario, path: Option<&ReferencePath>) -> Result<Outcome, SimError> {
     let (mut late, mut late_saturated) = (0u64, 0u64);
     let summary = run::simulate(
         scenario,
         None,
+        path,
         |_| {},
         |row| {
             if row.t >= TRANSIENT_S {
@@ -130,7 +133,9 @@ pub fn run_trials(
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<Trial>, SimError> {
     let indexed: Vec<(usize, [f64; 4])> = factors.iter().map(|f| f.to_array()).enumerate().collect();
-    par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f), progress)
+    // Every trial follows the same reference: computed once.
+    let path = ReferencePath::new(scenario, None);
+    par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f, Some(&path)), progress)
 }
 
 /// `f` of every item, on every core (each worker takes the next item), in the items' order;
@@ -196,10 +201,16 @@ pub struct Trial {
 }
 
 impl Trial {
-    /// Trial `index` of `scenario` with the model's `dh_factors`, judged.
-    pub fn run(scenario: &Scenario, index: usize, dh_factors: [f64; 4]) -> Result<Self, SimError> {
+    /// Trial `index` of `scenario` with the model's `dh_factors`, judged ([`judge`]: `path`
+    /// is `scenario`'s reference, if computed).
+    pub fn run(
+        scenario: &Scenario,
+        index: usize,
+        dh_factors: [f64; 4],
+        path: Option<&ReferencePath>,
+    ) -> Result<Self, SimError> {
         let s = scenario.with_dh_factors(dh_factors);
-        Ok(Self { index, dh_factors, outcome: judge(&s)?, steering: steering(&s) })
+        Ok(Self { index, dh_factors, outcome: judge(&s, path)?, steering: steering(&s) })
     }
 }
 

@@ -20,6 +20,7 @@
 //! search: that rate is the one to quote.
 
 use crate::SimError;
+use crate::run::ReferencePath;
 use crate::setup::Scenario;
 use crate::sweep::{self, Outcome, SUCCESS_ERROR_M};
 use kinematics::LengthFactors;
@@ -124,7 +125,9 @@ pub fn outcomes(
     draws: &[LengthFactors],
 ) -> Result<Vec<Outcome>, SimError> {
     let tuned = gains.apply(scenario);
-    sweep::par_map(draws, |f| sweep::judge(&tuned.with_dh_factors(f.to_array())), |_| {})
+    // The gains and the draws change the controller only: one reference for all.
+    let path = ReferencePath::new(&tuned, None);
+    sweep::par_map(draws, |f| sweep::judge(&tuned.with_dh_factors(f.to_array()), Some(&path)), |_| {})
 }
 
 /// The search's budget and data.
