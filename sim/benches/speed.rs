@@ -4,11 +4,29 @@
 //! over its 10 000 ticks: the split schemes refine the few ticks where a joint starts from
 //! rest, so a tick's cost depends on the motion, and D's is the one that counts).
 //!
+//! Then where the default's simulated millisecond goes: each part of a period replayed alone
+//! on that run's inputs (the plant's tick, the controller's step, the reference with its
+//! inverse kinematics for the joint error, the metrics), beside `run` itself.
+//!
 //! Run: `cargo bench -p sim --bench speed`
 
+use afc::{Controller, Input, SampleClock};
+use kinematics::{ArmGeometry, Vector3};
 use plant::Plant;
+use record::Summariser;
 use sim::{Scenario, run};
 use std::time::Instant;
+
+/// The best of `rounds` timings of `f`, per item of `items` (us).
+fn best_us(rounds: usize, items: usize, mut f: impl FnMut()) -> f64 {
+    let mut best = f64::MAX;
+    for _ in 0..rounds {
+        let started = Instant::now();
+        f();
+        best = best.min(started.elapsed().as_secs_f64());
+    }
+    best / items as f64 * 1e6
+}
 
 fn main() {
     // `cargo test --benches` runs this too; one short round then.
@@ -50,4 +68,64 @@ fn main() {
             commands.len()
         );
     }
+    parts(quick);
+}
+
+/// The parts of the default's period, each alone on the inputs of a run of D.
+fn parts(quick: bool) {
+    let (duration, rounds) = if quick { (0.5, 1) } else { (10.0, 5) };
+    let scenario = Scenario::load("D", &[]).expect("scenario D loads");
+    let trace = run(&scenario, Some(duration), |_| {}).expect("run").trace;
+    let n = trace.len();
+    // The controller's inputs of that run, as the simulator makes them.
+    let mut inputs = Vec::with_capacity(n);
+    let mut plant = Plant::new(scenario.plant.clone()).expect("plant");
+    let mut controller = Controller::new(scenario.controller).expect("controller");
+    let (mut sample, mut clock) = (plant.sample(), SampleClock::new());
+    for _ in 0..n {
+        let input = Input {
+            dt_s: clock.dt(sample.time_s, scenario.controller.period_s),
+            reference: scenario.reference.at(sample.time_s),
+            q: sample.q_measured,
+            qd: sample.qd,
+            x: sample.x_measured,
+            xd: sample.xd,
+            hold_adaptation: sample.braked,
+        };
+        sample = plant.tick(&controller.step(&input).effort).expect("tick");
+        inputs.push(input);
+    }
+    let whole = best_us(rounds, n, || {
+        std::hint::black_box(run(&scenario, Some(duration), |_| {}).expect("run").summary.stable);
+    });
+    let tick = best_us(rounds, n, || {
+        let mut plant = Plant::new(scenario.plant.clone()).expect("plant");
+        for r in &trace {
+            std::hint::black_box(plant.tick(&r.command).expect("tick"));
+        }
+    });
+    let step = best_us(rounds, n, || {
+        let mut controller = Controller::new(scenario.controller).expect("controller");
+        for input in &inputs {
+            std::hint::black_box(controller.step(input));
+        }
+    });
+    let reference = best_us(rounds, n, || {
+        for r in &trace {
+            let point = scenario.reference.at(std::hint::black_box(r.t));
+            let q_ref = ArmGeometry::PUMA560.inverse(&point.pos, scenario.branch);
+            std::hint::black_box(q_ref.unwrap_or(Vector3::repeat(f64::NAN)));
+        }
+    });
+    let metrics = best_us(rounds, n, || {
+        let mut summariser = Summariser::new(&scenario);
+        for r in &trace {
+            summariser.push(std::hint::black_box(r));
+        }
+        std::hint::black_box(summariser.rows());
+    });
+    let rest = whole - tick - step - reference - metrics;
+    println!(
+        "a period of D (rk4_dp5), us: run {whole:.3} = plant tick {tick:.3} + controller step {step:.3} + reference and its inverse kinematics {reference:.3} + metrics {metrics:.3} + the rest (trace row, loop) {rest:.3}"
+    );
 }
