@@ -571,16 +571,70 @@ fn final_lines(
     ]
 }
 
-fn record_run(cli: &Cli, out: &Path) -> Result<()> {
-    let mut overrides = cli.set.clone();
-    if let Some(r) = &cli.reading {
-        overrides.push(format!("controller.reading={r}"));
+/// Hands a batch's samples to the recorder, and those recorded to the MCAP file.
+fn take_batch(batch: &[Sample], rec: &mut Recorder, mcap: &mut McapFiles, record_every: u64) -> Result<()> {
+    for sample in batch {
+        match sample {
+            Sample::State(s) => {
+                rec.state(s);
+                if recorded(s.seq, s.seq, record_every) {
+                    mcap.sink().state(s).context("writing run.mcap")?;
+                }
+            }
+            Sample::Command(c) => {
+                rec.command(c);
+                if recorded(c.state_seq, c.seq, record_every) {
+                    mcap.sink().command(c).context("writing run.mcap")?;
+                }
+            }
+            Sample::Telemetry(t) => {
+                rec.telemetry(t);
+                if recorded(t.state_seq, t.cycle, record_every) {
+                    mcap.sink().telemetry(t).context("writing run.mcap")?;
+                }
+            }
+        }
     }
-    let scenario = Scenario::<DriveView>::load(&cli.scenario, &overrides)?;
-    let law = scenario.controller.law;
-    let task_space = law.is_task_space();
+    Ok(())
+}
+
+/// One frame of the dashboard: its keys (freeze; `q` asks the run to stop, once: through
+/// run.sh's stop file when there is one, else as a termination signal would), then the
+/// drawing under `header`.
+fn dashboard_frame(
+    d: &mut Dashboard,
+    cli: &Cli,
+    view: &mut LiveView,
+    stop_asked: &mut bool,
+    mut header: Header,
+) -> std::io::Result<()> {
+    for key in d.keys().unwrap_or_default() {
+        match key {
+            Key::Freeze => view.toggle_freeze(),
+            Key::Quit if !*stop_asked => {
+                *stop_asked = true;
+                match &cli.stop_file {
+                    Some(f) => {
+                        if let Err(e) = std::fs::write(f, "q pressed on the dashboard\n") {
+                            eprintln!("puma-monitor: writing {}: {e}", f.display());
+                        }
+                    }
+                    None => signals::request_termination(),
+                }
+            }
+            Key::Quit => {}
+        }
+    }
+    if *stop_asked {
+        header.source.push_str("  (stopping)");
+    }
+    d.draw(view, &header)
+}
+
+/// Creates the output folder, and removes what an earlier run left that could be taken for
+/// this one's: its reports (unless --keep-reports), a stop request.
+fn prepare_out(cli: &Cli, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    // Reports of an earlier run in the same folder must not be mistaken for this run's.
     if !cli.keep_reports {
         for name in ["plant.json", "controller.json", "summary.json", snapshot::FILE_NAME] {
             let _ = std::fs::remove_file(out.join(name));
@@ -589,6 +643,18 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
     if let Some(f) = &cli.stop_file {
         let _ = std::fs::remove_file(f);
     }
+    Ok(())
+}
+
+fn record_run(cli: &Cli, out: &Path) -> Result<()> {
+    let mut overrides = cli.set.clone();
+    if let Some(r) = &cli.reading {
+        overrides.push(format!("controller.reading={r}"));
+    }
+    let scenario = Scenario::<DriveView>::load(&cli.scenario, &overrides)?;
+    let law = scenario.controller.law;
+    let task_space = law.is_task_space();
+    prepare_out(cli, out)?;
     // About 480 B a sample: 16 MB of backlog at most in real time (a stall of 10 s at 1 kHz),
     // 256 MB in lockstep, which outruns the recorder (see monitor::receiver).
     let max_queued = if cli.mode == "lockstep" { 1 << 19 } else { 1 << 15 };
@@ -670,28 +736,7 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
         while Instant::now() < until {
             match receiver.next(wait) {
                 Next::Batch(batch) => {
-                    for sample in &batch {
-                        match sample {
-                            Sample::State(s) => {
-                                rec.state(s);
-                                if recorded(s.seq, s.seq, record_every) {
-                                    mcap.sink().state(s).context("writing run.mcap")?;
-                                }
-                            }
-                            Sample::Command(c) => {
-                                rec.command(c);
-                                if recorded(c.state_seq, c.seq, record_every) {
-                                    mcap.sink().command(c).context("writing run.mcap")?;
-                                }
-                            }
-                            Sample::Telemetry(t) => {
-                                rec.telemetry(t);
-                                if recorded(t.state_seq, t.cycle, record_every) {
-                                    mcap.sink().telemetry(t).context("writing run.mcap")?;
-                                }
-                            }
-                        }
-                    }
+                    take_batch(&batch, &mut rec, &mut mcap, record_every)?;
                     wait = Duration::ZERO;
                 }
                 Next::Nothing => break,
@@ -727,28 +772,8 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             && now >= next_frame
         {
             next_frame = now + frame_every;
-            for key in d.keys().unwrap_or_default() {
-                match key {
-                    Key::Freeze => rows.view.toggle_freeze(),
-                    Key::Quit if !stop_asked => {
-                        stop_asked = true;
-                        match &cli.stop_file {
-                            Some(f) => {
-                                if let Err(e) = std::fs::write(f, "q pressed on the dashboard\n") {
-                                    eprintln!("puma-monitor: writing {}: {e}", f.display());
-                                }
-                            }
-                            None => signals::request_termination(),
-                        }
-                    }
-                    Key::Quit => {}
-                }
-            }
-            let mut h = header(started.elapsed().as_secs_f64());
-            if stop_asked {
-                h.source.push_str("  (stopping)");
-            }
-            if let Err(e) = d.draw(&rows.view, &h) {
+            let h = header(started.elapsed().as_secs_f64());
+            if let Err(e) = dashboard_frame(d, cli, &mut rows.view, &mut stop_asked, h) {
                 eprintln!("puma-monitor: the dashboard failed ({e}); status lines from now on");
                 dashboard = None;
             }
