@@ -1,9 +1,11 @@
 //! The latency benchmark's parts: [`pingpong`] (the transport's own latency), [`cyclictest`]
-//! (the kernel's wake-up latency, from Debian's rt-tests) and [`report`] (bench.json, the
+//! (the kernel's wake-up latency, from Debian's rt-tests), [`files`] (the JSON files they
+//! write) and [`report`] (bench.json, the
 //! percentile plot and the table of docs/benchmark.md, the trio set beside both).
 
 #![warn(missing_docs)]
 
 pub mod cyclictest;
+pub mod files;
 pub mod pingpong;
 pub mod report;

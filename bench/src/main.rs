@@ -1,10 +1,10 @@
 //! `puma-bench`: the latency benchmark's tools (`bench.sh` drives them).
 
 use anyhow::{Context, Result};
+use bench::files::{CyclictestFile, CyclictestThread, PingFile};
 use bench::pingpong::{self, Channel, Wake};
 use clap::{Parser, Subcommand};
 use realtime::RtArgs;
-use serde_json::json;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -91,11 +91,11 @@ fn main() -> ExitCode {
     }
 }
 
-fn write(out: &PathBuf, value: serde_json::Value, hgrm: &hdrhistogram::Histogram<u64>) -> Result<()> {
+fn write(out: &PathBuf, value: &impl serde::Serialize, hgrm: &hdrhistogram::Histogram<u64>) -> Result<()> {
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    std::fs::write(out, serde_json::to_string_pretty(&value)? + "\n")
+    std::fs::write(out, serde_json::to_string_pretty(value)? + "\n")
         .with_context(|| format!("writing {}", out.display()))?;
     let h = out.with_extension("hgrm");
     std::fs::write(&h, record::hgrm::percentile_distribution(hgrm))
@@ -113,16 +113,16 @@ fn run(cli: Cli) -> Result<()> {
             let ns = format!("bench-{}", std::process::id());
             let count = (duration * 1000.0).round() as u64;
             let (r, report) = pingpong::run(&ns, channel, wake, 1_000_000, count, pong_cpu, &rt)?;
-            let value = json!({
-                "channel": pingpong::channel_name(channel),
-                "wake": pingpong::wake_name(wake),
-                "pings": count,
-                "missing": r.missing,
-                "one_way_us": record::hgrm::percentiles(&r.one_way),
-                "round_trip_us": record::hgrm::percentiles(&r.round_trip),
-                "rt_options": report,
-            });
-            write(&out, value, &r.one_way)
+            let file = PingFile {
+                channel: pingpong::channel_name(channel).into(),
+                wake: pingpong::wake_name(wake).into(),
+                pings: count,
+                missing: r.missing,
+                one_way_us: record::hgrm::percentiles(&r.one_way),
+                round_trip_us: record::hgrm::percentiles(&r.round_trip),
+                rt_options: report,
+            };
+            write(&out, &file, &r.one_way)
         }
         Command::Pong { ns, channel, wake, rt } => {
             let (_report, _hold) = rt.apply("puma-bench pong", None).map_err(anyhow::Error::msg)?;
@@ -133,32 +133,31 @@ fn run(cli: Cli) -> Result<()> {
                 .with_context(|| format!("reading {}", histfile.display()))?;
             let per_thread = bench::cyclictest::parse_threads(&text, interval_us)?;
             let c = bench::cyclictest::merge(&per_thread)?;
-            let threads: Vec<_> = per_thread
+            let threads = per_thread
                 .iter()
-                .map(|t| {
-                    json!({
-                        "cycles": t.latency.len(),
-                        "latency_us": record::hgrm::percentiles(&t.latency),
-                        "over_one_period": t.over_one_period,
-                        // Wake-ups this late would make a command woken 100 us after the
-                        // tick miss the plant's 250 us latch: the machine's share of the
-                        // trio's late commands.
-                        "over_150_us": t.latency.count_between(150_000, u64::MAX),
-                        "overflows": t.overflows,
-                    })
+                .map(|t| CyclictestThread {
+                    cycles: t.latency.len(),
+                    latency_us: record::hgrm::percentiles(&t.latency),
+                    over_one_period: t.over_one_period,
+                    over_150_us: t.latency.count_between(150_000, u64::MAX),
+                    overflows: t.overflows,
                 })
                 .collect();
-            // All threads together, then each (thread k pinned to CPU k in the trio's pattern).
-            let value = json!({
-                "cycles": c.latency.len(),
-                "latency_us": record::hgrm::percentiles(&c.latency),
-                "over_one_period": c.over_one_period,
-                "overflows": c.overflows,
-                "interval_us": interval_us,
-                "pm_qos": if pm_qos == "held" { "held at 0 us (cyclictest's default)" } else { "off (--default-system)" },
-                "threads": threads,
-            });
-            write(&out, value, &c.latency)
+            let file = CyclictestFile {
+                cycles: c.latency.len(),
+                latency_us: record::hgrm::percentiles(&c.latency),
+                over_one_period: c.over_one_period,
+                overflows: c.overflows,
+                interval_us,
+                pm_qos: if pm_qos == "held" {
+                    "held at 0 us (cyclictest's default)"
+                } else {
+                    "off (--default-system)"
+                }
+                .into(),
+                threads,
+            };
+            write(&out, &file, &c.latency)
         }
         Command::Report { dir, settings } => {
             let settings: serde_json::Value =

@@ -1,18 +1,18 @@
 //! `bench.json`, the percentile plot and the table of docs/benchmark.md, from a benchmark folder:
 //! `DIR/rep-N/{cyclictest.json, ipc-*.json, trio/summary.json}` and their `.hgrm` files.
 
+use crate::files::{self, CyclictestFile, PingFile, percentile};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
+use record::hgrm::Percentiles;
+use record::report::WakeOn;
+use record::summary::{RtOptions, Stalls, TrioSummary};
+use serde::Serialize;
 use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
 /// The percentiles every comparison uses.
-const PCTS: [&str; 4] = ["p50", "p99", "p999", "max"];
-
-fn read(path: &Path) -> Result<Value> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
-}
+const PCTS: [&str; 4] = files::PERCENTILES;
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
     v.retain(|x| x.is_finite());
@@ -91,20 +91,22 @@ pub fn machine(fifo_in_force: bool) -> Value {
 
 struct Rep {
     dir: PathBuf,
-    cyclictest: Value,
+    cyclictest: CyclictestFile,
     /// cyclictest in the trio's pattern: two threads, one per CPU (thread 0 on the plant's,
     /// thread 1 on the controller's), with the trio's scheduling, holding PM QoS (its default);
-    /// `Null` where the run had none (without `--rt`).
-    pattern: Value,
+    /// `None` where the run had none (without `--rt`).
+    pattern: Option<CyclictestFile>,
     /// The same with `--default-system`: no PM QoS.
-    pattern_no_pm_qos: Value,
-    ipc: Vec<(String, Value)>,
-    /// The trio woken by its timer, holding PM QoS (its default); `Null` where not run.
-    trio: Value,
+    pattern_no_pm_qos: Option<CyclictestFile>,
+    ipc: Vec<(String, PingFile)>,
+    /// The trio woken by its timer, holding PM QoS (its default); `None` where not run.
+    trio: Option<TrioSummary>,
     /// The trio woken by its timer, `--pm-qos off`.
-    trio_no_pm_qos: Value,
+    trio_no_pm_qos: Option<TrioSummary>,
     /// The trio as `run.sh` runs it by default.
-    trio_default: Value,
+    trio_default: Option<TrioSummary>,
+    /// The trio run the one-figure comparisons use: the one holding PM QoS if there is one.
+    main_trio: TrioSummary,
 }
 
 /// Which trio run pairs with which cyclictest run: like with like in PM QoS.
@@ -113,32 +115,26 @@ const PAIRINGS: [(&str, &str); 2] =
 
 impl Rep {
     /// The pair of a pairing: (the trio, cyclictest in its pattern).
-    fn pair(&self, suffix: &str) -> (&Value, &Value) {
+    fn pair(&self, suffix: &str) -> (Option<&TrioSummary>, Option<&CyclictestFile>) {
         match suffix {
-            "" => (&self.trio, &self.pattern),
-            _ => (&self.trio_no_pm_qos, &self.pattern_no_pm_qos),
+            "" => (self.trio.as_ref(), self.pattern.as_ref()),
+            _ => (self.trio_no_pm_qos.as_ref(), self.pattern_no_pm_qos.as_ref()),
         }
     }
-
-    /// The trio run the one-figure comparisons use: the one holding PM QoS if there is one.
-    fn main_trio(&self) -> &Value {
-        if self.trio.is_null() { &self.trio_no_pm_qos } else { &self.trio }
-    }
 }
 
-/// Reads a JSON file, or `Null` where it does not exist.
-fn read_optional(path: &Path) -> Result<Value> {
-    if path.exists() { read(path) } else { Ok(Value::Null) }
+/// Reads a file of the folder, or `None` where it does not exist.
+fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
+    if path.exists() { files::read(path).map(Some) } else { Ok(None) }
 }
 
-/// A trio run's `summary.json`, read as its type (a summary of another shape is refused, naming
-/// the file and the field), then as the JSON value the tables below pick figures from.
-fn read_trio(path: &Path) -> Result<Value> {
+/// A trio run's `summary.json`, or `None` where it does not exist (a summary of another shape
+/// is refused, naming the file and the field).
+fn read_trio(path: &Path) -> Result<Option<TrioSummary>> {
     if !path.exists() {
-        return Ok(Value::Null);
+        return Ok(None);
     }
-    let summary = record::summary::TrioSummary::read(path).map_err(anyhow::Error::msg)?;
-    Ok(serde_json::to_value(summary)?)
+    TrioSummary::read(path).map(Some).map_err(anyhow::Error::msg)
 }
 
 fn reps(dir: &Path) -> Result<Vec<Rep>> {
@@ -153,23 +149,30 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
         for name in ["raw-busy", "ours-busy", "raw-event", "ours-event"] {
             let p = rep.join(format!("ipc-{name}.json"));
             if p.exists() {
-                ipc.push((name.replace('-', "_"), read(&p)?));
+                ipc.push((name.replace('-', "_"), files::read(&p)?));
             }
         }
-        let r = Rep {
-            cyclictest: read(&rep.join("cyclictest.json"))?,
-            pattern: read_optional(&rep.join("cyclictest-pattern.json"))?,
-            pattern_no_pm_qos: read_optional(&rep.join("cyclictest-pattern-no-pm-qos.json"))?,
-            trio: read_trio(&rep.join("trio").join("summary.json"))?,
-            trio_no_pm_qos: read_trio(&rep.join("trio-no-pm-qos").join("summary.json"))?,
+        let trio = read_trio(&rep.join("trio").join("summary.json"))?;
+        let trio_no_pm_qos = read_trio(&rep.join("trio-no-pm-qos").join("summary.json"))?;
+        let pattern: Option<CyclictestFile> = read_optional(&rep.join("cyclictest-pattern.json"))?;
+        let pattern_no_pm_qos = read_optional(&rep.join("cyclictest-pattern-no-pm-qos.json"))?;
+        let Some(main_trio) = trio.clone().or_else(|| trio_no_pm_qos.clone()) else {
+            bail!("{}: no trio run (trio/ or trio-no-pm-qos/)", rep.display());
+        };
+        if pattern.is_none() && pattern_no_pm_qos.is_none() {
+            bail!("{}: no cyclictest run in the trio's pattern", rep.display());
+        }
+        out.push(Rep {
+            cyclictest: files::read(&rep.join("cyclictest.json"))?,
+            pattern,
+            pattern_no_pm_qos,
+            trio,
+            trio_no_pm_qos,
             trio_default: read_trio(&rep.join("trio-default").join("summary.json"))?,
+            main_trio,
             ipc,
             dir: rep,
-        };
-        if r.main_trio().is_null() || (r.pattern.is_null() && r.pattern_no_pm_qos.is_null()) {
-            bail!("{}: no trio run or no cyclictest run in the trio's pattern", r.dir.display());
-        }
-        out.push(r);
+        });
         k += 1;
     }
     if out.is_empty() {
@@ -178,7 +181,7 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
     Ok(out)
 }
 
-fn ipc_of<'a>(rep: &'a Rep, name: &str) -> Option<&'a Value> {
+fn ipc_of<'a>(rep: &'a Rep, name: &str) -> Option<&'a PingFile> {
     rep.ipc.iter().find(|(n, _)| n == name).map(|(_, v)| v)
 }
 
@@ -186,24 +189,67 @@ fn per_100k(count: f64, cycles: f64) -> f64 {
     if cycles > 0.0 { count * 1e5 / cycles } else { f64::NAN }
 }
 
+/// One latency figure of a trio run.
+type Figure = fn(&TrioSummary) -> &Percentiles;
+
+/// The controller's wake-up latency.
+const WAKE: Figure = |t| &t.controller.wake_latency_us;
+/// The plant's tick latency.
+const TICK: Figure = |t| &t.plant.tick_latency_us;
+/// A state's sampling to the command answering it applied.
+const SENSOR_TO_ACTUATOR: Figure = |t| &t.latency.sensor_to_actuator_us;
+
+/// `p` of a trio run's `figure`, NaN where the run is missing.
+fn of_trio(trio: Option<&TrioSummary>, figure: Figure, p: &str) -> f64 {
+    trio.map_or(f64::NAN, |t| percentile(figure(t), p))
+}
+
+/// A count the summary may lack, as a figure (NaN where it does).
+fn count(c: Option<u64>) -> f64 {
+    c.map_or(f64::NAN, |c| c as f64)
+}
+
+/// The controller's deadline misses per 100 000 cycles.
+fn misses(trio: &TrioSummary) -> f64 {
+    per_100k(count(trio.controller.deadline_misses), trio.controller.cycles as f64)
+}
+
 /// The figures of a trio run that tell whether it tracked as the simulator does.
-fn outcome(trio: &Value) -> Value {
-    if trio.is_null() {
-        return Value::Null;
+#[derive(Serialize)]
+struct Outcome<'a> {
+    wake: Option<WakeOn>,
+    last_2s_max_error_mm: f64,
+    brakes_for_lost_commands: Option<u64>,
+    plant_lost_events: Option<u64>,
+    late_commands_per_10k: f64,
+    deadline_misses: Option<u64>,
+    sensor_to_actuator_us: &'a Percentiles,
+    state_to_wake_us: &'a Percentiles,
+    stalls: &'a Stalls,
+    rt_options: &'a RtOptions,
+}
+
+impl<'a> Outcome<'a> {
+    fn of(trio: &'a TrioSummary) -> Self {
+        let ticks = trio.plant.ticks as f64;
+        let steady_max_m = trio.tracking.task_error_m.as_ref().map_or(f64::NAN, |e| e.steady_max);
+        Self {
+            wake: trio.controller.wake,
+            last_2s_max_error_mm: 1e3 * steady_max_m,
+            brakes_for_lost_commands: trio.plant.brakes_for_lost_commands,
+            plant_lost_events: trio.controller.plant_lost_events,
+            late_commands_per_10k: if ticks > 0.0 {
+                1e4 * count(trio.plant.late_commands) / ticks
+            } else {
+                f64::NAN
+            },
+            deadline_misses: trio.controller.deadline_misses,
+            sensor_to_actuator_us: &trio.latency.sensor_to_actuator_us,
+            state_to_wake_us: &trio.controller.state_to_wake_us,
+            stalls: &trio.stalls,
+            rt_options: &trio.rt_options,
+        }
     }
-    let ticks = f(&trio["plant"]["ticks"]);
-    json!({
-        "wake": trio["controller"]["wake"],
-        "last_2s_max_error_mm": 1e3 * f(&trio["tracking"]["task_error_m"]["steady_max"]),
-        "brakes_for_lost_commands": trio["plant"]["brakes_for_lost_commands"],
-        "plant_lost_events": trio["controller"]["plant_lost_events"],
-        "late_commands_per_10k": if ticks > 0.0 { 1e4 * f(&trio["plant"]["late_commands"]) / ticks } else { f64::NAN },
-        "deadline_misses": trio["controller"]["deadline_misses"],
-        "sensor_to_actuator_us": trio["latency"]["sensor_to_actuator_us"],
-        "state_to_wake_us": trio["controller"]["state_to_wake_us"],
-        "stalls": trio["stalls"],
-        "rt_options": trio["rt_options"],
-    })
 }
 
 /// Builds the report; returns `bench.json`'s value.
@@ -212,37 +258,36 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     let mut runs = Vec::new();
     // Per repetition: the figures side by side.
     for (k, r) in reps.iter().enumerate() {
-        let trio = r.main_trio();
-        let c = &trio["controller"];
-        let cycles = f(&c["cycles"]);
+        let trio = &r.main_trio;
+        let c = &trio.controller;
         let breakdown = json!({
-            "wake_up": c["wake_latency_us"],
-            "drain": c["drain_us"],
-            "compute": c["compute_us"],
-            "publish": c["publish_us"],
-            "state_age_at_drain": c["state_age_us"],
-            "plant_tick_to_command_applied": trio["latency"]["sensor_to_actuator_us"],
+            "wake_up": c.wake_latency_us,
+            "drain": c.drain_us,
+            "compute": c.compute_us,
+            "publish": c.publish_us,
+            "state_age_at_drain": c.state_age_us,
+            "plant_tick_to_command_applied": trio.latency.sensor_to_actuator_us,
         });
         runs.push(json!({
             "rep": k + 1,
             "cyclictest": r.cyclictest,
             "cyclictest_pattern": r.pattern,
             "cyclictest_pattern_no_pm_qos": r.pattern_no_pm_qos,
-            "ipc": r.ipc.iter().map(|(n, v)| (n.clone(), v.clone())).collect::<serde_json::Map<_, _>>(),
+            "ipc": r.ipc.iter().map(|(n, v)| Ok((n.clone(), serde_json::to_value(v)?))).collect::<Result<serde_json::Map<_, _>>>()?,
             "trio": {
-                "cycles": c["cycles"],
-                "deadline_misses": c["deadline_misses"],
-                "deadline_misses_per_100k": per_100k(f(&c["deadline_misses"]), cycles),
-                "skipped_periods": c["skipped_periods"],
-                "wake_latency_us": c["wake_latency_us"],
-                "compute_us": c["compute_us"],
-                "sensor_to_actuator_us": trio["latency"]["sensor_to_actuator_us"],
-                "rt_options": trio["rt_options"],
+                "cycles": c.cycles,
+                "deadline_misses": c.deadline_misses,
+                "deadline_misses_per_100k": misses(trio),
+                "skipped_periods": c.skipped_periods,
+                "wake_latency_us": c.wake_latency_us,
+                "compute_us": c.compute_us,
+                "sensor_to_actuator_us": trio.latency.sensor_to_actuator_us,
+                "rt_options": trio.rt_options,
                 "breakdown_us": breakdown,
             },
-            "trio_no_pm_qos": outcome(&r.trio_no_pm_qos),
-            "trio_timer": outcome(&r.trio),
-            "trio_default": outcome(&r.trio_default),
+            "trio_no_pm_qos": r.trio_no_pm_qos.as_ref().map(Outcome::of),
+            "trio_timer": r.trio.as_ref().map(Outcome::of),
+            "trio_default": r.trio_default.as_ref().map(Outcome::of),
         }));
     }
     // Ratios, ours over the reference, pair by pair, then the median.
@@ -258,35 +303,32 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         ratio(
             format!("wake_latency_{p}"),
             reps.iter()
-                .map(|r| {
-                    (f(&r.main_trio()["controller"]["wake_latency_us"][p]), f(&r.cyclictest["latency_us"][p]))
-                })
+                .map(|r| (percentile(WAKE(&r.main_trio), p), percentile(&r.cyclictest.latency_us, p)))
                 .collect(),
         );
     }
     // Like with like: the controller's wake-up against cyclictest's thread on the controller's
     // CPU, the plant's against the thread on the plant's, from the two-thread run with the same
     // PM QoS, in the same repetition.
-    let thread = |pattern: &Value, t: usize, p: &str| f(&pattern["threads"][t]["latency_us"][p]);
-    let paired = |suffix: &'static str| {
-        reps.iter().filter(move |r| !r.pair(suffix).0.is_null() && !r.pair(suffix).1.is_null())
+    let thread = |pattern: Option<&CyclictestFile>, t: usize, p: &str| {
+        pattern.and_then(|c| c.threads.get(t)).map_or(f64::NAN, |t| percentile(&t.latency_us, p))
     };
+    let paired =
+        |suffix: &'static str| reps.iter().filter(move |r| matches!(r.pair(suffix), (Some(_), Some(_))));
     for (suffix, _) in PAIRINGS {
         if paired(suffix).next().is_none() {
             continue;
         }
         // (the ratio's name, the trio's figure, cyclictest's thread on the same CPU)
-        for (name, process, figure, cpu) in [
-            ("wake_latency_vs_pattern", "controller", "wake_latency_us", 1),
-            ("plant_tick_vs_pattern", "plant", "tick_latency_us", 0),
-        ] {
+        for (name, figure, cpu) in [("wake_latency_vs_pattern", WAKE, 1), ("plant_tick_vs_pattern", TICK, 0)]
+        {
             for p in PCTS {
                 ratio(
                     format!("{name}{suffix}_{p}"),
                     paired(suffix)
                         .map(|r| {
                             let (trio, pattern) = r.pair(suffix);
-                            (f(&trio[process][figure][p]), thread(pattern, cpu, p))
+                            (of_trio(trio, figure, p), thread(pattern, cpu, p))
                         })
                         .collect(),
                 );
@@ -299,8 +341,8 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
                 .iter()
                 .filter_map(|r| {
                     Some((
-                        f(&ipc_of(r, &format!("ours_{wake}"))?["one_way_us"][p]),
-                        f(&ipc_of(r, &format!("raw_{wake}"))?["one_way_us"][p]),
+                        percentile(&ipc_of(r, &format!("ours_{wake}"))?.one_way_us, p),
+                        percentile(&ipc_of(r, &format!("raw_{wake}"))?.one_way_us, p),
                     ))
                 })
                 .collect();
@@ -309,19 +351,20 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             }
         }
     }
-    let misses =
-        |trio: &Value| per_100k(f(&trio["controller"]["deadline_misses"]), f(&trio["controller"]["cycles"]));
-    let over = |r: &Rep| per_100k(f(&r.cyclictest["over_one_period"]), f(&r.cyclictest["cycles"]));
-    ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(r.main_trio()), over(r))).collect());
-    let over_pattern = |pattern: &Value| {
-        per_100k(f(&pattern["threads"][1]["over_one_period"]), f(&pattern["threads"][1]["cycles"]))
+    let over = |r: &Rep| per_100k(r.cyclictest.over_one_period as f64, r.cyclictest.cycles as f64);
+    ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(&r.main_trio), over(r))).collect());
+    // On the controller's CPU (thread 1).
+    let over_pattern = |pattern: Option<&CyclictestFile>| {
+        pattern
+            .and_then(|c| c.threads.get(1))
+            .map_or(f64::NAN, |t| per_100k(t.over_one_period as f64, t.cycles as f64))
     };
     // Differences, not ratios (both are often 0): controller minus cyclictest, pair by pair.
     for (suffix, _) in PAIRINGS {
         let pairs: Vec<(f64, f64)> = paired(suffix)
             .map(|r| {
                 let (trio, pattern) = r.pair(suffix);
-                (misses(trio), over_pattern(pattern))
+                (trio.map_or(f64::NAN, misses), over_pattern(pattern))
             })
             .collect();
         if pairs.is_empty() {
@@ -339,20 +382,23 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     let block = |get: &dyn Fn(&Rep, &str) -> f64| {
         PCTS.iter().map(|p| (p.to_string(), json!(med(&|r| get(r, p))))).collect::<serde_json::Map<_, _>>()
     };
-    let ipc_block =
-        |name: &'static str| block(&move |r, p| ipc_of(r, name).map_or(f64::NAN, |v| f(&v["one_way_us"][p])));
-    let of_default = |key: &'static str| med(&move |r| f(&outcome(&r.trio_default)[key]));
+    let ipc_block = |name: &'static str| {
+        block(&move |r, p| ipc_of(r, name).map_or(f64::NAN, |v| percentile(&v.one_way_us, p)))
+    };
+    let of_default = |figure: fn(&Outcome) -> f64| {
+        med(&move |r| r.trio_default.as_ref().map_or(f64::NAN, |t| figure(&Outcome::of(t))))
+    };
     let side = json!({
         "wake_latency_us": {
-            "cyclictest": block(&|r, p| f(&r.cyclictest["latency_us"][p])),
-            "cyclictest_pattern_plant_cpu": block(&|r, p| thread(&r.pattern, 0, p)),
-            "cyclictest_pattern_controller_cpu": block(&|r, p| thread(&r.pattern, 1, p)),
-            "controller": block(&|r, p| f(&r.trio["controller"]["wake_latency_us"][p])),
-            "plant": block(&|r, p| f(&r.trio["plant"]["tick_latency_us"][p])),
-            "cyclictest_pattern_no_pm_qos_plant_cpu": block(&|r, p| thread(&r.pattern_no_pm_qos, 0, p)),
-            "cyclictest_pattern_no_pm_qos_controller_cpu": block(&|r, p| thread(&r.pattern_no_pm_qos, 1, p)),
-            "controller_no_pm_qos": block(&|r, p| f(&r.trio_no_pm_qos["controller"]["wake_latency_us"][p])),
-            "plant_no_pm_qos": block(&|r, p| f(&r.trio_no_pm_qos["plant"]["tick_latency_us"][p])),
+            "cyclictest": block(&|r, p| percentile(&r.cyclictest.latency_us, p)),
+            "cyclictest_pattern_plant_cpu": block(&|r, p| thread(r.pattern.as_ref(), 0, p)),
+            "cyclictest_pattern_controller_cpu": block(&|r, p| thread(r.pattern.as_ref(), 1, p)),
+            "controller": block(&|r, p| of_trio(r.trio.as_ref(), WAKE, p)),
+            "plant": block(&|r, p| of_trio(r.trio.as_ref(), TICK, p)),
+            "cyclictest_pattern_no_pm_qos_plant_cpu": block(&|r, p| thread(r.pattern_no_pm_qos.as_ref(), 0, p)),
+            "cyclictest_pattern_no_pm_qos_controller_cpu": block(&|r, p| thread(r.pattern_no_pm_qos.as_ref(), 1, p)),
+            "controller_no_pm_qos": block(&|r, p| of_trio(r.trio_no_pm_qos.as_ref(), WAKE, p)),
+            "plant_no_pm_qos": block(&|r, p| of_trio(r.trio_no_pm_qos.as_ref(), TICK, p)),
         },
         "one_way_latency_us": {
             "raw_busy": ipc_block("raw_busy"),
@@ -360,27 +406,29 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             "raw_event": ipc_block("raw_event"),
             "ours_event": ipc_block("ours_event"),
         },
-        "controller_compute_us": block(&|r, p| f(&r.main_trio()["controller"]["compute_us"][p])),
-        "sensor_to_actuator_us": block(&|r, p| f(&r.main_trio()["latency"]["sensor_to_actuator_us"][p])),
+        "controller_compute_us": block(&|r, p| percentile(&r.main_trio.controller.compute_us, p)),
+        "sensor_to_actuator_us": block(&|r, p| percentile(SENSOR_TO_ACTUATOR(&r.main_trio), p)),
         "deadline_misses_per_100k": {
-            "controller": med(&|r| misses(r.main_trio())),
+            "controller": med(&|r| misses(&r.main_trio)),
             "cyclictest_over_one_period": med(&over),
-            "cyclictest_pattern_over_one_period": med(&|r| over_pattern(&r.pattern)),
-            "cyclictest_pattern_no_pm_qos_over_one_period": med(&|r| over_pattern(&r.pattern_no_pm_qos)),
+            "cyclictest_pattern_over_one_period": med(&|r| over_pattern(r.pattern.as_ref())),
+            "cyclictest_pattern_no_pm_qos_over_one_period": med(&|r| over_pattern(r.pattern_no_pm_qos.as_ref())),
         },
         // The trio as run.sh runs it by default: does it track as the simulator does?
         "trio_default": {
-            "wake": reps[0].trio_default["controller"]["wake"],
-            "last_2s_max_error_mm": of_default("last_2s_max_error_mm"),
-            "late_commands_per_10k": of_default("late_commands_per_10k"),
+            "wake": reps[0].trio_default.as_ref().map(|t| t.controller.wake),
+            "last_2s_max_error_mm": of_default(|o| o.last_2s_max_error_mm),
+            "late_commands_per_10k": of_default(|o| o.late_commands_per_10k),
             // The machine's floor for them: cyclictest's wake-ups 150 us late or more, on the
             // controller's CPU in the trio's pattern, in the same minutes.
             "cyclictest_over_150_us_per_10k": med(&|r| {
-                let t = &r.pattern["threads"][1];
-                1e4 * f(&t["over_150_us"]) / f(&t["cycles"])
+                r.pattern
+                    .as_ref()
+                    .and_then(|c| c.threads.get(1))
+                    .map_or(f64::NAN, |t| 1e4 * t.over_150_us as f64 / t.cycles as f64)
             }),
-            "brakes_for_lost_commands": of_default("brakes_for_lost_commands"),
-            "sensor_to_actuator_us": block(&|r, p| f(&r.trio_default["latency"]["sensor_to_actuator_us"][p])),
+            "brakes_for_lost_commands": of_default(|o| count(o.brakes_for_lost_commands)),
+            "sensor_to_actuator_us": block(&|r, p| of_trio(r.trio_default.as_ref(), SENSOR_TO_ACTUATOR, p)),
         },
     });
     let r = |name: &str| ratios.get(name).and_then(|v| v["median"].as_f64());
@@ -413,25 +461,20 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             r("one_way_busy_p99"),
             1.2,
         ),
-        goal(
-            "controller compute p99.9 < 5 us",
-            med(&|r| f(&r.main_trio()["controller"]["compute_us"]["p999"])),
-            5.0,
-        ),
+        goal("controller compute p99.9 < 5 us", med(&|r| r.main_trio.controller.compute_us.p999), 5.0),
         goal(
             "sensor-to-actuator p99 <= latch + 50 us (the trio as run.sh runs it)",
-            med(&|r| f(&r.trio_default["latency"]["sensor_to_actuator_us"]["p99"])),
+            med(&|r| of_trio(r.trio_default.as_ref(), SENSOR_TO_ACTUATOR, "p99")),
             latch_us + 50.0,
         ),
         goal(
             "last-2-s max error <= 0.05 mm (1.5x offline; the trio as run.sh runs it), median of repetitions",
-            of_default("last_2s_max_error_mm"),
+            of_default(|o| o.last_2s_max_error_mm),
             0.05,
         ),
     ];
-    let fifo = reps.iter().all(|r| {
-        r.main_trio()["rt_options"]["controller"]["fifo"].as_str().is_some_and(|s| s.starts_with("on"))
-    });
+    let fifo =
+        reps.iter().all(|r| r.main_trio.rt_options.controller.as_ref().is_some_and(|c| c.fifo.is_on()));
     let bench = json!({
         "machine": machine(fifo),
         "settings": settings,

@@ -1,0 +1,106 @@
+//! The JSON files of a benchmark folder that `puma-bench` writes, as types: the writer fills
+//! them, the report reads them back, so a file of another shape is refused naming the file and
+//! the field instead of reading as NaN.
+
+use record::hgrm::Percentiles;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// `cyclictest*.json`: cyclictest's wake-up latency, all threads together, then each (thread
+/// `k` pinned to CPU `k` in the trio's pattern).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CyclictestFile {
+    /// Wake-ups measured.
+    pub cycles: u64,
+    /// Their latency.
+    pub latency_us: Percentiles,
+    /// Wake-ups later than one period.
+    pub over_one_period: u64,
+    /// Wake-ups beyond the histogram's range.
+    pub overflows: u64,
+    /// The period (us).
+    pub interval_us: u64,
+    /// Whether cyclictest held PM QoS at 0 us.
+    pub pm_qos: String,
+    /// Each thread.
+    pub threads: Vec<CyclictestThread>,
+}
+
+/// One cyclictest thread.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CyclictestThread {
+    /// Wake-ups measured.
+    pub cycles: u64,
+    /// Their latency.
+    pub latency_us: Percentiles,
+    /// Wake-ups later than one period.
+    pub over_one_period: u64,
+    /// Wake-ups 150 us late or more: a command woken 100 us after the tick would miss the
+    /// plant's 250 us latch, the machine's share of the trio's late commands.
+    pub over_150_us: u64,
+    /// Wake-ups beyond the histogram's range.
+    pub overflows: u64,
+}
+
+/// `ipc-*.json`: the ping side of a ping-pong.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PingFile {
+    /// `raw` or `ours`.
+    pub channel: String,
+    /// `busy` or `event`.
+    pub wake: String,
+    /// Pings sent.
+    pub pings: u64,
+    /// Pings without an answer within a period.
+    pub missing: u64,
+    /// Ping sent to pong received.
+    pub one_way_us: Percentiles,
+    /// Ping sent to answer received.
+    pub round_trip_us: Percentiles,
+    /// What the OS granted the ping side.
+    pub rt_options: realtime::RtReport,
+}
+
+/// Reads one of these files.
+pub fn read<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// The percentiles the report compares, by the names [`percentile`] knows.
+pub const PERCENTILES: [&str; 4] = ["p50", "p99", "p999", "max"];
+
+/// `p` of `percentiles` by its name in [`PERCENTILES`]; NaN for another name.
+pub fn percentile(percentiles: &Percentiles, p: &str) -> f64 {
+    match p {
+        "p50" => percentiles.p50,
+        "p99" => percentiles.p99,
+        "p999" => percentiles.p999,
+        "max" => percentiles.max,
+        _ => f64::NAN,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_of_another_shape_is_refused_naming_the_file_and_the_field() {
+        let dir = std::env::temp_dir().join(format!("puma-bench-files-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("cyclictest.json");
+        std::fs::write(&path, r#"{"cycles": 1000, "over_one_period": 0}"#).unwrap();
+        let error = format!("{:#}", read::<CyclictestFile>(&path).unwrap_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(error.contains("cyclictest.json") && error.contains("latency_us"), "{error}");
+    }
+
+    #[test]
+    fn percentiles_by_their_report_names() {
+        let p = Percentiles { p50: 1.0, p99: 2.0, p999: 3.0, max: 4.0, count: 5 };
+        assert_eq!(PERCENTILES.map(|n| percentile(&p, n)), [1.0, 2.0, 3.0, 4.0]);
+        assert!(percentile(&p, "p90").is_nan());
+    }
+}
