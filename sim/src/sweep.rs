@@ -91,9 +91,9 @@ pub fn steering(scenario: &Scenario) -> Steering {
     s
 }
 
-/// Runs `scenario` without keeping its trace and judges it; the reference comes from `path`
-/// when given (the scenario's own, [`ReferencePath::new`] of it or of a scenario that differs
-/// from it only in the controller).
+/// Runs `scenario` without keeping its trace and judges it, along `path` if given:
+/// [`ReferencePath::new`] of this scenario or of one that differs from it only in the
+/// controller (a path that does not fit the run is not used).
 pub fn judge(scenario: &Scenario, path: Option<&ReferencePath>) -> Result<Outcome, SimError> {
     let (mut late, mut late_saturated) = (0u64, 0u64);
     let summary = run::simulate(
