@@ -3,7 +3,7 @@
 
 #![warn(missing_docs)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
@@ -80,11 +80,42 @@ pub fn namespace(test: &str) -> String {
     format!("t{}-{test}-{nanos}", std::process::id())
 }
 
-/// A fresh output folder under the system's temporary folder.
-pub fn out_dir(test: &str) -> PathBuf {
+/// A fresh output folder under the system's temporary folder ([`out_dir`]), removed with the
+/// `.stderr` file a test may keep beside it when the test ends, unless it is failing: then both
+/// stay for a look, and the failure's output names the folder.
+#[derive(Debug)]
+pub struct OutDir(PathBuf);
+
+impl std::ops::Deref for OutDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for OutDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for OutDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {} for a look", self.0.display());
+            return;
+        }
+        let _ = std::fs::remove_dir_all(&self.0);
+        let _ = std::fs::remove_file(self.0.with_extension("stderr"));
+    }
+}
+
+/// A fresh output folder under the system's temporary folder, gone when the test passes.
+pub fn out_dir(test: &str) -> OutDir {
     let dir = std::env::temp_dir().join(namespace(test));
     std::fs::create_dir_all(&dir).expect("temporary folder");
-    dir
+    OutDir(dir)
 }
 
 /// A child process that is killed when dropped, so a failing test leaves nothing behind.

@@ -4,15 +4,15 @@
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Duration;
-use system_tests::{Proc, SIGINT, bin, namespace, out_dir, read_json, take_turn};
+use system_tests::{OutDir, Proc, SIGINT, bin, namespace, out_dir, read_json, take_turn};
 
 /// A lockstep trio of `seconds` (simulated) on scenario D; returns the output folder.
-fn lockstep(name: &str, seconds: &str) -> std::path::PathBuf {
+fn lockstep(name: &str, seconds: &str) -> OutDir {
     lockstep_with(name, seconds, &[])
 }
 
 /// The same, the monitor with `monitor_extra`.
-fn lockstep_with(name: &str, seconds: &str, monitor_extra: &[&str]) -> std::path::PathBuf {
+fn lockstep_with(name: &str, seconds: &str, monitor_extra: &[&str]) -> OutDir {
     let ns = namespace(name);
     let out = out_dir(name);
     let loops = ["--lockstep", "--duration", seconds];

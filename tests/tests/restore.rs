@@ -3,12 +3,12 @@
 //! mismatched file is refused with a message and the controller starts from theta0. In
 //! lockstep, so that the first cycle after the restart can be checked to the last bit.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
-use system_tests::{SIGINT, TrioArgs, bin, namespace, out_dir, read_json, start_trio, take_turn};
+use system_tests::{OutDir, SIGINT, TrioArgs, bin, namespace, out_dir, read_json, start_trio, take_turn};
 
 /// A lockstep trio on scenario D for `seconds`, the controller with `controller_extra`.
-fn lockstep_run(name: &str, seconds: &str, controller_extra: &[&str]) -> PathBuf {
+fn lockstep_run(name: &str, seconds: &str, controller_extra: &[&str]) -> OutDir {
     let (ns, out) = (namespace(name), out_dir(name));
     let args = TrioArgs {
         monitor: &["--mode", "lockstep"],

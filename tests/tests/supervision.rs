@@ -2,10 +2,10 @@
 //! others go on, records the outage in summary.json, resumes the controller's learning from
 //! the monitor's snapshot, and ends the run naming the process when its restarts run out.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use system_tests::{namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
+use system_tests::{OutDir, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 
 fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
     Command::new(repo_root().join("run.sh"))
@@ -49,7 +49,7 @@ fn finish(mut child: Child, out: &Path) -> (Option<i32>, String) {
     (status.code(), std::fs::read_to_string(out.with_extension("stderr")).unwrap_or_default())
 }
 
-fn supervised_run(name: &str, kill: &str) -> (PathBuf, serde_json::Value, String) {
+fn supervised_run(name: &str, kill: &str) -> (OutDir, serde_json::Value, String) {
     let (ns, out) = (namespace(name), out_dir(name));
     let child = run_sh(&ns, &out, &["--respawn", "all", "--duration", "8"]);
     // The run's clock starts once all three are ready (run.sh says so); a loaded machine can

@@ -244,7 +244,7 @@ fn run_sh_leaves_a_complete_folder_and_nothing_behind() {
     let out = out_dir("runsh");
     let status = std::process::Command::new(repo_root().join("run.sh"))
         .args(["--duration", "2", "--ns", &ns, "--out"])
-        .arg(&out)
+        .arg(out.as_os_str())
         .status()
         .unwrap();
     assert!(status.success());
