@@ -20,52 +20,30 @@ use kinematics::Vector3;
 pub const DEFAULT_SMOOTHING_RAD_S: f64 = 0.01;
 
 /// Link-side friction coefficients of the three joints, made by [`Friction::from_drives`] or
-/// [`Friction::none`]. The fields are private: [`Friction::torque`] reads constants derived from
-/// them once, which a changed field would leave stale.
+/// [`Friction::none`], in the form [`Friction::torque`] reads on every call.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction {
     /// Viscous coefficient `B G^2` (N m s / rad).
     viscous: Vector3,
-    /// Coulomb level when moving positive, `|G| Tc+` (N m, > 0).
-    coulomb_plus: Vector3,
-    /// Coulomb level when moving negative, `|G| |Tc-|` (N m, > 0).
-    coulomb_minus: Vector3,
-    /// Smoothing speed `v_eps` (rad/s).
-    smoothing_rad_s: f64,
-    /// What [`Friction::torque`] reads on every call, computed once: `1 / v_eps`, and the
-    /// Coulomb levels' mean and skew (the same values, to the bit, as computing them there).
-    smoothing: Smoothing,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Smoothing {
+    /// `c_mean = (c+ + |c-|) / 2` of the Coulomb levels `|G| Tc+` and `|G| |Tc-|` (N m).
+    coulomb_mean: [f64; 3],
+    /// `c_skew = (c+ - |c-|) / 2` (N m).
+    coulomb_skew: [f64; 3],
+    /// `1 / v_eps` (s/rad).
     per_speed: f64,
-    mean: [f64; 3],
-    skew: [f64; 3],
-}
-
-impl Smoothing {
-    fn of(plus: &Vector3, minus: &Vector3, smoothing_rad_s: f64) -> Self {
-        Self {
-            per_speed: 1.0 / smoothing_rad_s,
-            mean: core::array::from_fn(|j| 0.5 * (plus[j] + minus[j])),
-            skew: core::array::from_fn(|j| 0.5 * (plus[j] - minus[j])),
-        }
-    }
 }
 
 impl Friction {
     /// Link-side friction of the given drives, smoothed with `v_eps = smoothing_rad_s`.
     pub fn from_drives(drives: &[DriveTrain; 3], smoothing_rad_s: f64) -> Self {
         let g = |j: usize| drives[j].gear_ratio.abs();
-        let coulomb_plus = Vector3::from_fn(|j, _| drives[j].coulomb_plus_nm * g(j));
-        let coulomb_minus = Vector3::from_fn(|j, _| drives[j].coulomb_minus_nm.abs() * g(j));
+        let plus = |j: usize| drives[j].coulomb_plus_nm * g(j);
+        let minus = |j: usize| drives[j].coulomb_minus_nm.abs() * g(j);
         Self {
             viscous: Vector3::from_fn(|j, _| drives[j].viscous_nms_per_rad * g(j) * g(j)),
-            smoothing: Smoothing::of(&coulomb_plus, &coulomb_minus, smoothing_rad_s),
-            coulomb_plus,
-            coulomb_minus,
-            smoothing_rad_s,
+            coulomb_mean: core::array::from_fn(|j| 0.5 * (plus(j) + minus(j))),
+            coulomb_skew: core::array::from_fn(|j| 0.5 * (plus(j) - minus(j))),
+            per_speed: 1.0 / smoothing_rad_s,
         }
     }
 
@@ -73,10 +51,9 @@ impl Friction {
     pub fn none() -> Self {
         Self {
             viscous: Vector3::zeros(),
-            coulomb_plus: Vector3::zeros(),
-            coulomb_minus: Vector3::zeros(),
-            smoothing_rad_s: DEFAULT_SMOOTHING_RAD_S,
-            smoothing: Smoothing::of(&Vector3::zeros(), &Vector3::zeros(), DEFAULT_SMOOTHING_RAD_S),
+            coulomb_mean: [0.0; 3],
+            coulomb_skew: [0.0; 3],
+            per_speed: 1.0 / DEFAULT_SMOOTHING_RAD_S,
         }
     }
 
@@ -84,12 +61,12 @@ impl Friction {
     /// motion: its sign is opposite to `qd`'s.
     #[inline]
     pub fn torque(&self, qd: &Vector3) -> Vector3 {
-        let k = &self.smoothing;
         let mut torque = Vector3::zeros();
         for j in 0..3 {
-            let s = smooth_sign(qd[j] * k.per_speed);
+            let s = smooth_sign(qd[j] * self.per_speed);
             // `0.0 - x` rather than `-x`: no negative zero at rest.
-            torque[j] = 0.0 - (self.viscous[j] * qd[j] + k.mean[j] * s + k.skew[j] * s * s);
+            torque[j] =
+                0.0 - (self.viscous[j] * qd[j] + self.coulomb_mean[j] * s + self.coulomb_skew[j] * s * s);
         }
         torque
     }
