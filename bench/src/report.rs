@@ -123,18 +123,11 @@ impl Rep {
     }
 }
 
-/// Reads a file of the folder, or `None` where it does not exist.
+/// Reads a file of the folder (a trio run's `summary.json` as a [`TrioSummary`], a cyclictest
+/// run's file), or `None` where it does not exist; a file of another shape is refused, naming
+/// the file and the field.
 fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
     if path.exists() { files::read(path).map(Some) } else { Ok(None) }
-}
-
-/// A trio run's `summary.json`, or `None` where it does not exist (a summary of another shape
-/// is refused, naming the file and the field).
-fn read_trio(path: &Path) -> Result<Option<TrioSummary>> {
-    if !path.exists() {
-        return Ok(None);
-    }
-    TrioSummary::read(path).map(Some).map_err(anyhow::Error::msg)
 }
 
 fn reps(dir: &Path) -> Result<Vec<Rep>> {
@@ -152,8 +145,8 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
                 ipc.push((name.replace('-', "_"), files::read(&p)?));
             }
         }
-        let trio = read_trio(&rep.join("trio").join("summary.json"))?;
-        let trio_no_pm_qos = read_trio(&rep.join("trio-no-pm-qos").join("summary.json"))?;
+        let trio = read_optional(&rep.join("trio").join("summary.json"))?;
+        let trio_no_pm_qos = read_optional(&rep.join("trio-no-pm-qos").join("summary.json"))?;
         let pattern: Option<CyclictestFile> = read_optional(&rep.join("cyclictest-pattern.json"))?;
         let pattern_no_pm_qos = read_optional(&rep.join("cyclictest-pattern-no-pm-qos.json"))?;
         let Some(main_trio) = trio.clone().or_else(|| trio_no_pm_qos.clone()) else {
@@ -168,7 +161,7 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
             pattern_no_pm_qos,
             trio,
             trio_no_pm_qos,
-            trio_default: read_trio(&rep.join("trio-default").join("summary.json"))?,
+            trio_default: read_optional(&rep.join("trio-default").join("summary.json"))?,
             main_trio,
             ipc,
             dir: rep,
