@@ -31,40 +31,33 @@ fn best_us(rounds: usize, items: usize, mut f: impl FnMut()) -> f64 {
 fn main() {
     // `cargo test --benches` runs this too; one short round then.
     let quick = std::env::args().any(|a| a == "--test");
-    let duration = if quick { 0.5 } else { 10.0 };
+    let duration: f64 = if quick { 0.5 } else { 10.0 };
     for (label, integrator) in
         [("rk4_dp5 (the default)", "rk4_dp5"), ("rk4_rk6", "rk4_rk6"), ("rk4, 4 sub-steps", "rk4")]
     {
         let overrides = vec![format!("plant.integrator=\"{integrator}\"")];
         let scenario = Scenario::load("D", &overrides).expect("scenario D loads");
         let rounds = if quick { 1 } else { 5 };
-        let mut best = f64::MAX;
-        for _ in 0..rounds {
-            let started = Instant::now();
-            let result = run(&scenario, Some(duration), |_| {}).expect("run");
-            best = best.min(started.elapsed().as_secs_f64());
-            std::hint::black_box(result.summary.stable);
-        }
+        let periods = (duration * 1000.0).round() as usize;
+        let period_us = best_us(rounds, periods, || {
+            std::hint::black_box(run(&scenario, Some(duration), |_| {}).expect("run").summary.stable);
+        });
         println!(
-            "puma-sim run D, {label}: {duration} s simulated in {:.3} s wall (best of {rounds}): {:.0}x real time, {:.2} us per period",
-            best,
-            duration / best,
-            best / (duration * 1000.0) * 1e6
+            "puma-sim run D, {label}: {duration} s simulated in {:.3} s wall (best of {rounds}): {:.0}x real time, {period_us:.2} us per period",
+            period_us * periods as f64 * 1e-6,
+            1000.0 / period_us,
         );
         let commands: Vec<_> =
             run(&scenario, Some(duration), |_| {}).expect("run").trace.iter().map(|r| r.command).collect();
-        let mut best = f64::MAX;
-        for _ in 0..rounds {
-            let mut plant = Plant::new(scenario.plant.clone()).expect("plant");
-            let started = Instant::now();
+        let fresh = Plant::new(scenario.plant.clone()).expect("plant");
+        let tick_us = best_us(rounds, commands.len(), || {
+            let mut plant = fresh.clone();
             for u in &commands {
                 std::hint::black_box(plant.tick(u).expect("tick"));
             }
-            best = best.min(started.elapsed().as_secs_f64());
-        }
+        });
         println!(
-            "plant tick on D's commands, {label}: {:.3} us (mean of {} ticks, best of {rounds})",
-            best / commands.len() as f64 * 1e6,
+            "plant tick on D's commands, {label}: {tick_us:.3} us (mean of {} ticks, best of {rounds})",
             commands.len()
         );
     }
@@ -98,8 +91,9 @@ fn parts(quick: bool) {
     let whole = best_us(rounds, n, || {
         std::hint::black_box(run(&scenario, Some(duration), |_| {}).expect("run").summary.stable);
     });
+    let fresh = Plant::new(scenario.plant.clone()).expect("plant");
     let tick = best_us(rounds, n, || {
-        let mut plant = Plant::new(scenario.plant.clone()).expect("plant");
+        let mut plant = fresh.clone();
         for r in &trace {
             std::hint::black_box(plant.tick(&r.command).expect("tick"));
         }
