@@ -1,5 +1,5 @@
 //! Explicit Runge-Kutta methods on a fixed-size state: the classical fourth-order one, and
-//! higher orders by their tableaus.
+//! higher orders by their tableaus, one with a continuous extension.
 
 use nalgebra::SVector;
 
@@ -58,8 +58,20 @@ pub fn erk_step_from<const N: usize, const S: usize, E>(
     x: &SVector<f64, N>,
     k1: &SVector<f64, N>,
     h: f64,
-    mut f: impl FnMut(&SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+    f: impl FnMut(&SVector<f64, N>) -> Result<SVector<f64, N>, E>,
 ) -> Result<SVector<f64, N>, E> {
+    Ok(erk_stages_from(t, x, k1, h, f)?.0)
+}
+
+/// [`erk_step_from`], and the stages it evaluated.
+#[inline(always)]
+pub fn erk_stages_from<const N: usize, const S: usize, E>(
+    t: &Tableau<S>,
+    x: &SVector<f64, N>,
+    k1: &SVector<f64, N>,
+    h: f64,
+    mut f: impl FnMut(&SVector<f64, N>) -> Result<SVector<f64, N>, E>,
+) -> Result<(SVector<f64, N>, [SVector<f64, N>; S]), E> {
     let mut k = [SVector::<f64, N>::zeros(); S];
     k[0] = *k1;
     for i in 1..S {
@@ -77,7 +89,7 @@ pub fn erk_step_from<const N: usize, const S: usize, E>(
             y += ki * (h * b);
         }
     }
-    Ok(y)
+    Ok((y, k))
 }
 
 /// Dormand and Prince's 5(4) pair (J. R. Dormand and P. J. Prince, J. Comput. Appl. Math. 6,
@@ -94,6 +106,66 @@ pub const DP5: Tableau<6> = Tableau {
     ],
     b: [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
 };
+
+/// Tsitouras' 5(4) pair (Ch. Tsitouras, Comput. Math. Appl. 62, 2011), its fifth-order
+/// solution: 6 stages (the seventh, at the step's end, serves the error estimate and
+/// [`tsit5_dense`]).
+pub const TSIT5: Tableau<6> = Tableau {
+    a: [
+        [0.0; 6],
+        [0.161, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [-0.008480655492356989, 0.335480655492357, 0.0, 0.0, 0.0, 0.0],
+        [2.897153057105493, -6.359448489975075, 4.3622954328695815, 0.0, 0.0, 0.0],
+        [5.325864828439257, -11.748883564062828, 7.4955393428898365, -0.09249506636175525, 0.0, 0.0],
+        [
+            5.86145544294642,
+            -12.92096931784711,
+            8.159367898576159,
+            -0.071584973281401,
+            -0.028269050394068383,
+            0.0,
+        ],
+    ],
+    b: [
+        0.09646076681806523,
+        0.01,
+        0.4798896504144996,
+        1.379008574103742,
+        -3.290069515436081,
+        2.324710524099774,
+    ],
+};
+
+/// The solution at `x0 + theta h` of a [`TSIT5`] step from `x0` with stages `k` and
+/// `k7 = f(x1)`: Tsitouras' continuous extension of fourth order (its weights as polynomials
+/// in `theta`, with the digits the paper gives, more than an `f64` holds).
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+pub fn tsit5_dense<const N: usize>(
+    x0: &SVector<f64, N>,
+    k: &[SVector<f64, N>; 6],
+    k7: &SVector<f64, N>,
+    h: f64,
+    t: f64,
+) -> SVector<f64, N> {
+    let t2 = t * t;
+    let w = [
+        -1.0530884977290216
+            * t
+            * (t - 1.3299890189751412)
+            * (t2 - 1.4364028541716351 * t + 0.7139816917074209),
+        0.1017 * t2 * (t2 - 2.1966568338249754 * t + 1.2949852507374631),
+        2.490627285651252793 * t2 * (t2 - 2.38535645472061657 * t + 1.57803468208092486),
+        -16.54810288924490272 * (t - 1.21712927295533244) * (t - 0.61620406037800089) * t2,
+        47.37952196281928122 * (t - 1.203071208372362603) * (t - 0.658047292653547382) * t2,
+        -34.87065786149660974 * (t - 1.2) * (t - 0.666666666666666667) * t2,
+    ];
+    let mut y = *x0 + k7 * (h * 2.5 * (t - 1.0) * (t - 0.6) * t2);
+    for (ki, &wi) in k.iter().zip(&w) {
+        y += ki * (h * wi);
+    }
+    y
+}
 
 /// Butcher's sixth-order method of 7 stages (J. C. Butcher, "On Runge-Kutta processes of high
 /// order", J. Austral. Math. Soc. 4, 1964).
@@ -157,6 +229,40 @@ mod tests {
     }
 
     #[test]
+    fn tsitouras_method_is_of_fifth_order() {
+        // At these steps its error falls faster than h^5 (the method's sixth-order error terms
+        // are made small, and here they dominate): at least fifth order, and below DP5's.
+        let (tsit5, dp5) = (
+            errors(|x, h| erk_step(&TSIT5, x, h, pendulum).unwrap()),
+            errors(|x, h| erk_step(&DP5, x, h, pendulum).unwrap()),
+        );
+        for (w, d) in tsit5.windows(2).zip(&dp5) {
+            assert!(w[0] / w[1] > 0.8 * 32.0, "error ratio {} for a halved step: {tsit5:?}", w[0] / w[1]);
+            assert!(w[0] < *d, "Tsitouras {tsit5:?} against Dormand and Prince {dp5:?}");
+        }
+    }
+
+    /// The continuous extension at 3/4 of one step from the same start, against the exact path
+    /// there: an error of order `h^5`, as a fourth-order interpolant has; and at the step's end
+    /// it is the step itself, to rounding.
+    #[test]
+    fn tsitouras_continuous_extension_is_of_fourth_order() {
+        let x0 = Vector2::new(1.0, 0.0);
+        let exact = |t: f64| (0..1024).fold(x0, |x, _| erk_step(&DP5, &x, t / 1024.0, pendulum).unwrap());
+        let step = |h: f64, theta: f64| {
+            let k1 = pendulum(&x0).unwrap();
+            let (x1, k) = erk_stages_from(&TSIT5, &x0, &k1, h, pendulum).unwrap();
+            (x1, tsit5_dense(&x0, &k, &pendulum(&x1).unwrap(), h, theta))
+        };
+        let e: Vec<f64> =
+            [0.4, 0.2, 0.1].into_iter().map(|h| (step(h, 0.75).1 - exact(0.75 * h)).norm()).collect();
+        assert_order(&e, 5);
+        let (x1, at_end) = step(0.1, 1.0);
+        assert!((x1 - at_end).norm() < 1e-15, "{x1} against {at_end}");
+        assert_eq!(step(0.1, 0.0).1, x0);
+    }
+
+    #[test]
     fn butchers_method_is_of_sixth_order() {
         assert_order(&errors(|x, h| erk_step(&RK6, x, h, pendulum).unwrap()), 6);
     }
@@ -172,6 +278,7 @@ mod tests {
             }
         }
         check(&DP5);
+        check(&TSIT5);
         check(&RK6);
     }
 }
