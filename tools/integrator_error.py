@@ -19,7 +19,7 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-INTEGRATORS = ["rk4", "rk4_dp5", "rk4_rk6"]
+INTEGRATORS = ["rk4", "rk4_dp5", "rk4_rk6", "tsit5"]
 REFINE = 16  # the reference's sub-steps per scenario sub-step (64 at the default 4)
 
 

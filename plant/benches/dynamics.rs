@@ -40,6 +40,7 @@ fn bench(c: &mut Criterion) {
     let ticks = [
         ("4_substeps_closed_form", Method::ClosedForm, Integrator::Rk4),
         ("4_substeps_rne", Method::Rne, Integrator::Rk4),
+        ("tsit5_closed_form", Method::ClosedForm, Integrator::Tsit5),
         ("rk4_dp5_closed_form", Method::ClosedForm, Integrator::Rk4Dp5),
         ("rk4_rk6_closed_form", Method::ClosedForm, Integrator::Rk4Rk6),
     ];

@@ -13,7 +13,9 @@ use crate::disturbance::{self, Disturbance, DisturbanceKind};
 use crate::dynamics::{Angles, Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
-use crate::integrator::{DP5, RK6, erk_step_from, rk4_step, rk4_step_from};
+use crate::integrator::{
+    DP5, RK6, TSIT5, erk_stages_from, erk_step_from, rk4_step, rk4_step_from, tsit5_dense,
+};
 use crate::motor::{
     Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
 };
@@ -38,8 +40,9 @@ pub struct PlantConfig {
     /// The grid the latch is placed on (`latch_substeps` of `substeps` into the tick); with
     /// [`Integrator::Rk4`], also its equal sub-steps.
     pub substeps: u32,
-    /// How a tick is integrated: `"rk4_dp5"` (the default) or `"rk4_rk6"`, split at the
-    /// latch, or `"rk4"`, `substeps` equal RK4 steps (every earlier result); see [`Integrator`].
+    /// How a tick is integrated: `"tsit5"` (the default: one step from latch to latch),
+    /// `"rk4_dp5"` or `"rk4_rk6"` (split at the latch), or `"rk4"` (`substeps` equal RK4
+    /// steps, every earlier result); see [`Integrator`].
     #[serde(default)]
     pub integrator: Integrator,
     /// The forward dynamics' model: `"closed_form"` (default, generated, fast) or `"rne"`
@@ -87,7 +90,9 @@ pub struct PlantConfig {
 /// The right-hand side is not smooth at the latch (the command steps there), so a step must
 /// end on it. The split schemes integrate the two segments of a tick, `[0, L)` and `[L, T)`,
 /// in one step each: RK4 for a segment of at most a quarter period, the higher-order method
-/// for a longer one. What bounds a longer step is two stiff modes, the Coulomb smoothing's
+/// for a longer one. The default goes further: the command is constant from one latch to the
+/// next, so it takes one step over that whole period and reads the tick's end off the step's
+/// continuous extension. What bounds a longer step is two stiff modes, the Coulomb smoothing's
 /// slope near zero speed over the joint's inertia (about -800 1/s on joint 3) and the armature
 /// (`-R/L` = -500 1/s), and a joint crossing the smoothing's zone fast (a joint starting from
 /// rest), where the friction turns within a fraction of a millisecond: such a segment is
@@ -99,14 +104,24 @@ pub enum Integrator {
     /// right-hand sides a tick at 4 sub-steps. Every result made before the split schemes
     /// existed used it, and it reproduces them exactly.
     Rk4,
-    /// The default. Split at the latch; a long segment by Dormand and Prince's fifth-order
-    /// method (its fifth-order solution, 6 stages): 10 right-hand sides a tick at the default
-    /// latch.
-    #[default]
+    /// Split at the latch; a long segment by Dormand and Prince's fifth-order method (its
+    /// fifth-order solution, 6 stages): 10 right-hand sides a tick at the default latch. The
+    /// default before [`Integrator::Tsit5`].
     Rk4Dp5,
     /// Split at the latch; a long segment by Butcher's sixth-order method of 7 stages: 11
     /// right-hand sides a tick at the default latch.
     Rk4Rk6,
+    /// The default. One step of Tsitouras' fifth-order method from this tick's latch to the
+    /// next's, over which the command is constant; the state at the tick's end from the
+    /// method's continuous extension (fourth order), and the next tick starts at its latch
+    /// from the step's end. With voltage drives the command enters only the armature's rate,
+    /// so the rate at the step's end serves the next step's first stage: 6 right-hand sides a
+    /// tick. Where one step cannot stand (the external torque changes at the tick's edge, a
+    /// joint may cross the Coulomb smoothing, an end stop is reached, the brake changes) the
+    /// tick is split at the latch, as [`Integrator::Rk4Dp5`] with Tsitouras' method. With the
+    /// latch at a tick's edge (`latch_substeps` 0 or `substeps`) the two are the same.
+    #[default]
+    Tsit5,
 }
 
 impl Integrator {
@@ -116,6 +131,7 @@ impl Integrator {
             Self::Rk4 => "rk4",
             Self::Rk4Dp5 => "rk4_dp5",
             Self::Rk4Rk6 => "rk4_rk6",
+            Self::Tsit5 => "tsit5",
         }
     }
 }
@@ -326,6 +342,18 @@ pub struct Plant {
     applied: Vector3,
     saturated: [bool; 3],
     at_end_stop: [bool; 3],
+    /// [`Integrator::Tsit5`]: where the tick before ended its step, at this tick's latch.
+    ahead: Option<Ahead>,
+}
+
+/// The end of a latch-to-latch step ([`Integrator::Tsit5`]), the next tick's start.
+#[derive(Debug, Clone, Copy)]
+struct Ahead {
+    /// The state at the latch.
+    x: State,
+    /// Its rate under the command latched before it, with the external torque `push`.
+    rate: State,
+    push: Vector3,
 }
 
 impl Plant {
@@ -357,6 +385,7 @@ impl Plant {
             applied: Vector3::zeros(),
             saturated: [false; 3],
             at_end_stop: [false; 3],
+            ahead: None,
             config,
         })
     }
@@ -394,6 +423,9 @@ impl Plant {
     /// Engages (true) or releases (false) the brake on each joint. Engaging stops the joint
     /// at once, as a holding brake does.
     pub fn set_brake(&mut self, held: [bool; 3]) {
+        if held != self.brake {
+            self.ahead = None;
+        }
         for (j, &h) in held.iter().enumerate() {
             if h {
                 self.x[3 + j] = 0.0;
@@ -419,6 +451,7 @@ impl Plant {
             return Err(PlantError::Config { key: "resume time_s", value: time_s, expected: "finite" });
         }
         self.x = State::zeros();
+        self.ahead = None;
         self.x.fixed_rows_mut::<3>(0).copy_from(&q);
         self.time_s = time_s;
         self.ticks = ticks;
@@ -449,6 +482,7 @@ impl Plant {
         (self.applied, self.saturated) = latched;
         if x.iter().any(|v| !v.is_finite()) {
             (self.applied, self.saturated) = held;
+            self.ahead = None;
             return Err(PlantError::Diverged { time_s: self.time_s });
         }
         // An ideal torque drive has no electrical state: record the current it takes.
@@ -478,6 +512,9 @@ impl Plant {
             return Ok(());
         }
         let l = period * f64::from(latch) / f64::from(n);
+        if self.config.integrator == Integrator::Tsit5 && 0 < latch && latch < n {
+            return self.latch_to_latch(x, latched, l);
+        }
         if latch > 0 {
             self.segment(x, self.time_s, l)?;
         }
@@ -485,6 +522,56 @@ impl Plant {
         if latch < n {
             self.segment(x, self.time_s + l, period - l)?;
         }
+        Ok(())
+    }
+
+    /// [`Integrator::Tsit5`]'s tick: to the latch (where the tick before ended its step, or a
+    /// segment), then one step to the next tick's latch, read at the tick's end.
+    fn latch_to_latch(
+        &mut self,
+        x: &mut State,
+        latched: (Vector3, [bool; 3]),
+        l: f64,
+    ) -> Result<(), PlantError> {
+        let period = self.config.period_s;
+        // The tick's end as the next tick reckons its start.
+        let (t_latch, t_end) = (self.time_s + l, (self.ticks + 1) as f64 * period);
+        let ahead = self.ahead.take();
+        match ahead {
+            Some(a) => *x = a.x,
+            None => self.segment(x, self.time_s, l)?,
+        }
+        (self.applied, self.saturated) = latched;
+        let push = self.push_at(t_latch);
+        if push != self.push_at(t_end) {
+            return self.segment(x, t_latch, period - l);
+        }
+        let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
+        let k1 = match ahead {
+            // The arm's rates do not depend on a voltage command: only the armature's change.
+            Some(Ahead { mut rate, push: held, .. })
+                if held == push && self.actuators.iter().all(|a| matches!(a, Actuator::Voltage(_))) =>
+            {
+                rate.fixed_rows_mut::<3>(6).copy_from(&self.armature_rate(x));
+                rate
+            }
+            _ => self.rate(x, &push, &base)?,
+        };
+        if self.crosses_smoothing(x, &k1, period) {
+            return self.segment(x, t_latch, period - l);
+        }
+        let rate = |s: &State| self.rate(s, &push, &base);
+        let (x1, k) = erk_stages_from(&TSIT5, x, &k1, period, rate)?;
+        let k7 = self.rate(&x1, &push, &base)?;
+        let at_tick_end = tsit5_dense(x, &k, &k7, period, 1.0 - l / period);
+        let on_a_stop =
+            |s: &State| (0..3).any(|j| self.end_stops[j].is_some_and(|[lo, hi]| s[j] <= lo || s[j] >= hi));
+        if on_a_stop(&at_tick_end) || on_a_stop(&x1) || x1.iter().any(|v| !v.is_finite()) {
+            return self.segment(x, t_latch, period - l);
+        }
+        self.at_end_stop = [false; 3];
+        *x = at_tick_end;
+        self.ahead = Some(Ahead { x: x1, rate: k7, push });
         Ok(())
     }
 
@@ -525,6 +612,7 @@ impl Plant {
         *x = match self.config.integrator {
             _ if h <= 0.25 * period => rk4_step_from(x, &k1, h, rate)?,
             Integrator::Rk4Dp5 => erk_step_from(&DP5, x, &k1, h, rate)?,
+            Integrator::Tsit5 => erk_step_from(&TSIT5, x, &k1, h, rate)?,
             Integrator::Rk4Rk6 => erk_step_from(&RK6, x, &k1, h, rate)?,
             Integrator::Rk4 => rk4_step_from(x, &k1, h, rate)?,
         };
@@ -551,23 +639,29 @@ impl Plant {
         Vector3::from(disturbance::total(&self.config.disturbances, DisturbanceKind::JointTorque, t))
     }
 
+    /// The armature currents' rate at `s` under the held command (zero for torque drives).
+    fn armature_rate(&self, s: &State) -> Vector3 {
+        Vector3::from_fn(|j, _| match &self.actuators[j] {
+            Actuator::Voltage(m) => {
+                inductance_voltage(m, self.gear_abs[j], self.applied[j], s[6 + j], s[3 + j])
+                    * self.inverse_inductance[j]
+            }
+            Actuator::Torque { .. } => 0.0,
+        })
+    }
+
     /// The state derivative at `s` under the held command, with the external torque `push`.
     fn rate(&self, s: &State, push: &Vector3, base: &Angles) -> Result<State, PlantError> {
         let q: Vector3 = s.fixed_rows::<3>(0).into();
         let qd: Vector3 = s.fixed_rows::<3>(3).into();
         let mut tau = *push;
-        let mut di = Vector3::zeros();
         for j in 0..3 {
-            match &self.actuators[j] {
-                Actuator::Voltage(m) => {
-                    let i = s[6 + j];
-                    tau[j] += joint_torque(m, self.gear_abs[j], i);
-                    di[j] = inductance_voltage(m, self.gear_abs[j], self.applied[j], i, qd[j])
-                        * self.inverse_inductance[j];
-                }
-                Actuator::Torque { .. } => tau[j] += self.applied[j],
-            }
+            tau[j] += match &self.actuators[j] {
+                Actuator::Voltage(m) => joint_torque(m, self.gear_abs[j], s[6 + j]),
+                Actuator::Torque { .. } => self.applied[j],
+            };
         }
+        let di = self.armature_rate(s);
         let qdd = self.dynamics.forward_near_unchecked(base, &q, &qd, &tau, self.brake)?;
         let mut rate = State::zeros();
         rate.fixed_rows_mut::<3>(0).copy_from(&qd);

@@ -25,7 +25,7 @@ fn run(latch_substeps: u32, commands: &[Vector3]) -> Vec<Vector3> {
 
 #[test]
 fn every_integrator_is_named_as_a_scenario_names_it() {
-    for integrator in [Integrator::Rk4, Integrator::Rk4Dp5, Integrator::Rk4Rk6] {
+    for integrator in [Integrator::Rk4, Integrator::Rk4Dp5, Integrator::Rk4Rk6, Integrator::Tsit5] {
         let named: Integrator = serde_json::from_str(&format!("\"{}\"", integrator.name())).unwrap();
         assert_eq!(named, integrator);
     }
@@ -33,10 +33,11 @@ fn every_integrator_is_named_as_a_scenario_names_it() {
 
 #[test]
 fn a_split_scheme_places_the_latch_as_rk4_does() {
-    // The split schemes end a step on the latch wherever it is: they follow RK4's path at
-    // every latch, within their integration error, and a latch moved changes their path.
+    // The split schemes end a step on the latch wherever it is, and the latch-to-latch one
+    // starts its steps there: they follow RK4's path at every latch, within their integration
+    // error, and a latch moved changes their path.
     let u = commands();
-    for integrator in [Integrator::Rk4Dp5, Integrator::Rk4Rk6] {
+    for integrator in [Integrator::Rk4Dp5, Integrator::Rk4Rk6, Integrator::Tsit5] {
         for latch in 0..=4 {
             let mut p = plant_with(integrator, latch);
             let split: Vec<Vector3> = u.iter().map(|c| p.tick(c).unwrap().q).collect();

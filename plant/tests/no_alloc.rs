@@ -25,7 +25,7 @@ fn ticks_do_not_allocate() {
         .add_disturbance(Disturbance { kind: DisturbanceKind::JointTorque, amplitude: [5.0; 3], ..pulse })
         .unwrap();
     let torque = PlantConfig::puma560_torque(q0);
-    let mut plants: Vec<Plant> = [Integrator::Rk4Dp5, Integrator::Rk4Rk6, Integrator::Rk4]
+    let mut plants: Vec<Plant> = [Integrator::Tsit5, Integrator::Rk4Dp5, Integrator::Rk4Rk6, Integrator::Rk4]
         .into_iter()
         .flat_map(|integrator| {
             [&voltage, &torque].map(|c| Plant::new(PlantConfig { integrator, ..c.clone() }).unwrap())
@@ -49,5 +49,5 @@ fn ticks_do_not_allocate() {
     }
     let after = allocations();
     assert!(checksum.is_finite());
-    assert_eq!(after - before, 0, "{} allocations in 36 000 ticks", after - before);
+    assert_eq!(after - before, 0, "{} allocations in 48 000 ticks", after - before);
 }

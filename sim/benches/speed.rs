@@ -1,8 +1,9 @@
 //! Simulator speed: simulated seconds per wall second of `puma-sim run D` (one core), under
-//! each integrator: the default `rk4_dp5`, `rk4_rk6`, and `rk4` at 4 sub-steps (every earlier
-//! result's); and the plant's tick alone, replaying the commands of that run of D (the mean
-//! over its 10 000 ticks: the split schemes refine the few ticks where a joint starts from
-//! rest, so a tick's cost depends on the motion, and D's is the one that counts).
+//! each integrator: the default `tsit5`, `rk4_dp5` (the default before it), `rk4_rk6`, and
+//! `rk4` at 4 sub-steps (every earlier result's); and the plant's tick alone, replaying the
+//! commands of that run of D (the mean over its 10 000 ticks: the faster schemes split or
+//! refine the ticks where a joint crosses the Coulomb smoothing, so a tick's cost depends on
+//! the motion, and D's is the one that counts).
 //!
 //! Then where the default's simulated millisecond goes: each part of a period replayed alone
 //! on that run's inputs (the plant's tick, the controller's step, the reference with its
@@ -32,9 +33,12 @@ fn main() {
     // `cargo test --benches` runs this too; one short round then.
     let quick = std::env::args().any(|a| a == "--test");
     let duration: f64 = if quick { 0.5 } else { 10.0 };
-    for (label, integrator) in
-        [("rk4_dp5 (the default)", "rk4_dp5"), ("rk4_rk6", "rk4_rk6"), ("rk4, 4 sub-steps", "rk4")]
-    {
+    for (label, integrator) in [
+        ("tsit5 (the default)", "tsit5"),
+        ("rk4_dp5", "rk4_dp5"),
+        ("rk4_rk6", "rk4_rk6"),
+        ("rk4, 4 sub-steps", "rk4"),
+    ] {
         let overrides = vec![format!("plant.integrator=\"{integrator}\"")];
         let scenario = Scenario::load("D", &overrides).expect("scenario D loads");
         let rounds = if quick { 1 } else { 5 };
@@ -120,6 +124,6 @@ fn parts(quick: bool) {
     });
     let rest = whole - tick - step - reference - metrics;
     println!(
-        "a period of D (rk4_dp5), us: run {whole:.3} = plant tick {tick:.3} + controller step {step:.3} + reference and its inverse kinematics {reference:.3} + metrics {metrics:.3} + the rest (trace row, loop) {rest:.3}"
+        "a period of D (tsit5), us: run {whole:.3} = plant tick {tick:.3} + controller step {step:.3} + reference and its inverse kinematics {reference:.3} + metrics {metrics:.3} + the rest (trace row, loop) {rest:.3}"
     );
 }

@@ -50,11 +50,11 @@ fn rk4_is_within_its_measured_budget_and_converges_at_fourth_order() {
 }
 
 #[test]
-fn every_split_scheme_is_within_its_measured_error_and_the_budget() {
+fn every_faster_scheme_is_within_its_measured_error_and_the_budget() {
     let reference = rk4(64);
     let budget = max_distance(&rk4(4), &reference);
-    // Measured 2026-12-15: 1.73e-10 m and 1.49e-10 m (RK4 at 4 sub-steps: 4.11e-10 m).
-    for (integrator, measured) in [("rk4_dp5", 1.73e-10), ("rk4_rk6", 1.49e-10)] {
+    // Measured 2026-12-15 (RK4 at 4 sub-steps: 4.11e-10 m).
+    for (integrator, measured) in [("tsit5", 1.25e-10), ("rk4_dp5", 1.73e-10), ("rk4_rk6", 1.49e-10)] {
         let (path, _) = path(&[format!("plant.integrator=\"{integrator}\"")]);
         let e = max_distance(&path, &reference);
         eprintln!("{integrator}: {e:.3e} m from the converged path (rk4 at 4 sub-steps {budget:.3e} m)");
@@ -62,8 +62,8 @@ fn every_split_scheme_is_within_its_measured_error_and_the_budget() {
         assert!(e < budget, "{integrator}: {e} m, beyond RK4's {budget} m");
     }
     // The default is the first: a plant section without the key gets it, and D names it.
-    assert_eq!(plant::Integrator::default(), plant::Integrator::Rk4Dp5);
-    assert_eq!(Scenario::load("D", &[]).unwrap().plant.integrator, plant::Integrator::Rk4Dp5);
+    assert_eq!(plant::Integrator::default(), plant::Integrator::Tsit5);
+    assert_eq!(Scenario::load("D", &[]).unwrap().plant.integrator, plant::Integrator::Tsit5);
 }
 
 #[test]

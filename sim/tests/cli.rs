@@ -62,7 +62,7 @@ fn an_unknown_integrator_is_refused_naming_the_key_and_the_choices() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    for needle in ["plant.integrator", "rk5", "rk4_dp5", "rk4_rk6"] {
+    for needle in ["plant.integrator", "rk5", "tsit5", "rk4_dp5", "rk4_rk6"] {
         assert!(err.contains(needle), "{needle} missing from: {err}");
     }
 }
