@@ -236,9 +236,11 @@ mod tests {
             errors(|x, h| erk_step(&TSIT5, x, h, pendulum).unwrap()),
             errors(|x, h| erk_step(&DP5, x, h, pendulum).unwrap()),
         );
-        for (w, d) in tsit5.windows(2).zip(&dp5) {
+        for w in tsit5.windows(2) {
             assert!(w[0] / w[1] > 0.8 * 32.0, "error ratio {} for a halved step: {tsit5:?}", w[0] / w[1]);
-            assert!(w[0] < *d, "Tsitouras {tsit5:?} against Dormand and Prince {dp5:?}");
+        }
+        for (e, d) in tsit5.iter().zip(&dp5) {
+            assert!(e < d, "Tsitouras {tsit5:?} against Dormand and Prince {dp5:?}");
         }
     }
 
