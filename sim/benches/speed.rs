@@ -18,8 +18,11 @@ use record::Summariser;
 use sim::{Scenario, run};
 use std::time::Instant;
 
-/// The best of `rounds` timings of `f`, per item of `items` (us).
+/// The best of `rounds` timings of `f`, per item of `items` (us), after one untimed round: the
+/// first runs in a process are slower (the first touches of memory the allocator then keeps),
+/// and without it whichever scheme is timed first loses 20 to 30 % (measured 2026-12-15).
 fn best_us(rounds: usize, items: usize, mut f: impl FnMut()) -> f64 {
+    f();
     let mut best = f64::MAX;
     for _ in 0..rounds {
         let started = Instant::now();
