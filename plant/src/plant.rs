@@ -14,7 +14,7 @@ use crate::dynamics::{Angles, Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
 use crate::integrator::{
-    DP5, RK6, TSIT5, erk_stages_from, erk_step_from, rk4_step, rk4_step_from, tsit5_dense,
+    DP5, RK6, TSIT5, erk_stages_from, erk_step, erk_step_from, rk4_step, rk4_step_from, tsit5_dense,
 };
 use crate::motor::{
     Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
@@ -96,7 +96,7 @@ pub struct PlantConfig {
 /// slope near zero speed over the joint's inertia (about -800 1/s on joint 3) and the armature
 /// (`-R/L` = -500 1/s), and a joint crossing the smoothing's zone fast (a joint starting from
 /// rest), where the friction turns within a fraction of a millisecond: such a segment is
-/// refined into RK4 steps of an eighth of a period.
+/// refined into shorter steps.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
@@ -118,8 +118,9 @@ pub enum Integrator {
     /// so the rate at the step's end serves the next step's first stage: 6 right-hand sides a
     /// tick. Where one step cannot stand (the external torque changes at the tick's edge, a
     /// joint may cross the Coulomb smoothing, an end stop is reached, the brake changes) the
-    /// tick is split at the latch, as [`Integrator::Rk4Dp5`] with Tsitouras' method. With the
-    /// latch at a tick's edge (`latch_substeps` 0 or `substeps`) the two are the same.
+    /// tick is split at the latch, as [`Integrator::Rk4Dp5`] with Tsitouras' method (a refined
+    /// segment in its steps of a quarter period). With the latch at a tick's edge
+    /// (`latch_substeps` 0 or `substeps`) a tick is one segment, as in the split schemes.
     #[default]
     Tsit5,
 }
@@ -323,6 +324,10 @@ pub struct PlantSample {
 /// cost a split scheme less error than they cost RK4 at 4 sub-steps.
 const REFINED_STEPS_PER_PERIOD: f64 = 8.0;
 
+/// [`Integrator::Tsit5`]'s refined step: its own method at a quarter of a period (closer to the
+/// exact path than RK4 at an eighth, for three quarters of the right-hand sides).
+const TSIT5_REFINED_STEPS_PER_PERIOD: f64 = 4.0;
+
 /// The emulated arm.
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -507,7 +512,7 @@ impl Plant {
                 if k == latch {
                     (self.applied, self.saturated) = latched;
                 }
-                self.rk4(x, self.time_s + f64::from(k) * h, h)?;
+                self.step(x, self.time_s + f64::from(k) * h, h, false)?;
             }
             return Ok(());
         }
@@ -575,22 +580,24 @@ impl Plant {
         Ok(())
     }
 
-    /// One RK4 step over `[t, t + h)` under the command in force, then the end stops.
-    fn rk4(&mut self, x: &mut State, t: f64, h: f64) -> Result<(), PlantError> {
+    /// One step over `[t, t + h)` under the command in force, RK4 or (`tsit5`) Tsitouras'
+    /// method, then the end stops.
+    fn step(&mut self, x: &mut State, t: f64, h: f64, tsit5: bool) -> Result<(), PlantError> {
         let push = self.push_at(t);
         // Every stage lies within a few milliradians of the step's start: its sines and
         // cosines come from the start's by angle addition.
         let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
-        *x = rk4_step(x, h, |s: &State| self.rate(s, &push, &base))?;
+        let rate = |s: &State| self.rate(s, &push, &base);
+        *x = if tsit5 { erk_step(&TSIT5, x, h, rate)? } else { rk4_step(x, h, rate)? };
         self.apply_end_stops(x);
         Ok(())
     }
 
     /// One segment `[t, t + h)` of a split scheme, between the tick's edges and the latch: one
     /// step, RK4 for a segment of at most a quarter period and the scheme's higher-order method
-    /// for a longer one; or, if
-    /// a joint's speed may cross the Coulomb smoothing's zone within the segment and fast
-    /// ([`Plant::crosses_smoothing`]), RK4 steps of at most an eighth of a period.
+    /// for a longer one; or, if a joint's speed may cross the Coulomb smoothing's zone within
+    /// the segment and fast ([`Plant::crosses_smoothing`]), RK4 steps of at most an eighth of a
+    /// period ([`Integrator::Tsit5`]: its own steps of at most a quarter).
     fn segment(&mut self, x: &mut State, t: f64, h: f64) -> Result<(), PlantError> {
         let push = self.push_at(t);
         let base = Angles::at(&Vector3::new(x[0], x[1], x[2]));
@@ -599,12 +606,19 @@ impl Plant {
         let k1 = self.rate(x, &push, &base)?;
         let period = self.config.period_s;
         if self.crosses_smoothing(x, &k1, h) {
-            let steps = (h * REFINED_STEPS_PER_PERIOD / period).ceil().max(1.0);
+            let tsit5 = self.config.integrator == Integrator::Tsit5;
+            let per_period = if tsit5 { TSIT5_REFINED_STEPS_PER_PERIOD } else { REFINED_STEPS_PER_PERIOD };
+            let steps = (h * per_period / period).ceil().max(1.0);
             let hs = h / steps;
-            *x = rk4_step_from(x, &k1, hs, |s: &State| self.rate(s, &push, &base))?;
+            let rate = |s: &State| self.rate(s, &push, &base);
+            *x = if tsit5 {
+                erk_step_from(&TSIT5, x, &k1, hs, rate)?
+            } else {
+                rk4_step_from(x, &k1, hs, rate)?
+            };
             self.apply_end_stops(x);
             for k in 1..steps as u32 {
-                self.rk4(x, t + f64::from(k) * hs, hs)?;
+                self.step(x, t + f64::from(k) * hs, hs, tsit5)?;
             }
             return Ok(());
         }

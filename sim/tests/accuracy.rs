@@ -54,7 +54,7 @@ fn every_faster_scheme_is_within_its_measured_error_and_the_budget() {
     let reference = rk4(64);
     let budget = max_distance(&rk4(4), &reference);
     // Measured 2026-12-15 (RK4 at 4 sub-steps: 4.11e-10 m).
-    for (integrator, measured) in [("tsit5", 1.25e-10), ("rk4_dp5", 1.73e-10), ("rk4_rk6", 1.49e-10)] {
+    for (integrator, measured) in [("tsit5", 1.24e-10), ("rk4_dp5", 1.73e-10), ("rk4_rk6", 1.49e-10)] {
         let (path, _) = path(&[format!("plant.integrator=\"{integrator}\"")]);
         let e = max_distance(&path, &reference);
         eprintln!("{integrator}: {e:.3e} m from the converged path (rk4 at 4 sub-steps {budget:.3e} m)");

@@ -32,10 +32,12 @@ fn the_estimate_converges_to_the_true_lengths_on_seeded_draws_and_the_law_then_t
 
 #[test]
 fn a_model_that_steers_wrong_is_corrected_and_tracks() {
-    // Held-out draw 8 (seed 1000), a short forearm (factors 1.0, 1.0, 0.78, 0.61): the fixed
+    // Held-out draw 41 (seed 1000), a short forearm (factors 1.28, 1.24, 1.17, 0.75): the fixed
     // model pushes some task-error direction the wrong way on the circle, and the tuned gains
-    // lose the arm (docs/results.md, the gain search).
-    let wrong = draw_factors(9, 1000, sim::sweep::DEFAULT_FACTOR_RANGE)[8].to_array();
+    // lose the arm (docs/results.md, the gain search): unstable, 8.4 to 8.9 cm steady under
+    // every integrator, and RK4 at 64 and 128 sub-steps. (Draw 8, the one before, fails or
+    // tracks by the integrator's rounding: RK4 at 64 and 128 sub-steps disagree on it.)
+    let wrong = draw_factors(42, 1000, sim::sweep::DEFAULT_FACTOR_RANGE)[41].to_array();
     let fixed = Scenario::load("../scenarios/D-tuned.toml", &[]).unwrap().with_dh_factors(wrong);
     assert!(steering(&fixed).gain_margin < 0.0, "the draw steers wrong: {:?}", steering(&fixed));
     let without = run(&fixed, None, |_| {}).unwrap().summary;
