@@ -18,54 +18,88 @@ use record::Summariser;
 use sim::{Scenario, run};
 use std::time::Instant;
 
-/// The best of `rounds` timings of `f`, per item of `items` (us), after one untimed round: the
-/// first runs in a process are slower (the first touches of memory the allocator then keeps),
-/// and without it whichever scheme is timed first loses 20 to 30 % (measured 2026-12-15).
-fn best_us(rounds: usize, items: usize, mut f: impl FnMut()) -> f64 {
-    f();
-    let mut best = f64::MAX;
-    for _ in 0..rounds {
-        let started = Instant::now();
-        f();
-        best = best.min(started.elapsed().as_secs_f64());
+/// The best of `rounds` timings of each of `fs`, per item (us; `fs[i]` does `fs[i].0` items),
+/// taken round by round, every function once a round, after one untimed round: this machine's
+/// speed drifts within seconds, and the first runs in a process are slower, so timing one
+/// function's rounds after another's favoured whichever came later (a scheme timed first
+/// lost 20 to 30 % in 7 of 13 repetitions, 2026-12-15).
+fn best_us(rounds: usize, fs: &mut [(usize, &mut dyn FnMut())]) -> Vec<f64> {
+    let mut best = vec![f64::MAX; fs.len()];
+    for round in 0..=rounds {
+        for ((_, f), best) in fs.iter_mut().zip(&mut best) {
+            let started = Instant::now();
+            f();
+            if round > 0 {
+                *best = best.min(started.elapsed().as_secs_f64());
+            }
+        }
     }
-    best / items as f64 * 1e6
+    best.iter().zip(fs.iter()).map(|(b, (items, _))| b / *items as f64 * 1e6).collect()
+}
+
+/// A run of D for `duration` under `scenario`, and the plant alone replaying its commands.
+struct Scheme {
+    label: &'static str,
+    scenario: Scenario,
+    commands: Vec<Vector3>,
+    fresh: Plant,
 }
 
 fn main() {
     // `cargo test --benches` runs this too; one short round then.
     let quick = std::env::args().any(|a| a == "--test");
-    let duration: f64 = if quick { 0.5 } else { 10.0 };
-    for (label, integrator) in [
+    let (duration, rounds): (f64, usize) = if quick { (0.5, 1) } else { (10.0, 5) };
+    let periods = (duration * 1000.0).round() as usize;
+    let schemes: Vec<Scheme> = [
         ("tsit5 (the default)", "tsit5"),
         ("rk4_dp5", "rk4_dp5"),
         ("rk4_rk6", "rk4_rk6"),
         ("rk4, 4 sub-steps", "rk4"),
-    ] {
+    ]
+    .into_iter()
+    .map(|(label, integrator)| {
         let overrides = vec![format!("plant.integrator=\"{integrator}\"")];
         let scenario = Scenario::load("D", &overrides).expect("scenario D loads");
-        let rounds = if quick { 1 } else { 5 };
-        let periods = (duration * 1000.0).round() as usize;
-        let period_us = best_us(rounds, periods, || {
-            std::hint::black_box(run(&scenario, Some(duration), |_| {}).expect("run").summary.stable);
-        });
+        let trace = run(&scenario, Some(duration), |_| {}).expect("run").trace;
+        let fresh = Plant::new(scenario.plant.clone()).expect("plant");
+        Scheme { label, commands: trace.iter().map(|r| r.command).collect(), scenario, fresh }
+    })
+    .collect();
+    let mut runs: Vec<_> = schemes
+        .iter()
+        .map(|s| {
+            move || {
+                std::hint::black_box(run(&s.scenario, Some(duration), |_| {}).expect("run").summary.stable);
+            }
+        })
+        .collect();
+    let mut ticks: Vec<_> = schemes
+        .iter()
+        .map(|s| {
+            move || {
+                let mut plant = s.fresh.clone();
+                for u in &s.commands {
+                    std::hint::black_box(plant.tick(u).expect("tick"));
+                }
+            }
+        })
+        .collect();
+    let mut timed: Vec<(usize, &mut dyn FnMut())> = Vec::new();
+    for (run, (tick, s)) in runs.iter_mut().zip(ticks.iter_mut().zip(&schemes)) {
+        timed.push((periods, run));
+        timed.push((s.commands.len(), tick));
+    }
+    let us = best_us(rounds, &mut timed);
+    for (s, us) in schemes.iter().zip(us.chunks(2)) {
+        let (label, period_us, tick_us) = (s.label, us[0], us[1]);
         println!(
             "puma-sim run D, {label}: {duration} s simulated in {:.3} s wall (best of {rounds}): {:.0}x real time, {period_us:.2} us per period",
             period_us * periods as f64 * 1e-6,
             1000.0 / period_us,
         );
-        let commands: Vec<_> =
-            run(&scenario, Some(duration), |_| {}).expect("run").trace.iter().map(|r| r.command).collect();
-        let fresh = Plant::new(scenario.plant.clone()).expect("plant");
-        let tick_us = best_us(rounds, commands.len(), || {
-            let mut plant = fresh.clone();
-            for u in &commands {
-                std::hint::black_box(plant.tick(u).expect("tick"));
-            }
-        });
         println!(
             "plant tick on D's commands, {label}: {tick_us:.3} us (mean of {} ticks, best of {rounds})",
-            commands.len()
+            s.commands.len()
         );
     }
     parts(quick);
@@ -95,36 +129,41 @@ fn parts(quick: bool) {
         sample = plant.tick(&controller.step(&input).effort).expect("tick");
         inputs.push(input);
     }
-    let whole = best_us(rounds, n, || {
-        std::hint::black_box(run(&scenario, Some(duration), |_| {}).expect("run").summary.stable);
-    });
     let fresh = Plant::new(scenario.plant.clone()).expect("plant");
-    let tick = best_us(rounds, n, || {
+    let mut whole = || {
+        std::hint::black_box(run(&scenario, Some(duration), |_| {}).expect("run").summary.stable);
+    };
+    let mut tick = || {
         let mut plant = fresh.clone();
         for r in &trace {
             std::hint::black_box(plant.tick(&r.command).expect("tick"));
         }
-    });
-    let step = best_us(rounds, n, || {
+    };
+    let mut step = || {
         let mut controller = Controller::new(scenario.controller).expect("controller");
         for input in &inputs {
             std::hint::black_box(controller.step(input));
         }
-    });
-    let reference = best_us(rounds, n, || {
+    };
+    let mut reference = || {
         for r in &trace {
             let point = scenario.reference.at(std::hint::black_box(r.t));
             let q_ref = ArmGeometry::PUMA560.inverse(&point.pos, scenario.branch);
             std::hint::black_box(q_ref.unwrap_or(Vector3::repeat(f64::NAN)));
         }
-    });
-    let metrics = best_us(rounds, n, || {
+    };
+    let mut metrics = || {
         let mut summariser = Summariser::new(&scenario);
         for r in &trace {
             summariser.push(std::hint::black_box(r));
         }
         std::hint::black_box(summariser.rows());
-    });
+    };
+    let us = best_us(
+        rounds,
+        &mut [(n, &mut whole), (n, &mut tick), (n, &mut step), (n, &mut reference), (n, &mut metrics)],
+    );
+    let [whole, tick, step, reference, metrics]: [f64; 5] = us.try_into().expect("five timings");
     let rest = whole - tick - step - reference - metrics;
     println!(
         "a period of D (tsit5), us: run {whole:.3} = plant tick {tick:.3} + controller step {step:.3} + reference and its inverse kinematics {reference:.3} + metrics {metrics:.3} + the rest (trace row, loop) {rest:.3}"
