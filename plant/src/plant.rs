@@ -1,9 +1,10 @@
 //! The PUMA 560 emulator: arm dynamics, drives, end stops, a brake and disturbances,
 //! advanced one control period at a time.
 //!
-//! Each [`Plant::tick`] holds the command for the whole period (zero-order hold) and
-//! integrates the 9-state system `[q, qd, i]`: in two explicit Runge-Kutta steps split at the
-//! drives' latch, or with RK4 over `substeps` equal sub-steps ([`Integrator`]). End
+//! Each [`Plant::tick`] latches the command at the drives' latch and holds it until the next
+//! (zero-order hold), and integrates the 9-state system `[q, qd, i]` ([`Integrator`]): by
+//! default in one explicit Runge-Kutta step from latch to latch, read at the tick's end; or in
+//! two steps split at the latch; or with RK4 over `substeps` equal sub-steps. End
 //! stops are inelastic: a joint that passes its limit is put back on it and its outward speed
 //! is dropped. The brake holds the chosen joints still (their acceleration is constrained to
 //! zero; the others move as the constrained system does). The configuration is checked once,
