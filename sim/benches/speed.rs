@@ -22,7 +22,7 @@ use std::time::Instant;
 /// taken round by round, every function once a round, after one untimed round: this machine's
 /// speed drifts within seconds, and the first runs in a process are slower, so timing one
 /// function's rounds after another's favoured whichever came later (a scheme timed first
-/// lost 20 to 30 % in 7 of 13 repetitions, 2026-12-15).
+/// lost 14 to 31 % in 4 of 8 repetitions, and in 3 of 10 after one warm-up run, 2026-12-15).
 fn best_us(rounds: usize, fs: &mut [(usize, &mut dyn FnMut())]) -> Vec<f64> {
     let mut best = vec![f64::MAX; fs.len()];
     for round in 0..=rounds {
