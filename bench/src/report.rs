@@ -1,7 +1,7 @@
 //! `bench.json`, the percentile plot and the table of docs/benchmark.md, from a benchmark folder:
 //! `DIR/rep-N/{cyclictest.json, ipc-*.json, trio/summary.json}` and their `.hgrm` files.
 
-use crate::files::{self, CyclictestFile, PingFile, percentile};
+use crate::files::{self, CyclictestFile, CyclictestThread, PingFile, percentile};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
 use record::hgrm::Percentiles;
@@ -178,8 +178,14 @@ fn ipc_of<'a>(rep: &'a Rep, name: &str) -> Option<&'a PingFile> {
     rep.ipc.iter().find(|(n, _)| n == name).map(|(_, v)| v)
 }
 
-fn per_100k(count: f64, cycles: f64) -> f64 {
-    if cycles > 0.0 { count * 1e5 / cycles } else { f64::NAN }
+/// `count` events per `scale` of `n` (NaN where `n` is 0).
+fn per(scale: f64, count: f64, n: f64) -> f64 {
+    if n > 0.0 { count * scale / n } else { f64::NAN }
+}
+
+/// Cyclictest's thread on CPU `cpu` in the trio's pattern (0 the plant's, 1 the controller's).
+fn on_cpu(pattern: Option<&CyclictestFile>, cpu: usize) -> Option<&CyclictestThread> {
+    pattern.and_then(|c| c.threads.get(cpu))
 }
 
 /// One latency figure of a trio run.
@@ -204,7 +210,7 @@ fn count(c: Option<u64>) -> f64 {
 
 /// The controller's deadline misses per 100 000 cycles.
 fn misses(trio: &TrioSummary) -> f64 {
-    per_100k(count(trio.controller.deadline_misses), trio.controller.cycles as f64)
+    per(1e5, count(trio.controller.deadline_misses), trio.controller.cycles as f64)
 }
 
 /// The figures of a trio run that tell whether it tracked as the simulator does.
@@ -224,18 +230,13 @@ struct Outcome<'a> {
 
 impl<'a> Outcome<'a> {
     fn of(trio: &'a TrioSummary) -> Self {
-        let ticks = trio.plant.ticks as f64;
         let steady_max_m = trio.tracking.task_error_m.as_ref().map_or(f64::NAN, |e| e.steady_max);
         Self {
             wake: trio.controller.wake,
             last_2s_max_error_mm: 1e3 * steady_max_m,
             brakes_for_lost_commands: trio.plant.brakes_for_lost_commands,
             plant_lost_events: trio.controller.plant_lost_events,
-            late_commands_per_10k: if ticks > 0.0 {
-                1e4 * count(trio.plant.late_commands) / ticks
-            } else {
-                f64::NAN
-            },
+            late_commands_per_10k: per(1e4, count(trio.plant.late_commands), trio.plant.ticks as f64),
             deadline_misses: trio.controller.deadline_misses,
             sensor_to_actuator_us: &trio.latency.sensor_to_actuator_us,
             state_to_wake_us: &trio.controller.state_to_wake_us,
@@ -304,7 +305,7 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
     // CPU, the plant's against the thread on the plant's, from the two-thread run with the same
     // PM QoS, in the same repetition.
     let thread = |pattern: Option<&CyclictestFile>, t: usize, p: &str| {
-        pattern.and_then(|c| c.threads.get(t)).map_or(f64::NAN, |t| percentile(&t.latency_us, p))
+        on_cpu(pattern, t).map_or(f64::NAN, |t| percentile(&t.latency_us, p))
     };
     let paired =
         |suffix: &'static str| reps.iter().filter(move |r| matches!(r.pair(suffix), (Some(_), Some(_))));
@@ -344,13 +345,11 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             }
         }
     }
-    let over = |r: &Rep| per_100k(r.cyclictest.over_one_period as f64, r.cyclictest.cycles as f64);
+    let over = |r: &Rep| per(1e5, r.cyclictest.over_one_period as f64, r.cyclictest.cycles as f64);
     ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(&r.main_trio), over(r))).collect());
     // On the controller's CPU (thread 1).
     let over_pattern = |pattern: Option<&CyclictestFile>| {
-        pattern
-            .and_then(|c| c.threads.get(1))
-            .map_or(f64::NAN, |t| per_100k(t.over_one_period as f64, t.cycles as f64))
+        on_cpu(pattern, 1).map_or(f64::NAN, |t| per(1e5, t.over_one_period as f64, t.cycles as f64))
     };
     // Differences, not ratios (both are often 0): controller minus cyclictest, pair by pair.
     for (suffix, _) in PAIRINGS {
@@ -415,10 +414,7 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
             // The machine's floor for them: cyclictest's wake-ups 150 us late or more, on the
             // controller's CPU in the trio's pattern, in the same minutes.
             "cyclictest_over_150_us_per_10k": med(&|r| {
-                r.pattern
-                    .as_ref()
-                    .and_then(|c| c.threads.get(1))
-                    .map_or(f64::NAN, |t| 1e4 * t.over_150_us as f64 / t.cycles as f64)
+                on_cpu(r.pattern.as_ref(), 1).map_or(f64::NAN, |t| per(1e4, t.over_150_us as f64, t.cycles as f64))
             }),
             "brakes_for_lost_commands": of_default(|o| count(o.brakes_for_lost_commands)),
             "sensor_to_actuator_us": block(&|r, p| of_trio(r.trio_default.as_ref(), SENSOR_TO_ACTUATOR, p)),
