@@ -499,7 +499,7 @@ impl Plant {
         }
         self.x = x;
         self.ticks += 1;
-        self.time_s = self.ticks as f64 * self.config.period_s;
+        self.time_s = self.time_after(self.ticks);
         Ok(self.sample())
     }
 
@@ -531,6 +531,11 @@ impl Plant {
         Ok(())
     }
 
+    /// Plant time after `ticks` ticks (s).
+    fn time_after(&self, ticks: u64) -> f64 {
+        ticks as f64 * self.config.period_s
+    }
+
     /// [`Integrator::Tsit5`]'s tick: to the latch (where the tick before ended its step, or a
     /// segment), then one step to the next tick's latch, read at the tick's end.
     fn latch_to_latch(
@@ -541,7 +546,7 @@ impl Plant {
     ) -> Result<(), PlantError> {
         let period = self.config.period_s;
         // The tick's end as the next tick reckons its start.
-        let (t_latch, t_end) = (self.time_s + l, (self.ticks + 1) as f64 * period);
+        let (t_latch, t_end) = (self.time_s + l, self.time_after(self.ticks + 1));
         let ahead = self.ahead.take();
         match ahead {
             Some(a) => *x = a.x,
