@@ -671,6 +671,11 @@ impl Plant {
     }
 
     /// The state derivative at `s` under the held command, with the external torque `push`.
+    /// Inlined: returned through memory, its result cost the default's tick about 6 % (a stall
+    /// reloading what was just stored). Inlined everywhere the split schemes' ticks grow about
+    /// 7 % slower, which leaves `tsit5` 5 % faster (measured 2026-12-15, docs/model.md); the
+    /// same arithmetic, the same bits.
+    #[inline(always)]
     fn rate(&self, s: &State, push: &Vector3, base: &Angles) -> Result<State, PlantError> {
         let q: Vector3 = s.fixed_rows::<3>(0).into();
         let qd: Vector3 = s.fixed_rows::<3>(3).into();
