@@ -18,7 +18,7 @@ pub fn bin(name: &str) -> PathBuf {
     let path = bin_dir().join(name);
     assert!(
         path.exists(),
-        "{} is not built: run `cargo build --release` (or `cargo test --workspace --release`)",
+        "{} is not built: run `cargo build --release` (or `./test.sh`)",
         path.display()
     );
     path
