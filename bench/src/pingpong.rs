@@ -80,7 +80,10 @@ fn open(ns: &str, channel: Channel, ping_side: bool) -> Result<Ports> {
             })
         }
         Channel::Raw => {
+            // The trio's own private root, as the trio's channels.
+            let config = wire::channels::config()?;
             let node = NodeBuilder::new()
+                .config(&config)
                 .signal_handling_mode(SignalHandlingMode::Disabled)
                 .create::<Ipc>()
                 .map_err(|x| anyhow!("node: {x:?}"))?;

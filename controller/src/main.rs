@@ -205,10 +205,17 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         }
     );
     let rss_start = realtime::memory::resident_kb();
-    let result = match &lockstep_ports {
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match &lockstep_ports {
         Some((listener, notifier)) => node.run_lockstep(listener, notifier),
         None => node.run_realtime(),
-    };
+    }));
+    // Stopped by a signal, an error or a panic (not by the end of its --duration): the drives
+    // are told to hold before the process goes.
+    let stopped = signals::termination_requested() || !matches!(result, Ok(Ok(())));
+    if stopped && let Err(e) = node.publish_hold() {
+        eprintln!("puma-controller: {e}");
+    }
+    let result = result.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
     let report = node.report();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -257,6 +257,17 @@ impl Node {
         Ok(())
     }
 
+    /// Publishes a hold command flagged `SHUTDOWN`: the controller's last word when it stops on
+    /// a signal, an error or a panic, so that the drives brake at once instead of coasting on
+    /// the last effort for their grace window.
+    pub fn publish_hold(&mut self) -> Result<(), NodeError> {
+        let seq = self.link.counters().cycles;
+        let mut hold = CommandV1::hold(seq, self.settings.kind, monotonic_ns());
+        hold.flags = faults::SHUTDOWN;
+        self.commands.send_copy(hold).map_err(|error| NodeError::Send { what: "the hold command", error })?;
+        Ok(())
+    }
+
     /// Waits until a plant publishes; returns its epoch and period.
     fn acquire(&mut self) -> Result<(u64, u64), NodeError> {
         let started = monotonic_ns();

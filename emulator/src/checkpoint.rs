@@ -15,7 +15,9 @@ use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{Ordering, fence};
 
-const MAGIC: [u8; 8] = *b"PUMACKP1";
+// Version 2: the e-stop latch, in the slot's word that version 1 left spare and inside the
+// checksum; a version-1 file is refused as not a checkpoint (it was always transient).
+const MAGIC: [u8; 8] = *b"PUMACKP2";
 
 /// What a checkpoint holds.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,17 +32,20 @@ pub struct Checkpoint {
     pub qd: [f64; 3],
     /// Brakes engaged, bit per joint.
     pub braked: u32,
+    /// The e-stop is engaged: a plant that resumes from this starts engaged.
+    pub estop: bool,
 }
 
 impl Checkpoint {
-    /// The state of `sample`, after `ticks` ticks.
-    pub fn of(ticks: u64, sample: &plant::PlantSample) -> Self {
+    /// The state of `sample`, after `ticks` ticks, with the e-stop engaged or not.
+    pub fn of(ticks: u64, sample: &plant::PlantSample, estop: bool) -> Self {
         Checkpoint {
             ticks,
             time_s: sample.time_s,
             q: sample.q.into(),
             qd: sample.qd.into(),
             braked: plant::joint_mask(sample.braked),
+            estop,
         }
     }
 }
@@ -55,7 +60,7 @@ struct Slot {
     q: [f64; 3],
     qd: [f64; 3],
     braked: u32,
-    reserved: u32,
+    estop: u32,
     checksum: u64,
 }
 
@@ -80,6 +85,7 @@ fn checksum(s: &Slot) -> u64 {
         eat(&v.to_le_bytes());
     }
     eat(&s.braked.to_le_bytes());
+    eat(&s.estop.to_le_bytes());
     h
 }
 
@@ -149,7 +155,7 @@ impl CheckpointFile {
             q: c.q,
             qd: c.qd,
             braked: c.braked,
-            reserved: 0,
+            estop: u32::from(c.estop),
             checksum: 0,
         };
         slot.checksum = checksum(&slot);
@@ -194,6 +200,7 @@ impl CheckpointFile {
             q: best.q,
             qd: best.qd,
             braked: best.braked,
+            estop: best.estop != 0,
         }))
     }
 }
@@ -216,6 +223,7 @@ mod tests {
             q: [0.1 * k as f64, -0.2, 0.3],
             qd: [1.0, 2.0, 3.0],
             braked: 0,
+            estop: k % 2 == 1,
         }
     }
 

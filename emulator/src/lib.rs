@@ -4,12 +4,14 @@
 //!
 //! - [`node`], the emulator's loop: the output latch, command loss counted as a drive counts
 //!   it, the grace window, lockstep;
-//! - [`checkpoint`], the arm's state kept for a restarted emulator;
+//! - [`checkpoint`], the arm's state and the e-stop latch kept for a restarted emulator;
+//! - [`estop`], the e-stop port, on a thread of its own;
 //! - [`model_tool`], `puma-plant model`, JSON lines in and out.
 
 #![warn(missing_docs)]
 
 pub mod checkpoint;
+pub mod estop;
 pub mod model_tool;
 pub mod node;
 

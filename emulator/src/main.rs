@@ -79,13 +79,15 @@ struct RunArgs {
     /// Folder for plant.json (counters and real-time options in force).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Keep the arm's state in this file, every tick (a memory-mapped file: it outlives a
-    /// killed process), for a restarted emulator to resume from.
+    /// Keep the arm's state and the e-stop latch in this file, every tick (a memory-mapped
+    /// file: it outlives a killed process), for a restarted emulator. Default: `<ns>.checkpoint`
+    /// in the trio's private runtime directory. An engaged e-stop found there is kept engaged,
+    /// with or without --resume; the file is removed at an orderly end with the e-stop released.
     #[arg(long, value_name = "FILE")]
     checkpoint: Option<PathBuf>,
-    /// Resume the arm from --checkpoint's file, where the previous emulator left it (standing,
+    /// Resume the arm from the checkpoint, where the previous emulator left it (standing,
     /// braked until the first command); without a file, start at the scenario's q0.
-    #[arg(long, requires = "checkpoint")]
+    #[arg(long)]
     resume: bool,
 }
 
@@ -156,37 +158,14 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         lockstep_timeout_ns: 10_000_000_000,
     };
     let mut emulator = Emulator::new(&channels, config, settings)?;
-    let mut resumed = None;
-    if let Some(path) = &args.checkpoint {
-        if args.resume {
-            match CheckpointFile::read(path).unwrap_or_else(|e| {
-                // A torn or foreign file: said, and the arm starts at q0 as without one.
-                eprintln!("puma-plant: {e}; starting at the scenario's q0");
-                None
-            }) {
-                Some(c) => {
-                    emulator.resume(&c)?;
-                    eprintln!(
-                        "puma-plant: resumed the arm from {} at t = {:.3} s, q = [{:.4}, {:.4}, {:.4}] rad, standing and braked",
-                        path.display(),
-                        c.time_s,
-                        c.q[0],
-                        c.q[1],
-                        c.q[2]
-                    );
-                    resumed =
-                        Some(Resumed { time_s: c.time_s, ticks: c.ticks, q: c.q, qd_at_checkpoint: c.qd });
-                }
-                None => eprintln!(
-                    "puma-plant: no checkpoint at {}; starting at the scenario's q0",
-                    path.display()
-                ),
-            }
-        }
-        let file = CheckpointFile::create(path)
-            .with_context(|| format!("creating the checkpoint {}", path.display()))?;
-        emulator.keep_checkpoint(file);
-    }
+    let checkpoint = match &args.checkpoint {
+        Some(path) => path.clone(),
+        None => wire::root::runtime_dir()?.join(format!("{}.checkpoint", args.ns)),
+    };
+    let resumed = take_over(&mut emulator, &checkpoint, args.resume)?;
+    let file = CheckpointFile::create(&checkpoint)
+        .with_context(|| format!("creating the checkpoint {}", checkpoint.display()))?;
+    emulator.keep_checkpoint(file);
     let lockstep_ports = match args.lockstep {
         true => Some(channels.command_ready_listener()?),
         false => None,
@@ -205,6 +184,11 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         None => emulator.run_realtime(),
     };
     emulator.publish_shutdown().ok();
+    // An orderly end leaves nothing to take over, unless the e-stop is engaged: then the next
+    // plant on this namespace must start engaged.
+    if result.is_ok() && !emulator.estop_engaged() {
+        let _ = std::fs::remove_file(&checkpoint);
+    }
     let report = emulator.report();
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -224,4 +208,51 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     );
     result?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// What this emulator takes over from the last one on the namespace (its checkpoint): the
+/// e-stop latch always, the arm's pose with `resume`. A checkpoint that cannot be read leaves
+/// the e-stop unknown, so the arm starts e-stopped (said, and released as any e-stop); one
+/// whose pose cannot be resumed (beyond an end stop, an impossible time) is refused.
+fn take_over(
+    emulator: &mut Emulator,
+    path: &std::path::Path,
+    resume: bool,
+) -> anyhow::Result<Option<Resumed>> {
+    let c = match CheckpointFile::read(path) {
+        Ok(Some(c)) => c,
+        Ok(None) => {
+            if resume {
+                eprintln!("puma-plant: no checkpoint at {}; starting at the scenario's q0", path.display());
+            }
+            return Ok(None);
+        }
+        Err(e) => {
+            eprintln!(
+                "puma-plant: {e}; the e-stop it may hold is unknown, so it starts engaged (puma-estop --release to release it)"
+            );
+            emulator.restore_estop(true);
+            return Ok(None);
+        }
+    };
+    if c.estop {
+        emulator.restore_estop(true);
+        eprintln!(
+            "puma-plant: the e-stop was engaged when the last plant on this namespace stopped ({}): it stays engaged until puma-estop --release",
+            path.display()
+        );
+    }
+    if !resume {
+        return Ok(None);
+    }
+    emulator.resume(&c).with_context(|| format!("resuming from the checkpoint {}", path.display()))?;
+    eprintln!(
+        "puma-plant: resumed the arm from {} at t = {:.3} s, q = [{:.4}, {:.4}, {:.4}] rad, standing and braked",
+        path.display(),
+        c.time_s,
+        c.q[0],
+        c.q[1],
+        c.q[2]
+    );
+    Ok(Some(Resumed { time_s: c.time_s, ticks: c.ticks, q: c.q, qd_at_checkpoint: c.qd }))
 }

@@ -11,22 +11,28 @@
 //! next one and counted (`late_commands`, flag `LATE_COMMAND`). After each state it notifies
 //! `<ns>/state_ready`, so that a controller may wake on the sample instead of a timer.
 //!
-//! Command loss is counted as a drive counts it: in periods the plant ran, latched and found no
-//! fresh command. It holds the command in force for a grace window (`command_timeout`), then
-//! brakes, flags `COMMAND_LOST` and keeps publishing. Its own late wake-ups (its vCPU taken by
-//! the hypervisor) integrate the skipped periods with the command in force and are not loss: no
-//! controller could have answered a state that was never published.
+//! What the drives do at each latch (acceptance, the grace window, the brake, the e-stop) is
+//! [`plant::drive`]'s pure logic; this node is the I/O around it. Its own late wake-ups (its
+//! vCPU taken by the hypervisor) integrate the skipped periods with the command in force and
+//! are not loss: no controller could have answered a state that was never published.
+//!
+//! The e-stop: requests on `<ns>/estop` (received by [`crate::estop`]'s thread) are taken at
+//! every latch, before the commands, and each is answered on `<ns>/estop_ack`; an engagement
+//! brakes from that latch on, so the state of the next tick is the first to show it
+//! ([`faults::ESTOP`]). The latch is kept in the checkpoint.
 //!
 //! Lockstep: the plant publishes state `k`, notifies, and advances only when the command that
 //! answers state `k` has arrived; the trio then reproduces the offline simulator exactly.
 
 use crate::checkpoint::{Checkpoint, CheckpointFile};
+use crate::estop::EstopPort;
 use kinematics::Vector3;
+use plant::drive::{self, DriveCommand, DriveLink, DriveSettings, EstopRequest};
 use plant::motor::EffortKind;
 use plant::{Plant, PlantConfig, PlantSample};
 use realtime::{Schedule, monotonic_ns, signals};
 use wire::channels::Ipc;
-use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, faults};
+use wire::payload::{CommandMode, CommandV1, EffortKindWire, EstopAckV1, EstopAction, StateV1, faults};
 use wire::{Channels, WireError};
 
 use iceoryx2::port::listener::Listener;
@@ -50,6 +56,9 @@ pub enum EmulatorError {
     /// Publishing the state failed.
     #[error("sending a state sample: {0:?}")]
     Send(SendError),
+    /// The e-stop port's thread could not be started.
+    #[error("starting the e-stop thread: {0}")]
+    EstopThread(std::io::Error),
     /// Notifying the controller in lockstep failed.
     #[error("notifying state_ready: {0:?}")]
     Notify(NotifierNotifyError),
@@ -66,9 +75,7 @@ pub enum EmulatorError {
     },
 }
 
-/// A command beyond this many times the drive's limit is rejected as absurd rather than
-/// saturated (40 kV for the 40 V drives).
-pub const ABSURD_FACTOR: f64 = 1000.0;
+pub use plant::drive::ABSURD_FACTOR;
 
 /// How the emulator runs.
 #[derive(Debug, Clone)]
@@ -101,21 +108,19 @@ pub struct Emulator {
     plant: Plant,
     publisher: Publisher<Ipc, StateV1, ()>,
     subscriber: Subscriber<Ipc, CommandV1, ()>,
+    estop: EstopPort,
     state_ready: Notifier<Ipc>,
-    kinds: [EffortKind; 3],
-    limits: [f64; 3],
     settings: EmulatorSettings,
     epoch_ns: u64,
     seq: u64,
     effort: Vector3,
+    /// What the drives do: acceptance, the grace window, the brake, the e-stop.
+    link: DriveLink,
+    /// The command in force as it came (for the state's echo of it).
     command: Option<CommandV1>,
     command_applied_ns: u64,
-    /// Periods run in a row without a fresh command.
-    stale_run: u64,
-    /// The grace window in periods: braked once `stale_run` reaches it.
-    grace_periods: u64,
-    lost: bool,
     report: EmulatorReport,
+    /// The plant's own event bits (a diverged step).
     faults: u32,
     last_published: StateV1,
     /// The latch's offset into the tick (ns).
@@ -140,26 +145,26 @@ impl Emulator {
         let plant = Plant::new(config)?;
         let publisher = channels.state_publisher()?;
         let subscriber = channels.command_subscriber(16)?;
+        let estop = EstopPort::spawn(channels.namespace())?;
         let state_ready = channels.state_ready_notifier()?;
-        let grace_periods = settings.command_timeout_ns.div_ceil(settings.period_ns.max(1)).max(1);
-        let kinds = plant.effort_kinds();
-        let limits = plant.actuators().map(|a| a.limit());
+        let link = DriveLink::new(DriveSettings {
+            kind: plant.effort_kinds()[0],
+            limits: plant.actuators().map(|a| a.limit()),
+            grace_periods: settings.command_timeout_ns.div_ceil(settings.period_ns.max(1)).max(1),
+        });
         Ok(Self {
             plant,
             publisher,
             subscriber,
+            estop,
             state_ready,
-            kinds,
-            limits,
             settings,
             epoch_ns: 0,
             seq: 0,
             effort: Vector3::zeros(),
+            link,
             command: None,
             command_applied_ns: 0,
-            stale_run: 0,
-            grace_periods,
-            lost: false,
             report: EmulatorReport::default(),
             // Event bits only; BRAKED, SATURATED and END_STOP come from the sample itself.
             faults: 0,
@@ -174,8 +179,19 @@ impl Emulator {
     pub fn keep_checkpoint(&mut self, mut file: CheckpointFile) {
         // The state it starts from, at once: a process that dies before its first tick leaves
         // it for the next one.
-        file.write(&Checkpoint::of(self.plant.ticks(), &self.plant.sample()));
+        file.write(&Checkpoint::of(self.plant.ticks(), &self.plant.sample(), self.link.estop_engaged()));
         self.checkpoint = Some(file);
+    }
+
+    /// Starts with the e-stop engaged or not, as a previous plant left it (the checkpoint
+    /// keeps it across restarts; engaged, the arm stays braked until an explicit release).
+    pub fn restore_estop(&mut self, engaged: bool) {
+        self.link.restore_estop(engaged);
+    }
+
+    /// Whether the e-stop is engaged.
+    pub fn estop_engaged(&self) -> bool {
+        self.link.estop_engaged()
     }
 
     /// Starts where a previous emulator left the arm: at its joint angles and plant time,
@@ -188,7 +204,19 @@ impl Emulator {
 
     /// The counters so far.
     pub fn report(&self) -> EmulatorReport {
-        self.report
+        let d = self.link.counters();
+        EmulatorReport {
+            stale_command_ticks: d.stale_command_ticks,
+            rejected_commands: d.rejected_commands,
+            command_lost_ticks: d.command_lost_ticks,
+            command_lost_events: d.command_lost_events,
+            late_commands: d.late_commands,
+            longest_command_gap: d.longest_command_gap,
+            estop_engagements: d.estop_engagements,
+            estop_releases: d.estop_releases,
+            estop_ticks: d.estop_ticks,
+            ..self.report
+        }
     }
 
     /// Sets the tick epoch (CLOCK_MONOTONIC ns of tick 0).
@@ -196,81 +224,59 @@ impl Emulator {
         self.epoch_ns = epoch_ns;
     }
 
-    fn wire_kind(&self) -> u32 {
-        match self.kinds[0] {
-            EffortKind::Voltage => EffortKindWire::Voltage as u32,
-            EffortKind::Torque => EffortKindWire::Torque as u32,
+    /// Takes the e-stop requests waiting and answers each; they act from this latch on.
+    fn take_estops(&mut self, now_ns: u64) {
+        while let Some(r) = self.estop.take() {
+            let action = EstopAction::from_wire(r.action);
+            let outcome = action.map(|a| {
+                let request = match a {
+                    EstopAction::Engage => EstopRequest::Engage,
+                    EstopAction::Release => EstopRequest::Release,
+                };
+                self.link.offer_estop(request, self.seq)
+            });
+            let ack = EstopAckV1 {
+                request_seq: r.seq,
+                request_publish_ns: r.publish_ns,
+                received_ns: now_ns,
+                // The state whose latch this is: the last one published.
+                tick: self.seq.saturating_sub(1),
+                plant_time_s: self.last_published.plant_time_s,
+                action: r.action,
+                source: r.source,
+                pid: r.pid,
+                accepted: u32::from(outcome.is_some()),
+                engaged: u32::from(self.link.estop_engaged()),
+                reserved: 0,
+            };
+            self.estop.answer(ack);
         }
     }
 
-    /// Whether a command may be applied: finite, in this plant's unit, and not absurd. A
-    /// command beyond the drive's limit is a controller pushing hard and is saturated by the
-    /// drive; one beyond [`ABSURD_FACTOR`] times the limit can only come from a broken sender.
-    fn acceptable(&self, c: &CommandV1) -> bool {
-        c.kind == self.wire_kind()
-            && (c.mode == CommandMode::Run as u32 || c.mode == CommandMode::Hold as u32)
-            && c.effort.iter().zip(self.limits).all(|(e, l)| e.is_finite() && e.abs() <= ABSURD_FACTOR * l)
-    }
-
-    /// Drains the command subscriber; the newest acceptable command becomes the one in force.
-    /// Returns whether a fresh one arrived. A command answering a state older than `due` (the
-    /// state whose latch this is) missed its own latch: it is counted late.
-    fn take_commands(&mut self, now_ns: u64, due: Option<u64>) -> bool {
+    /// Drains the command subscriber into the drive link; the newest acceptable command
+    /// becomes the one in force. A command answering a state older than `due` (the state
+    /// whose latch this is) missed its own latch: it is counted late.
+    fn take_commands(&mut self, now_ns: u64, due: Option<u64>) {
         let mut fresh = false;
         while let Ok(Some(sample)) = self.subscriber.receive() {
             let c = *sample;
-            if due.is_some_and(|d| c.state_seq < d) {
-                self.report.late_commands += 1;
-                self.faults |= faults::LATE_COMMAND;
-            }
-            if self.acceptable(&c) {
+            if self.link.offer_command(&drive_command(&c), due) {
                 self.command = Some(c);
                 fresh = true;
-            } else {
-                self.report.rejected_commands += 1;
-                self.faults |= faults::COMMAND_REJECTED;
             }
         }
         if fresh {
             self.command_applied_ns = now_ns;
         }
-        fresh
     }
 
-    /// Chooses the effort and brake for the coming period from the command in force, after a
-    /// latch that found a fresh command or not. Within the grace window the command in force
-    /// stays; after it, the brake.
-    fn arm_command(&mut self, fresh: bool) {
-        self.stale_run = if fresh { 0 } else { self.stale_run + 1 };
-        if self.command.is_some() {
-            self.report.longest_command_gap = self.report.longest_command_gap.max(self.stale_run);
-        }
-        let lost = self.command.is_some() && self.stale_run >= self.grace_periods;
-        if lost && !self.lost {
-            self.report.command_lost_events += 1;
-        }
-        self.lost = lost;
-        let hold = match self.command {
-            Some(c) if !lost => c.mode == CommandMode::Hold as u32,
-            _ => true,
-        };
-        if lost {
-            self.faults |= faults::COMMAND_LOST;
-            self.report.command_lost_ticks += 1;
-        }
-        match (hold, self.command) {
-            (false, Some(c)) => {
-                self.effort = Vector3::from(c.effort);
-                if self.plant.brake().iter().any(|&b| b) {
-                    self.plant.set_brake([false; 3]);
-                }
-            }
-            _ => {
-                self.effort = Vector3::zeros();
-                if !self.plant.brake().iter().all(|&b| b) {
-                    self.plant.set_brake([true; 3]);
-                }
-            }
+    /// The latch: the drive link says what the drives do over the coming period.
+    fn arm_command(&mut self) {
+        let d = self.link.latch(self.seq);
+        self.effort = Vector3::from(d.effort);
+        // Only a change is set: a change drops the integrator's step made ahead.
+        if self.plant.brake() != [d.brake; 3] {
+            self.plant.set_brake([d.brake; 3]);
         }
     }
 
@@ -285,7 +291,7 @@ impl Emulator {
             }
         };
         if let Some(file) = &mut self.checkpoint {
-            file.write(&Checkpoint::of(self.plant.ticks(), &sample));
+            file.write(&Checkpoint::of(self.plant.ticks(), &sample, self.link.estop_engaged()));
         }
         sample
     }
@@ -298,7 +304,7 @@ impl Emulator {
         sampled_ns: u64,
         extra_faults: u32,
     ) -> Result<(), EmulatorError> {
-        let mut f = self.faults | extra_faults;
+        let mut f = self.faults | self.link.take_flags() | extra_faults;
         if sample.saturated.iter().any(|&s| s) {
             f |= faults::SATURATED;
         }
@@ -329,8 +335,8 @@ impl Emulator {
             command_seq: c.map_or(u64::MAX, |c| c.seq),
             command_applied_ns: self.command_applied_ns,
             command_state_sampled_ns: c.map_or(0, |c| c.state_sampled_ns),
-            stale_command_ticks: self.report.stale_command_ticks,
-            rejected_commands: self.report.rejected_commands,
+            stale_command_ticks: self.link.counters().stale_command_ticks,
+            rejected_commands: self.link.counters().rejected_commands,
             faults: f,
             saturated_joints: plant::joint_mask(sample.saturated),
         };
@@ -340,9 +346,8 @@ impl Emulator {
         self.state_ready.notify().map_err(EmulatorError::Notify)?;
         self.seq += 1;
         self.report.ticks = self.seq;
-        // COMMAND_REJECTED, DIVERGED and LATE_COMMAND are reported once per event.
-        self.faults &=
-            !(faults::COMMAND_REJECTED | faults::DIVERGED | faults::COMMAND_LOST | faults::LATE_COMMAND);
+        // DIVERGED is reported once per event (the link's events likewise).
+        self.faults &= !faults::DIVERGED;
         Ok(())
     }
 
@@ -365,11 +370,9 @@ impl Emulator {
         let due = self.seq - 1;
         realtime::clock::sleep_until(deadline_ns + self.latch_ns);
         let now = monotonic_ns();
-        let fresh = self.take_commands(now, Some(due));
-        if !fresh && self.seq > 1 {
-            self.report.stale_command_ticks += 1;
-        }
-        self.arm_command(fresh);
+        self.take_estops(now);
+        self.take_commands(now, Some(due));
+        self.arm_command();
         self.next = Some(self.integrate());
         Ok(())
     }
@@ -396,6 +399,7 @@ impl Emulator {
             let mut resent_at = waited_since;
             loop {
                 let now = monotonic_ns();
+                self.take_estops(now);
                 self.take_commands(now, None);
                 if self.command.is_some_and(|c| c.state_seq == answered) {
                     break;
@@ -418,7 +422,7 @@ impl Emulator {
                 }
                 let _ = listener.timed_wait_one(std::time::Duration::from_millis(10));
             }
-            self.arm_command(true);
+            self.arm_command();
             sample = self.integrate();
         }
     }
@@ -441,5 +445,39 @@ impl Emulator {
         self.report.skipped_periods = schedule.skipped_total();
         self.report.late_wakeups = schedule.late_wakeups();
         Ok(())
+    }
+}
+
+/// A wire command in the drive link's terms.
+pub fn drive_command(c: &CommandV1) -> DriveCommand {
+    DriveCommand {
+        seq: c.seq,
+        state_seq: c.state_seq,
+        state_sampled_ns: c.state_sampled_ns,
+        effort: c.effort,
+        kind: match c.kind {
+            k if k == EffortKindWire::Voltage as u32 => Some(EffortKind::Voltage),
+            k if k == EffortKindWire::Torque as u32 => Some(EffortKind::Torque),
+            _ => None,
+        },
+        mode: match c.mode {
+            m if m == CommandMode::Run as u32 => Some(drive::CommandMode::Run),
+            m if m == CommandMode::Hold as u32 => Some(drive::CommandMode::Hold),
+            _ => None,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use plant::drive::DriveFlags;
+    use wire::faults;
+
+    #[test]
+    fn the_drive_flags_are_the_wire_flags() {
+        assert_eq!(DriveFlags::COMMAND_LOST, faults::COMMAND_LOST);
+        assert_eq!(DriveFlags::COMMAND_REJECTED, faults::COMMAND_REJECTED);
+        assert_eq!(DriveFlags::LATE_COMMAND, faults::LATE_COMMAND);
+        assert_eq!(DriveFlags::ESTOP, faults::ESTOP);
     }
 }

@@ -15,7 +15,7 @@ mod wait;
 use anyhow::{Context, Result};
 use child::{Child, Readiness};
 use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
-use record::summary::TrioSummary;
+use record::summary::{Fault, TrioSummary};
 use std::collections::HashMap;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -340,13 +340,9 @@ fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Ve
     } else {
         vec![bin.join("puma-plant").to_string_lossy().into_owned(), "run".into()]
     };
-    // The emulator keeps the arm's state for a restarted one (the C bridge does not).
-    let checkpoint = if c_plant {
-        Vec::new()
-    } else {
-        s(&["--checkpoint", &out.join("plant.checkpoint").to_string_lossy()])
-    };
-    let plant = [common.clone(), plant_rt, loop_args.clone(), out_arg.clone(), checkpoint].concat();
+    // The emulator keeps the arm's state and the e-stop latch for a restarted one in its
+    // namespace's checkpoint, in the trio's private runtime directory (the C bridge keeps none).
+    let plant = [common.clone(), plant_rt, loop_args.clone(), out_arg.clone()].concat();
     let controller = [s(&["run"]), common.clone(), reading, ctrl_rt, loop_args, out_arg].concat();
     Plan { duration_s, out, bin, ns, mode, monitor, plant_cmd, plant, controller, supervised, stop_file }
 }
@@ -490,8 +486,9 @@ enum End {
     Duration,
     Interrupted,
     StopAsked,
-    /// A process ended the run (an unsupervised one died, or one ran out of restarts).
-    Died(Process),
+    /// A process ended the run (an unsupervised one died, or one ran out of restarts), this
+    /// many ms into the run.
+    Died(Process, u64),
     /// Lockstep: the loops finished.
     Finished,
 }
@@ -501,8 +498,8 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
     let signals = wait::Signals::block().context("blocking SIGINT and SIGTERM")?;
     pin_off_the_loop_cpus(!args.no_rt);
     let _ = std::fs::remove_file(&plan.stop_file);
-    // A fresh run starts the arm at the scenario's q0, whatever an earlier run left.
-    let _ = std::fs::remove_file(plan.out.join("plant.checkpoint"));
+    // A fresh run starts the arm at the scenario's q0 (the plant resumes only when it is
+    // restarted), with the e-stop as the last plant on the namespace left it.
     let stop_watch = if args.tui {
         Some(wait::Created::watch(&plan.out).context("watching the output folder")?)
     } else {
@@ -576,7 +573,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                 extra = vec!["--resume".to_owned()];
             }
             if !trio.start(p, &extra)? {
-                break End::Died(p);
+                break End::Died(p, ms(Instant::now()));
             }
             supervisor.restarted(p, died_ms);
             let up_ms = ms(Instant::now());
@@ -609,7 +606,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                 break End::StopAsked;
             }
         }
-        let mut ended = None;
+        let mut ended: Option<(Process, u64)> = None;
         for (p, fd) in live {
             if !ready.contains(&fd) {
                 continue;
@@ -620,7 +617,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                 Decision::Continue => {}
                 Decision::EndRun if args.lockstep => {}
                 Decision::EndRun => {
-                    ended = Some(p);
+                    ended = Some((p, died_ms));
                     break;
                 }
                 Decision::GiveUp { restarts } => {
@@ -629,7 +626,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                         args.restart_window
                     ));
                     outages.push(outage(p, rc, died_ms, None));
-                    ended = Some(p);
+                    ended = Some((p, died_ms));
                     break;
                 }
                 Decision::Restart { at_ms, backoff_ms } => {
@@ -639,8 +636,8 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
                 }
             }
         }
-        if let Some(p) = ended {
-            break End::Died(p);
+        if let Some((p, died_ms)) = ended {
+            break End::Died(p, died_ms);
         }
     };
     if end == End::Interrupted {
@@ -659,7 +656,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
             status = FAILED;
         }
     }
-    if let End::Died(p) = end
+    if let End::Died(p, _) = end
         && supervisor.supervises(p)
     {
         say(format!("{p}: restarts ran out; its last log: {}", trio.log_of(p).display()));
@@ -675,6 +672,10 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
     }
     if !plan.supervised.is_empty() {
         add_supervision(&summary_path, plan, args, outages)?;
+    }
+    if let End::Died(p, died_ms) = end {
+        let rc = trio.children.get(&p).and_then(Child::exit_status).unwrap_or(0);
+        add_death(&summary_path, p, rc, died_ms)?;
     }
     final_lines(&summary_path);
     say(format!("wrote {}", plan.out.display()));
@@ -711,6 +712,23 @@ fn add_supervision(path: &Path, plan: &Plan, args: &Args, outages: Vec<Outage>) 
     Ok(())
 }
 
+/// The process whose death ended the run, into the summary's faults.
+fn add_death(path: &Path, p: Process, exit_status: i32, died_ms: u64) -> Result<()> {
+    let mut summary = TrioSummary::read(path).map_err(anyhow::Error::msg)?;
+    let at_s = died_ms as f64 / 1e3;
+    summary.faults.push(Fault {
+        kind: "process_died".into(),
+        count: 1,
+        first_s: at_s,
+        last_s: at_s,
+        process: Some(p.name().into()),
+        exit_status: Some(exit_status),
+        signal: signal_of(exit_status),
+    });
+    summary.write(path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
 /// The run in two lines: the loop's timing and tracking, and what the machine did.
 fn final_lines(path: &Path) {
     let s = match TrioSummary::read(path) {
@@ -724,11 +742,13 @@ fn final_lines(path: &Path) {
     } else {
         (&c.wake_latency_us, "wake latency")
     };
-    let opt = |v: Option<u64>| v.map_or("None".to_owned(), |v| v.to_string());
+    // A counter is missing when its process's report is (it died before writing it).
+    let opt =
+        |v: Option<u64>, who: &str| v.map_or(format!("unknown ({who} report missing)"), |v| v.to_string());
     say(format!(
         "{} cycles, {} deadline misses, {what} p50/p99/max {:.0}/{:.0}/{:.0} us, lost samples {}; task error rms {:.3} mm, last 2 s max {:.4} mm",
         c.cycles,
-        opt(c.deadline_misses),
+        opt(c.deadline_misses, "controller"),
         w.p50,
         w.p99,
         w.max,
@@ -742,9 +762,19 @@ fn final_lines(path: &Path) {
         "the machine: steal {steal} ms, late wake-ups plant {} controller {}; brakes for lost commands {}, plant lost {}",
         st.plant_late_wakeups,
         st.controller_late_wakeups,
-        opt(s.plant.brakes_for_lost_commands),
-        opt(c.plant_lost_events),
+        opt(s.plant.brakes_for_lost_commands, "plant"),
+        opt(c.plant_lost_events, "controller"),
     ));
+    for f in s.faults.iter().filter(|f| f.kind == "process_died") {
+        let how = f
+            .signal
+            .map_or(format!("exit status {}", f.exit_status.unwrap_or(0)), |sig| format!("signal {sig}"));
+        say(format!(
+            "{} died {:.1} s into the run ({how}): summary.json's faults say so",
+            f.process.as_deref().unwrap_or("?"),
+            f.first_s
+        ));
+    }
 }
 
 /// The launcher sleeps in poll(2) nearly all the time; it still keeps off the loops' CPUs

@@ -531,6 +531,7 @@ fn summary_of(cli: &Cli, out: &Path, end: &RunEnd) -> TrioSummary {
         },
         tracking: end.tracking.clone(),
         faults: rec.faults(),
+        estop: rec.estop_records().to_vec(),
         supervision: None,
     }
 }
@@ -593,24 +594,44 @@ fn take_batch(batch: &[Sample], rec: &mut Recorder, mcap: &mut McapFiles, record
                     mcap.sink().telemetry(t).context("writing run.mcap")?;
                 }
             }
+            // Every one, whatever the recording's rate.
+            Sample::Estop(r) => {
+                rec.estop_request(r);
+                mcap.sink().estop(r).context("writing run.mcap")?;
+            }
+            Sample::EstopAck(a) => {
+                rec.estop_ack(a);
+                mcap.sink().estop_ack(a).context("writing run.mcap")?;
+            }
         }
     }
     Ok(())
 }
 
-/// One frame of the dashboard: its keys (freeze; `q` asks the run to stop, once: through
-/// run.sh's stop file when there is one, else as a termination signal would), then the
-/// drawing under `header`.
+/// One frame of the dashboard: its keys (freeze; `e` and `R` engage and release the plant's
+/// e-stop; `q` asks the run to stop, once: through run.sh's stop file when there is one, else
+/// as a termination signal would), then the drawing under `header`.
 fn dashboard_frame(
     d: &mut Dashboard,
     cli: &Cli,
     view: &mut LiveView,
     stop_asked: &mut bool,
+    mut estop: Option<&mut wire::estop::Sender>,
     mut header: Header,
 ) -> std::io::Result<()> {
     for key in d.keys().unwrap_or_default() {
         match key {
             Key::Freeze => view.toggle_freeze(),
+            Key::Estop | Key::Release => {
+                let action =
+                    if key == Key::Estop { wire::EstopAction::Engage } else { wire::EstopAction::Release };
+                // The plant's answer and its states show what came of it (the header's E-STOP).
+                match estop.as_deref_mut().map(|s| s.send(action)) {
+                    Some(Ok(_)) => {}
+                    Some(Err(e)) => eprintln!("puma-monitor: e-stop {}: {e}", action.name()),
+                    None => eprintln!("puma-monitor: e-stop {}: no sender (see above)", action.name()),
+                }
+            }
             Key::Quit if !*stop_asked => {
                 *stop_asked = true;
                 match &cli.stop_file {
@@ -703,7 +724,22 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
         faults: rec.faults(),
         stalls: stalls_of(rec),
     };
-    let header = |elapsed_s: f64| Header { source: format!("namespace {}", cli.ns), elapsed_s };
+    let header = |elapsed_s: f64, rec: &Recorder| Header {
+        source: format!("namespace {}", cli.ns),
+        elapsed_s,
+        estop: Some(rec.estop_engaged()),
+    };
+    // The dashboard's e-stop keys send through a sender of its own, opened with the dashboard.
+    let mut estop_sender = match &dashboard {
+        Some(_) => match wire::estop::Sender::open(&cli.ns, wire::EstopSource::Dashboard) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                eprintln!("puma-monitor: the dashboard cannot send an e-stop: {e}");
+                None
+            }
+        },
+        None => None,
+    };
     // The snapshot is fsync'ed (a restarted controller must find a whole file), which can take
     // tens of milliseconds here: long enough for a lockstep run to overflow the subscribers'
     // buffers. A thread of its own writes it.
@@ -772,8 +808,9 @@ fn record_run(cli: &Cli, out: &Path) -> Result<()> {
             && now >= next_frame
         {
             next_frame = now + frame_every;
-            let h = header(started.elapsed().as_secs_f64());
-            if let Err(e) = dashboard_frame(d, cli, &mut rows.view, &mut stop_asked, h) {
+            let h = header(started.elapsed().as_secs_f64(), &rec);
+            if let Err(e) = dashboard_frame(d, cli, &mut rows.view, &mut stop_asked, estop_sender.as_mut(), h)
+            {
                 eprintln!("puma-monitor: the dashboard failed ({e}); status lines from now on");
                 dashboard = None;
             }

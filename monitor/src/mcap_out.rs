@@ -1,7 +1,9 @@
 //! `run.mcap`: every sample of the three channels, as the monitor receives them, in the
 //! container that Foxglove and the ROS 2 tools open.
 //!
-//! - Topics `/puma/state`, `/puma/command` and `/puma/telemetry`, one channel each.
+//! - Topics `/puma/state`, `/puma/command` and `/puma/telemetry`, one channel each, and
+//!   `/puma/estop` and `/puma/estop_ack`, every e-stop request and the plant's answer to it
+//!   (these at any recording rate).
 //! - Message encoding `json`, schema encoding `jsonschema`: Foxglove decodes the fields
 //!   without a plugin. Field names are those of `wire::payload`, in the same units.
 //! - Log and publish times are the sample's own stamps (the plant's sampling time, the
@@ -19,7 +21,7 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
-use wire::payload::{CommandV1, StateV1, TelemetryV2};
+use wire::payload::{CommandV1, EstopAckV1, EstopAction, EstopSource, EstopV1, StateV1, TelemetryV2};
 
 /// The topics.
 pub const STATE_TOPIC: &str = "/puma/state";
@@ -27,6 +29,35 @@ pub const STATE_TOPIC: &str = "/puma/state";
 pub const COMMAND_TOPIC: &str = "/puma/command";
 /// The topics.
 pub const TELEMETRY_TOPIC: &str = "/puma/telemetry";
+/// The topics.
+pub const ESTOP_TOPIC: &str = "/puma/estop";
+/// The topics.
+pub const ESTOP_ACK_TOPIC: &str = "/puma/estop_ack";
+
+const CHANNELS: usize = 5;
+
+#[derive(Serialize)]
+struct EstopMsg {
+    seq: u64,
+    publish_ns: u64,
+    action: &'static str,
+    source: &'static str,
+    pid: u32,
+}
+
+#[derive(Serialize)]
+struct EstopAckMsg {
+    request_seq: u64,
+    request_publish_ns: u64,
+    received_ns: u64,
+    tick: u64,
+    plant_time_s: f64,
+    action: &'static str,
+    source: &'static str,
+    pid: u32,
+    accepted: bool,
+    engaged: bool,
+}
 
 #[derive(Serialize)]
 struct StateMsg<'a> {
@@ -174,6 +205,37 @@ fn telemetry_schema() -> Vec<u8> {
 }
 
 /// Offset from CLOCK_MONOTONIC to the Unix epoch (ns), read once.
+fn estop_schema() -> Vec<u8> {
+    object(
+        "puma.Estop",
+        json!({
+            "seq": integer("the sender's request number"),
+            "publish_ns": integer("when it was sent (CLOCK_MONOTONIC ns)"),
+            "action": { "type": "string", "description": "engage or release" },
+            "source": { "type": "string", "description": "puma-estop, dashboard, c or other" },
+            "pid": integer("the sender's process id"),
+        }),
+    )
+}
+
+fn estop_ack_schema() -> Vec<u8> {
+    object(
+        "puma.EstopAck",
+        json!({
+            "request_seq": integer("the request's number"),
+            "request_publish_ns": integer("when the request was sent"),
+            "received_ns": integer("when the plant took it, at the latch of `tick`"),
+            "tick": integer("the tick from whose latch it acts"),
+            "plant_time_s": number("plant time of that tick (s)"),
+            "action": { "type": "string", "description": "engage or release" },
+            "source": { "type": "string", "description": "puma-estop, dashboard, c or other" },
+            "pid": integer("the sender's process id"),
+            "accepted": { "type": "boolean", "description": "done (false: refused)" },
+            "engaged": { "type": "boolean", "description": "the e-stop is engaged after it" },
+        }),
+    )
+}
+
 fn monotonic_to_unix_ns() -> u64 {
     let unix =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
@@ -183,8 +245,8 @@ fn monotonic_to_unix_ns() -> u64 {
 /// The MCAP recording, open.
 pub struct McapSink {
     writer: mcap::Writer<BufWriter<File>>,
-    channels: [u16; 3],
-    sequence: [u32; 3],
+    channels: [u16; CHANNELS],
+    sequence: [u32; CHANNELS],
     offset_ns: u64,
     buf: Vec<u8>,
 }
@@ -204,11 +266,13 @@ impl McapSink {
         metadata.insert("scenario".to_owned(), scenario.to_owned());
         metadata.insert("namespace".to_owned(), namespace.to_owned());
         writer.write_metadata(&mcap::records::Metadata { name: "run".into(), metadata: metadata.clone() })?;
-        let mut channels = [0u16; 3];
+        let mut channels = [0u16; CHANNELS];
         for (k, (topic, name, schema)) in [
             (STATE_TOPIC, "puma.State", state_schema()),
             (COMMAND_TOPIC, "puma.Command", command_schema()),
             (TELEMETRY_TOPIC, "puma.Telemetry", telemetry_schema()),
+            (ESTOP_TOPIC, "puma.Estop", estop_schema()),
+            (ESTOP_ACK_TOPIC, "puma.EstopAck", estop_ack_schema()),
         ]
         .into_iter()
         .enumerate()
@@ -219,7 +283,7 @@ impl McapSink {
         Ok(Self {
             writer,
             channels,
-            sequence: [0; 3],
+            sequence: [0; CHANNELS],
             offset_ns: monotonic_to_unix_ns(),
             buf: Vec::with_capacity(4096),
         })
@@ -306,6 +370,35 @@ impl McapSink {
             flags: t.flags,
         });
         self.write(2, t.published_ns, t.published_ns)
+    }
+
+    /// Records an e-stop request.
+    pub fn estop(&mut self, r: &EstopV1) -> mcap::McapResult<()> {
+        self.encode(&EstopMsg {
+            seq: r.seq,
+            publish_ns: r.publish_ns,
+            action: EstopAction::from_wire(r.action).map_or("unknown", |a| a.name()),
+            source: EstopSource::from_wire(r.source).name(),
+            pid: r.pid,
+        });
+        self.write(3, r.publish_ns, r.publish_ns)
+    }
+
+    /// Records the plant's answer to an e-stop request.
+    pub fn estop_ack(&mut self, a: &EstopAckV1) -> mcap::McapResult<()> {
+        self.encode(&EstopAckMsg {
+            request_seq: a.request_seq,
+            request_publish_ns: a.request_publish_ns,
+            received_ns: a.received_ns,
+            tick: a.tick,
+            plant_time_s: a.plant_time_s,
+            action: EstopAction::from_wire(a.action).map_or("unknown", |x| x.name()),
+            source: EstopSource::from_wire(a.source).name(),
+            pid: a.pid,
+            accepted: a.accepted != 0,
+            engaged: a.engaged != 0,
+        });
+        self.write(4, a.received_ns, a.received_ns)
     }
 
     /// Writes the summary section and closes the file.

@@ -1,4 +1,5 @@
-//! The monitor's receiving thread: it only drains the three subscribers, copying each sample
+//! The monitor's receiving thread: it only drains the subscribers (the three channels of the
+//! loop, and the e-stop's requests and answers), copying each sample
 //! into batches handed to the recording thread, so a slow moment of the recorder (a zstd chunk,
 //! a flush, a page fault) does not overflow the subscribers' buffers.
 //!
@@ -14,7 +15,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
-use wire::payload::{CommandV1, StateV1, TelemetryV2};
+use wire::payload::{CommandV1, EstopAckV1, EstopV1, StateV1, TelemetryV2};
 use wire::{Channels, Role};
 
 /// One sample, in the order received.
@@ -26,6 +27,10 @@ pub enum Sample {
     Command(CommandV1),
     /// From the controller.
     Telemetry(TelemetryV2),
+    /// An e-stop request, from anyone.
+    Estop(EstopV1),
+    /// The plant's answer to one.
+    EstopAck(EstopAckV1),
 }
 
 /// What [`Receiver::next`] found.
@@ -65,9 +70,11 @@ impl Receiver {
                 let states = channels.state_subscriber(buffer)?;
                 let commands = channels.command_subscriber(buffer)?;
                 let telemetry = channels.telemetry_subscriber(buffer)?;
-                Ok((channels, states, commands, telemetry))
+                let estops = channels.estop_subscriber(64)?;
+                let acks = channels.estop_ack_subscriber(64)?;
+                Ok((channels, states, commands, telemetry, estops, acks))
             };
-            let (_channels, states, commands, telemetry) = match open() {
+            let (_channels, states, commands, telemetry, estops, acks) = match open() {
                 Ok(ports) => {
                     let _ = ready_tx.send(Ok(()));
                     ports
@@ -90,6 +97,12 @@ impl Receiver {
                     }
                     while let Ok(Some(x)) = telemetry.receive() {
                         batch.push(Sample::Telemetry(*x));
+                    }
+                    while let Ok(Some(x)) = estops.receive() {
+                        batch.push(Sample::Estop(*x));
+                    }
+                    while let Ok(Some(x)) = acks.receive() {
+                        batch.push(Sample::EstopAck(*x));
                     }
                     if !batch.is_empty() {
                         q.fetch_add(batch.len(), Ordering::SeqCst);

@@ -9,10 +9,11 @@
 use crate::live::Fault;
 use hdrhistogram::Histogram;
 use kinematics::{ArmGeometry, IkBranch, Vector3};
+use record::summary::EstopRecord;
 use record::{TraceRow, hgrm};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
-use wire::payload::{CommandV1, StateV1, TelemetryV2, faults};
+use wire::payload::{CommandV1, EstopAckV1, EstopAction, EstopSource, EstopV1, StateV1, TelemetryV2, faults};
 
 /// States kept for the join: 4 s at 1 kHz, as many as a subscriber's buffer holds.
 pub const STATE_RING: usize = wire::channels::MAX_BUFFER;
@@ -28,6 +29,7 @@ struct StateLite {
     applied: [f64; 3],
     torque: [f64; 3],
     saturated: u32,
+    estop: bool,
 }
 
 /// Sequence-gap counter of one channel.
@@ -67,7 +69,7 @@ pub struct Joined {
     pub telemetry: TelemetryV2,
 }
 
-const FAULT_BITS: [(u32, &str); 8] = [
+const FAULT_BITS: [(u32, &str); 9] = [
     (faults::COMMAND_LOST, "command_lost"),
     (faults::COMMAND_REJECTED, "command_rejected"),
     (faults::DIVERGED, "diverged"),
@@ -76,7 +78,11 @@ const FAULT_BITS: [(u32, &str); 8] = [
     (faults::OUTPUT_HELD, "output_held"),
     (faults::LATE, "late_cycle"),
     (faults::LATE_COMMAND, "late_command"),
+    (faults::ESTOP, "estop"),
 ];
+
+/// Most e-stop requests recorded in one run (a stuck key would otherwise grow it without end).
+pub const MAX_ESTOP_RECORDS: usize = 10_000;
 
 /// Histograms, counters and the join.
 pub struct Recorder {
@@ -126,6 +132,10 @@ pub struct Recorder {
     last_error_m: Option<f64>,
     epochs_seen: u64,
     rows: u64,
+    estop: Vec<EstopRecord>,
+    estop_engaged: bool,
+    /// E-stop requests beyond [`MAX_ESTOP_RECORDS`], counted only.
+    pub estop_unrecorded: u64,
 }
 
 impl Recorder {
@@ -162,6 +172,9 @@ impl Recorder {
             last_error_m: None,
             epochs_seen: 0,
             rows: 0,
+            estop: Vec::new(),
+            estop_engaged: false,
+            estop_unrecorded: 0,
         }
     }
 
@@ -173,6 +186,7 @@ impl Recorder {
                     count: 0,
                     first_s: time_s,
                     last_s: time_s,
+                    ..Fault::default()
                 });
                 f.count += 1;
                 f.last_s = time_s;
@@ -227,7 +241,18 @@ impl Recorder {
             applied: s.applied_effort,
             torque: s.joint_torque_nm,
             saturated: s.saturated_joints,
+            estop: s.faults & faults::ESTOP != 0,
         });
+        self.estop_engaged = s.faults & faults::ESTOP != 0;
+        // An engagement is braked once a state says so: the first such after its acting tick.
+        if s.faults & faults::ESTOP != 0 && s.faults & faults::BRAKED != 0 {
+            for r in self.estop.iter_mut().rev().take(8) {
+                if r.action == "engage" && r.braked_seq.is_none() && r.tick.is_some_and(|k| s.seq > k) {
+                    r.braked_seq = Some(s.seq);
+                    r.ticks_to_braked = r.tick.map(|k| s.seq - k);
+                }
+            }
+        }
         self.newest_state = Some((s.tick_epoch_ns, s.seq));
     }
 
@@ -333,6 +358,7 @@ impl Recorder {
             saturated: [sat & 1 != 0, sat & 2 != 0, sat & 4 != 0],
             theta: t.theta,
             factors: t.factors,
+            estop: next.is_some_and(|n| n.estop),
         }
     }
 
@@ -354,6 +380,73 @@ impl Recorder {
     /// The true error of the latest joined row: task (m) or joint (rad) norm.
     pub fn latest_error(&self) -> Option<f64> {
         self.last_error_m
+    }
+
+    /// Records an e-stop request.
+    pub fn estop_request(&mut self, r: &EstopV1) {
+        if self.estop.len() >= MAX_ESTOP_RECORDS {
+            self.estop_unrecorded += 1;
+            return;
+        }
+        self.estop.push(EstopRecord {
+            action: EstopAction::from_wire(r.action).map_or("unknown", |a| a.name()).to_owned(),
+            source: EstopSource::from_wire(r.source).name().to_owned(),
+            pid: r.pid,
+            request_ns: r.publish_ns,
+            accepted: None,
+            tick: None,
+            plant_time_s: None,
+            request_to_latch_us: None,
+            braked_seq: None,
+            ticks_to_braked: None,
+        });
+    }
+
+    /// Records the plant's answer to an e-stop request (the request itself may have been
+    /// missed: then the answer makes the record).
+    pub fn estop_ack(&mut self, a: &EstopAckV1) {
+        let found = self.estop.iter().rposition(|r| r.pid == a.pid && r.request_ns == a.request_publish_ns);
+        let i = match found {
+            Some(i) => i,
+            None => {
+                self.estop_request(&EstopV1 {
+                    seq: a.request_seq,
+                    publish_ns: a.request_publish_ns,
+                    action: a.action,
+                    source: a.source,
+                    pid: a.pid,
+                    reserved: 0,
+                });
+                match self.estop.len().checked_sub(1) {
+                    Some(i) if self.estop[i].request_ns == a.request_publish_ns => i,
+                    _ => return,
+                }
+            }
+        };
+        let r = &mut self.estop[i];
+        r.accepted = Some(a.accepted != 0);
+        r.tick = Some(a.tick);
+        r.plant_time_s = Some(a.plant_time_s);
+        r.request_to_latch_us = Some(a.received_ns.saturating_sub(a.request_publish_ns) as f64 * 1e-3);
+        // The state that shows it may have come before the answer.
+        if r.action == "engage" && r.braked_seq.is_none() {
+            let seen = (a.tick + 1..=self.newest_state.map_or(0, |(_, n)| n))
+                .take(STATE_RING)
+                .find(|&k| self.lookup(k).is_some_and(|s| s.estop && s.seq == k));
+            let r = &mut self.estop[i];
+            r.braked_seq = seen;
+            r.ticks_to_braked = seen.map(|k| k - a.tick);
+        }
+    }
+
+    /// Whether the newest state showed the e-stop engaged.
+    pub fn estop_engaged(&self) -> bool {
+        self.estop_engaged
+    }
+
+    /// The e-stop requests seen, in order.
+    pub fn estop_records(&self) -> &[EstopRecord] {
+        &self.estop
     }
 
     /// The faults seen.

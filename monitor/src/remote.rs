@@ -180,7 +180,9 @@ pub fn view(
                     Key::Freeze => view.toggle_freeze(),
                 }
             }
-            let header = Header { source: source.clone(), elapsed_s: started.elapsed().as_secs_f64() };
+            // Read-only: a remote view sends no e-stop.
+            let header =
+                Header { source: source.clone(), elapsed_s: started.elapsed().as_secs_f64(), estop: None };
             if let Err(e) = d.draw(&view, &header) {
                 eprintln!("puma-monitor: the dashboard failed ({e})");
                 dashboard = None;

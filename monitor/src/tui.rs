@@ -33,6 +33,10 @@ pub enum Key {
     Quit,
     /// `p`: freeze or unfreeze.
     Freeze,
+    /// `e`: engage the plant's e-stop.
+    Estop,
+    /// `R` (shifted, so that it is not hit by chance): release the e-stop.
+    Release,
 }
 
 /// The header line's facts.
@@ -42,6 +46,9 @@ pub struct Header {
     pub source: String,
     /// Seconds since the monitor started.
     pub elapsed_s: f64,
+    /// The plant's e-stop as the last state showed it; `None` where this dashboard cannot
+    /// send one (a remote view).
+    pub estop: Option<bool>,
 }
 
 /// The unit the error is shown in: mm in task space, mrad in joint space.
@@ -78,13 +85,19 @@ fn draw_header(frame: &mut Frame, area: Rect, view: &LiveView, header: &Header) 
         (false, true) => Span::styled(" FROZEN ", Style::new().fg(Color::Black).bg(Color::Cyan)),
         (false, false) => Span::styled(" LIVE ", Style::new().fg(Color::Black).bg(Color::Green)),
     };
-    let line = Line::from(vec![
-        state,
-        Span::raw(format!(
-            " puma-monitor  scenario {scenario}  {}  plant t {t:.1} s  up {:.0} s   q: stop  p: freeze",
-            header.source, header.elapsed_s
-        )),
-    ]);
+    let mut spans = vec![state];
+    if header.estop == Some(true) {
+        spans.push(Span::styled(" E-STOP ", Style::new().fg(Color::White).bg(Color::Red)));
+    }
+    let keys = match header.estop {
+        Some(_) => "q: stop  p: freeze  e: e-stop  R: release",
+        None => "q: stop  p: freeze",
+    };
+    spans.push(Span::raw(format!(
+        " puma-monitor  scenario {scenario}  {}  plant t {t:.1} s  up {:.0} s   {keys}",
+        header.source, header.elapsed_s
+    )));
+    let line = Line::from(spans);
     frame.render_widget(Paragraph::new(line), area);
 }
 
@@ -272,6 +285,8 @@ impl Dashboard {
                     KeyCode::Char('q') | KeyCode::Esc => keys.push(Key::Quit),
                     KeyCode::Char('c') if k.modifiers.contains(KeyModifiers::CONTROL) => keys.push(Key::Quit),
                     KeyCode::Char('p') => keys.push(Key::Freeze),
+                    KeyCode::Char('e') => keys.push(Key::Estop),
+                    KeyCode::Char('R') => keys.push(Key::Release),
                     _ => {}
                 }
             }

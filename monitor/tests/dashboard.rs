@@ -51,14 +51,24 @@ fn status() -> Status {
         state_wake_us: Percentiles::default(),
         deadline_misses: 2,
         error: Some(3.4e-5),
-        faults: vec![Fault { kind: "plant_lost".into(), count: 3, first_s: 1.25, last_s: 2.5 }],
+        faults: vec![Fault {
+            kind: "plant_lost".into(),
+            count: 3,
+            first_s: 1.25,
+            last_s: 2.5,
+            ..Fault::default()
+        }],
         stalls: Stalls { steal_ms: Some(30.0), plant_late_wakeups: 2, controller_late_wakeups: 1 },
     }
 }
 
 fn render(view: &LiveView) -> Vec<String> {
     let mut terminal = Terminal::new(TestBackend::new(120, 40)).unwrap();
-    terminal.draw(|f| draw(f, view, &Header { source: "namespace test".into(), elapsed_s: 3.0 })).unwrap();
+    terminal
+        .draw(|f| {
+            draw(f, view, &Header { source: "namespace test".into(), elapsed_s: 3.0, estop: Some(false) })
+        })
+        .unwrap();
     let buffer = terminal.backend().buffer().clone();
     (0..buffer.area.height)
         .map(|y| (0..buffer.area.width).map(|x| buffer[(x, y)].symbol().to_owned()).collect::<String>())

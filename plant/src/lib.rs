@@ -9,10 +9,13 @@
 //! - [`integrator`], explicit Runge-Kutta methods (RK4, and fifth and sixth orders);
 //! - [`noise`], seeded measurement noise on the published `x` and `q` (off by default);
 //! - [`plant`], the emulator, one control period per [`Plant::tick`];
+//! - [`drive`], the drive's link to its controller: acceptance, the grace window, the brake and
+//!   the e-stop, as pure logic (no clock, no I/O);
 
 #![warn(missing_docs)]
 
 pub mod disturbance;
+pub mod drive;
 pub mod dynamics;
 mod error;
 pub mod friction;
@@ -23,6 +26,7 @@ pub mod params;
 pub mod plant;
 
 pub use disturbance::{Disturbance, DisturbanceKind};
+pub use drive::{DriveLink, DriveSettings};
 pub use dynamics::Dynamics;
 pub use error::PlantError;
 pub use motor::{Actuator, EffortKind, MotorConstants};

@@ -280,6 +280,9 @@ impl scenario::PlantSection for PlantConfig {
     }
 }
 
+/// The most ticks a resumed plant may have run: 2^40, 35 years at 1 kHz.
+pub const MAX_RESUME_TICKS: u64 = 1 << 40;
+
 /// Per-joint flags as a bit mask: bit `j` for joint `j + 1` (the wire's and the C ABI's form).
 pub fn joint_mask(joints: [bool; 3]) -> u32 {
     joints.iter().enumerate().map(|(j, &b)| u32::from(b) << j).sum()
@@ -448,13 +451,40 @@ impl Plant {
     /// Resumes the arm where a previous run of its software left it: at joint angles `q` and
     /// plant time `time_s` after `ticks` ticks, standing, with every brake engaged and no
     /// current, as the arm stood while its software was down (a real arm's brakes hold it when
-    /// its drives lose power). A non-finite value is refused and nothing changes.
+    /// its drives lose power). What it is given comes from a file, so it is checked as any
+    /// input: `q` finite and inside the end stops that are on, `ticks` at most
+    /// [`MAX_RESUME_TICKS`], `time_s` that many periods (to a period). Anything else is
+    /// refused, naming the value, and nothing changes.
     pub fn resume(&mut self, q: Vector3, time_s: f64, ticks: u64) -> Result<(), PlantError> {
         if let Some(j) = q.iter().position(|v| !v.is_finite()) {
             return Err(PlantError::NonFinite { what: "q", joint: j + 1, value: q[j] });
         }
-        if !time_s.is_finite() {
-            return Err(PlantError::Config { key: "resume time_s", value: time_s, expected: "finite" });
+        const KEYS: [&str; 3] = ["resume q1", "resume q2", "resume q3"];
+        for (j, stop) in self.config.end_stop_limits().iter().enumerate() {
+            if let Some([lo, hi]) = *stop
+                && !(lo..=hi).contains(&q[j])
+            {
+                return Err(PlantError::Config {
+                    key: KEYS[j],
+                    value: q[j],
+                    expected: "inside the joint's end stops",
+                });
+            }
+        }
+        if ticks > MAX_RESUME_TICKS {
+            return Err(PlantError::Config {
+                key: "resume ticks",
+                value: ticks as f64,
+                expected: "at most 2^40 (35 years at 1 kHz)",
+            });
+        }
+        let period = self.config.period_s;
+        if !(time_s.is_finite() && (time_s - ticks as f64 * period).abs() <= period) {
+            return Err(PlantError::Config {
+                key: "resume time_s",
+                value: time_s,
+                expected: "finite, and ticks times the period (to a period)",
+            });
         }
         self.x = State::zeros();
         self.ahead = None;

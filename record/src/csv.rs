@@ -28,6 +28,7 @@ pub fn header(task_space: bool) -> String {
         cols.extend((1..=9).map(|k| format!("theta{j}_{k}")));
     }
     cols.extend(["a2", "a3", "d3", "d4"].map(|l| format!("factor_{l}")));
+    cols.push("estop".into());
     cols.join(",")
 }
 
@@ -45,7 +46,7 @@ pub fn write_row(w: &mut impl Write, r: &TraceRow) -> io::Result<()> {
     for x in r.theta.iter().flatten().chain(&r.factors) {
         write!(w, ",{x}")?;
     }
-    writeln!(w)
+    writeln!(w, ",{}", u8::from(r.estop))
 }
 
 /// Writes a whole trace.

@@ -42,6 +42,15 @@ pub struct PlantCounters {
     /// window must ride out.
     #[serde(default)]
     pub longest_command_gap: u64,
+    /// E-stop engagements (requests that found it released).
+    #[serde(default)]
+    pub estop_engagements: u64,
+    /// E-stop releases.
+    #[serde(default)]
+    pub estop_releases: u64,
+    /// Periods run with the e-stop engaged.
+    #[serde(default)]
+    pub estop_ticks: u64,
 }
 
 /// `plant.json`.

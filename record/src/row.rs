@@ -32,6 +32,8 @@ pub struct TraceRow {
     /// The controller's model factors (a2, a3, d3, d4) after the period: the kinematic
     /// estimator's estimate, or the configured ones.
     pub factors: [f64; 4],
+    /// The e-stop was engaged over the period (drives off, brakes on).
+    pub estop: bool,
 }
 
 impl TraceRow {

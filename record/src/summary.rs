@@ -36,6 +36,9 @@ pub struct TrioSummary {
     pub tracking: Summary,
     /// Fault kinds seen on the wire.
     pub faults: Vec<Fault>,
+    /// Every e-stop request the monitor saw, with the plant's answer.
+    #[serde(default)]
+    pub estop: Vec<EstopRecord>,
     /// Added by the launcher when it supervised processes (`--respawn`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supervision: Option<Supervision>,
@@ -213,17 +216,53 @@ pub struct Memory {
     pub monitor: ResidentKb,
 }
 
-/// One fault kind seen on the wire.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+/// One fault kind seen on the wire, or a process that died (`process_died`, added by the
+/// launcher).
+#[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct Fault {
-    /// What (`command_lost`, `plant_lost`, ...).
+    /// What (`command_lost`, `plant_lost`, ..., `process_died`).
     pub kind: String,
-    /// Samples that carried it.
+    /// Samples that carried it (a death: 1).
     pub count: u64,
-    /// Plant or controller time when first seen (s).
+    /// Plant or controller time when first seen (s); a death: seconds into the run.
     pub first_s: f64,
     /// Plant or controller time when last seen (s).
     pub last_s: f64,
+    /// A death: which process (`plant`, `controller`, `monitor`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub process: Option<String>,
+    /// A death: its exit status (128 + the signal for a signal).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exit_status: Option<i32>,
+    /// A death by a signal: the signal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub signal: Option<i32>,
+}
+
+/// An e-stop request and what the plant did with it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EstopRecord {
+    /// `engage` or `release`.
+    pub action: String,
+    /// Who sent it: `puma-estop`, `dashboard`, `c` or `other`.
+    pub source: String,
+    /// The sender's process id.
+    pub pid: u32,
+    /// When it was sent (CLOCK_MONOTONIC ns).
+    pub request_ns: u64,
+    /// Whether the plant acknowledged it (null: no answer seen).
+    pub accepted: Option<bool>,
+    /// The tick from whose latch the plant acted on it.
+    pub tick: Option<u64>,
+    /// Plant time of that tick (s).
+    pub plant_time_s: Option<f64>,
+    /// From the request to the latch that acted on it (us).
+    pub request_to_latch_us: Option<f64>,
+    /// Engage: the first state flagged e-stopped and braked after it, and how many ticks
+    /// after the acting one (1: the next tick, as specified).
+    pub braked_seq: Option<u64>,
+    /// `braked_seq - tick`.
+    pub ticks_to_braked: Option<u64>,
 }
 
 /// A supervised process's outage.

@@ -165,6 +165,7 @@ pub fn simulate(
             saturated: [false; 3],
             theta: *controller.theta(),
             factors: controller.factors(),
+            estop: false,
         };
         match plant.tick(&out.effort) {
             Ok(next) => {

@@ -16,11 +16,7 @@ pub fn bin_dir() -> PathBuf {
 /// A binary of the workspace, by name; panics with a hint when it is not built.
 pub fn bin(name: &str) -> PathBuf {
     let path = bin_dir().join(name);
-    assert!(
-        path.exists(),
-        "{} is not built: run `cargo build --release` (or `./test.sh`)",
-        path.display()
-    );
+    assert!(path.exists(), "{} is not built: run `cargo build --release` (or `./test.sh`)", path.display());
     path
 }
 
@@ -224,7 +220,8 @@ pub fn nodes_of(ns: &str) -> Vec<String> {
     use iceoryx2::prelude::*;
     let prefix = format!("{ns}/");
     let mut names = Vec::new();
-    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+    let config = wire::channels::config().expect("the trio's runtime directory");
+    let _ = Node::<ipc::Service>::list(&config, |state| {
         let name = match &state {
             NodeState::Alive(v) => v.details().as_ref().map(|d| d.name().as_str().to_owned()),
             NodeState::Dead(v) => v.details().as_ref().map(|d| d.name().as_str().to_owned()),

@@ -1,6 +1,6 @@
 //! `./run.sh --tui` end to end in a real terminal (tmux): the dashboard shows its panes while
-//! the trio runs, `q` stops the trio cleanly, and the figures it leaves on the terminal are
-//! those of summary.json.
+//! the trio runs, `e` and `R` engage and release the e-stop, `q` stops the trio cleanly, and
+//! the figures it leaves on the terminal are those of summary.json.
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -57,6 +57,14 @@ fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
     wait_for(&session.0, Duration::from_secs(10), |s| s.contains("FROZEN"));
     tmux(&["send-keys", "-t", &session.0, "p"]);
     wait_for(&session.0, Duration::from_secs(10), |s| s.contains("LIVE"));
+    // `e` engages the plant's e-stop: the header shows what the plant's states say; `R`
+    // releases it.
+    tmux(&["send-keys", "-t", &session.0, "e"]);
+    wait_for(&session.0, Duration::from_secs(10), |s| s.contains("E-STOP"));
+    std::thread::sleep(Duration::from_secs(1));
+    tmux(&["send-keys", "-t", &session.0, "R"]);
+    wait_for(&session.0, Duration::from_secs(10), |s| !s.contains("E-STOP") && s.contains("LIVE"));
+    std::thread::sleep(Duration::from_secs(2));
     tmux(&["send-keys", "-t", &session.0, "q"]);
     let end = wait_for(&session.0, Duration::from_secs(60), |s| s.contains("run.sh exit="));
     // tmux wraps long lines at the pane's width: join them back before reading the figures.
@@ -88,4 +96,14 @@ fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
         assert!(text.contains(&line), "the terminal lacks `{line}`:\n{end}");
     }
     assert!(text.contains("run.sh: stop asked from the dashboard") || out.join("run.sh.log").exists());
+    let s = record::summary::TrioSummary::read(&out.join("summary.json")).expect("a TrioSummary");
+    let sent: Vec<(&str, &str, Option<bool>)> =
+        s.estop.iter().map(|r| (r.action.as_str(), r.source.as_str(), r.accepted)).collect();
+    assert_eq!(
+        sent,
+        [("engage", "dashboard", Some(true)), ("release", "dashboard", Some(true))],
+        "{:?}",
+        s.estop
+    );
+    assert_eq!(s.estop[0].ticks_to_braked, Some(1), "{:?}", s.estop[0]);
 }

@@ -322,7 +322,8 @@ fn leftovers_of_killed_processes_are_cleaned_by_the_next_start() {
         proc.signal(SIGKILL);
         proc.wait(Duration::from_secs(5));
     }
-    assert_eq!(nodes_of(&ns).len(), 3, "three dead nodes left: {:?}", nodes_of(&ns));
+    // The plant's two (its loop's and its e-stop thread's), the controller's, the monitor's.
+    assert_eq!(nodes_of(&ns).len(), 4, "four dead nodes left: {:?}", nodes_of(&ns));
     let status = std::process::Command::new(repo_root().join("run.sh"))
         .args(["--duration", "2", "--ns", &ns, "--out"])
         .arg(out.join("again"))
@@ -428,36 +429,128 @@ fn overload_counts_every_missed_period_and_keeps_the_grid() {
     );
 }
 
-#[test]
-fn another_user_cannot_open_the_channels() {
-    let _turn = take_turn();
-    // SAFETY: geteuid has no preconditions.
-    if unsafe { geteuid() } != 0 {
-        eprintln!("not root: cannot run a process as another user; skipped");
-        return;
-    }
-    let (ns, out) = (namespace("otheruser"), out_dir("otheruser"));
-    let mut p = plant(&ns, &out, "plant.log", &[]);
-    p.wait_ready(Duration::from_secs(20));
-    // The binary, where user nobody may run it.
-    let probe_bin = out.join("puma-controller");
-    std::fs::copy(bin("puma-controller"), &probe_bin).unwrap();
+/// The attacks of another user run for real: the test, as root, runs the project's own
+/// binaries as user `nobody`. It fails, never skips, when it cannot.
+fn as_nobody(
+    program: &std::path::Path,
+    out: &std::path::Path,
+    args: &[&str],
+    env: &[(&str, &str)],
+) -> std::process::Output {
     use std::os::unix::fs::PermissionsExt;
     use std::os::unix::process::CommandExt;
-    std::fs::set_permissions(&out, std::fs::Permissions::from_mode(0o755)).unwrap();
-    std::fs::set_permissions(&probe_bin, std::fs::Permissions::from_mode(0o755)).unwrap();
-    let o = std::process::Command::new(&probe_bin)
-        .args(["run", "--ns", &ns, "--startup-timeout", "2"])
+    // SAFETY: geteuid has no preconditions.
+    assert_eq!(unsafe { geteuid() }, 0, "this attack test runs as root (CI does), to act as another user");
+    // The binary, where user nobody may run it.
+    let copy = out.join(program.file_name().unwrap());
+    std::fs::copy(program, &copy).unwrap();
+    std::fs::set_permissions(out, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::set_permissions(&copy, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::process::Command::new(&copy)
+        .args(args)
+        .env_remove("PUMA_RUNTIME_DIR")
+        .env_remove("XDG_RUNTIME_DIR")
+        .envs(env.iter().copied())
         .uid(65534)
         .gid(65534)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+/// Another user's controller on the trio's namespace runs in its own private root and never
+/// reaches the trio's plant: no command of it arrives.
+#[test]
+fn another_users_controller_never_reaches_the_trio() {
+    let _turn = take_turn();
+    let (ns, out) = (namespace("otheruser"), out_dir("otheruser"));
+    let mut p = plant(&ns, &out, "plant.log", &[]);
+    p.wait_ready(Duration::from_secs(20));
+    let o = as_nobody(
+        &bin("puma-controller"),
+        &out,
+        &["run", "--ns", &ns, "--startup-timeout", "2", "--no-rt"],
+        &[],
+    );
     let text = String::from_utf8_lossy(&o.stderr);
     eprintln!("another user: {text}");
-    assert!(!o.status.success() && text.contains("only their owner may open them"), "{text}");
+    assert!(!o.status.success() && text.contains("no plant published state"), "{text}");
     stop(&mut p);
+    let report = read_json(&out.join("plant.json"));
+    assert_eq!(report["report"]["rejected_commands"], 0, "{report}");
+    let (ticks, stale) = (
+        report["report"]["ticks"].as_u64().unwrap(),
+        report["report"]["stale_command_ticks"].as_u64().unwrap(),
+    );
+    assert!(
+        // The first two latches are never counted stale (no command can answer state 0 in time).
+        ticks > 500 && stale + 2 >= ticks,
+        "no command reached the plant: {stale} of {ticks} ticks without one"
+    );
+}
+
+/// A runtime directory another user made first is refused, naming it and its owner; the
+/// trio does not run inside it.
+#[test]
+fn a_runtime_directory_another_user_made_is_refused() {
+    let _turn = take_turn();
+    let (ns, out) = (namespace("foreignroot"), out_dir("foreignroot"));
+    let dir = out.join("planted");
+    std::fs::create_dir(&dir).unwrap();
+    // SAFETY: chown of a directory the test just made.
+    let path = std::ffi::CString::new(dir.to_str().unwrap()).unwrap();
+    assert_eq!(unsafe { chown(path.as_ptr(), 65534, 65534) }, 0, "chown to nobody");
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+    let o = std::process::Command::new(bin("puma-plant"))
+        .args(["run", "--ns", &ns, "--duration", "1", "--no-rt"])
+        .env("PUMA_RUNTIME_DIR", &dir)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{text}");
+    assert!(
+        text.contains(dir.to_str().unwrap()) && text.contains("owned by uid 65534"),
+        "names the path and the owner: {text}"
+    );
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing was made inside it");
+}
+
+/// A service pre-created by another program with a second publisher slot is refused: iceoryx2
+/// alone would join it, and a second commander could publish beside the controller.
+#[test]
+fn a_service_precreated_with_two_publishers_is_refused() {
+    use iceoryx2::prelude::*;
+    let _turn = take_turn();
+    let (ns, out) = (namespace("twopub"), out_dir("twopub"));
+    let config = wire::channels::config().unwrap();
+    let node = NodeBuilder::new().config(&config).create::<wire::channels::Ipc>().unwrap();
+    let name: ServiceName = format!("{ns}/command").as_str().try_into().unwrap();
+    let _service = node
+        .service_builder(&name)
+        .publish_subscribe::<CommandV1>()
+        .max_publishers(2)
+        .max_subscribers(wire::channels::MAX_SUBSCRIBERS)
+        .max_nodes(wire::channels::MAX_NODES)
+        .subscriber_max_buffer_size(wire::channels::MAX_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .create()
+        .unwrap();
+    let o = std::process::Command::new(bin("puma-controller"))
+        .args(["run", "--ns", &ns, "--startup-timeout", "2", "--no-rt", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{text}");
+    assert!(
+        text.contains(&format!("service `{ns}/command` exists with settings other than the trio's"))
+            && text.contains("publishers: 2"),
+        "{text}"
+    );
 }
 
 unsafe extern "C" {
     fn geteuid() -> u32;
+    fn chown(path: *const std::ffi::c_char, owner: u32, group: u32) -> i32;
 }

@@ -1,14 +1,24 @@
 //! The services of one trio, under a namespace, opened with explicit limits.
 //!
 //! Channels (publish-subscribe): `<ns>/state` (plant to all), `<ns>/command` (controller to
-//! plant), `<ns>/telemetry` (controller to monitor). Events, used only in lockstep mode where
-//! a process must sleep until data arrives: `<ns>/state_ready` and `<ns>/command_ready`.
+//! plant), `<ns>/telemetry` (controller to monitor), `<ns>/estop` (anyone the trio's user runs,
+//! up to [`MAX_ESTOP_SENDERS`], to the plant) and `<ns>/estop_ack` (the plant's answers).
+//! Events, where a process sleeps until data arrives: `<ns>/state_ready` (a controller waking
+//! on the sample, and lockstep) and `<ns>/command_ready` (lockstep).
 //!
-//! Every channel takes one publisher. Subscribers get a buffer of their own choosing up to
-//! [`MAX_BUFFER`]; publishers overwrite the oldest sample of a full buffer (safe overflow), so
-//! a stalled monitor loses samples (and counts the gaps) but never blocks the loop.
+//! Every other channel takes one publisher. Subscribers get a buffer of their own choosing up
+//! to [`MAX_BUFFER`]; publishers overwrite the oldest sample of a full buffer (safe overflow),
+//! so a stalled monitor loses samples (and counts the gaps) but never blocks the loop.
+//!
+//! Only the trio's user reaches them: iceoryx2's configuration is built here, in code (no
+//! configuration file is read), rooted in the private directory of [`crate::root`], with a
+//! per-uid prefix for the shared-memory segments. iceoryx2 accepts an existing service whose
+//! limits are at least the ones asked for; the trio asks for exact ones, so every service is
+//! checked after it is opened and refused ([`WireError::Foreign`]) when its settings differ:
+//! a service pre-created with a second publisher slot would let a second commander in.
 
-use crate::payload::{CommandV1, StateV1, TelemetryV2};
+use crate::payload::{CommandV1, EstopAckV1, EstopV1, StateV1, TelemetryV2};
+use crate::root::{self, PrivacyError};
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
@@ -31,6 +41,11 @@ pub const MAX_BUFFER: usize = 4096;
 pub const MAX_SUBSCRIBERS: usize = 4;
 /// Most nodes on one channel.
 pub const MAX_NODES: usize = 8;
+/// Most e-stop senders at once (`puma-estop` runs, dashboards, C programs).
+pub const MAX_ESTOP_SENDERS: usize = 4;
+/// Largest subscriber buffer of the e-stop channels: a request is rare, and a sender's
+/// segment stays small (it is mapped, and locked under mlockall, when a sender appears).
+pub const ESTOP_BUFFER: usize = 16;
 
 /// The zero-copy service type of the trio (inter-process).
 pub type Ipc = ipc::Service;
@@ -40,6 +55,8 @@ pub type Ipc = ipc::Service;
 pub enum Role {
     /// The plant emulator.
     Plant,
+    /// The plant's e-stop thread.
+    PlantEstop,
     /// The controller.
     Controller,
     /// The monitor.
@@ -52,6 +69,7 @@ impl Role {
     fn name(self) -> &'static str {
         match self {
             Self::Plant => "plant",
+            Self::PlantEstop => "plant-estop",
             Self::Controller => "controller",
             Self::Monitor => "monitor",
             Self::Probe => "probe",
@@ -68,15 +86,28 @@ pub enum WireError {
         "namespace `{0}`: must be a non-empty name of letters, digits, '_', '-' (it prefixes the service names)"
     )]
     BadNamespace(String),
+    /// The private root cannot be used.
+    #[error("the trio's runtime directory: {0}")]
+    Root(#[from] PrivacyError),
     /// The node could not be created.
-    #[error("creating the iceoryx2 node `{name}`: {error:?}{hint}")]
+    #[error("creating the iceoryx2 node `{name}`: {error:?}")]
     Node {
         /// Node name.
         name: String,
         /// iceoryx2's error.
         error: NodeCreationFailure,
-        /// Why, when it can be told (another user's resources).
-        hint: String,
+    },
+    /// A service exists with settings other than the trio's (someone else created it).
+    #[error(
+        "service `{service}` exists with settings other than the trio's ({found}; the trio's: {expected}): another program created it; refused (stop that program, or use another --ns)"
+    )]
+    Foreign {
+        /// Service name.
+        service: String,
+        /// The settings found.
+        found: String,
+        /// The trio's.
+        expected: String,
     },
     /// A service exists with another payload schema or settings.
     #[error(
@@ -158,6 +189,8 @@ pub struct Channels {
     state: publish_subscribe::PortFactory<Ipc, StateV1, ()>,
     command: publish_subscribe::PortFactory<Ipc, CommandV1, ()>,
     telemetry: publish_subscribe::PortFactory<Ipc, TelemetryV2, ()>,
+    estop: publish_subscribe::PortFactory<Ipc, EstopV1, ()>,
+    estop_ack: publish_subscribe::PortFactory<Ipc, EstopAckV1, ()>,
     state_ready: event::PortFactory<Ipc>,
     command_ready: event::PortFactory<Ipc>,
 }
@@ -176,34 +209,40 @@ fn valid_namespace(ns: &str) -> bool {
     !ns.is_empty() && ns.len() <= 64 && ns.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
-/// Says so when iceoryx2's files belong to another user: only their owner may open the
-/// channels (iceoryx2 creates them owner-only), which is what keeps other users from writing
-/// commands to the robot.
-fn owner_hint() -> String {
-    use std::os::unix::fs::MetadataExt;
-    let root = Config::global_config().global.root_path().to_string();
-    match std::fs::metadata(&root) {
-        // SAFETY: geteuid has no preconditions.
-        Ok(m) if m.uid() != unsafe { libc_geteuid() } => format!(
-            " (the iceoryx2 resources in {root} belong to uid {}, and only their owner may open them; \
-             run as that user)",
-            m.uid()
-        ),
-        _ => String::new(),
+/// The trio's iceoryx2 configuration: iceoryx2's defaults, rooted in the private runtime
+/// directory ([`root::runtime_dir`], checked), with the per-uid segment prefix. No file is
+/// read: `./config/iceoryx2.toml` and the user's and system's iceoryx2 files change nothing.
+pub fn config() -> Result<Config, WireError> {
+    let dir = root::runtime_dir()?;
+    let mut config = Config::default();
+    let bad = |message: &str| PrivacyError::Io { path: dir.clone(), message: message.to_owned() };
+    let mut path = dir.join("iceoryx2").to_string_lossy().into_owned();
+    path.push('/');
+    let root_path =
+        Path::new(path.as_bytes()).map_err(|_| bad("too long or not a valid path for iceoryx2"))?;
+    config.global.set_root_path(&root_path);
+    config.global.prefix = FileName::new(root::shm_prefix().as_bytes())
+        .map_err(|_| bad("the segment prefix is not a file name"))?;
+    // iceoryx2 creates its directories inside ours; where they exist, they must be ours too.
+    for sub in ["iceoryx2", "iceoryx2/services", "iceoryx2/nodes"] {
+        let p = dir.join(sub);
+        if std::fs::symlink_metadata(&p).is_ok() {
+            root::check_private_dir(&p)?;
+        }
     }
-}
-
-unsafe extern "C" {
-    #[link_name = "geteuid"]
-    fn libc_geteuid() -> u32;
+    Ok(config)
 }
 
 /// Removes the resources of dead nodes (crashed processes) of namespace `ns`. Returns how many
 /// were cleaned.
 pub fn cleanup_dead_nodes(ns: &str) -> usize {
+    config().map_or(0, |c| cleanup_dead_nodes_in(&c, ns))
+}
+
+fn cleanup_dead_nodes_in(config: &Config, ns: &str) -> usize {
     let prefix = format!("{ns}/");
     let mut cleaned = 0;
-    let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+    let _ = Node::<Ipc>::list(config, |state| {
         if let NodeState::Dead(view) = state {
             let ours = view.details().as_ref().is_some_and(|d| d.name().as_str().starts_with(&prefix));
             if ours && view.try_remove_stale_resources().is_ok() {
@@ -215,6 +254,32 @@ pub fn cleanup_dead_nodes(ns: &str) -> usize {
     cleaned
 }
 
+/// A publish-subscribe service's settings, as the trio sets them: compared after opening.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct PubSubSettings {
+    publishers: usize,
+    subscribers: usize,
+    nodes: usize,
+    buffer: usize,
+    borrowed: usize,
+    history: usize,
+    safe_overflow: bool,
+}
+
+impl PubSubSettings {
+    fn of(c: &iceoryx2::service::static_config::publish_subscribe::StaticConfig) -> Self {
+        Self {
+            publishers: c.max_publishers(),
+            subscribers: c.max_subscribers(),
+            nodes: c.max_nodes(),
+            buffer: c.subscriber_max_buffer_size(),
+            borrowed: c.subscriber_max_borrowed_samples(),
+            history: c.history_size(),
+            safe_overflow: c.has_safe_overflow(),
+        }
+    }
+}
+
 impl Channels {
     /// Opens (or creates) every service of namespace `ns` for `role`, after cleaning the dead
     /// nodes of that namespace.
@@ -222,42 +287,77 @@ impl Channels {
         if !valid_namespace(ns) {
             return Err(WireError::BadNamespace(ns.to_owned()));
         }
-        // iceoryx2 warns on every start that no config file exists; the defaults are intended.
+        let config = config()?;
+        // The defaults are intended; iceoryx2 would say so on every start.
         set_log_level(LogLevel::Error);
-        cleanup_dead_nodes(ns);
+        cleanup_dead_nodes_in(&config, ns);
         let node_name = format!("{ns}/{}", role.name());
         let node = NodeBuilder::new()
             .name(&node_name.as_str().try_into().map_err(|_| WireError::BadNamespace(ns.to_owned()))?)
+            .config(&config)
             // The loops handle SIGINT/SIGTERM themselves (see `realtime::signals`).
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
-            .map_err(|error| WireError::Node { name: node_name.clone(), error, hint: owner_hint() })?;
+            .map_err(|error| WireError::Node { name: node_name.clone(), error })?;
         let state = Self::pubsub::<StateV1>(&node, ns, "state")?;
         let command = Self::pubsub::<CommandV1>(&node, ns, "command")?;
         let telemetry = Self::pubsub::<TelemetryV2>(&node, ns, "telemetry")?;
+        let estop = Self::pubsub_with::<EstopV1>(&node, ns, "estop", MAX_ESTOP_SENDERS, ESTOP_BUFFER)?;
+        let estop_ack = Self::pubsub_with::<EstopAckV1>(&node, ns, "estop_ack", 1, ESTOP_BUFFER)?;
         let state_ready = Self::event(&node, ns, "state_ready")?;
         let command_ready = Self::event(&node, ns, "command_ready")?;
-        Ok(Self { ns: ns.to_owned(), node, state, command, telemetry, state_ready, command_ready })
+        Ok(Self {
+            ns: ns.to_owned(),
+            node,
+            state,
+            command,
+            telemetry,
+            estop,
+            estop_ack,
+            state_ready,
+            command_ready,
+        })
     }
 
-    /// Opens (or creates) channel `<ns>/<channel>` for payload `T` with the trio's limits.
-    /// A peer whose `T` has another type name or layout than the existing service's is refused
-    /// with [`WireError::Incompatible`], which names the schema mismatch.
+    /// Opens (or creates) channel `<ns>/<channel>` for payload `T` with the trio's limits and
+    /// one publisher. A peer whose `T` has another type name or layout than the existing
+    /// service's is refused with [`WireError::Incompatible`], which names the schema mismatch;
+    /// a service with other limits, with [`WireError::Foreign`].
     pub fn pubsub<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         node: &Node<Ipc>,
         ns: &str,
         channel: &str,
     ) -> Result<publish_subscribe::PortFactory<Ipc, T, ()>, WireError> {
+        Self::pubsub_with(node, ns, channel, 1, MAX_BUFFER)
+    }
+
+    fn pubsub_with<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+        node: &Node<Ipc>,
+        ns: &str,
+        channel: &str,
+        publishers: usize,
+        buffer: usize,
+    ) -> Result<publish_subscribe::PortFactory<Ipc, T, ()>, WireError> {
         let name = service_name(ns, channel)?;
-        node.service_builder(&name)
+        let expected = PubSubSettings {
+            publishers,
+            subscribers: MAX_SUBSCRIBERS,
+            nodes: MAX_NODES,
+            buffer,
+            borrowed: 2,
+            history: 0,
+            safe_overflow: true,
+        };
+        let factory = node
+            .service_builder(&name)
             .publish_subscribe::<T>()
-            .max_publishers(1)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .max_nodes(MAX_NODES)
-            .subscriber_max_buffer_size(MAX_BUFFER)
-            .subscriber_max_borrowed_samples(2)
-            .history_size(0)
-            .enable_safe_overflow(true)
+            .max_publishers(expected.publishers)
+            .max_subscribers(expected.subscribers)
+            .max_nodes(expected.nodes)
+            .subscriber_max_buffer_size(expected.buffer)
+            .subscriber_max_borrowed_samples(expected.borrowed)
+            .history_size(expected.history)
+            .enable_safe_overflow(expected.safe_overflow)
             .open_or_create()
             .map_err(|error| {
                 use PublishSubscribeOpenError::*;
@@ -271,18 +371,39 @@ impl Channels {
                     ) => WireError::Incompatible { service, error: e },
                     error => WireError::Service { service, error },
                 }
-            })
+            })?;
+        let found = PubSubSettings::of(factory.static_config());
+        if found != expected {
+            return Err(WireError::Foreign {
+                service: name.to_string(),
+                found: format!("{found:?}"),
+                expected: format!("{expected:?}"),
+            });
+        }
+        Ok(factory)
     }
 
     fn event(node: &Node<Ipc>, ns: &str, channel: &str) -> Result<event::PortFactory<Ipc>, WireError> {
         let name = service_name(ns, channel)?;
-        node.service_builder(&name)
+        let (notifiers, listeners) = (2, 2);
+        let factory = node
+            .service_builder(&name)
             .event()
-            .max_notifiers(2)
-            .max_listeners(2)
+            .max_notifiers(notifiers)
+            .max_listeners(listeners)
             .max_nodes(MAX_NODES)
             .open_or_create()
-            .map_err(|error| WireError::Event { service: name.to_string(), error })
+            .map_err(|error| WireError::Event { service: name.to_string(), error })?;
+        let c = factory.static_config();
+        let found = (c.max_notifiers(), c.max_listeners(), c.max_nodes());
+        if found != (notifiers, listeners, MAX_NODES) {
+            return Err(WireError::Foreign {
+                service: name.to_string(),
+                found: format!("notifiers, listeners, nodes {found:?}"),
+                expected: format!("{:?}", (notifiers, listeners, MAX_NODES)),
+            });
+        }
+        Ok(factory)
     }
 
     /// The namespace.
@@ -313,7 +434,7 @@ impl Channels {
     ) -> Result<Subscriber<Ipc, T, ()>, WireError> {
         factory
             .subscriber_builder()
-            .buffer_size(buffer.clamp(1, MAX_BUFFER))
+            .buffer_size(buffer.clamp(1, factory.static_config().subscriber_max_buffer_size()))
             .create()
             .map_err(|error| WireError::Subscriber { service: format!("{}/{channel}", self.ns), error })
     }
@@ -346,6 +467,26 @@ impl Channels {
     /// A telemetry subscriber.
     pub fn telemetry_subscriber(&self, buffer: usize) -> Result<Subscriber<Ipc, TelemetryV2, ()>, WireError> {
         self.subscriber(&self.telemetry, "telemetry", buffer)
+    }
+
+    /// An e-stop publisher (anyone's, up to [`MAX_ESTOP_SENDERS`] at once).
+    pub fn estop_publisher(&self) -> Result<Publisher<Ipc, EstopV1, ()>, WireError> {
+        self.publisher(&self.estop, "estop", "e-stop sender")
+    }
+
+    /// The e-stop subscriber (the plant's; the monitor's).
+    pub fn estop_subscriber(&self, buffer: usize) -> Result<Subscriber<Ipc, EstopV1, ()>, WireError> {
+        self.subscriber(&self.estop, "estop", buffer)
+    }
+
+    /// The e-stop acknowledgement publisher (the plant's).
+    pub fn estop_ack_publisher(&self) -> Result<Publisher<Ipc, EstopAckV1, ()>, WireError> {
+        self.publisher(&self.estop_ack, "estop_ack", "plant")
+    }
+
+    /// An e-stop acknowledgement subscriber.
+    pub fn estop_ack_subscriber(&self, buffer: usize) -> Result<Subscriber<Ipc, EstopAckV1, ()>, WireError> {
+        self.subscriber(&self.estop_ack, "estop_ack", buffer)
     }
 
     fn notifier(&self, f: &event::PortFactory<Ipc>, channel: &str) -> Result<Notifier<Ipc>, WireError> {

@@ -30,6 +30,125 @@ pub mod faults {
     pub const OUTPUT_HELD: u32 = 1 << 10;
     /// Controller: this cycle woke after its deadline had passed by a whole period.
     pub const LATE: u32 = 1 << 11;
+    /// Plant: the e-stop is engaged (latched until an explicit release); the drives are off
+    /// and the brakes on. Controller: the plant it follows says so.
+    pub const ESTOP: u32 = 1 << 12;
+}
+
+/// What an e-stop request asks ([`EstopV1::action`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum EstopAction {
+    /// Drives off, brakes on, latched.
+    Engage = 1,
+    /// Unlatch: the arm moves again with the next fresh command.
+    Release = 2,
+}
+
+impl EstopAction {
+    /// The action of a wire value, if it is one.
+    pub fn from_wire(v: u32) -> Option<Self> {
+        match v {
+            1 => Some(Self::Engage),
+            2 => Some(Self::Release),
+            _ => None,
+        }
+    }
+
+    /// `"engage"` or `"release"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Engage => "engage",
+            Self::Release => "release",
+        }
+    }
+}
+
+/// Who sent an e-stop request ([`EstopV1::source`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum EstopSource {
+    /// `puma-estop`.
+    Tool = 1,
+    /// The monitor's dashboard (key `e`).
+    Dashboard = 2,
+    /// A program through the C library.
+    C = 3,
+    /// A test or another program.
+    Other = 4,
+}
+
+impl EstopSource {
+    /// The source of a wire value (unknown values are [`EstopSource::Other`]).
+    pub fn from_wire(v: u32) -> Self {
+        match v {
+            1 => Self::Tool,
+            2 => Self::Dashboard,
+            3 => Self::C,
+            _ => Self::Other,
+        }
+    }
+
+    /// `"puma-estop"`, `"dashboard"`, `"c"` or `"other"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tool => "puma-estop",
+            Self::Dashboard => "dashboard",
+            Self::C => "c",
+            Self::Other => "other",
+        }
+    }
+}
+
+/// An e-stop request, on `<ns>/estop`: read by the plant side directly, so that a hung
+/// controller cannot block it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("puma::EstopV1")]
+pub struct EstopV1 {
+    /// Sequence number of the sender's requests.
+    pub seq: u64,
+    /// When it was published (CLOCK_MONOTONIC ns).
+    pub publish_ns: u64,
+    /// [`EstopAction`] as u32.
+    pub action: u32,
+    /// [`EstopSource`] as u32.
+    pub source: u32,
+    /// The sender's process id.
+    pub pid: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+}
+
+/// The plant's answer to an e-stop request, on `<ns>/estop_ack`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("puma::EstopAckV1")]
+pub struct EstopAckV1 {
+    /// The request's sequence number.
+    pub request_seq: u64,
+    /// When the request was published.
+    pub request_publish_ns: u64,
+    /// When the plant took it (CLOCK_MONOTONIC ns): at the latch of state `tick`.
+    pub received_ns: u64,
+    /// The sequence number of the state whose latch took it (the last one published): from
+    /// that latch on the drives are off and the brakes on (engage), so state `tick + 1` is
+    /// the first to show it.
+    pub tick: u64,
+    /// Plant time of that state (s).
+    pub plant_time_s: f64,
+    /// The request's [`EstopAction`] as u32.
+    pub action: u32,
+    /// The request's [`EstopSource`] as u32.
+    pub source: u32,
+    /// The request's sender.
+    pub pid: u32,
+    /// 1: done (the e-stop is now as asked); 0: refused (an unknown action).
+    pub accepted: u32,
+    /// 1: the e-stop is engaged after the request.
+    pub engaged: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
 }
 
 /// What a command's effort means.

@@ -1,0 +1,147 @@
+//! The plant's e-stop port: a thread of the plant process that receives `<ns>/estop` and
+//! answers on `<ns>/estop_ack`, and hands each request to the loop through a lock-free queue.
+//!
+//! Why a thread: an e-stop sender (`puma-estop`, a dashboard) comes and goes, and iceoryx2
+//! connects a new peer inside the port's next `receive` or `send` (shared memory opened and
+//! mapped, memory allocated). In the loop, that took more than a period here: the tick after
+//! every request was skipped. Here it costs the loop nothing: at each latch it takes what the
+//! queue holds (no system call, no allocation) and queues its answer back.
+//!
+//! The thread is created by the loop's thread after its real-time options are set, so it
+//! inherits them (SCHED_FIFO, the loop's CPU): a controller that hangs on its own CPU at a
+//! higher priority cannot starve it. It runs one priority below the loop and polls every
+//! [`POLL_US`], so a request waits at most that long before the next latch can take it.
+
+use crate::node::EmulatorError;
+use heapless::spsc::{Consumer, Producer, Queue};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use wire::payload::{EstopAckV1, EstopV1};
+use wire::{Channels, Role};
+
+/// How often the thread looks for requests and answers (us).
+pub const POLL_US: u64 = 200;
+/// Requests or answers in flight at once (a queue holds one less than its size).
+const QUEUE: usize = 17;
+
+/// The loop's side of the port.
+pub struct EstopPort {
+    requests: Consumer<'static, EstopV1>,
+    acks: Producer<'static, EstopAckV1>,
+    stop: Arc<AtomicBool>,
+    dropped: Arc<AtomicU64>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl EstopPort {
+    /// Opens the e-stop channels of `ns` on a thread of their own. Returns once they are open,
+    /// or with the error that kept them closed.
+    pub fn spawn(ns: &str) -> Result<Self, EmulatorError> {
+        // One pair of queues per process, for its whole life: leaked, so that both threads hold
+        // them for 'static without a lock.
+        let requests: &'static mut Queue<EstopV1, QUEUE> = Box::leak(Box::new(Queue::new()));
+        let acks: &'static mut Queue<EstopAckV1, QUEUE> = Box::leak(Box::new(Queue::new()));
+        let (mut request_in, requests) = requests.split();
+        let (acks, mut ack_out) = acks.split();
+        let stop = Arc::new(AtomicBool::new(false));
+        let dropped = Arc::new(AtomicU64::new(0));
+        let (ready_tx, ready) = std::sync::mpsc::sync_channel::<Result<(), wire::WireError>>(1);
+        let (s, d, ns) = (stop.clone(), dropped.clone(), ns.to_owned());
+        let thread = std::thread::Builder::new()
+            .name("estop".into())
+            .spawn(move || {
+                below_the_loop();
+                let open = || -> Result<_, wire::WireError> {
+                    let channels = Channels::open(&ns, Role::PlantEstop)?;
+                    let subscriber = channels.estop_subscriber(16)?;
+                    let publisher = channels.estop_ack_publisher()?;
+                    Ok((channels, subscriber, publisher))
+                };
+                let (_channels, subscriber, publisher) = match open() {
+                    Ok(ports) => {
+                        let _ = ready_tx.send(Ok(()));
+                        ports
+                    }
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                loop {
+                    let last = s.load(Ordering::Acquire);
+                    while let Ok(Some(r)) = subscriber.receive() {
+                        if request_in.enqueue(*r).is_err() {
+                            d.fetch_add(1, Ordering::Relaxed);
+                        }
+                    }
+                    while let Some(a) = ack_out.dequeue() {
+                        if let Ok(loan) = publisher.loan_uninit() {
+                            // An answer nobody reads is not a fault of the drive's.
+                            let _ = loan.write_payload(a).send();
+                        }
+                    }
+                    if last {
+                        return;
+                    }
+                    std::thread::sleep(std::time::Duration::from_micros(POLL_US));
+                }
+            })
+            .map_err(EmulatorError::EstopThread)?;
+        let opened = ready.recv();
+        match opened {
+            Ok(Ok(())) => Ok(Self { requests, acks, stop, dropped, thread: Some(thread) }),
+            Ok(Err(e)) => {
+                let _ = thread.join();
+                Err(e.into())
+            }
+            Err(_) => {
+                let _ = thread.join();
+                Err(EmulatorError::EstopThread(std::io::Error::other(
+                    "the e-stop thread ended before opening its channels",
+                )))
+            }
+        }
+    }
+
+    /// The next request waiting, if any: allocation-free, no system call.
+    pub fn take(&mut self) -> Option<EstopV1> {
+        self.requests.dequeue()
+    }
+
+    /// Queues the answer to a request for the thread to publish.
+    pub fn answer(&mut self, ack: EstopAckV1) {
+        if self.acks.enqueue(ack).is_err() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Requests or answers dropped because their queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+impl Drop for EstopPort {
+    fn drop(&mut self) {
+        // Stopped after one more round: the answers queued so far still go out.
+        self.stop.store(true, Ordering::Release);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Under SCHED_FIFO (inherited from the loop), one priority below the loop's.
+fn below_the_loop() {
+    // SAFETY: reading and setting this thread's own scheduling parameters.
+    unsafe {
+        if libc::sched_getscheduler(0) == libc::SCHED_FIFO {
+            let mut p = libc::sched_param { sched_priority: 0 };
+            if libc::sched_getparam(0, &mut p) == 0 && p.sched_priority > 1 {
+                p.sched_priority -= 1;
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &p);
+            }
+        }
+    }
+}

@@ -1,0 +1,162 @@
+//! The drive link's transitions, without a clock: acceptance, lateness, the grace window, the
+//! brake, and the e-stop's latch and re-arming.
+
+use plant::EffortKind;
+use plant::drive::{
+    ABSURD_FACTOR, CommandMode, Drive, DriveCommand, DriveFlags, DriveLink, DriveSettings, EstopRequest,
+};
+
+const LIMIT: f64 = 40.0;
+
+fn link(grace_periods: u64) -> DriveLink {
+    DriveLink::new(DriveSettings { kind: EffortKind::Voltage, limits: [LIMIT; 3], grace_periods })
+}
+
+fn run(seq: u64, state_seq: u64, effort: f64) -> DriveCommand {
+    DriveCommand {
+        seq,
+        state_seq,
+        state_sampled_ns: 0,
+        effort: [effort; 3],
+        kind: Some(EffortKind::Voltage),
+        mode: Some(CommandMode::Run),
+    }
+}
+
+const BRAKED: Drive = Drive { effort: [0.0; 3], brake: true };
+
+fn running(e: f64) -> Drive {
+    Drive { effort: [e; 3], brake: false }
+}
+
+/// The host's loop in lockstep terms: state `k` published, its command offered, the latch.
+fn tick(l: &mut DriveLink, k: u64, effort: f64) -> Drive {
+    l.offer_command(&run(k, k, effort), Some(k));
+    l.latch(k + 1)
+}
+
+#[test]
+fn braked_until_the_first_command_then_its_effort() {
+    let mut l = link(3);
+    assert_eq!(l.latch(1), BRAKED, "no command yet");
+    assert_eq!(l.take_flags(), 0, "waiting is not a fault");
+    assert_eq!(tick(&mut l, 1, 2.0), running(2.0));
+    let c = l.counters();
+    assert_eq!((c.stale_command_ticks, c.command_lost_events), (0, 0), "the first latch is not stale");
+}
+
+#[test]
+fn a_hold_command_brakes() {
+    let mut l = link(3);
+    let hold = DriveCommand { mode: Some(CommandMode::Hold), ..run(0, 0, 5.0) };
+    assert!(l.offer_command(&hold, Some(0)));
+    assert_eq!(l.latch(1), BRAKED);
+}
+
+#[test]
+fn broken_commands_are_rejected_and_the_one_in_force_stays() {
+    let mut l = link(3);
+    assert_eq!(tick(&mut l, 0, 1.0), running(1.0));
+    let bad = [
+        run(1, 1, f64::NAN),
+        run(1, 1, ABSURD_FACTOR * LIMIT * 1.01),
+        DriveCommand { kind: Some(EffortKind::Torque), ..run(1, 1, 1.0) },
+        DriveCommand { kind: None, ..run(1, 1, 1.0) },
+        DriveCommand { mode: None, ..run(1, 1, 1.0) },
+    ];
+    for c in &bad {
+        assert!(!l.offer_command(c, Some(1)), "{c:?}");
+    }
+    assert_eq!(l.counters().rejected_commands, bad.len() as u64);
+    // Within the limit's absurd bound: saturated by the drive, not rejected.
+    assert!(l.acceptable(&run(2, 2, ABSURD_FACTOR * LIMIT)));
+    // Nothing fresh: the last good command is held within the grace window.
+    assert_eq!(l.latch(2), running(1.0));
+    assert_eq!(l.take_flags(), DriveFlags::COMMAND_REJECTED, "reported once");
+    assert_eq!(l.take_flags(), 0);
+}
+
+#[test]
+fn a_command_answering_an_older_state_is_counted_late_and_still_applied() {
+    let mut l = link(3);
+    l.offer_command(&run(0, 4, 3.0), Some(5));
+    assert_eq!(l.latch(6), running(3.0));
+    assert_eq!(l.counters().late_commands, 1);
+    assert_eq!(l.take_flags(), DriveFlags::LATE_COMMAND);
+}
+
+#[test]
+fn the_grace_window_holds_the_command_then_brakes_once() {
+    let mut l = link(3);
+    assert_eq!(tick(&mut l, 0, 1.5), running(1.5));
+    // Two latches without a command: still the command in force.
+    for k in 1..3 {
+        assert_eq!(l.latch(k + 1), running(1.5), "latch {k}");
+        assert_eq!(l.take_flags(), 0);
+    }
+    // The third: the window has run out.
+    assert_eq!(l.latch(4), BRAKED);
+    assert_eq!(l.take_flags(), DriveFlags::COMMAND_LOST);
+    assert_eq!(l.latch(5), BRAKED);
+    let c = l.counters();
+    assert_eq!((c.command_lost_events, c.command_lost_ticks, c.stale_command_ticks), (1, 2, 4));
+    assert_eq!(c.longest_command_gap, 4);
+    // A fresh command ends it.
+    assert_eq!(tick(&mut l, 5, -2.0), running(-2.0));
+    assert_eq!(l.take_flags(), 0);
+}
+
+#[test]
+fn the_estop_brakes_at_the_latch_that_takes_it_whatever_the_commands_say() {
+    let mut l = link(3);
+    assert_eq!(tick(&mut l, 0, 1.0), running(1.0));
+    let o = l.offer_estop(EstopRequest::Engage, 2);
+    assert!(o.changed && o.engaged);
+    assert_eq!(tick(&mut l, 1, 1.0), BRAKED, "the command of the same latch does not move it");
+    assert_eq!(l.take_flags(), DriveFlags::ESTOP);
+    for k in 2..50 {
+        assert_eq!(tick(&mut l, k, 1.0), BRAKED, "latch {k}");
+        assert_ne!(l.take_flags() & DriveFlags::ESTOP, 0);
+    }
+    // A second engage changes nothing and is not counted twice.
+    assert!(!l.offer_estop(EstopRequest::Engage, 50).changed);
+    let c = l.counters();
+    assert_eq!((c.estop_engagements, c.estop_ticks), (1, 49));
+}
+
+#[test]
+fn a_release_rearms_only_on_a_command_answering_a_state_after_it() {
+    let mut l = link(3);
+    assert_eq!(tick(&mut l, 0, 1.0), running(1.0));
+    l.offer_estop(EstopRequest::Engage, 1);
+    assert_eq!(tick(&mut l, 1, 1.0), BRAKED);
+    // Released at the latch of tick 2, before states 3 and on are published.
+    let o = l.offer_estop(EstopRequest::Release, 3);
+    assert!(o.changed && !o.engaged);
+    // The command of that latch answers state 2, computed while the arm was stopped.
+    assert_eq!(tick(&mut l, 2, 1.0), BRAKED, "a command from before the release");
+    assert_eq!(l.take_flags(), 0, "released: no longer flagged");
+    // Without any command the brakes stay on (not the stale one from before).
+    assert_eq!(l.latch(4), BRAKED);
+    // One answering state 3, the first published after the release, re-arms.
+    l.offer_command(&run(3, 3, 2.5), Some(4));
+    assert_eq!(l.latch(5), running(2.5));
+    assert_eq!(l.counters().estop_releases, 1);
+    // A release of a released e-stop changes nothing and does not brake a running arm.
+    assert!(!l.offer_estop(EstopRequest::Release, 6).changed);
+    assert_eq!(tick(&mut l, 5, 2.5), running(2.5));
+}
+
+#[test]
+fn an_estop_restored_from_a_checkpoint_holds_until_released() {
+    let mut l = link(3);
+    l.restore_estop(true);
+    assert!(l.estop_engaged());
+    for k in 0..10 {
+        assert_eq!(tick(&mut l, k, 1.0), BRAKED, "latch {k}");
+    }
+    assert_eq!(l.take_flags(), DriveFlags::ESTOP);
+    l.offer_estop(EstopRequest::Release, 11);
+    assert_eq!(tick(&mut l, 10, 1.0), BRAKED);
+    assert_eq!(tick(&mut l, 11, 1.0), running(1.0));
+}
