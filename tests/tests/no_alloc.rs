@@ -1,7 +1,9 @@
-//! The real loop bodies do not allocate: plant tick (physics, command drain, state loan and
-//! send, the state_ready notification) and controller cycle (the wait for the state on its
-//! notification, state drain, step, command and telemetry send), over iceoryx2 0.9.3, for
-//! thousands of cycles after warm-up, counted by a global allocator.
+//! The real loop bodies do not allocate: plant tick (physics, e-stop and command drain, the
+//! drive link, state loan and send, the state_ready notification) and controller cycle (the
+//! wait for the state on its notification, state drain, step, command and telemetry send), over
+//! iceoryx2 0.9.3, for thousands of cycles after warm-up, counted by a global allocator on the
+//! loop's thread; e-stops are engaged and released by another process's worth of ports on
+//! another thread meanwhile.
 
 use afc::Controller;
 use controller::{Node, NodeSettings, WakeOn};
@@ -47,7 +49,7 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     };
     let mut runner = Node::new(&controller_channels, controller, scenario.reference, node_settings).unwrap();
     emulator.set_epoch(realtime::monotonic_ns());
-    let mut step = |n: usize| {
+    let step = |n: usize, emulator: &mut Emulator, runner: &mut Node| {
         for k in 0..n {
             let tick = realtime::monotonic_ns();
             if k % 10 == 0 {
@@ -64,14 +66,37 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
             }
         }
     };
-    step(200);
+    // E-stops from another thread while the loop runs: engaged and released twice, each held
+    // for a while, the first pair before the count (so the e-stop thread's connection to this
+    // sender is made), the second within it.
+    let ns_sender = ns.clone();
+    let go = std::sync::Arc::new(std::sync::Barrier::new(2));
+    let go_sender = go.clone();
+    let sender = std::thread::spawn(move || {
+        let mut s = wire::estop::Sender::open(&ns_sender, wire::EstopSource::Other).unwrap();
+        for round in 0..2 {
+            go_sender.wait();
+            std::thread::sleep(std::time::Duration::from_millis(if round == 0 { 20 } else { 300 }));
+            s.send(wire::EstopAction::Engage).unwrap();
+            std::thread::sleep(std::time::Duration::from_millis(200));
+            s.send(wire::EstopAction::Release).unwrap();
+        }
+    });
+    go.wait();
+    step(600, &mut emulator, &mut runner);
+    let engaged_before = emulator.report().estop_engagements;
+    go.wait();
     let before = allocations();
-    step(5000);
+    step(5000, &mut emulator, &mut runner);
     let after = allocations();
+    sender.join().unwrap();
+    let r = emulator.report();
+    assert_eq!((engaged_before, r.estop_engagements, r.estop_releases), (1, 2, 2), "{r:?}");
+    assert!(r.estop_ticks > 100, "engaged within the count: {} ticks", r.estop_ticks);
     assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
-    assert!(runner.report().link.cycles >= 5200 && emulator.report().ticks >= 5200);
+    assert!(runner.report().link.cycles >= 5400 && emulator.report().ticks >= 5400);
     assert_eq!(runner.report().link.stale_state_cycles, 0, "every cycle had a fresh state");
     let kept = emulator::checkpoint::CheckpointFile::read(&checkpoint).unwrap().expect("a checkpoint");
-    assert!(kept.ticks >= 5200, "the checkpoint followed the ticks: {}", kept.ticks);
+    assert!(kept.ticks >= 5400, "the checkpoint followed the ticks: {}", kept.ticks);
     let _ = std::fs::remove_file(&checkpoint);
 }

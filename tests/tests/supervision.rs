@@ -216,3 +216,35 @@ fn a_restarted_plant_resumes_the_arm_where_it_was() {
     controller.signal(SIGINT);
     controller.wait(Duration::from_secs(20));
 }
+
+/// Without `--respawn`, a process killed with `kill -9` ends the run: summary.json's faults
+/// name it with its exit status and signal, and no final line prints a missing counter as
+/// `None`.
+#[test]
+fn an_unsupervised_death_is_in_the_summary_naming_the_process() {
+    let _turn = take_turn();
+    let (ns, out) = (namespace("death"), out_dir("death"));
+    let child = run_sh(&ns, &out, &["--duration", "20"]);
+    let until = Instant::now() + Duration::from_secs(60);
+    while !std::fs::read_to_string(out.with_extension("stderr"))
+        .unwrap_or_default()
+        .contains("run.sh: scenario")
+    {
+        assert!(Instant::now() < until, "run.sh did not start the trio within 60 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    kill9("puma-plant", &ns);
+    let (code, stderr) = finish(child, &out);
+    assert_ne!(code, Some(0), "a death ends the run as a failure: {stderr}");
+    let s = record::summary::TrioSummary::read(&out.join("summary.json")).expect("a TrioSummary");
+    let death =
+        s.faults.iter().find(|f| f.kind == "process_died").unwrap_or_else(|| panic!("{:?}", s.faults));
+    assert_eq!(
+        (death.process.as_deref(), death.exit_status, death.signal),
+        (Some("plant"), Some(137), Some(9)),
+        "{death:?}"
+    );
+    assert!((1.0..15.0).contains(&death.first_s), "{death:?}");
+    assert!(stderr.contains("plant died") && !stderr.contains("None"), "{stderr}");
+}
