@@ -66,8 +66,8 @@ enum Command {
         /// `off`: run with --default-system), recorded beside its figures.
         #[arg(long, value_parser = ["held", "off"], default_value = "held")]
         pm_qos: String,
-        /// The interval cyclictest ran at (us).
-        #[arg(long, default_value_t = 1000)]
+        /// The interval cyclictest ran at (us), 1 to 1 000 000.
+        #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         interval_us: u64,
     },
     /// Writes bench.json, percentiles.png and table.md from a benchmark folder.
@@ -91,15 +91,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn write(out: &PathBuf, value: &impl serde::Serialize, hgrm: &hdrhistogram::Histogram<u64>) -> Result<()> {
-    if let Some(dir) = out.parent() {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+fn write(
+    out: &std::path::Path,
+    value: &impl serde::Serialize,
+    hgrm: &hdrhistogram::Histogram<u64>,
+) -> Result<()> {
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        safefile::out_dir(dir).context("the output folder")?;
     }
-    std::fs::write(out, serde_json::to_string_pretty(value)? + "\n")
-        .with_context(|| format!("writing {}", out.display()))?;
+    safefile::write(out, serde_json::to_string_pretty(value)? + "\n")?;
     let h = out.with_extension("hgrm");
-    std::fs::write(&h, record::hgrm::percentile_distribution(hgrm))
-        .with_context(|| format!("writing {}", h.display()))?;
+    safefile::write(&h, record::hgrm::percentile_distribution(hgrm))?;
     Ok(())
 }
 

@@ -473,10 +473,9 @@ pub fn report(dir: &Path, settings: Value) -> Result<Value> {
         "goals": goals,
         "runs": runs,
     });
-    std::fs::write(dir.join("bench.json"), serde_json::to_string_pretty(&bench)? + "\n")
-        .context("writing bench.json")?;
+    safefile::write(&dir.join("bench.json"), serde_json::to_string_pretty(&bench)? + "\n")?;
     plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
-    std::fs::write(dir.join("table.md"), table(&bench)).context("writing table.md")?;
+    safefile::write(&dir.join("table.md"), table(&bench))?;
     Ok(bench)
 }
 

@@ -9,5 +9,6 @@
 #![warn(missing_docs)]
 
 pub mod node;
+pub mod restore;
 
 pub use node::{Node, NodeError, NodeReport, NodeSettings, WakeOn};

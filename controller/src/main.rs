@@ -63,7 +63,8 @@ struct RunArgs {
     /// and publish. At 100 us the state was there in 99 % of the cycles and the command made
     /// the latch up to a wake-up 145 us late (p99.5). State: the cycle starts when the state
     /// comes, so the bound only needs to leave the compute and the publish before the latch.
-    #[arg(long)]
+    /// At most 1 000 000 (a second, the longest period a scenario allows).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
     offset_us: Option<u64>,
     /// Declare the plant lost after this long without a fresh state (ms): then hold commands
     /// and PLANT_LOST. Until then the last effort goes out again and the adaptation waits. On
@@ -75,8 +76,9 @@ struct RunArgs {
     /// Give up when no plant publishes within this long at start (s).
     #[arg(long, default_value_t = 30.0)]
     startup_timeout: f64,
-    /// Artificial compute load per cycle (us of busy work), for overload tests.
-    #[arg(long, default_value_t = 0)]
+    /// Artificial compute load per cycle (us of busy work), for overload tests; at most
+    /// 1 000 000.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u64).range(0..=1_000_000))]
     extra_load_us: u64,
     /// Real-time options.
     #[command(flatten)]
@@ -108,11 +110,14 @@ fn main() -> ExitCode {
     }
 }
 
-/// Restores the learned state from `path`, or says why not and leaves theta0.
-fn restore(controller: &mut Controller, path: &std::path::Path) -> Restored {
+/// Restores the learned state from `path`, or says why not and leaves theta0. The file must
+/// be this user's (`record::snapshot::read`) and its values within the drive's bounds.
+fn restore(controller: &mut Controller, path: &std::path::Path, limits: Option<[f64; 3]>) -> Restored {
     let from = path.display().to_string();
-    let snapshot = record::snapshot::read(path)
-        .and_then(|s| controller.restore(&s).map(|()| s).map_err(|e| e.to_string()));
+    let snapshot = record::snapshot::read(path).map_err(|e| e.to_string()).and_then(|s| {
+        controller::restore::check_bounds(&s, limits).map_err(|e| e.to_string())?;
+        controller.restore(&s).map(|()| s).map_err(|e| e.to_string())
+    });
     match snapshot {
         Ok(s) => {
             eprintln!("puma-controller: restored the learned state of {from} ({} cycles)", s.cycles);
@@ -158,7 +163,8 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     }
     let mut controller =
         Controller::new(scenario.controller).with_context(|| format!("scenario {}", scenario.source))?;
-    let restored = args.restore.as_deref().map(|path| restore(&mut controller, path));
+    let limits = scenario.plant.effort_limit();
+    let restored = args.restore.as_deref().map(|path| restore(&mut controller, path, limits));
     // Real time by default (SCHED_FIFO 81 on CPU 1, above the plant's 80 on CPU 0, and
     // mlockall); a lockstep run needs none of it.
     let defaults = (!args.lockstep).then_some(RtOptions {
@@ -218,7 +224,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     let result = result.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
     let report = node.report();
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        safefile::out_dir(dir).context("the output folder")?;
         let file = record::report::ControllerReport {
             scenario: scenario.name.clone(),
             rt_options: rt,

@@ -9,8 +9,13 @@
 //! set last, so that a process killed in the middle of a write leaves the other slot whole:
 //! the reader takes the newest valid one. (The first write to a page after the kernel wrote
 //! it back takes a minor fault, a few microseconds, every few seconds.)
+//!
+//! What it holds moves the arm, so the file is private: created 0600 without following a
+//! link, and read only when it is this user's, not writable by group or others, a regular file
+//! of the checkpoint's size. Its values are checked by whoever resumes from it
+//! (`plant::Plant::resume`: the pose within the end stops, the ticks bounded and consistent
+//! with the plant time).
 
-use std::fs::OpenOptions;
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{Ordering, fence};
@@ -92,14 +97,10 @@ fn checksum(s: &Slot) -> u64 {
 /// Why a checkpoint could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
-    /// Reading the file failed.
-    #[error("reading the checkpoint {}: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// What failed.
-        source: std::io::Error,
-    },
+    /// Reading the file failed, or it is not a private file of this user's (a link, another
+    /// owner, writable by group or others, not a regular file, too large).
+    #[error("the checkpoint: {0}")]
+    File(#[from] safefile::FileError),
     /// Not a checkpoint, or no whole slot in it.
     #[error("{} is not a plant checkpoint, or holds no whole state ({why})", path.display())]
     Invalid {
@@ -120,9 +121,10 @@ pub struct CheckpointFile {
 unsafe impl Send for CheckpointFile {}
 
 impl CheckpointFile {
-    /// Creates (or truncates) `path` and maps it. Off the real-time path.
+    /// Creates (or truncates) `path`, mode 0600 and without following a link, and maps it.
+    /// Off the real-time path.
     pub fn create(path: &Path) -> std::io::Result<CheckpointFile> {
-        let file = OpenOptions::new().read(true).write(true).create(true).truncate(true).open(path)?;
+        let file = safefile::create_private_read_write(path).map_err(std::io::Error::other)?;
         let len = std::mem::size_of::<Layout>();
         file.set_len(len as u64)?;
         // SAFETY: mapping a file of `len` bytes we just sized, shared, read-write.
@@ -173,10 +175,10 @@ impl CheckpointFile {
 
     /// The newest whole state in `path`; `Ok(None)` if there is no file.
     pub fn read(path: &Path) -> Result<Option<Checkpoint>, CheckpointError> {
-        let bytes = match std::fs::read(path) {
+        let bytes = match safefile::read_private(path, std::mem::size_of::<Layout>() as u64) {
             Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(CheckpointError::Io { path: path.to_path_buf(), source }),
+            Err(e) if e.is_not_found() => return Ok(None),
+            Err(e) => return Err(e.into()),
         };
         let invalid = |why| CheckpointError::Invalid { path: path.to_path_buf(), why };
         if bytes.len() != std::mem::size_of::<Layout>() {

@@ -191,7 +191,7 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     }
     let report = emulator.report();
     if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        safefile::out_dir(dir).context("the output folder")?;
         let file = record::report::PlantReport {
             scenario: scenario.name.clone(),
             rt_options: rt,

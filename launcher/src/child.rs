@@ -4,7 +4,6 @@
 //! waited for through a pidfd, which [`crate::wait`] polls with the others: no polling loop.
 
 use anyhow::{Context, Result, anyhow};
-use std::fs::File;
 use std::io::{BufRead, BufReader, Write};
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::process::CommandExt;
@@ -46,7 +45,7 @@ pub type Forward = Box<dyn Fn(&str) + Send>;
 impl Child {
     /// Starts `command` with its output copied into `log`; `forward` sees every line.
     pub fn spawn(mut command: Command, log: &Path, forward: Option<Forward>) -> Result<Child> {
-        let mut file = File::create(log).with_context(|| format!("creating {}", log.display()))?;
+        let mut file = safefile::create(log)?;
         let (reader, writer) = std::io::pipe().context("creating a pipe")?;
         command.stdin(Stdio::null()).stdout(writer.try_clone().context("a pipe")?).stderr(writer);
         // The launcher blocks SIGINT and SIGTERM (it reads them from a signalfd); the child

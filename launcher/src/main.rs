@@ -17,7 +17,7 @@ use child::{Child, Readiness};
 use clap::{CommandFactory, FromArgMatches, Parser, ValueEnum};
 use record::summary::{Fault, TrioSummary};
 use std::collections::HashMap;
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -105,8 +105,8 @@ struct Args {
     /// Restarts allowed within the window.
     #[arg(long, default_value_t = 5)]
     max_restarts: u32,
-    /// The restart window (s).
-    #[arg(long, default_value_t = 60)]
+    /// The restart window (s), at most a day.
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     restart_window: u64,
     /// The live dashboard (q stops the trio cleanly, p freezes the view).
     #[arg(long)]
@@ -225,8 +225,8 @@ fn run(args: Args) -> Result<i32> {
         return bad_option("--respawn is for real-time runs (a lockstep run is a deterministic replay)");
     }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("out/run-{}", local_timestamp())));
-    if std::fs::create_dir_all(&out).is_err() {
-        return bad_option(format!("cannot create {}", out.display()));
+    if let Err(e) = safefile::out_dir(&out) {
+        return bad_option(format!("the output folder: {e}"));
     }
     let bin = std::env::current_exe()
         .context("the launcher's own path")?
@@ -513,7 +513,7 @@ fn launch(args: &Args, plan: &Plan) -> Result<i32> {
     }
     if args.tui {
         // The dashboard owns the terminal: the launcher's messages go to its log until the end.
-        let log = OpenOptions::new().create(true).append(true).open(plan.out.join("run.sh.log"))?;
+        let log = safefile::append(&plan.out.join("run.sh.log"))?;
         *MESSAGES.lock().expect("not poisoned") = Some(log);
     }
     for p in [Process::Plant, Process::Controller] {
@@ -695,7 +695,7 @@ fn start_failed(trio: &mut Trio, tui: bool) -> Result<i32> {
 fn add_supervision(path: &Path, plan: &Plan, args: &Args, outages: Vec<Outage>) -> Result<()> {
     let lines: String =
         outages.iter().map(|o| serde_json::to_string(o).expect("serialisable") + "\n").collect();
-    std::fs::write(plan.out.join("outages.jsonl"), lines)?;
+    safefile::write(&plan.out.join("outages.jsonl"), lines)?;
     let mut summary = TrioSummary::read(path).map_err(anyhow::Error::msg)?;
     let mut respawn: Vec<String> = plan.supervised.iter().map(|p| p.name().to_owned()).collect();
     respawn.sort_unstable();

@@ -422,7 +422,7 @@ fn write_histograms(out: &Path, rec: &Recorder) -> Result<()> {
         ("sensor_to_actuator", &rec.sensor_to_actuator),
     ] {
         let path = out.join(format!("{name}.hgrm"));
-        std::fs::write(&path, hgrm::percentile_distribution(h))
+        safefile::write(&path, hgrm::percentile_distribution(h))
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
@@ -636,7 +636,7 @@ fn dashboard_frame(
                 *stop_asked = true;
                 match &cli.stop_file {
                     Some(f) => {
-                        if let Err(e) = std::fs::write(f, "q pressed on the dashboard\n") {
+                        if let Err(e) = safefile::write(f, "q pressed on the dashboard\n") {
                             eprintln!("puma-monitor: writing {}: {e}", f.display());
                         }
                     }
@@ -655,7 +655,7 @@ fn dashboard_frame(
 /// Creates the output folder, and removes what an earlier run left that could be taken for
 /// this one's: its reports (unless --keep-reports), a stop request.
 fn prepare_out(cli: &Cli, out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    safefile::out_dir(out).context("the output folder")?;
     if !cli.keep_reports {
         for name in ["plant.json", "controller.json", "summary.json", snapshot::FILE_NAME] {
             let _ = std::fs::remove_file(out.join(name));

@@ -254,7 +254,7 @@ pub struct McapSink {
 impl McapSink {
     /// Creates `path` with its schemas and channels.
     pub fn create(path: &Path, scenario: &str, namespace: &str) -> mcap::McapResult<Self> {
-        let file = BufWriter::with_capacity(1 << 16, File::create(path)?);
+        let file = BufWriter::with_capacity(1 << 16, safefile::create(path).map_err(std::io::Error::other)?);
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .compression_level(1)

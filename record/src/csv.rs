@@ -71,7 +71,8 @@ const FLUSH_EVERY: Duration = Duration::from_secs(1);
 impl CsvStream {
     /// Creates (truncates) `path` and writes the header.
     pub fn create(path: &Path, task_space: bool) -> io::Result<Self> {
-        let mut out = BufWriter::with_capacity(1 << 16, File::create(path)?);
+        let file = safefile::create(path).map_err(io::Error::other)?;
+        let mut out = BufWriter::with_capacity(1 << 16, file);
         writeln!(out, "{}", header(task_space))?;
         Ok(Self { out, next_flush: Instant::now() + FLUSH_EVERY, rows: 0 })
     }

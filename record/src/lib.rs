@@ -20,3 +20,25 @@ pub mod summary;
 
 pub use metrics::{Summariser, Summary};
 pub use row::TraceRow;
+
+/// The most a report, a summary or a snapshot may weigh when read back (64 MiB): the files
+/// are a few kB; a larger one is not one of them.
+pub const MAX_REPORT_BYTES: u64 = 64 << 20;
+
+/// Why a file of a run could not be read back.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file could not be read (missing, not a regular file, too large, not ours).
+    #[error("reading {0}")]
+    File(#[from] safefile::FileError),
+    /// Not the JSON it should be.
+    #[error("{}: {what}: {source}", path.display())]
+    Json {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What it should have been.
+        what: &'static str,
+        /// serde's error.
+        source: serde_json::Error,
+    },
+}

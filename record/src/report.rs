@@ -139,7 +139,7 @@ pub struct ControllerReport {
 /// Writes a report as pretty JSON.
 pub fn write<T: Serialize>(path: &Path, report: &T) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(report)?;
-    std::fs::write(path, text + "\n")
+    safefile::write(path, text + "\n").map_err(std::io::Error::other)
 }
 
 /// Reads a report, waiting up to `wait` for its writer (a process at exit) to finish it.
@@ -147,7 +147,7 @@ pub fn write<T: Serialize>(path: &Path, report: &T) -> std::io::Result<()> {
 pub fn read<T: DeserializeOwned>(path: &Path, wait: Duration) -> Result<Option<T>, String> {
     let until = Instant::now() + wait;
     loop {
-        let last_error = match std::fs::read_to_string(path) {
+        let last_error = match safefile::read_to_string(path, crate::MAX_REPORT_BYTES) {
             Ok(text) => match serde_json::from_str::<T>(&text) {
                 Ok(v) => return Ok(Some(v)),
                 Err(e) => Some(format!("{}: {e}", path.display())),

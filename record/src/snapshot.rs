@@ -2,7 +2,9 @@
 //! resumes its learning (`puma-controller run --restore FILE`): the loop itself does no file
 //! I/O. The monitor sees theta in every telemetry sample; about once a second it writes the
 //! newest as an `afc::Snapshot` in JSON, atomically (a temporary file, then a rename), so a
-//! reader never sees half a file, even if the monitor is killed while writing.
+//! reader never sees half a file, even if the monitor is killed while writing. The file is
+//! private (0600, written without following a link); a reader takes it only when it is this
+//! user's, not writable by group or others, and not larger than [`crate::MAX_REPORT_BYTES`].
 
 use std::io::Write;
 use std::path::Path;
@@ -13,7 +15,7 @@ pub const FILE_NAME: &str = "theta_snapshot.json";
 /// Writes `snapshot` to `path` atomically: `path` holds the old snapshot or the new one.
 pub fn write_atomically(path: &Path, snapshot: &afc::Snapshot) -> std::io::Result<()> {
     let tmp = path.with_extension("json.tmp");
-    let mut file = std::fs::File::create(&tmp)?;
+    let mut file = safefile::create_private(&tmp).map_err(std::io::Error::other)?;
     serde_json::to_writer_pretty(&mut file, snapshot)?;
     file.write_all(b"\n")?;
     file.sync_all()?;
@@ -21,7 +23,11 @@ pub fn write_atomically(path: &Path, snapshot: &afc::Snapshot) -> std::io::Resul
 }
 
 /// Reads a snapshot file; the error says what is wrong with it.
-pub fn read(path: &Path) -> Result<afc::Snapshot, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: not a controller snapshot: {e}", path.display()))
+pub fn read(path: &Path) -> Result<afc::Snapshot, crate::ReadError> {
+    let text = safefile::read_private_to_string(path, crate::MAX_REPORT_BYTES)?;
+    serde_json::from_str(&text).map_err(|source| crate::ReadError::Json {
+        path: path.to_path_buf(),
+        what: "not a controller snapshot",
+        source,
+    })
 }

@@ -312,13 +312,18 @@ impl TrioSummary {
     }
 
     /// Reads `path`.
-    pub fn read(path: &std::path::Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("reading {}: {e}", path.display()))?;
-        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn read(path: &std::path::Path) -> Result<Self, crate::ReadError> {
+        let text = safefile::read_to_string(path, crate::MAX_REPORT_BYTES)?;
+        serde_json::from_str(&text).map_err(|source| crate::ReadError::Json {
+            path: path.to_path_buf(),
+            what: "not a trio summary",
+            source,
+        })
     }
 
-    /// Writes `path`, pretty.
+    /// Writes `path`, pretty (without following a link planted there).
     pub fn write(&self, path: &std::path::Path) -> std::io::Result<()> {
-        std::fs::write(path, serde_json::to_string_pretty(self).map_err(std::io::Error::other)? + "\n")
+        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)? + "\n";
+        safefile::write(path, text).map_err(std::io::Error::other)
     }
 }

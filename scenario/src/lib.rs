@@ -264,15 +264,20 @@ pub struct Scenario<P> {
     pub overrides: Vec<String>,
 }
 
+/// The largest scenario file read (1 MiB; the built-in ones are about 3 kB): a larger file,
+/// or one that is not a regular file (a FIFO, `/dev/zero`), is refused at once.
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
 impl<P: PlantSection> Scenario<P> {
     /// Loads a built-in scenario by name, or a file by path, and applies `key=value` overrides.
     pub fn load(name_or_path: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
         let (source, text) = match BUILT_IN.iter().find(|(name, _, _)| *name == name_or_path) {
             Some((_, file, text)) => (format!("scenarios/{file}"), (*text).to_owned()),
             None => {
-                let text = std::fs::read_to_string(Path::new(name_or_path)).map_err(|e| {
-                    ScenarioError::Unknown { name: name_or_path.to_owned(), reason: e.to_string() }
-                })?;
+                let text =
+                    safefile::read_to_string(Path::new(name_or_path), MAX_SCENARIO_BYTES).map_err(|e| {
+                        ScenarioError::Unknown { name: name_or_path.to_owned(), reason: e.to_string() }
+                    })?;
                 (name_or_path.to_owned(), text)
             }
         };

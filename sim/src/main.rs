@@ -265,10 +265,9 @@ fn run() -> Result<()> {
             let progress = Progress::new(trials as u64);
             let summary = sweep::sweep(&scenario, trials, seed, range, |done, _| progress.set(done as u64))?;
             progress.finish();
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            safefile::out_dir(&out).context("the output folder")?;
             let path = out.join("sweep.json");
-            std::fs::write(&path, serde_json::to_string_pretty(&summary)? + "\n")
-                .with_context(|| format!("writing {}", path.display()))?;
+            safefile::write(&path, serde_json::to_string_pretty(&summary)? + "\n")?;
             figures_of_trials(&out, &summary.trial, range, "")?;
             eprintln!(
                 "  success (stable, < 0.1 mm, no saturation after {} s): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; {:.1} trials/s on {} threads ({:.2} per thread); wrote {}",
@@ -298,7 +297,7 @@ fn run() -> Result<()> {
             let scenario = load(&name, None, &[])?;
             let text = match scenario::BUILT_IN.iter().find(|(n, _, _)| *n == name) {
                 Some((_, _, text)) => (*text).to_owned(),
-                None => std::fs::read_to_string(&name).with_context(|| format!("reading {name}"))?,
+                None => safefile::read_to_string(std::path::Path::new(&name), scenario::MAX_SCENARIO_BYTES)?,
             };
             let options = tune::Options { train, seed, random, refine, holdout, holdout_seed };
             let evaluations = 1 + random + refine;
@@ -324,21 +323,19 @@ fn run() -> Result<()> {
                     eprintln!("{line}");
                 }
             })?;
-            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            safefile::out_dir(&out).context("the output folder")?;
             let command = format!(
                 "puma-sim tune {name} --train {train} --seed {seed} --random {random} --refine {refine} --holdout {holdout} --holdout-seed {holdout_seed}"
             );
             let file =
                 tune::tuned_file(&text, &result, scenario.controller.gamma, scenario.duration_s, &command)?;
             let scenario_path = out.join(format!("{}-tuned.toml", scenario.name));
-            std::fs::write(&scenario_path, &file)
-                .with_context(|| format!("writing {}", scenario_path.display()))?;
+            safefile::write(&scenario_path, &file)?;
             // The written file must load as it is.
             Scenario::load(&scenario_path.to_string_lossy(), &[])
                 .with_context(|| format!("the written {} does not load", scenario_path.display()))?;
             let path = out.join("tune.json");
-            std::fs::write(&path, serde_json::to_string_pretty(&result)? + "\n")
-                .with_context(|| format!("writing {}", path.display()))?;
+            safefile::write(&path, serde_json::to_string_pretty(&result)? + "\n")?;
             let curve = |label: &str, f: &dyn Fn(&tune::Evaluation) -> f64| figures::Series {
                 label: label.into(),
                 points: result.evaluations.iter().map(|e| (e.index as f64, f(e))).collect(),

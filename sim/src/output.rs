@@ -6,10 +6,10 @@ use std::path::Path;
 
 /// Writes `summary.json` and `trace.csv` into `dir` (created if needed).
 pub fn write_run(dir: &Path, result: &RunResult, task_space: bool) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating output folder {}", dir.display()))?;
+    safefile::out_dir(dir).context("the output folder")?;
     let path = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&result.summary)?;
-    std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+    safefile::write(&path, text + "\n").context("writing the summary")?;
     let path = dir.join("trace.csv");
     record::csv::write_trace(&path, &result.trace, task_space)
         .with_context(|| format!("writing {}", path.display()))

@@ -18,7 +18,7 @@
 //! a service pre-created with a second publisher slot would let a second commander in.
 
 use crate::payload::{CommandV1, EstopAckV1, EstopV1, StateV1, TelemetryV2};
-use crate::root::{self, PrivacyError};
+use crate::root;
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
@@ -34,6 +34,7 @@ use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use safefile::FileError;
 
 /// Largest subscriber buffer a channel offers (samples).
 pub const MAX_BUFFER: usize = 4096;
@@ -87,8 +88,10 @@ pub enum WireError {
     )]
     BadNamespace(String),
     /// The private root cannot be used.
-    #[error("the trio's runtime directory: {0}")]
-    Root(#[from] PrivacyError),
+    #[error(
+        "the trio's runtime directory: {0} (another user could enter the trio's channels there: remove it, or name another with PUMA_RUNTIME_DIR)"
+    )]
+    Root(#[from] FileError),
     /// The node could not be created.
     #[error("creating the iceoryx2 node `{name}`: {error:?}")]
     Node {
@@ -215,7 +218,10 @@ fn valid_namespace(ns: &str) -> bool {
 pub fn config() -> Result<Config, WireError> {
     let dir = root::runtime_dir()?;
     let mut config = Config::default();
-    let bad = |message: &str| PrivacyError::Io { path: dir.clone(), message: message.to_owned() };
+    let bad = |message: &str| FileError::Io {
+        path: dir.clone(),
+        source: std::io::Error::other(message.to_owned()),
+    };
     let mut path = dir.join("iceoryx2").to_string_lossy().into_owned();
     path.push('/');
     let root_path =
@@ -227,7 +233,7 @@ pub fn config() -> Result<Config, WireError> {
     for sub in ["iceoryx2", "iceoryx2/services", "iceoryx2/nodes"] {
         let p = dir.join(sub);
         if std::fs::symlink_metadata(&p).is_ok() {
-            root::check_private_dir(&p)?;
+            safefile::check_private_dir(&p)?;
         }
     }
     Ok(config)
