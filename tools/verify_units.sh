@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Checks deploy/systemd/ with `systemd-analyze verify`, as installed: the units in
+# Checks deploy/systemd/ with `systemd-analyze verify` and rates its services' sandboxes with
+# `systemd-analyze security` (3.0 at most each), as installed: the units in
 # /etc/systemd/system and the release binaries in /usr/local/bin of a scratch root (with a copy
 # of the system's own units, which the trio's refer to), for the instance name `cell1`. Any
 # message from systemd-analyze (an unknown key, a value it cannot parse, a missing binary)
@@ -26,3 +27,13 @@ if ! messages=$(systemd-analyze verify --root="$root" "${units[@]}" 2>&1) || [ -
     exit 1
 fi
 echo "verify_units.sh: ${units[*]} verify"
+# The sandbox: each service rated by systemd-analyze security at 3.0 or below (its threshold
+# is in tenths).
+for u in "${units[@]:1}"; do
+    rating=$(systemd-analyze security --offline=true --root="$root" "$u" 2>&1 | tail -n 1)
+    echo "verify_units.sh: $u: ${rating#*: }"
+    if ! systemd-analyze security --offline=true --root="$root" --threshold=30 "$u" >/dev/null 2>&1; then
+        echo "verify_units.sh: $u is rated above 3.0: $rating" >&2
+        exit 1
+    fi
+done
