@@ -5,13 +5,13 @@
 #
 #   ./run.sh [--scenario D] [--duration 10] [--out DIR] [--no-rt] [--lockstep] [--ns NAME] [--reading sensor|model]
 #            [--plant rust|c] [--respawn plant|controller|monitor|all] [--max-restarts 5] [--restart-window 60]
-#            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT] [--no-build]
+#            [--tui] [--zenoh-listen ENDPOINT] [--zenoh-connect ENDPOINT] [--zenoh-config FILE] [--no-build]
 #            [--pm-qos global|cpu|off] [--wake timer|state]
 #
 # The monitor's status line is printed once a second. --tui shows the live dashboard instead
 #       (q stops the trio cleanly, p freezes the view); without a terminal, the status lines.
 # --zenoh-listen/--zenoh-connect ENDPOINT: the monitor also publishes read-only telemetry over
-#       Zenoh (puma/<ns>/telemetry, status, summary); builds the monitor with --features zenoh.
+#       Zenoh (puma/<ns>/telemetry, status, summary); builds the monitor with --features zenoh. --zenoh-config FILE: Zenoh's own configuration (TLS, mTLS; docs/zenoh-tls.md).
 # --no-build: run the binaries in target/release as they are (benchmark scripts).
 #
 # Real-time options are the default (as ros2_control_node does): SCHED_FIFO (plant 80,

@@ -117,6 +117,10 @@ struct Args {
     /// The monitor also publishes read-only telemetry over Zenoh, connecting here.
     #[arg(long, value_name = "ENDPOINT")]
     zenoh_connect: Vec<String>,
+    /// Zenoh's own configuration file for the monitor: TLS, mutual TLS, access control
+    /// (docs/zenoh-tls.md).
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
     /// Run the binaries next to this one as they are.
     #[arg(long)]
     no_build: bool,
@@ -252,7 +256,7 @@ fn build(args: &Args, bin: &Path) -> Result<()> {
     let cargo = |a: &[&str]| Command::new("cargo").args(a).status();
     say("building (release)");
     let mut trio = vec!["build", "--release", "-q", "-p", "emulator", "-p", "controller", "-p", "monitor"];
-    if !args.zenoh_listen.is_empty() || !args.zenoh_connect.is_empty() {
+    if !args.zenoh_listen.is_empty() || !args.zenoh_connect.is_empty() || args.zenoh_config.is_some() {
         trio.extend(["--features", "monitor/zenoh"]);
     }
     match cargo(&trio) {
@@ -324,6 +328,9 @@ fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Ve
     }
     for e in &args.zenoh_connect {
         monitor.extend(s(&["--zenoh-connect", e]));
+    }
+    if let Some(f) = &args.zenoh_config {
+        monitor.extend(s(&["--zenoh-config", &f.to_string_lossy()]));
     }
     if args.tui {
         monitor.extend(s(&["--tui", "--stop-file", &stop_file.to_string_lossy()]));

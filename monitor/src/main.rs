@@ -71,12 +71,19 @@ struct Cli {
     #[arg(long, value_name = "FILE")]
     stop_file: Option<PathBuf>,
     /// Publish telemetry over Zenoh, listening on this endpoint (repeatable), e.g.
-    /// tcp/0.0.0.0:7447. Multicast scouting stays off: peers name their endpoints.
+    /// tls/192.168.10.2:7447 on the cell's own network (never a plaintext tcp/ listener on an
+    /// address other networks reach). Multicast and gossip scouting stay off: peers name their
+    /// endpoints.
     #[arg(long, value_name = "ENDPOINT")]
     zenoh_listen: Vec<String>,
     /// Connect to this Zenoh endpoint (repeatable): a router or a listening monitor.
     #[arg(long, value_name = "ENDPOINT")]
     zenoh_connect: Vec<String>,
+    /// Zenoh's own configuration file (JSON5): TLS and mutual TLS certificates, access control
+    /// (docs/zenoh-tls.md). The monitor's settings (peer mode, scouting off, the message bound,
+    /// the endpoints given above) are applied over it.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
     /// Rate of the downsampled telemetry (Hz), for Zenoh and the dashboard.
     #[arg(long, default_value_t = 100.0)]
     telemetry_rate: f64,
@@ -141,7 +148,21 @@ fn run(cli: Cli) -> Result<()> {
 
 #[cfg(feature = "zenoh")]
 fn view_remote(cli: &Cli) -> Result<()> {
-    monitor::remote::view(&cli.ns, &cli.zenoh_listen, &cli.zenoh_connect, open_dashboard(cli), cli.quiet)
+    monitor::remote::view(&cli.ns, &zenoh_endpoints(cli), open_dashboard(cli), cli.quiet)
+}
+
+#[cfg(feature = "zenoh")]
+fn zenoh_endpoints(cli: &Cli) -> monitor::remote::Endpoints {
+    monitor::remote::Endpoints {
+        listen: cli.zenoh_listen.clone(),
+        connect: cli.zenoh_connect.clone(),
+        config: cli.zenoh_config.clone(),
+    }
+}
+
+/// Whether any Zenoh flag is given.
+fn zenoh_asked(cli: &Cli) -> bool {
+    !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty() || cli.zenoh_config.is_some()
 }
 
 #[cfg(not(feature = "zenoh"))]
@@ -161,18 +182,17 @@ impl Outlet {
     fn open(cli: &Cli) -> Result<Self> {
         #[cfg(feature = "zenoh")]
         {
-            let zenoh = if cli.zenoh_listen.is_empty() && cli.zenoh_connect.is_empty() {
-                None
-            } else {
-                Some(monitor::remote::Publisher::open(&cli.ns, &cli.zenoh_listen, &cli.zenoh_connect)?)
+            let zenoh = match zenoh_asked(cli) {
+                false => None,
+                true => Some(monitor::remote::Publisher::open(&cli.ns, &zenoh_endpoints(cli))?),
             };
             Ok(Self { zenoh })
         }
         #[cfg(not(feature = "zenoh"))]
         {
-            if !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty() {
+            if zenoh_asked(cli) {
                 bail!(
-                    "--zenoh-listen/--zenoh-connect need the `zenoh` feature: cargo build -p monitor --features zenoh"
+                    "--zenoh-listen/--zenoh-connect/--zenoh-config need the `zenoh` feature: cargo build -p monitor --features zenoh"
                 );
             }
             Ok(Self {})
@@ -522,7 +542,7 @@ fn summary_of(cli: &Cli, out: &Path, end: &RunEnd) -> TrioSummary {
             receive_queue_peak: end.receive_queue_peak,
             resident_kb: end.monitor_kb,
             cpu_s: cpu_seconds(),
-            zenoh: !cli.zenoh_listen.is_empty() || !cli.zenoh_connect.is_empty(),
+            zenoh: zenoh_asked(cli),
         },
         memory_kb: Memory {
             plant: plant.as_ref().map(|p| p.resident_kb),

@@ -81,8 +81,9 @@ const FAULT_BITS: [(u32, &str); 9] = [
     (faults::ESTOP, "estop"),
 ];
 
-/// Most e-stop requests recorded in one run (a stuck key would otherwise grow it without end).
-pub const MAX_ESTOP_RECORDS: usize = 10_000;
+/// Most e-stop requests recorded in one run (a stuck key would otherwise grow it without end;
+/// 1 000 records keep summary.json well inside the 4 MiB a Zenoh message may carry).
+pub const MAX_ESTOP_RECORDS: usize = 1_000;
 
 /// Histograms, counters and the join.
 pub struct Recorder {

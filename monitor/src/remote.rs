@@ -7,9 +7,14 @@
 //! - `puma/<ns>/summary`: the run's `summary.json`, once, at the end.
 //!
 //! Nothing is subscribed to on the publishing side, so no command can enter the machine this
-//! way. Sessions are peers with multicast scouting off: the endpoints are named
-//! (`--zenoh-listen tcp/0.0.0.0:7447` on the robot's side, `--zenoh-connect tcp/HOST:7447` on
-//! the operator's), which is also what a firewall rule needs.
+//! way. Sessions are peers with multicast and gossip scouting off: the endpoints are named
+//! (`--zenoh-listen tls/ROBOT:7447` on the robot's side, `--zenoh-connect tls/ROBOT:7447` on
+//! the operator's), which is also what a firewall rule needs. A listener is only where the
+//! user names it. `--zenoh-config FILE` passes Zenoh's own configuration file (TLS, mutual
+//! TLS, access control; `docs/zenoh-tls.md`); the settings above are applied over it, so no
+//! file can turn scouting on. Messages are bounded at [`MAX_MESSAGE_BYTES`] (Zenoh's default
+//! is 1 GiB), the viewer's queue at [`VIEW_QUEUE`] samples, and a key is printed only after
+//! its control characters are replaced.
 //!
 //! Why not iceoryx2's own Zenoh tunnel: in 0.9.3 it opens a publisher on every service it
 //! bridges, and the trio's services allow one publisher each (a second plant or controller is
@@ -31,22 +36,72 @@ pub fn prefix(ns: &str) -> Result<String> {
     Ok(format!("puma/{ns}"))
 }
 
-fn config(listen: &[String], connect: &[String]) -> Result<zenoh::Config> {
-    let mut c = zenoh::Config::default();
+/// The largest message a session takes (4 MiB; a summary is some tens of kB).
+pub const MAX_MESSAGE_BYTES: usize = 4 << 20;
+/// The viewer's queue (samples); at 100 Hz, 10 s. A full queue drops the newest.
+pub const VIEW_QUEUE: usize = 1024;
+
+/// Where a session is, and Zenoh's own configuration file if one is given.
+#[derive(Debug, Clone, Default)]
+pub struct Endpoints {
+    /// `--zenoh-listen`.
+    pub listen: Vec<String>,
+    /// `--zenoh-connect`.
+    pub connect: Vec<String>,
+    /// `--zenoh-config`.
+    pub config: Option<std::path::PathBuf>,
+}
+
+impl Endpoints {
+    /// Whether any endpoint is named (in the flags or the file).
+    pub fn any(&self) -> bool {
+        !self.listen.is_empty() || !self.connect.is_empty() || self.config.is_some()
+    }
+}
+
+/// The session's configuration: the file's, if any, then the monitor's own settings over it.
+pub fn config(e: &Endpoints) -> Result<zenoh::Config> {
+    let mut c = match &e.config {
+        Some(path) => {
+            let text = safefile::read_to_string(path, 1 << 20).context("--zenoh-config")?;
+            zenoh::Config::from_json5(&text)
+                .map_err(|err| anyhow!("--zenoh-config {}: {err}", path.display()))?
+        }
+        None => zenoh::Config::default(),
+    };
     let set = |c: &mut zenoh::Config, key: &str, value: String| {
         c.insert_json5(key, &value).map_err(|e| anyhow!("Zenoh configuration {key} = {value}: {e}"))
     };
     set(&mut c, "mode", "\"peer\"".into())?;
     set(&mut c, "scouting/multicast/enabled", "false".into())?;
-    set(&mut c, "listen/endpoints", serde_json::to_string(listen)?)?;
-    set(&mut c, "connect/endpoints", serde_json::to_string(connect)?)?;
+    set(&mut c, "scouting/gossip/enabled", "false".into())?;
+    set(&mut c, "transport/link/rx/max_message_size", MAX_MESSAGE_BYTES.to_string())?;
+    // A listener only where named: none by default (Zenoh's default peer listens on every
+    // interface).
+    if !e.listen.is_empty() || e.config.is_none() {
+        set(&mut c, "listen/endpoints", serde_json::to_string(&e.listen)?)?;
+    }
+    if !e.connect.is_empty() || e.config.is_none() {
+        set(&mut c, "connect/endpoints", serde_json::to_string(&e.connect)?)?;
+    }
     Ok(c)
 }
 
-fn open(listen: &[String], connect: &[String]) -> Result<zenoh::Session> {
-    zenoh::open(config(listen, connect)?)
-        .wait()
-        .map_err(|e| anyhow!("opening a Zenoh session (listen {listen:?}, connect {connect:?}): {e}"))
+fn open(e: &Endpoints) -> Result<zenoh::Session> {
+    zenoh::open(config(e)?).wait().map_err(|err| {
+        anyhow!(
+            "opening a Zenoh session (listen {:?}, connect {:?}, config {:?}): {err}",
+            e.listen,
+            e.connect,
+            e.config
+        )
+    })
+}
+
+/// `key` with its control characters (and any non-printing one) shown as `?`: a key comes
+/// from the network, and a terminal would obey escape sequences in it.
+pub fn printable(key: &str) -> String {
+    key.chars().map(|c| if c.is_control() { '?' } else { c }).collect()
 }
 
 /// The publishing side, in the monitor that records.
@@ -59,9 +114,9 @@ pub struct Publisher {
 
 impl Publisher {
     /// Opens the session and declares the three publishers.
-    pub fn open(ns: &str, listen: &[String], connect: &[String]) -> Result<Self> {
+    pub fn open(ns: &str, endpoints: &Endpoints) -> Result<Self> {
         let prefix = prefix(ns)?;
-        let session = open(listen, connect)?;
+        let session = open(endpoints)?;
         let declare = |what: &str| {
             session
                 .declare_publisher(format!("{prefix}/{what}"))
@@ -105,23 +160,18 @@ impl Publisher {
 /// dashboard it shows the same view as the local one; without, it prints every sample as a
 /// JSON line `{"key": ..., "value": ...}` on stdout. It ends when the run's summary arrives
 /// (without a dashboard), on `q`, or on SIGINT.
-pub fn view(
-    ns: &str,
-    listen: &[String],
-    connect: &[String],
-    mut dashboard: Option<Dashboard>,
-    quiet: bool,
-) -> Result<()> {
-    if listen.is_empty() && connect.is_empty() {
+pub fn view(ns: &str, endpoints: &Endpoints, mut dashboard: Option<Dashboard>, quiet: bool) -> Result<()> {
+    if !endpoints.any() {
         bail!(
-            "without --out the monitor views a remote one: give --zenoh-connect ENDPOINT (or --zenoh-listen)"
+            "without --out the monitor views a remote one: give --zenoh-connect ENDPOINT (or --zenoh-listen, or --zenoh-config FILE)"
         );
     }
+    let (listen, connect) = (&endpoints.listen, &endpoints.connect);
     let prefix = prefix(ns)?;
-    let session = open(listen, connect)?;
+    let session = open(endpoints)?;
     let subscriber = session
         .declare_subscriber(format!("{prefix}/**"))
-        .with(zenoh::handlers::FifoChannel::new(16_384))
+        .with(zenoh::handlers::FifoChannel::new(VIEW_QUEUE))
         .wait()
         .map_err(|e| anyhow!("subscribing to {prefix}/**: {e}"))?;
     realtime::ready("puma-monitor");
@@ -138,12 +188,13 @@ pub fn view(
             break;
         }
         if let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(20)) {
-            let key = sample.key_expr().as_str().rsplit('/').next().unwrap_or("").to_owned();
+            let key = printable(sample.key_expr().as_str().rsplit('/').next().unwrap_or(""));
             let bytes = sample.payload().to_bytes();
             let value: serde_json::Value = match serde_json::from_slice(&bytes) {
                 Ok(v) => v,
                 Err(e) => {
-                    eprintln!("puma-monitor: ignoring a sample on {}: not JSON ({e})", sample.key_expr());
+                    let key = printable(sample.key_expr().as_str());
+                    eprintln!("puma-monitor: ignoring a sample on {key}: not JSON ({e})");
                     continue;
                 }
             };
@@ -178,6 +229,8 @@ pub fn view(
                     // The viewer has no command path: q ends the viewer, not the run.
                     Key::Quit => realtime::signals::request_termination(),
                     Key::Freeze => view.toggle_freeze(),
+                    // Read-only: the e-stop is the local dashboard's, not a remote view's.
+                    Key::Estop | Key::Release => {}
                 }
             }
             // Read-only: a remote view sends no e-stop.
