@@ -9,8 +9,10 @@
 //!
 //! The thread is created by the loop's thread after its real-time options are set, so it
 //! inherits them (SCHED_FIFO, the loop's CPU): a controller that hangs on its own CPU at a
-//! higher priority cannot starve it. It runs one priority below the loop and polls every
-//! [`POLL_US`], so a request waits at most that long before the next latch can take it.
+//! higher priority cannot starve it. It runs one priority below the loop. It sleeps on
+//! `<ns>/estop_ready`, which a sender notifies after each request, and wakes at least every
+//! [`IDLE_WAKE_MS`] all the same (a lost notification costs no more than that); while requests
+//! wait for the loop's answers it polls every [`POLL_US`].
 
 use crate::node::EmulatorError;
 use heapless::spsc::{Consumer, Producer, Queue};
@@ -20,8 +22,10 @@ use std::thread::JoinHandle;
 use wire::payload::{EstopAckV1, EstopV1};
 use wire::{Channels, Role};
 
-/// How often the thread looks for requests and answers (us).
+/// How often the thread looks for the loop's answers while requests are pending (us).
 pub const POLL_US: u64 = 200;
+/// The longest the thread sleeps on the notification when nothing is pending (ms).
+pub const IDLE_WAKE_MS: u64 = 100;
 /// Requests or answers in flight at once (a queue holds one less than its size).
 const QUEUE: usize = 17;
 
@@ -56,9 +60,10 @@ impl EstopPort {
                     let channels = Channels::open(&ns, Role::PlantEstop)?;
                     let subscriber = channels.estop_subscriber(16)?;
                     let publisher = channels.estop_ack_publisher()?;
-                    Ok((channels, subscriber, publisher))
+                    let listener = channels.estop_ready_listener()?;
+                    Ok((channels, subscriber, publisher, listener))
                 };
-                let (_channels, subscriber, publisher) = match open() {
+                let (_channels, subscriber, publisher, listener) = match open() {
                     Ok(ports) => {
                         let _ = ready_tx.send(Ok(()));
                         ports
@@ -68,14 +73,19 @@ impl EstopPort {
                         return;
                     }
                 };
+                // Requests handed to the loop and not answered yet.
+                let mut pending = 0usize;
                 loop {
                     let last = s.load(Ordering::Acquire);
                     while let Ok(Some(r)) = subscriber.receive() {
                         if request_in.enqueue(*r).is_err() {
                             d.fetch_add(1, Ordering::Relaxed);
+                        } else {
+                            pending += 1;
                         }
                     }
                     while let Some(a) = ack_out.dequeue() {
+                        pending = pending.saturating_sub(1);
                         if let Ok(loan) = publisher.loan_uninit() {
                             // An answer nobody reads is not a fault of the drive's.
                             let _ = loan.write_payload(a).send();
@@ -84,7 +94,13 @@ impl EstopPort {
                     if last {
                         return;
                     }
-                    std::thread::sleep(std::time::Duration::from_micros(POLL_US));
+                    if pending > 0 {
+                        std::thread::sleep(std::time::Duration::from_micros(POLL_US));
+                    } else {
+                        // The notification only wakes the thread; what came is read above.
+                        let idle = std::time::Duration::from_millis(IDLE_WAKE_MS);
+                        let _ = listener.timed_wait_all(|_| {}, idle);
+                    }
                 }
             })
             .map_err(EmulatorError::EstopThread)?;

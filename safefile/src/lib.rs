@@ -124,6 +124,19 @@ fn kind_of(meta: &std::fs::Metadata) -> &'static str {
     }
 }
 
+/// The metadata of the open `file`, which must be a regular file.
+fn regular_file(path: &Path, file: &File) -> Result<std::fs::Metadata, FileError> {
+    let meta = file.metadata().map_err(io(path))?;
+    if !meta.is_file() {
+        return Err(FileError::WrongKind {
+            path: path.to_path_buf(),
+            what: kind_of(&meta),
+            expected: "regular file",
+        });
+    }
+    Ok(meta)
+}
+
 /// Owned by this user.
 fn check_uid(path: &Path, meta: &std::fs::Metadata) -> Result<(), FileError> {
     let uid = effective_uid();
@@ -172,14 +185,7 @@ fn read_checked(path: &Path, max: u64, private: bool) -> Result<Vec<u8>, FileErr
     }
     // O_NONBLOCK: opening a FIFO does not wait for a writer; it is refused below.
     let file = std::fs::OpenOptions::new().read(true).custom_flags(flags).open(path).map_err(io(path))?;
-    let meta = file.metadata().map_err(io(path))?;
-    if !meta.is_file() {
-        return Err(FileError::WrongKind {
-            path: path.to_path_buf(),
-            what: kind_of(&meta),
-            expected: "regular file",
-        });
-    }
+    let meta = regular_file(path, &file)?;
     if private {
         check_owner(path, &meta)?;
     }
@@ -209,14 +215,7 @@ fn open_new(path: &Path, mode: u32, read: bool) -> Result<File, FileError> {
         .custom_flags(libc::O_NOFOLLOW | libc::O_CLOEXEC)
         .open(path)
         .map_err(io(path))?;
-    let meta = file.metadata().map_err(io(path))?;
-    if !meta.is_file() {
-        return Err(FileError::WrongKind {
-            path: path.to_path_buf(),
-            what: kind_of(&meta),
-            expected: "regular file",
-        });
-    }
+    let meta = regular_file(path, &file)?;
     // An existing file of this user's keeps its mode through open(2): set it.
     check_uid(path, &meta)?;
     if meta.mode() & 0o777 != mode {

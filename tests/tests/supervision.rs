@@ -49,11 +49,9 @@ fn finish(mut child: Child, out: &Path) -> (Option<i32>, String) {
     (status.code(), std::fs::read_to_string(out.with_extension("stderr")).unwrap_or_default())
 }
 
-fn supervised_run(name: &str, kill: &str) -> (OutDir, serde_json::Value, String) {
-    let (ns, out) = (namespace(name), out_dir(name));
-    let child = run_sh(&ns, &out, &["--respawn", "all", "--duration", "8"]);
-    // The run's clock starts once all three are ready (run.sh says so); a loaded machine can
-    // take a second or more to get there.
+/// Waits until run.sh says the trio runs: its clock starts once all three are ready, and a
+/// loaded machine can take a second or more to get there.
+fn started(out: &Path) {
     let until = Instant::now() + Duration::from_secs(60);
     while !std::fs::read_to_string(out.with_extension("stderr"))
         .unwrap_or_default()
@@ -62,6 +60,12 @@ fn supervised_run(name: &str, kill: &str) -> (OutDir, serde_json::Value, String)
         assert!(Instant::now() < until, "run.sh did not start the trio within 60 s");
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+fn supervised_run(name: &str, kill: &str) -> (OutDir, serde_json::Value, String) {
+    let (ns, out) = (namespace(name), out_dir(name));
+    let child = run_sh(&ns, &out, &["--respawn", "all", "--duration", "8"]);
+    started(&out);
     std::thread::sleep(Duration::from_secs(3));
     kill9(kill, &ns);
     let (code, stderr) = finish(child, &out);
@@ -225,14 +229,7 @@ fn an_unsupervised_death_is_in_the_summary_naming_the_process() {
     let _turn = take_turn();
     let (ns, out) = (namespace("death"), out_dir("death"));
     let child = run_sh(&ns, &out, &["--duration", "20"]);
-    let until = Instant::now() + Duration::from_secs(60);
-    while !std::fs::read_to_string(out.with_extension("stderr"))
-        .unwrap_or_default()
-        .contains("run.sh: scenario")
-    {
-        assert!(Instant::now() < until, "run.sh did not start the trio within 60 s");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    started(&out);
     std::thread::sleep(Duration::from_secs(2));
     kill9("puma-plant", &ns);
     let (code, stderr) = finish(child, &out);

@@ -13,6 +13,23 @@ fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
+/// Runs plant and controller for 3 s on `ns`, then stops the recording monitor.
+fn loops_for_3_s(ns: &str, out: &std::path::Path, monitor: &mut Proc) {
+    let loops = ["--ns", ns, "--out", out.to_str().unwrap(), "--duration", "3"];
+    let mut plant =
+        Proc::start("plant", &bin("puma-plant"), &[&["run"], &loops[..]].concat(), &out.join("plant.log"));
+    let mut controller = Proc::start(
+        "controller",
+        &bin("puma-controller"),
+        &[&["run"], &loops[..]].concat(),
+        &out.join("controller.log"),
+    );
+    assert!(plant.wait(Duration::from_secs(60)).success());
+    assert!(controller.wait(Duration::from_secs(60)).success());
+    monitor.signal(SIGINT);
+    assert!(monitor.wait(Duration::from_secs(60)).success());
+}
+
 #[test]
 fn a_viewer_on_another_process_receives_the_telemetry_status_and_summary() {
     let _turn = take_turn();
@@ -38,19 +55,7 @@ fn a_viewer_on_another_process_receives_the_telemetry_status_and_summary() {
     // The viewer's session reaches the listener at once (it is up); give the subscription a
     // moment to be declared to the publisher's side before the loops start.
     std::thread::sleep(Duration::from_millis(500));
-    let loops = ["--ns", &ns, "--out", o, "--duration", "3"];
-    let mut plant =
-        Proc::start("plant", &bin("puma-plant"), &[&["run"], &loops[..]].concat(), &out.join("plant.log"));
-    let mut controller = Proc::start(
-        "controller",
-        &bin("puma-controller"),
-        &[&["run"], &loops[..]].concat(),
-        &out.join("controller.log"),
-    );
-    assert!(plant.wait(Duration::from_secs(60)).success());
-    assert!(controller.wait(Duration::from_secs(60)).success());
-    monitor.signal(SIGINT);
-    assert!(monitor.wait(Duration::from_secs(60)).success());
+    loops_for_3_s(&ns, &out, &mut monitor);
     // The viewer ends by itself once the summary has arrived.
     assert!(viewer.wait(Duration::from_secs(30)).success(), "the viewer did not see the summary");
 
@@ -276,19 +281,7 @@ fn mutual_tls_between_namespaces_refuses_a_peer_without_a_certificate() {
     viewer.wait_ready(Duration::from_secs(20));
     intruder.wait_ready(Duration::from_secs(20));
     std::thread::sleep(Duration::from_millis(1000));
-    let loops = ["--ns", &ns, "--out", o, "--duration", "3"];
-    let mut plant =
-        Proc::start("plant", &bin("puma-plant"), &[&["run"], &loops[..]].concat(), &out.join("plant.log"));
-    let mut controller = Proc::start(
-        "controller",
-        &bin("puma-controller"),
-        &[&["run"], &loops[..]].concat(),
-        &out.join("controller.log"),
-    );
-    assert!(plant.wait(Duration::from_secs(60)).success());
-    assert!(controller.wait(Duration::from_secs(60)).success());
-    monitor.signal(SIGINT);
-    assert!(monitor.wait(Duration::from_secs(60)).success());
+    loops_for_3_s(&ns, &out, &mut monitor);
     assert!(viewer.wait(Duration::from_secs(30)).success(), "the certified viewer did not see the summary");
     intruder.signal(SIGINT);
     intruder.wait(Duration::from_secs(30));

@@ -4,7 +4,8 @@
 //! plant), `<ns>/telemetry` (controller to monitor), `<ns>/estop` (anyone the trio's user runs,
 //! up to [`MAX_ESTOP_SENDERS`], to the plant) and `<ns>/estop_ack` (the plant's answers).
 //! Events, where a process sleeps until data arrives: `<ns>/state_ready` (a controller waking
-//! on the sample, and lockstep) and `<ns>/command_ready` (lockstep).
+//! on the sample, and lockstep), `<ns>/command_ready` (lockstep) and `<ns>/estop_ready` (the
+//! plant's e-stop thread, woken by a sender).
 //!
 //! Every other channel takes one publisher. Subscribers get a buffer of their own choosing up
 //! to [`MAX_BUFFER`]; publishers overwrite the oldest sample of a full buffer (safe overflow),
@@ -196,6 +197,7 @@ pub struct Channels {
     estop_ack: publish_subscribe::PortFactory<Ipc, EstopAckV1, ()>,
     state_ready: event::PortFactory<Ipc>,
     command_ready: event::PortFactory<Ipc>,
+    estop_ready: event::PortFactory<Ipc>,
 }
 
 impl std::fmt::Debug for Channels {
@@ -312,6 +314,7 @@ impl Channels {
         let estop_ack = Self::pubsub_with::<EstopAckV1>(&node, ns, "estop_ack", 1, ESTOP_BUFFER)?;
         let state_ready = Self::event(&node, ns, "state_ready")?;
         let command_ready = Self::event(&node, ns, "command_ready")?;
+        let estop_ready = Self::event_with(&node, ns, "estop_ready", MAX_ESTOP_SENDERS)?;
         Ok(Self {
             ns: ns.to_owned(),
             node,
@@ -322,6 +325,7 @@ impl Channels {
             estop_ack,
             state_ready,
             command_ready,
+            estop_ready,
         })
     }
 
@@ -390,8 +394,17 @@ impl Channels {
     }
 
     fn event(node: &Node<Ipc>, ns: &str, channel: &str) -> Result<event::PortFactory<Ipc>, WireError> {
+        Self::event_with(node, ns, channel, 2)
+    }
+
+    fn event_with(
+        node: &Node<Ipc>,
+        ns: &str,
+        channel: &str,
+        notifiers: usize,
+    ) -> Result<event::PortFactory<Ipc>, WireError> {
         let name = service_name(ns, channel)?;
-        let (notifiers, listeners) = (2, 2);
+        let listeners = 2;
         let factory = node
             .service_builder(&name)
             .event()
@@ -520,6 +533,16 @@ impl Channels {
     /// Lockstep: notifier of "a new command is published" (the controller's).
     pub fn command_ready_notifier(&self) -> Result<Notifier<Ipc>, WireError> {
         self.notifier(&self.command_ready, "command_ready")
+    }
+
+    /// "An e-stop request is published": a sender's notifier.
+    pub fn estop_ready_notifier(&self) -> Result<Notifier<Ipc>, WireError> {
+        self.notifier(&self.estop_ready, "estop_ready")
+    }
+
+    /// "An e-stop request is published": the plant's e-stop thread's listener.
+    pub fn estop_ready_listener(&self) -> Result<Listener<Ipc>, WireError> {
+        self.listener(&self.estop_ready, "estop_ready")
     }
 
     /// Lockstep: listener for "a new command is published" (the plant's).

@@ -33,6 +33,14 @@ pub enum EstopError {
         /// iceoryx2's error.
         error: SendError,
     },
+    /// The plant's e-stop thread could not be woken.
+    #[error("notifying `{ns}/estop_ready`: {error:?}")]
+    Notify {
+        /// The namespace.
+        ns: String,
+        /// iceoryx2's error.
+        error: iceoryx2::port::notifier::NotifierNotifyError,
+    },
     /// No plant answered.
     #[error(
         "no plant answered the {action} request on namespace `{ns}` within {waited_ms} ms: no plant runs there, or it is stalled{advice}"
@@ -61,8 +69,9 @@ pub enum EstopError {
 /// come on `<ns>/estop_ack` to whoever reads it.
 pub struct Sender {
     ns: String,
-    _channels: Channels,
+    channels: Channels,
     publisher: iceoryx2::port::publisher::Publisher<crate::channels::Ipc, EstopV1, ()>,
+    ready: iceoryx2::port::notifier::Notifier<crate::channels::Ipc>,
     source: EstopSource,
     seq: u64,
 }
@@ -72,7 +81,10 @@ impl Sender {
     pub fn open(ns: &str, source: EstopSource) -> Result<Self, EstopError> {
         let channels = Channels::open(ns, Role::Probe)?;
         let publisher = channels.estop_publisher()?;
-        Ok(Self { ns: ns.to_owned(), _channels: channels, publisher, source, seq: 0 })
+        let ready = channels.estop_ready_notifier()?;
+        // Sequence numbers from the clock: unique for this process's senders, one after another.
+        let seq = realtime::monotonic_ns();
+        Ok(Self { ns: ns.to_owned(), channels, publisher, ready, source, seq })
     }
 
     /// Sends `action`; returns the request as sent.
@@ -91,6 +103,8 @@ impl Sender {
         loan.write_payload(request)
             .send()
             .map_err(|error| EstopError::Send { ns: self.ns.clone(), error })?;
+        // Wakes the plant's e-stop thread, which sleeps until a request comes.
+        self.ready.notify().map_err(|error| EstopError::Notify { ns: self.ns.clone(), error })?;
         Ok(request)
     }
 }
@@ -103,17 +117,11 @@ pub fn request(
     source: EstopSource,
     timeout: Duration,
 ) -> Result<EstopAckV1, EstopError> {
-    let channels = Channels::open(ns, Role::Probe)?;
+    let mut sender = Sender::open(ns, source)?;
     // Subscribed before the request goes out, so that the answer cannot pass unseen.
-    let acks = channels.estop_ack_subscriber(16)?;
-    let publisher = channels.estop_publisher()?;
+    let acks = sender.channels.estop_ack_subscriber(16)?;
     let pid = std::process::id();
-    let publish_ns = realtime::monotonic_ns();
-    // Unique per sender (with the pid): the clock at the request.
-    let seq = publish_ns;
-    let request = EstopV1 { seq, publish_ns, action: action as u32, source: source as u32, pid, reserved: 0 };
-    let loan = publisher.loan_uninit().map_err(|error| EstopError::Loan { ns: ns.to_owned(), error })?;
-    loan.write_payload(request).send().map_err(|error| EstopError::Send { ns: ns.to_owned(), error })?;
+    let seq = sender.send(action)?.seq;
     let start = Instant::now();
     loop {
         while let Ok(Some(sample)) = acks.receive() {
