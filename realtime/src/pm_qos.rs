@@ -108,10 +108,8 @@ mod tests {
 
     #[test]
     fn the_global_request_is_zero_while_held() {
-        if !root() {
-            eprintln!("not root: {DMA_LATENCY} is root's; skipped");
-            return;
-        }
+        // Fails, never skips, when it cannot run: the suite runs as root (CI does).
+        assert!(root(), "this test holds {DMA_LATENCY}, which is root's: run it as root");
         let (hold, what) = request(PmQos::Global, None).unwrap();
         assert!(what.contains("held at 0"), "{what}");
         assert_eq!(dma_latency_in_force(), 0);
@@ -121,10 +119,8 @@ mod tests {
     #[test]
     fn the_per_cpu_request_is_n_a_while_held_and_restored_after() {
         let path = per_cpu_path(0);
-        if !root() || !path.exists() {
-            eprintln!("not root, or no {}: skipped", path.display());
-            return;
-        }
+        assert!(root(), "this test writes {}, which is root's: run it as root", path.display());
+        assert!(path.exists(), "no {} on this machine: the per-CPU request cannot be tested", path.display());
         let before = std::fs::read_to_string(&path).unwrap();
         let (hold, what) = request(PmQos::Cpu, Some(0)).unwrap();
         assert!(what.contains("cpu 0"), "{what}");

@@ -96,7 +96,7 @@ fn hundred_engagements(ns: &str, out: &Path, loops: &[&str]) {
     eprintln!("e-stop {loops:?}: request to the first state showing it: {}", percentiles(to_state_us));
     if loops.is_empty() {
         // Real time only: lockstep has no period to skip.
-        eprintln!("e-stop {loops:?}: a period skipped right after the acting latch: {skipped_after} of 100");
+        eprintln!("e-stop {loops:?}: periods lost right after the acting latch: {skipped_after} of 100");
     }
     controller.signal(SIGINT);
     controller.wait(Duration::from_secs(20));
