@@ -3,12 +3,14 @@
 # variants, and a Monte Carlo sweep of D.
 #   tools/reproduce.sh [OUT_DIR] [--set KEY=VALUE ...]   (default: out/results)
 # The --set overrides go to every run, e.g. --set plant.latch_substeps=4 for the drives'
-# latch a whole period after the sample (the column "L = T" of docs/results.md).
+# latch a whole period after the sample (the column "L = T" of docs/results.md). Every run is
+# the paper's: without the drive's joint limits and the controller's effort clamp (the paper
+# has neither; docs/safety.md says what they change).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/results}
 shift $(( $# > 0 ? 1 : 0 ))
-extra=("$@")
+extra=(--set plant.limits.enforce=false --set 'controller.effort_limit=[1e9, 1e9, 1e9]' "$@")
 cargo build --release -q -p sim
 sim=target/release/puma-sim
 for s in A B C D E D-torque; do

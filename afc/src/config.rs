@@ -64,6 +64,11 @@ pub struct Config {
     /// Dead zone on the adaptation signal `|w|` (beyond the paper; 0 is off).
     #[cfg_attr(feature = "serde", serde(default))]
     pub dead_zone: f64,
+    /// The drives' limit per joint (V or N m): the effort is clamped to it, and the step flags
+    /// [`crate::Flags::EFFORT_CLAMPED`]. `None`: unclamped, the paper's law as written. A
+    /// scenario sets it to its drives' limit unless it gives one.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub effort_limit: Option<[f64; 3]>,
     /// Nominal control period (s): the `dt` a host passes normally.
     #[cfg_attr(feature = "serde", serde(default = "default_period_s"))]
     pub period_s: f64,
@@ -80,6 +85,10 @@ pub struct Config {
 
 /// 1 kHz.
 pub const DEFAULT_PERIOD_S: f64 = 1e-3;
+
+/// The voltage limit of the PUMA 560's drives in the paper's scenarios (V): the presets clamp
+/// the effort to it.
+pub const PAPER_VOLTAGE_LIMIT_V: f64 = 40.0;
 /// Two periods: one skipped cycle is integrated exactly; after a longer stall (a hypervisor
 /// pausing the host for milliseconds) one forward-Euler step over the whole gap, at the large
 /// error the stall left, would jump the rule centres, so the step adapts over two periods and
@@ -97,7 +106,8 @@ fn default_max_dt_s() -> f64 {
 }
 
 impl Config {
-    /// Simulation A: joint space, joint 2 not adapted, exact model.
+    /// Simulation A: joint space, joint 2 not adapted, exact model; the effort clamped to the
+    /// PUMA's 40 V drives.
     pub const fn paper_a() -> Self {
         Self {
             law: Law::Joint,
@@ -114,6 +124,7 @@ impl Config {
             projection_bound: None,
             sigma: 0.0,
             dead_zone: 0.0,
+            effort_limit: Some([PAPER_VOLTAGE_LIMIT_V; 3]),
             period_s: DEFAULT_PERIOD_S,
             max_dt_s: DEFAULT_MAX_DT_S,
             estimator: EstimatorConfig::OFF,
@@ -177,6 +188,12 @@ impl Config {
         Self { estimator, ..self }
     }
 
+    /// With the effort clamped to `limit` per joint (`None`: unclamped, the paper's law as
+    /// written).
+    pub const fn with_effort_limit(self, limit: Option<[f64; 3]>) -> Self {
+        Self { effort_limit: limit, ..self }
+    }
+
     /// With the options beyond the paper.
     pub const fn with_options(self, projection_bound: Option<f64>, sigma: f64, dead_zone: f64) -> Self {
         Self { projection_bound, sigma, dead_zone, ..self }
@@ -200,6 +217,9 @@ impl Config {
         }
         if let Some(b) = self.projection_bound {
             check("projection_bound", b, b > 0.0, "a finite number > 0")?;
+        }
+        for &l in self.effort_limit.iter().flatten() {
+            check("effort_limit", l, l > 0.0, "finite numbers > 0")?;
         }
         check("sigma", self.sigma, self.sigma >= 0.0, "a finite number >= 0")?;
         check("dead_zone", self.dead_zone, self.dead_zone >= 0.0, "a finite number >= 0")?;

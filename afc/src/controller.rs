@@ -102,6 +102,8 @@ impl Flags {
     /// The kinematic estimator updated the model's lengths this step (it was on and the arm
     /// moved; see [`crate::estimator`]).
     pub const ESTIMATE_UPDATED: u32 = 1 << 5;
+    /// The effort was clamped to the drives' limit (`effort_limit`) on some joint.
+    pub const EFFORT_CLAMPED: u32 = 1 << 6;
     /// The flags that mean the effort is the previous one.
     pub const HELD: u32 = Self::NON_FINITE_INPUT | Self::SINGULAR_JACOBIAN | Self::STALE_INPUT;
 
@@ -410,6 +412,14 @@ impl Controller {
                     dt,
                     &self.options,
                 );
+            }
+        }
+        if let Some(limit) = self.config.effort_limit {
+            for (u, l) in out.effort.iter_mut().zip(limit) {
+                if u.abs() > l {
+                    *u = u.clamp(-l, l);
+                    out.flags.0 |= Flags::EFFORT_CLAMPED;
+                }
             }
         }
         self.last_effort = out.effort;

@@ -64,6 +64,9 @@
 // The kinematic estimator updated the model's lengths this step.
 #define AFC_FLAG_ESTIMATE_UPDATED (1 << 5)
 
+// The effort was clamped to `afc_config.effort_limit` on some joint.
+#define AFC_FLAG_EFFORT_CLAMPED (1 << 6)
+
 // `afc_input.hold_adaptation`: hold every joint's adaptation.
 #define AFC_HOLD_ALL 7
 
@@ -146,6 +149,27 @@
 #if defined(AFC_FEATURE_WIRE)
 // Controller: the cycle woke a whole period or more after its deadline.
 #define PUMA_FAULT_LATE (1 << 11)
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// Plant: the e-stop is engaged (latched until an explicit release); drives off, brakes on.
+#define PUMA_FAULT_ESTOP (1 << 12)
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// Plant: a joint limit tripped (latched until a release); drives off, brakes on. Which
+// joints: `PUMA_FAULT_POSITION_LIMIT_JOINTS` and `PUMA_FAULT_SPEED_LIMIT_JOINTS`.
+#define PUMA_FAULT_LIMIT (1 << 13)
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// Plant, bits 16 to 18: joint `j + 1` tripped its soft position limit.
+#define PUMA_FAULT_POSITION_LIMIT_JOINTS (7 << 16)
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// Plant, bits 20 to 22: joint `j + 1` tripped its speed limit.
+#define PUMA_FAULT_SPEED_LIMIT_JOINTS (7 << 20)
 #endif
 
 #if defined(AFC_FEATURE_WIRE)
@@ -692,6 +716,9 @@ typedef struct afc_config {
   double estimator_factor_box[2];
   // The estimator updates only while `|qd|` is at least this (rad/s).
   double estimator_min_speed_rad_s;
+  // The drives' limit per joint (V or N m): the effort is clamped to it. All three 0: none
+  // (the paper's law as written).
+  double effort_limit[3];
 } afc_config;
 
 // One step's input (`afc::Input`).

@@ -109,6 +109,9 @@ pub struct afc_config {
     pub estimator_factor_box: [f64; 2],
     /// The estimator updates only while `|qd|` is at least this (rad/s).
     pub estimator_min_speed_rad_s: f64,
+    /// The drives' limit per joint (V or N m): the effort is clamped to it. All three 0: none
+    /// (the paper's law as written).
+    pub effort_limit: [f64; 3],
 }
 
 /// One step's input (`afc::Input`).
@@ -171,6 +174,8 @@ pub const AFC_FLAG_DT_CLAMPED: u32 = 1 << 3;
 pub const AFC_FLAG_ADAPTATION_HELD: u32 = 1 << 4;
 /// The kinematic estimator updated the model's lengths this step.
 pub const AFC_FLAG_ESTIMATE_UPDATED: u32 = 1 << 5;
+/// The effort was clamped to `afc_config.effort_limit` on some joint.
+pub const AFC_FLAG_EFFORT_CLAMPED: u32 = 1 << 6;
 /// `afc_input.hold_adaptation`: hold every joint's adaptation.
 pub const AFC_HOLD_ALL: u32 = 0b111;
 /// The flags that mean the effort is the previous one.
@@ -243,6 +248,7 @@ fn to_c(c: &Config) -> afc_config {
         estimator_noise_sd_m: c.estimator.noise_sd_m,
         estimator_factor_box: c.estimator.factor_box,
         estimator_min_speed_rad_s: c.estimator.min_speed_rad_s,
+        effort_limit: c.effort_limit.unwrap_or([0.0; 3]),
     }
 }
 
@@ -271,6 +277,8 @@ fn from_c(c: &afc_config) -> Result<Config, afc_status> {
             .then_some(c.projection_bound),
         sigma: c.sigma,
         dead_zone: c.dead_zone,
+        // Any other value than all zeros is a limit, and checked as one (0 or NaN refused).
+        effort_limit: (c.effort_limit != [0.0; 3]).then_some(c.effort_limit),
         period_s: c.period_s,
         max_dt_s: c.max_dt_s,
         estimator: EstimatorConfig {

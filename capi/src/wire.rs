@@ -49,6 +49,15 @@ pub const PUMA_FAULT_STATE_REJECTED: u32 = 1 << 9;
 pub const PUMA_FAULT_OUTPUT_HELD: u32 = 1 << 10;
 /// Controller: the cycle woke a whole period or more after its deadline.
 pub const PUMA_FAULT_LATE: u32 = 1 << 11;
+/// Plant: the e-stop is engaged (latched until an explicit release); drives off, brakes on.
+pub const PUMA_FAULT_ESTOP: u32 = 1 << 12;
+/// Plant: a joint limit tripped (latched until a release); drives off, brakes on. Which
+/// joints: `PUMA_FAULT_POSITION_LIMIT_JOINTS` and `PUMA_FAULT_SPEED_LIMIT_JOINTS`.
+pub const PUMA_FAULT_LIMIT: u32 = 1 << 13;
+/// Plant, bits 16 to 18: joint `j + 1` tripped its soft position limit.
+pub const PUMA_FAULT_POSITION_LIMIT_JOINTS: u32 = 0b111 << 16;
+/// Plant, bits 20 to 22: joint `j + 1` tripped its speed limit.
+pub const PUMA_FAULT_SPEED_LIMIT_JOINTS: u32 = 0b111 << 20;
 
 /// `puma_command_v1.mode`: apply the effort.
 pub const PUMA_MODE_RUN: u32 = 0;
@@ -286,6 +295,11 @@ const _: () = {
     );
     assert!(PUMA_FAULT_PLANT_LOST == f::PLANT_LOST && PUMA_FAULT_STATE_REJECTED == f::STATE_REJECTED);
     assert!(PUMA_FAULT_OUTPUT_HELD == f::OUTPUT_HELD && PUMA_FAULT_LATE == f::LATE);
+    assert!(PUMA_FAULT_ESTOP == f::ESTOP && PUMA_FAULT_LIMIT == f::LIMIT);
+    assert!(
+        PUMA_FAULT_POSITION_LIMIT_JOINTS == f::POSITION_LIMIT_JOINTS
+            && PUMA_FAULT_SPEED_LIMIT_JOINTS == f::SPEED_LIMIT_JOINTS
+    );
     assert!(PUMA_EFFORT_VOLTAGE == wire::EffortKindWire::Voltage as u32);
     assert!(PUMA_EFFORT_TORQUE == wire::EffortKindWire::Torque as u32);
     assert!(

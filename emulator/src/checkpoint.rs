@@ -39,11 +39,15 @@ pub struct Checkpoint {
     pub braked: u32,
     /// The e-stop is engaged: a plant that resumes from this starts engaged.
     pub estop: bool,
+    /// The limits tripped and not yet released: a plant that resumes from this starts with
+    /// them tripped.
+    pub limits: plant::LimitTrips,
 }
 
 impl Checkpoint {
-    /// The state of `sample`, after `ticks` ticks, with the e-stop engaged or not.
-    pub fn of(ticks: u64, sample: &plant::PlantSample, estop: bool) -> Self {
+    /// The state of `sample`, after `ticks` ticks, with the e-stop engaged or not and the
+    /// limits tripped.
+    pub fn of(ticks: u64, sample: &plant::PlantSample, estop: bool, limits: plant::LimitTrips) -> Self {
         Checkpoint {
             ticks,
             time_s: sample.time_s,
@@ -51,6 +55,7 @@ impl Checkpoint {
             qd: sample.qd.into(),
             braked: plant::joint_mask(sample.braked),
             estop,
+            limits,
         }
     }
 }
@@ -65,7 +70,8 @@ struct Slot {
     q: [f64; 3],
     qd: [f64; 3],
     braked: u32,
-    estop: u32,
+    /// Bit 0: the e-stop; the limits tripped as the state's flag bits carry them.
+    latches: u32,
     checksum: u64,
 }
 
@@ -90,7 +96,7 @@ fn checksum(s: &Slot) -> u64 {
         eat(&v.to_le_bytes());
     }
     eat(&s.braked.to_le_bytes());
-    eat(&s.estop.to_le_bytes());
+    eat(&s.latches.to_le_bytes());
     h
 }
 
@@ -157,7 +163,7 @@ impl CheckpointFile {
             q: c.q,
             qd: c.qd,
             braked: c.braked,
-            estop: u32::from(c.estop),
+            latches: u32::from(c.estop) | c.limits.flags(),
             checksum: 0,
         };
         slot.checksum = checksum(&slot);
@@ -202,7 +208,8 @@ impl CheckpointFile {
             q: best.q,
             qd: best.qd,
             braked: best.braked,
-            estop: best.estop != 0,
+            estop: best.latches & 1 != 0,
+            limits: plant::LimitTrips::from_flags(best.latches),
         }))
     }
 }
@@ -226,6 +233,7 @@ mod tests {
             qd: [1.0, 2.0, 3.0],
             braked: 0,
             estop: k % 2 == 1,
+            limits: plant::LimitTrips { position: (k % 8) as u32, speed: (k / 2 % 8) as u32 },
         }
     }
 

@@ -184,9 +184,9 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
         None => emulator.run_realtime(),
     };
     emulator.publish_shutdown().ok();
-    // An orderly end leaves nothing to take over, unless the e-stop is engaged: then the next
-    // plant on this namespace must start engaged.
-    if result.is_ok() && !emulator.estop_engaged() {
+    // An orderly end leaves nothing to take over, unless the e-stop is engaged or a limit
+    // tripped: then the next plant on this namespace must start so.
+    if result.is_ok() && !emulator.estop_engaged() && !emulator.limit_trips().any() {
         let _ = std::fs::remove_file(&checkpoint);
     }
     let report = emulator.report();
@@ -240,6 +240,14 @@ fn take_over(
         eprintln!(
             "puma-plant: the e-stop was engaged when the last plant on this namespace stopped ({}): it stays engaged until puma-estop --release",
             path.display()
+        );
+    }
+    if c.limits.any() {
+        emulator.restore_limit_trips(c.limits);
+        eprintln!(
+            "puma-plant: a limit had tripped when the last plant on this namespace stopped ({}: {}): the arm stays braked until puma-estop --release",
+            path.display(),
+            c.limits
         );
     }
     if !resume {

@@ -150,6 +150,7 @@ impl Emulator {
         let link = DriveLink::new(DriveSettings {
             kind: plant.effort_kinds()[0],
             limits: plant.actuators().map(|a| a.limit()),
+            joint_limits: plant.config().enforced_limits(),
             grace_periods: settings.command_timeout_ns.div_ceil(settings.period_ns.max(1)).max(1),
         });
         Ok(Self {
@@ -179,7 +180,12 @@ impl Emulator {
     pub fn keep_checkpoint(&mut self, mut file: CheckpointFile) {
         // The state it starts from, at once: a process that dies before its first tick leaves
         // it for the next one.
-        file.write(&Checkpoint::of(self.plant.ticks(), &self.plant.sample(), self.link.estop_engaged()));
+        file.write(&Checkpoint::of(
+            self.plant.ticks(),
+            &self.plant.sample(),
+            self.link.estop_engaged(),
+            self.link.limit_trips(),
+        ));
         self.checkpoint = Some(file);
     }
 
@@ -192,6 +198,16 @@ impl Emulator {
     /// Whether the e-stop is engaged.
     pub fn estop_engaged(&self) -> bool {
         self.link.estop_engaged()
+    }
+
+    /// Starts with the limits a previous plant had tripped (the checkpoint keeps them).
+    pub fn restore_limit_trips(&mut self, trips: plant::LimitTrips) {
+        self.link.restore_limit_trips(trips);
+    }
+
+    /// The limits tripped and not yet released.
+    pub fn limit_trips(&self) -> plant::LimitTrips {
+        self.link.limit_trips()
     }
 
     /// Starts where a previous emulator left the arm: at its joint angles and plant time,
@@ -215,6 +231,8 @@ impl Emulator {
             estop_engagements: d.estop_engagements,
             estop_releases: d.estop_releases,
             estop_ticks: d.estop_ticks,
+            limit_trips: d.limit_trips,
+            limit_ticks: d.limit_ticks,
             ..self.report
         }
     }
@@ -291,7 +309,12 @@ impl Emulator {
             }
         };
         if let Some(file) = &mut self.checkpoint {
-            file.write(&Checkpoint::of(self.plant.ticks(), &sample, self.link.estop_engaged()));
+            file.write(&Checkpoint::of(
+                self.plant.ticks(),
+                &sample,
+                self.link.estop_engaged(),
+                self.link.limit_trips(),
+            ));
         }
         sample
     }
@@ -304,6 +327,9 @@ impl Emulator {
         sampled_ns: u64,
         extra_faults: u32,
     ) -> Result<(), EmulatorError> {
+        // The drive watches what its encoders measure: a tripped limit shows in this state
+        // and brakes from the next latch.
+        self.link.observe(sample.q_measured.into(), sample.qd.into());
         let mut f = self.faults | self.link.take_flags() | extra_faults;
         if sample.saturated.iter().any(|&s| s) {
             f |= faults::SATURATED;
@@ -479,5 +505,8 @@ mod tests {
         assert_eq!(DriveFlags::COMMAND_REJECTED, faults::COMMAND_REJECTED);
         assert_eq!(DriveFlags::LATE_COMMAND, faults::LATE_COMMAND);
         assert_eq!(DriveFlags::ESTOP, faults::ESTOP);
+        assert_eq!(DriveFlags::LIMIT, faults::LIMIT);
+        assert_eq!(DriveFlags::POSITION_LIMIT_JOINTS, faults::POSITION_LIMIT_JOINTS);
+        assert_eq!(DriveFlags::SPEED_LIMIT_JOINTS, faults::SPEED_LIMIT_JOINTS);
     }
 }

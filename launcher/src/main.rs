@@ -731,6 +731,7 @@ fn add_death(path: &Path, p: Process, exit_status: i32, died_ms: u64) -> Result<
         process: Some(p.name().into()),
         exit_status: Some(exit_status),
         signal: signal_of(exit_status),
+        ..Fault::default()
     });
     summary.write(path).with_context(|| format!("writing {}", path.display()))?;
     Ok(())

@@ -222,7 +222,7 @@ impl Outlet {
 }
 
 fn status_line(s: &Status) -> String {
-    let faults: Vec<String> = s.faults.iter().map(|f| format!("{}x{}", f.kind, f.count)).collect();
+    let faults: Vec<String> = s.faults.iter().map(|f| format!("{}x{}", f.label(), f.count)).collect();
     let unit = if s.task_space { "mm" } else { "mrad" };
     let (what, wake) = s.pacing_wake();
     format!(
@@ -587,7 +587,7 @@ fn final_lines(
                 ),
                 _ => String::new(),
             },
-            rec.faults().iter().map(|f| format!("{}x{}", f.kind, f.count)).collect::<Vec<_>>().join(" ")
+            rec.faults().iter().map(|f| format!("{}x{}", f.label(), f.count)).collect::<Vec<_>>().join(" ")
         ),
     ]
 }

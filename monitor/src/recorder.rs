@@ -69,7 +69,7 @@ pub struct Joined {
     pub telemetry: TelemetryV2,
 }
 
-const FAULT_BITS: [(u32, &str); 9] = [
+const FAULT_BITS: [(u32, &str); 10] = [
     (faults::COMMAND_LOST, "command_lost"),
     (faults::COMMAND_REJECTED, "command_rejected"),
     (faults::DIVERGED, "diverged"),
@@ -79,6 +79,7 @@ const FAULT_BITS: [(u32, &str); 9] = [
     (faults::LATE, "late_cycle"),
     (faults::LATE_COMMAND, "late_command"),
     (faults::ESTOP, "estop"),
+    (faults::LIMIT, "limit"),
 ];
 
 /// Most e-stop requests recorded in one run (a stuck key would otherwise grow it without end;
@@ -195,6 +196,25 @@ impl Recorder {
         }
     }
 
+    /// Names the joints and the limits of a state's `limit` fault.
+    fn limit_joints(&mut self, word: u32) {
+        let Some(f) = self.faults.get_mut("limit") else { return };
+        for (mask, what) in
+            [(faults::POSITION_LIMIT_JOINTS, "position"), (faults::SPEED_LIMIT_JOINTS, "speed")]
+        {
+            let bits = (word & mask) >> mask.trailing_zeros();
+            for j in (0..3u8).filter(|j| bits & 1 << j != 0) {
+                if !f.joints.contains(&(j + 1)) {
+                    f.joints.push(j + 1);
+                    f.joints.sort_unstable();
+                }
+                if !f.limits.iter().any(|l| l == what) {
+                    f.limits.push(what.to_owned());
+                }
+            }
+        }
+    }
+
     /// Records a state sample.
     pub fn state(&mut self, s: &StateV1) {
         if s.faults & faults::SHUTDOWN != 0 {
@@ -231,6 +251,9 @@ impl Recorder {
             let _ = self.sensor_to_actuator.record(s.command_applied_ns - s.command_state_sampled_ns);
         }
         self.fault(s.faults, s.plant_time_s);
+        if s.faults & faults::LIMIT != 0 {
+            self.limit_joints(s.faults);
+        }
         self.states[(s.seq % STATE_RING as u64) as usize] = Some(StateLite {
             epoch: s.tick_epoch_ns,
             seq: s.seq,

@@ -8,6 +8,7 @@
 //! | state | when | drives |
 //! | --- | --- | --- |
 //! | e-stopped | an engage request, until a release | off, brakes on, [`DriveFlags::ESTOP`] |
+//! | limit tripped | a joint beyond a soft limit moving out, or too fast; until a release | off, brakes on, [`DriveFlags::LIMIT`] |
 //! | re-arming | after a release, until a command answering a state published after it | brakes on |
 //! | waiting | no command yet | brakes on |
 //! | lost | a command once, none fresh for the grace window | brakes on, [`DriveFlags::COMMAND_LOST`] |
@@ -24,6 +25,15 @@
 //! A release does not let the arm move on a command computed while it was stopped: only a
 //! command answering a state published after the release re-arms the drives, and the
 //! controller, which saw the brake, re-enters bumplessly as after any hold.
+//!
+//! **Limits.** The host shows the link every state it measures ([`DriveLink::observe`]). A
+//! joint beyond its soft limit and moving further out, or faster than its speed limit, trips
+//! the limit: the drives go off and the brakes on at the next latch, and the trip latches as
+//! the e-stop does, naming the joint and the limit, until a release (the operator's reset,
+//! the same request that releases the e-stop). A joint beyond a soft limit may always move
+//! back in: after a release, a command that drives it inward runs, one that drives it further
+//! out trips again at once. A measurement that is not finite trips too: the drive cannot tell
+//! where the arm is.
 //!
 //! **Acceptance.** A command in another unit, with an unknown mode, non-finite, or beyond
 //! [`ABSURD_FACTOR`] times the drive's limit can only come from a broken sender: it is
@@ -83,6 +93,92 @@ impl DriveFlags {
     pub const LATE_COMMAND: u32 = 1 << 7;
     /// The e-stop is engaged.
     pub const ESTOP: u32 = 1 << 12;
+    /// A limit tripped (latched until a release); which joints, in
+    /// [`DriveFlags::POSITION_LIMIT_JOINTS`] and [`DriveFlags::SPEED_LIMIT_JOINTS`].
+    pub const LIMIT: u32 = 1 << 13;
+    /// Bits 16 to 18: joint `j + 1` tripped its soft position limit.
+    pub const POSITION_LIMIT_JOINTS: u32 = 0b111 << 16;
+    /// Bits 20 to 22: joint `j + 1` tripped its speed limit.
+    pub const SPEED_LIMIT_JOINTS: u32 = 0b111 << 20;
+}
+
+/// The limits the drive enforces, per joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Soft position limits `[lowest, highest]` (rad).
+    pub q_rad: [[f64; 2]; 3],
+    /// Speed limits (rad/s, either sense).
+    pub qd_rad_s: [f64; 3],
+}
+
+/// Which limits tripped: bit `j` of each mask for joint `j + 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LimitTrips {
+    /// Joints beyond a soft limit, moving out.
+    pub position: u32,
+    /// Joints faster than their speed limit.
+    pub speed: u32,
+}
+
+impl LimitTrips {
+    /// Whether any limit tripped.
+    pub fn any(self) -> bool {
+        self.position | self.speed != 0
+    }
+
+    /// As the state's flag bits ([`DriveFlags::LIMIT`] and the joint masks); 0 if none.
+    pub fn flags(self) -> u32 {
+        if !self.any() {
+            return 0;
+        }
+        DriveFlags::LIMIT | (self.position & 0b111) << 16 | (self.speed & 0b111) << 20
+    }
+
+    /// The trips that flag bits carry (the inverse of [`LimitTrips::flags`]).
+    pub fn from_flags(flags: u32) -> Self {
+        Self { position: flags >> 16 & 0b111, speed: flags >> 20 & 0b111 }
+    }
+
+    fn union(self, other: Self) -> Self {
+        Self { position: self.position | other.position, speed: self.speed | other.speed }
+    }
+}
+
+/// `joint 2 position, joint 3 speed`: each trip, by joint.
+impl core::fmt::Display for LimitTrips {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let mut first = true;
+        for (mask, what) in [(self.position, "position"), (self.speed, "speed")] {
+            for j in (0..3).filter(|j| mask & 1 << j != 0) {
+                write!(f, "{}joint {} {what}", if first { "" } else { ", " }, j + 1)?;
+                first = false;
+            }
+        }
+        if first {
+            write!(f, "none")?;
+        }
+        Ok(())
+    }
+}
+
+impl JointLimits {
+    /// Which limits a measured state trips: a joint beyond its soft limit and moving further
+    /// out, or faster than its speed limit. A value that is not finite trips its limit.
+    pub fn check(&self, q: [f64; 3], qd: [f64; 3]) -> LimitTrips {
+        let mut trips = LimitTrips::default();
+        for j in 0..3 {
+            let [lo, hi] = self.q_rad[j];
+            let (q, qd) = (q[j], qd[j]);
+            let outward = (q > hi && qd > 0.0) || (q < lo && qd < 0.0);
+            if outward || !q.is_finite() {
+                trips.position |= 1 << j;
+            }
+            if qd.is_nan() || qd.abs() > self.qd_rad_s[j] {
+                trips.speed |= 1 << j;
+            }
+        }
+        trips
+    }
 }
 
 /// Settings of the drive link.
@@ -93,6 +189,8 @@ pub struct DriveSettings {
     /// Each drive's limit (V or N m, joint side): a command beyond [`ABSURD_FACTOR`] times it
     /// is rejected.
     pub limits: [f64; 3],
+    /// The joint limits enforced (`None`: none; the plant's end stops still hold).
+    pub joint_limits: Option<JointLimits>,
     /// The grace window in periods (at least one): the brakes go on once the plant has run
     /// this many periods in a row without a fresh command.
     pub grace_periods: u64,
@@ -137,6 +235,10 @@ pub struct DriveCounters {
     pub estop_releases: u64,
     /// Periods run with the e-stop engaged.
     pub estop_ticks: u64,
+    /// Limit trips (a measurement that tripped a limit while none was tripped).
+    pub limit_trips: u64,
+    /// Periods run with a limit tripped.
+    pub limit_ticks: u64,
 }
 
 /// The drive link's state machine.
@@ -148,6 +250,8 @@ pub struct DriveLink {
     stale_run: u64,
     lost: bool,
     estop: bool,
+    /// The limits tripped since the last release.
+    tripped: LimitTrips,
     /// After a release: commands must answer this state or a later one to re-arm.
     rearm_from_seq: Option<u64>,
     /// Event bits, reported once by [`DriveLink::take_events`].
@@ -165,6 +269,7 @@ impl DriveLink {
             stale_run: 0,
             lost: false,
             estop: false,
+            tripped: LimitTrips::default(),
             rearm_from_seq: None,
             events: 0,
             counters: DriveCounters::default(),
@@ -200,8 +305,29 @@ impl DriveLink {
         true
     }
 
+    /// Shows the link a state the host measured (joint angles and speeds, as its encoders
+    /// report them); call it for every state, before the latch that follows it. A tripped
+    /// limit acts from that latch on. Returns the limits this state trips.
+    pub fn observe(&mut self, q: [f64; 3], qd: [f64; 3]) -> LimitTrips {
+        let Some(limits) = self.settings.joint_limits else {
+            return LimitTrips::default();
+        };
+        let trips = limits.check(q, qd);
+        if trips.any() && !self.tripped.any() {
+            self.counters.limit_trips += 1;
+        }
+        self.tripped = self.tripped.union(trips);
+        trips
+    }
+
+    /// The limits tripped since the last release.
+    pub fn limit_trips(&self) -> LimitTrips {
+        self.tripped
+    }
+
     /// Offers an e-stop request. `next_seq` is the sequence number of the next state the host
-    /// will publish: after a release, a command must answer it or a later one to re-arm.
+    /// will publish: after a release, a command must answer it or a later one to re-arm. A
+    /// release also resets tripped limits (it is the operator's reset).
     pub fn offer_estop(&mut self, request: EstopRequest, next_seq: u64) -> EstopOutcome {
         let changed = match request {
             EstopRequest::Engage => {
@@ -214,12 +340,15 @@ impl DriveLink {
                 changed
             }
             EstopRequest::Release => {
-                let changed = self.estop;
-                if changed {
+                let changed = self.estop || self.tripped.any();
+                if self.estop {
                     self.counters.estop_releases += 1;
+                }
+                if changed {
                     self.rearm_from_seq = Some(next_seq);
                 }
                 self.estop = false;
+                self.tripped = LimitTrips::default();
                 changed
             }
         };
@@ -229,6 +358,11 @@ impl DriveLink {
     /// Starts engaged or not, as a previous plant left it (its checkpoint).
     pub fn restore_estop(&mut self, engaged: bool) {
         self.estop = engaged;
+    }
+
+    /// Starts with the limits a previous plant had tripped (its checkpoint).
+    pub fn restore_limit_trips(&mut self, trips: LimitTrips) {
+        self.tripped = trips;
     }
 
     /// Whether the e-stop is engaged.
@@ -259,6 +393,10 @@ impl DriveLink {
         if self.estop {
             self.counters.estop_ticks += 1;
         }
+        let tripped = self.tripped.any();
+        if tripped {
+            self.counters.limit_ticks += 1;
+        }
         // A release re-arms only on a command that answers a state published after it.
         if let (Some(from), Some(c)) = (self.rearm_from_seq, self.command)
             && c.state_seq != u64::MAX
@@ -267,7 +405,7 @@ impl DriveLink {
             self.rearm_from_seq = None;
         }
         let run = match self.command {
-            Some(c) if !lost && !self.estop && self.rearm_from_seq.is_none() => {
+            Some(c) if !lost && !self.estop && !tripped && self.rearm_from_seq.is_none() => {
                 (c.mode == Some(CommandMode::Run)).then_some(c.effort)
             }
             _ => None,
@@ -278,7 +416,7 @@ impl DriveLink {
         }
     }
 
-    /// The status bits of the state to publish: the standing ones (e-stop, command lost) and
+    /// The status bits of the state to publish: the standing ones (e-stop, limits, command lost) and
     /// the events since the last call (rejected or late commands), which are then cleared.
     pub fn take_flags(&mut self) -> u32 {
         let mut f = core::mem::take(&mut self.events);
@@ -288,7 +426,7 @@ impl DriveLink {
         if self.lost {
             f |= DriveFlags::COMMAND_LOST;
         }
-        f
+        f | self.tripped.flags()
     }
 
     /// The command in force, if any.

@@ -10,7 +10,7 @@
 //! - [`noise`], seeded measurement noise on the published `x` and `q` (off by default);
 //! - [`plant`], the emulator, one control period per [`Plant::tick`];
 //! - [`drive`], the drive's link to its controller: acceptance, the grace window, the brake and
-//!   the e-stop, as pure logic (no clock, no I/O);
+//!   the e-stop and the joint limits, as pure logic (no clock, no I/O);
 
 #![warn(missing_docs)]
 
@@ -26,8 +26,8 @@ pub mod params;
 pub mod plant;
 
 pub use disturbance::{Disturbance, DisturbanceKind};
-pub use drive::{DriveLink, DriveSettings};
+pub use drive::{DriveLink, DriveSettings, JointLimits, LimitTrips};
 pub use dynamics::Dynamics;
 pub use error::PlantError;
 pub use motor::{Actuator, EffortKind, MotorConstants};
-pub use plant::{Integrator, Plant, PlantConfig, PlantSample, joint_mask};
+pub use plant::{Integrator, LimitsConfig, Plant, PlantConfig, PlantSample, joint_mask};

@@ -11,6 +11,7 @@
 //! in [`Plant::new`]; `tick` never allocates and never panics.
 
 use crate::disturbance::{self, Disturbance, DisturbanceKind};
+use crate::drive::JointLimits;
 use crate::dynamics::{Angles, Dynamics, Method};
 use crate::error::PlantError;
 use crate::friction::{DEFAULT_SMOOTHING_RAD_S, Friction};
@@ -74,6 +75,9 @@ pub struct PlantConfig {
     /// Measurement noise on the published `x` and `q` (`[plant.noise]`); none by default.
     #[serde(default)]
     pub noise: SensorNoise,
+    /// The limits the drive enforces (`[plant.limits]`); the arm's by default.
+    #[serde(default)]
+    pub limits: LimitsConfig,
     /// Control period: the length of one tick (s).
     #[serde(skip, default = "default_period_s")]
     pub period_s: f64,
@@ -83,6 +87,40 @@ pub struct PlantConfig {
     /// Initial joint speeds (rad/s).
     #[serde(skip)]
     pub qd0: Vector3,
+}
+
+/// The soft position limits by default: this far inside each end stop (5 degrees), so that
+/// the drive stops a joint before it reaches the stop.
+pub const SOFT_LIMIT_MARGIN_RAD: f64 = 5.0 * core::f64::consts::PI / 180.0;
+
+/// `[plant.limits]`: the limits the drive enforces, narrower than the arm's if given. Beyond
+/// them the drive brakes and reports a `limit` fault naming the joint ([`crate::drive`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Whether the drive enforces them (default true). Off only to reproduce a run without
+    /// limits, such as the paper's simulations, whose unstable cases grow without bound
+    /// where a drive would have stopped the arm.
+    #[serde(default = "enforced")]
+    pub enforce: bool,
+    /// Soft position limits `[lowest, highest]` per joint (rad), inside the defaults: the end
+    /// stops less [`SOFT_LIMIT_MARGIN_RAD`] (none on a joint whose end stops are off).
+    #[serde(default)]
+    pub q_rad: Option<[[f64; 2]; 3]>,
+    /// Speed limits per joint (rad/s), at most the defaults: each motor's no-load speed at
+    /// the joint, `v_max / (Kb |G|)` (5.3, 3.1 and 6.2 rad/s).
+    #[serde(default)]
+    pub qd_rad_s: Option<[f64; 3]>,
+}
+
+fn enforced() -> bool {
+    true
+}
+
+impl Default for LimitsConfig {
+    fn default() -> Self {
+        Self { enforce: true, q_rad: None, qd_rad_s: None }
+    }
 }
 
 /// How a tick is integrated (`plant.integrator`). The error and the speed of each, measured
@@ -162,6 +200,7 @@ impl PlantConfig {
             motor: MotorConstants::ASSUMED,
             disturbances: heapless::Vec::new(),
             noise: SensorNoise::OFF,
+            limits: LimitsConfig::default(),
             period_s: default_period_s(),
             q0,
             qd0: Vector3::zeros(),
@@ -193,6 +232,75 @@ impl PlantConfig {
     /// The end stops `[low, high]` (rad) of each joint, `None` where off.
     pub fn end_stop_limits(&self) -> [Option<[f64; 2]>; 3] {
         core::array::from_fn(|j| self.end_stops[j].then_some(JOINT_LIMITS_RAD[j]))
+    }
+
+    /// The widest limits the drive may enforce: soft limits [`SOFT_LIMIT_MARGIN_RAD`] inside
+    /// the end stops that are on (unbounded where they are off), speeds at each motor's
+    /// no-load speed at the joint.
+    pub fn default_joint_limits(&self) -> JointLimits {
+        let stops = self.end_stop_limits();
+        JointLimits {
+            q_rad: core::array::from_fn(|j| match stops[j] {
+                Some([lo, hi]) => [lo + SOFT_LIMIT_MARGIN_RAD, hi - SOFT_LIMIT_MARGIN_RAD],
+                None => [f64::NEG_INFINITY, f64::INFINITY],
+            }),
+            qd_rad_s: core::array::from_fn(|j| {
+                self.motor.v_max_volts / (self.motor.kb_v_s_per_rad * DRIVES[j].gear_ratio.abs())
+            }),
+        }
+    }
+
+    /// The limits the drive enforces, `None` if `[plant.limits] enforce = false`.
+    pub fn enforced_limits(&self) -> Option<JointLimits> {
+        self.limits.enforce.then(|| self.joint_limits())
+    }
+
+    /// The limits of the drive: `[plant.limits]` where given, else the defaults.
+    pub fn joint_limits(&self) -> JointLimits {
+        let d = self.default_joint_limits();
+        JointLimits {
+            q_rad: self.limits.q_rad.unwrap_or(d.q_rad),
+            qd_rad_s: self.limits.qd_rad_s.unwrap_or(d.qd_rad_s),
+        }
+    }
+
+    /// Checks `[plant.limits]`: inside the defaults, ordered, and the start inside them.
+    fn validate_limits(&self) -> Result<(), PlantError> {
+        const Q: [&str; 3] = ["limits.q_rad (joint 1)", "limits.q_rad (joint 2)", "limits.q_rad (joint 3)"];
+        const QD: [&str; 3] =
+            ["limits.qd_rad_s (joint 1)", "limits.qd_rad_s (joint 2)", "limits.qd_rad_s (joint 3)"];
+        let (d, l) = (self.default_joint_limits(), self.joint_limits());
+        for j in 0..3 {
+            let ([lo, hi], [dlo, dhi]) = (l.q_rad[j], d.q_rad[j]);
+            let bad = |value| PlantError::Config {
+                key: Q[j],
+                value,
+                expected: "lowest < highest, inside the default soft limits (5 degrees inside the end stops)",
+            };
+            if lo.is_nan() || lo < dlo {
+                return Err(bad(lo));
+            }
+            if hi.is_nan() || hi > dhi || hi <= lo {
+                return Err(bad(hi));
+            }
+            let q = self.q0[j];
+            if !(lo..=hi).contains(&q) {
+                return Err(PlantError::Config {
+                    key: "q0",
+                    value: q,
+                    expected: "inside the soft limits ([plant.limits] q_rad)",
+                });
+            }
+            let v = l.qd_rad_s[j];
+            if v.is_nan() || v <= 0.0 || v > d.qd_rad_s[j] {
+                return Err(PlantError::Config {
+                    key: QD[j],
+                    value: v,
+                    expected: "> 0 and at most the motor's no-load speed at the joint",
+                });
+            }
+        }
+        Ok(())
     }
 
     /// Every range check of the plant, in one place; [`Plant::new`] calls it.
@@ -228,6 +336,7 @@ impl PlantConfig {
                 return Err(PlantError::Config { key, value: *x, expected: "finite" });
             }
         }
+        self.validate_limits()?;
         let n = &self.noise;
         range(
             "noise.position_m",
@@ -271,6 +380,14 @@ impl scenario::PlantSection for PlantConfig {
             },
             other => scenario::SectionError { key: "".into(), value: "".into(), expected: other.to_string() },
         })
+    }
+    fn effort_limit(&self) -> Option<[f64; 3]> {
+        // As the other processes' view has it: voltage drives only.
+        (self.actuation == EffortKind::Voltage).then_some([self.motor.v_max_volts; 3])
+    }
+    fn joint_limits(&self) -> Option<scenario::PathLimits> {
+        let l = self.enforced_limits()?;
+        Some(scenario::PathLimits { q_rad: l.q_rad, qd_rad_s: l.qd_rad_s })
     }
     fn actuation(&self) -> scenario::Actuation {
         match self.actuation {

@@ -1,15 +1,21 @@
 //! The drive link's transitions, without a clock: acceptance, lateness, the grace window, the
-//! brake, and the e-stop's latch and re-arming.
+//! brake, the e-stop's latch and re-arming, and the joint limits.
 
 use plant::EffortKind;
 use plant::drive::{
     ABSURD_FACTOR, CommandMode, Drive, DriveCommand, DriveFlags, DriveLink, DriveSettings, EstopRequest,
+    JointLimits, LimitTrips,
 };
 
 const LIMIT: f64 = 40.0;
 
 fn link(grace_periods: u64) -> DriveLink {
-    DriveLink::new(DriveSettings { kind: EffortKind::Voltage, limits: [LIMIT; 3], grace_periods })
+    DriveLink::new(DriveSettings {
+        kind: EffortKind::Voltage,
+        limits: [LIMIT; 3],
+        joint_limits: None,
+        grace_periods,
+    })
 }
 
 fn run(seq: u64, state_seq: u64, effort: f64) -> DriveCommand {
@@ -159,4 +165,109 @@ fn an_estop_restored_from_a_checkpoint_holds_until_released() {
     l.offer_estop(EstopRequest::Release, 11);
     assert_eq!(tick(&mut l, 10, 1.0), BRAKED);
     assert_eq!(tick(&mut l, 11, 1.0), running(1.0));
+}
+
+const LIMITS: JointLimits =
+    JointLimits { q_rad: [[-1.0, 1.0], [-2.0, 0.5], [-0.5, 3.0]], qd_rad_s: [5.0, 3.0, 6.0] };
+
+fn limited() -> DriveLink {
+    DriveLink::new(DriveSettings {
+        kind: EffortKind::Voltage,
+        limits: [LIMIT; 3],
+        joint_limits: Some(LIMITS),
+        grace_periods: 3,
+    })
+}
+
+/// One lockstep tick with the state the host measured: observed, its command offered, the
+/// latch.
+fn tick_at(l: &mut DriveLink, k: u64, q: [f64; 3], qd: [f64; 3], effort: f64) -> Drive {
+    l.observe(q, qd);
+    tick(l, k, effort)
+}
+
+#[test]
+fn inside_the_limits_nothing_trips() {
+    let mut l = limited();
+    for (k, (q, qd)) in
+        [([0.9, 0.4, 2.9], [4.9, -2.9, 5.9]), ([-1.0, -2.0, -0.5], [-5.0, 3.0, -6.0])].into_iter().enumerate()
+    {
+        assert_eq!(tick_at(&mut l, k as u64, q, qd, 1.0), running(1.0), "on the limit is inside");
+    }
+    assert_eq!(l.take_flags(), 0);
+    assert_eq!(l.counters().limit_trips, 0);
+}
+
+#[test]
+fn a_joint_beyond_its_soft_limit_moving_out_brakes_at_the_next_latch_naming_it() {
+    let mut l = limited();
+    assert_eq!(tick_at(&mut l, 0, [0.0; 3], [0.0; 3], 1.0), running(1.0));
+    // Joint 2 passes 0.5 rad, moving up.
+    let trips = l.observe([0.0, 0.51, 0.0], [0.0, 0.2, 0.0]);
+    assert_eq!(trips, LimitTrips { position: 0b010, speed: 0 });
+    assert_eq!(tick(&mut l, 1, 1.0), BRAKED, "the latch after the state that tripped it");
+    let f = l.take_flags();
+    assert_eq!(f & DriveFlags::LIMIT, DriveFlags::LIMIT);
+    assert_eq!(LimitTrips::from_flags(f), trips, "the flags name joint 2");
+    assert_eq!(trips.to_string(), "joint 2 position");
+    // Latched: braked and standing still beyond the limit, it stays braked.
+    for k in 2..20 {
+        assert_eq!(tick_at(&mut l, k, [0.0, 0.51, 0.0], [0.0; 3], 1.0), BRAKED, "latch {k}");
+    }
+    assert_eq!(l.take_flags() & DriveFlags::LIMIT, DriveFlags::LIMIT);
+    let c = l.counters();
+    assert_eq!((c.limit_trips, c.limit_ticks), (1, 19));
+}
+
+#[test]
+fn a_joint_too_fast_trips_its_speed_limit_in_either_sense() {
+    for qd in [3.01, -3.01, f64::NAN] {
+        let mut l = limited();
+        assert_eq!(tick_at(&mut l, 0, [0.0; 3], [0.0; 3], 1.0), running(1.0));
+        assert_eq!(tick_at(&mut l, 1, [0.0; 3], [0.0, qd, 0.0], 1.0), BRAKED, "qd2 = {qd}");
+        assert_eq!(l.limit_trips(), LimitTrips { position: 0, speed: 0b010 });
+    }
+    // A position that is not finite trips the position limit: the drive cannot tell where
+    // the arm is.
+    let mut l = limited();
+    assert_eq!(tick_at(&mut l, 0, [f64::NAN, 0.0, 0.0], [0.0; 3], 1.0), BRAKED);
+    assert_eq!(l.limit_trips(), LimitTrips { position: 0b001, speed: 0 });
+}
+
+#[test]
+fn after_a_release_a_joint_beyond_its_limit_may_move_back_in_but_not_further_out() {
+    let mut l = limited();
+    assert_eq!(tick_at(&mut l, 0, [0.0, 0.6, 0.0], [0.0, 0.1, 0.0], 1.0), BRAKED);
+    // The operator's reset, at the latch of tick 1: commands must answer state 2 or later.
+    let o = l.offer_estop(EstopRequest::Release, 2);
+    assert!(o.changed && !o.engaged, "a release resets a tripped limit");
+    assert_eq!(tick_at(&mut l, 1, [0.0, 0.6, 0.0], [0.0; 3], 1.0), BRAKED, "not on a command from before it");
+    assert_eq!(l.take_flags() & DriveFlags::LIMIT, 0, "reset");
+    // Standing beyond the limit and then moving back in: allowed.
+    assert_eq!(tick_at(&mut l, 2, [0.0, 0.6, 0.0], [0.0; 3], -1.0), running(-1.0));
+    assert_eq!(tick_at(&mut l, 3, [0.0, 0.59, 0.0], [0.0, -0.1, 0.0], -1.0), running(-1.0));
+    // Moving out again: tripped again at once.
+    assert_eq!(tick_at(&mut l, 4, [0.0, 0.59, 0.0], [0.0, 0.05, 0.0], 1.0), BRAKED);
+    assert_eq!(l.counters().limit_trips, 2);
+    assert_eq!(l.counters().estop_releases, 0, "no e-stop was released");
+}
+
+#[test]
+fn limits_restored_from_a_checkpoint_hold_until_released() {
+    let mut l = limited();
+    let trips = LimitTrips { position: 0b100, speed: 0b001 };
+    l.restore_limit_trips(trips);
+    assert_eq!(tick_at(&mut l, 0, [0.0; 3], [0.0; 3], 1.0), BRAKED);
+    assert_eq!(LimitTrips::from_flags(l.take_flags()), trips);
+    assert_eq!(trips.to_string(), "joint 3 position, joint 1 speed");
+    l.offer_estop(EstopRequest::Release, 2);
+    assert_eq!(tick_at(&mut l, 1, [0.0; 3], [0.0; 3], 1.0), BRAKED);
+    assert_eq!(tick_at(&mut l, 2, [0.0; 3], [0.0; 3], 1.0), running(1.0));
+}
+
+#[test]
+fn without_joint_limits_nothing_is_checked() {
+    let mut l = link(3);
+    assert_eq!(l.observe([9.0; 3], [99.0; 3]), LimitTrips::default());
+    assert_eq!(tick(&mut l, 0, 1.0), running(1.0));
 }

@@ -51,6 +51,12 @@ pub struct PlantCounters {
     /// Periods run with the e-stop engaged.
     #[serde(default)]
     pub estop_ticks: u64,
+    /// Limit trips (a state beyond a limit while none was tripped).
+    #[serde(default)]
+    pub limit_trips: u64,
+    /// Periods run with a limit tripped.
+    #[serde(default)]
+    pub limit_ticks: u64,
 }
 
 /// `plant.json`.

@@ -220,7 +220,7 @@ pub struct Memory {
 /// launcher).
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct Fault {
-    /// What (`command_lost`, `plant_lost`, ..., `process_died`).
+    /// What (`command_lost`, `plant_lost`, ..., `estop`, `limit`, `process_died`).
     pub kind: String,
     /// Samples that carried it (a death: 1).
     pub count: u64,
@@ -237,6 +237,27 @@ pub struct Fault {
     /// A death by a signal: the signal.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub signal: Option<i32>,
+    /// A `limit`: the joints that tripped one (from 1).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joints: Vec<u8>,
+    /// A `limit`: which limits tripped (`position`, `speed`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub limits: Vec<String>,
+}
+
+impl Fault {
+    /// Its kind, with the joints of a `limit` (`limit (joints 3; position)`) or the process of
+    /// a death (`process_died (plant)`).
+    pub fn label(&self) -> String {
+        let joints: Vec<String> = self.joints.iter().map(|j| j.to_string()).collect();
+        match (&self.process, joints.is_empty()) {
+            (Some(p), _) => format!("{} ({p})", self.kind),
+            (None, false) => {
+                format!("{} (joints {}; {})", self.kind, joints.join(", "), self.limits.join(", "))
+            }
+            (None, true) => self.kind.clone(),
+        }
+    }
 }
 
 /// An e-stop request and what the plant did with it.

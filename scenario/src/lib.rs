@@ -10,7 +10,10 @@
 //!   [`DriveView`], the one key the other processes need. The controller thus never depends
 //!   on the plant.
 //!
-//! Unknown keys are errors, and every error names the file and the key.
+//! Unknown keys are errors, and every error names the file and the key. Where the plant
+//! section knows the joint limits its drive enforces ([`PlantSection::joint_limits`]), the
+//! reference is checked over its whole path at load: reachable, inside the soft limits and
+//! within the speed limits at every control period, or refused naming the time and the joint.
 
 #![warn(missing_docs)]
 
@@ -78,6 +81,16 @@ pub enum ScenarioError {
         /// Its value.
         value: String,
         /// Why it cannot be, and what to change.
+        why: String,
+    },
+    /// The reference leaves what the arm can follow somewhere along its path.
+    #[error("{file}: the reference at t = {time_s:.3} s: {why}")]
+    Path {
+        /// The scenario file.
+        file: String,
+        /// When along the path (s).
+        time_s: f64,
+        /// What is wrong there, naming the joint.
         why: String,
     },
     /// A `--set key=value` override that does not apply.
@@ -151,6 +164,86 @@ pub trait PlantSection: DeserializeOwned + Clone + std::fmt::Debug {
     fn check(&mut self, q0: Vector3) -> Result<(), SectionError>;
     /// The drives, which fix the unit of the commands.
     fn actuation(&self) -> Actuation;
+    /// The drives' limit per joint (V or N m), where every process's view of the section
+    /// knows it: the voltage limit of voltage drives (a torque drive's depends on its gear
+    /// ratio, which only the plant knows, so a torque scenario gives `controller.effort_limit`
+    /// itself). The controller's effort is clamped to it unless the file says otherwise.
+    fn effort_limit(&self) -> Option<[f64; 3]>;
+    /// The joint limits the drive enforces, where this section knows them (the plant's own
+    /// configuration does; [`DriveView`] does not).
+    fn joint_limits(&self) -> Option<PathLimits> {
+        None
+    }
+}
+
+/// The joint limits a reference must keep to over its whole path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathLimits {
+    /// Soft position limits `[lowest, highest]` per joint (rad).
+    pub q_rad: [[f64; 2]; 3],
+    /// Speed limits per joint (rad/s).
+    pub qd_rad_s: [f64; 3],
+}
+
+/// Checks the joint path of `reference` at every `period_s` over `[0, duration_s]`: each
+/// point reachable (task space, on `branch`), inside the soft limits, and no faster than the
+/// speed limits (task space: the joint path's difference over a period). The first point
+/// that is not is returned, with what is wrong there.
+pub fn check_path(
+    reference: &Reference,
+    branch: IkBranch,
+    duration_s: f64,
+    period_s: f64,
+    limits: &PathLimits,
+) -> Result<(), (f64, String)> {
+    let joint_at = |t: f64| -> Result<(Vector3, Option<Vector3>), String> {
+        let p = reference.at(t);
+        if reference.is_task_space() {
+            let q = ArmGeometry::PUMA560.inverse(&p.pos, branch).map_err(|e| {
+                format!("[{:.4}, {:.4}, {:.4}] m is out of the arm's reach ({e})", p.pos.x, p.pos.y, p.pos.z)
+            })?;
+            Ok((q, None))
+        } else {
+            Ok((p.pos, Some(p.vel)))
+        }
+    };
+    let n = (duration_s / period_s).ceil() as u64;
+    let mut last: Option<Vector3> = None;
+    for k in 0..=n {
+        let t = (k as f64 * period_s).min(duration_s);
+        let (q, qd) = joint_at(t).map_err(|why| (t, why))?;
+        // The inverse kinematics gives angles in (-pi, pi]: a joint that turns through pi
+        // (the waist, round a circle about its axis) moves by the wrapped difference.
+        let wrapped =
+            |d: f64| (d + core::f64::consts::PI).rem_euclid(core::f64::consts::TAU) - core::f64::consts::PI;
+        let qd = qd.unwrap_or_else(|| last.map_or(Vector3::zeros(), |l| (q - l).map(wrapped) / period_s));
+        for j in 0..3 {
+            let [lo, hi] = limits.q_rad[j];
+            if !(lo..=hi).contains(&q[j]) {
+                return Err((
+                    t,
+                    format!(
+                        "joint {} at {:.4} rad, outside its soft limits [{lo:.4}, {hi:.4}] rad",
+                        j + 1,
+                        q[j]
+                    ),
+                ));
+            }
+            if qd[j].is_nan() || qd[j].abs() > limits.qd_rad_s[j] {
+                return Err((
+                    t,
+                    format!(
+                        "joint {} at {:.3} rad/s, beyond its speed limit {:.3} rad/s",
+                        j + 1,
+                        qd[j].abs(),
+                        limits.qd_rad_s[j]
+                    ),
+                ));
+            }
+        }
+        last = Some(q);
+    }
+    Ok(())
 }
 
 /// How the joints are driven, which fixes the unit of the commands.
@@ -196,6 +289,9 @@ impl DriveView {
 impl PlantSection for DriveView {
     fn check(&mut self, _q0: Vector3) -> Result<(), SectionError> {
         Ok(())
+    }
+    fn effort_limit(&self) -> Option<[f64; 3]> {
+        DriveView::effort_limit(self)
     }
     fn actuation(&self) -> Actuation {
         self.actuation
@@ -418,13 +514,22 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
     };
     let mut plant = f.plant;
     plant.check(q0).map_err(|e| out_of_range(format!("plant.{}", e.key), e.value, e.expected))?;
+    let mut controller = f.controller;
+    if controller.effort_limit.is_none() {
+        controller.effort_limit = plant.effort_limit();
+        controller.validate().map_err(|e| component("controller", e))?;
+    }
+    if let Some(limits) = plant.joint_limits() {
+        check_path(&f.reference, branch, f.duration_s, f.controller.period_s, &limits)
+            .map_err(|(time_s, why)| ScenarioError::Path { file: source.to_owned(), time_s, why })?;
+    }
     Ok(Scenario {
         name: f.name,
         description: f.description,
         source: source.to_owned(),
         duration_s: f.duration_s,
         reference: f.reference,
-        controller: f.controller,
+        controller,
         plant,
         branch,
         q0,

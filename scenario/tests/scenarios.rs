@@ -28,6 +28,57 @@ fn every_built_in_scenario_loads_in_both_views() {
             scenario::Actuation::Torque
         };
         assert_eq!(c.plant.actuation, unit);
+        // The controller clamps its effort at exactly the drives' limit.
+        let drives = s.plant.actuators().map(|a| a.limit());
+        let clamp = s.controller.effort_limit.unwrap_or_else(|| panic!("{name}: no effort limit"));
+        for j in 0..3 {
+            assert!(
+                (clamp[j] - drives[j]).abs() <= 1e-12 * drives[j],
+                "{name}: joint {} {clamp:?} {drives:?}",
+                j + 1
+            );
+        }
+    }
+}
+
+#[test]
+fn a_reference_is_checked_over_its_whole_path() {
+    // D's circle 1.6 times as fast stays inside every speed limit; 1.75 times as fast, the
+    // waist passes its 5.32 rad/s from the first period on (the paper's phase starts at full
+    // speed).
+    assert!(Scenario::load("D", &["reference.rate_rad_s=5.0".into()]).is_ok());
+    let e = Scenario::load("D", &["reference.rate_rad_s=5.5".into()]).unwrap_err().to_string();
+    assert!(e.contains("t = 0.001 s: joint 1 at 5.500 rad/s, beyond its speed limit 5.324 rad/s"), "{e}");
+    // A slow circle whose start is reachable but which passes the edge of the workspace
+    // (the arm stretched straight, where the joint speeds it needs grow without bound):
+    // refused at the time it gets there, naming the joint.
+    let far =
+        ["reference.center_m=[0.4, 0.0, 0.4013]", "reference.radius_m=0.45", "reference.rate_rad_s=0.5"];
+    let e = Scenario::load("D", &far.map(String::from)).unwrap_err().to_string();
+    assert!(e.contains("the reference at t = 1.498 s: joint 2"), "{e}");
+    // A joint reference beyond a narrowed soft limit, at the time it crosses it.
+    let e = Scenario::load("A", &["plant.limits.q_rad=[[-2.0, 0.3], [-0.6, 3.0], [-3.0, 0.6]]".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("t = 1.411 s: joint 1 at 0.3002 rad, outside its soft limits [-2.0000, 0.3000] rad"),
+        "{e}"
+    );
+    // The controller's view does not know the limits, and the plant's refuses: the trio does
+    // not start.
+    assert!(ControllerView::load("D", &["reference.rate_rad_s=5.5".into()]).is_ok());
+}
+
+#[test]
+fn limits_may_only_narrow_the_arm_s() {
+    for (set, named) in [
+        ("plant.limits.qd_rad_s=[6.0, 1.0, 1.0]", "limits.qd_rad_s (joint 1)"),
+        ("plant.limits.qd_rad_s=[1.0, 0.0, 1.0]", "limits.qd_rad_s (joint 2)"),
+        ("plant.limits.q_rad=[[-2.7, 2.7], [-1.0, 3.0], [-3.0, 0.6]]", "limits.q_rad (joint 2)"),
+        ("plant.limits.q_rad=[[-2.7, 2.7], [3.0, 1.0], [-3.0, 0.6]]", "limits.q_rad (joint 2)"),
+    ] {
+        let e = Scenario::load("D", &[set.into()]).unwrap_err().to_string();
+        assert!(e.contains(named), "{set}: {e}");
     }
 }
 

@@ -4,12 +4,18 @@
 //! Period `k`: the controller reads the plant's sample at `t_k` and computes `u_k`, with the
 //! reference at `t_k` and `dt = t_k - t_k-1` (the nominal period at `k = 0`); the plant holds
 //! `u_k` over `[t_k, t_k+1)`. The trio in lockstep mode does exactly this (`afc::link`).
+//!
+//! The joint limits the trio's drive enforces (`plant::drive`) are checked on every sample as
+//! the drive checks them. A tripped limit ends the run, as a failure that names the time and
+//! the joint: in the trio the arm would stand braked from there until an operator's release.
+//! (Commands are saturated by the plant; the trio's drive also rejects one beyond 1000 times
+//! its limit, which only a diverging controller sends: there the two part.)
 
 use crate::SimError;
 use crate::setup::Scenario;
 use afc::{Controller, Input, RefPoint, Reference};
 use kinematics::{ArmGeometry, IkBranch, Vector3};
-use plant::{Plant, PlantError};
+use plant::Plant;
 use record::{Summariser, Summary, TraceRow};
 use std::time::Instant;
 
@@ -132,7 +138,8 @@ pub fn simulate(
         .map_err(|error| SimError::Controller { file: scenario.source.clone(), error })?;
     let periods = periods(scenario, Some(duration_s));
     let mut summariser = Summariser::new(scenario);
-    let mut failure: Option<PlantError> = None;
+    let mut failure: Option<String> = None;
+    let limits = scenario.plant.enforced_limits();
     let started = Instant::now();
     let path = path.filter(|p| p.fits(scenario));
     let mut sample = plant.sample();
@@ -167,6 +174,14 @@ pub fn simulate(
             factors: controller.factors(),
             estop: false,
         };
+        if let Some(trips) = limits.map(|l| l.check(sample.q_measured.into(), sample.qd.into()))
+            && trips.any()
+        {
+            failure = Some(format!("the drive tripped a limit at t = {:.3} s ({trips})", sample.time_s));
+            summariser.push(&row);
+            observe(&row);
+            break;
+        }
         match plant.tick(&out.effort) {
             Ok(next) => {
                 row.applied = next.applied_effort;
@@ -175,7 +190,7 @@ pub fn simulate(
                 sample = next;
             }
             Err(e) => {
-                failure = Some(e);
+                failure = Some(e.to_string());
                 summariser.push(&row);
                 observe(&row);
                 break;
@@ -188,6 +203,5 @@ pub fn simulate(
         }
     }
     let wall_time_s = started.elapsed().as_secs_f64();
-    let failure = failure.map(|e| e.to_string());
     Ok(summariser.summary(*controller.theta(), failure.as_deref(), duration_s, wall_time_s))
 }

@@ -32,7 +32,16 @@ fn b_tracks_the_circle_with_bounded_voltages() {
 
 #[test]
 fn c_loses_control_under_the_model_reading() {
-    let s = summary("C", &["controller.reading=model"]);
+    // The paper's simulation has no joint limits and no clamp on the controller's effort:
+    // without them, the commands grow without bound.
+    let s = summary(
+        "C",
+        &[
+            "controller.reading=model",
+            "plant.limits.enforce=false",
+            "controller.effort_limit=[1e9, 1e9, 1e9]",
+        ],
+    );
     assert!(!s.stable);
     assert!(s.task_error_m.unwrap().steady_max > 0.05);
     assert!(
@@ -40,6 +49,18 @@ fn c_loses_control_under_the_model_reading() {
         "commands grow without bound: {:?}",
         s.command.max_abs
     );
+}
+
+#[test]
+fn c_under_the_model_reading_is_stopped_by_the_drive_s_limits() {
+    // With the drive's limits (the default), the same loss of control trips joint 3's soft
+    // limit within a fifth of a second: the drive brakes the arm, and the run ends there.
+    let s = summary("C", &["controller.reading=model"]);
+    assert!(!s.stable);
+    let why = s.stability.reasons.join("; ");
+    assert!(why.contains("tripped a limit") && why.contains("joint 3 position"), "{why}");
+    assert!(s.simulated_s < 0.5, "stopped at {} s", s.simulated_s);
+    assert!(s.voltage_v.max_abs.iter().all(|&v| v <= 40.0));
 }
 
 #[test]

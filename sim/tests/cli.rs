@@ -6,7 +6,17 @@ use std::process::Command;
 fn run_writes_summary_trace_and_figures() {
     let dir = std::env::temp_dir().join(format!("puma-sim-cli-{}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_puma-sim"))
-        .args(["run", "D", "--duration", "2.5", "--reading", "model", "--out"])
+        .args([
+            "run",
+            "D",
+            "--duration",
+            "2.5",
+            "--reading",
+            "model",
+            "--set",
+            "plant.limits.enforce=false",
+            "--out",
+        ])
         .arg(&dir)
         .output()
         .unwrap();

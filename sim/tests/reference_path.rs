@@ -35,9 +35,10 @@ fn a_path_shorter_than_the_run_or_of_another_reference_changes_nothing() {
     // The last second is computed.
     let short = ReferencePath::new(&d, Some(1.0));
     assert_eq!(bits(&judge(&d, Some(&short)).expect("judged")), own);
-    // A path of a circle twice as fast does not fit D, and is not used: used, it would steer
-    // D along the other circle.
-    let other = scenario("D", &["duration_s=2.0", "reference.rate_rad_s=6.283185307179586"]);
+    // A path of a faster circle does not fit D, and is not used: used, it would steer D along
+    // the other circle. (Twice as fast, 2 pi rad/s, the waist would pass its 5.3 rad/s speed
+    // limit, and the scenario is refused at load.)
+    let other = scenario("D", &["duration_s=2.0", "reference.rate_rad_s=4.0"]);
     assert_ne!(other.reference, d.reference);
     let wrong = ReferencePath::new(&other, None);
     assert_eq!(bits(&judge(&d, Some(&wrong)).expect("judged")), own);

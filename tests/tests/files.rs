@@ -112,6 +112,7 @@ fn a_crafted_checkpoint_is_refused_naming_the_field() {
         qd: [0.0; 3],
         braked: 0,
         estop: false,
+        limits: plant::LimitTrips::default(),
     };
     // Scenario A has joint 2's and 3's end stops on.
     let crafted = [

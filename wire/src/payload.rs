@@ -33,6 +33,14 @@ pub mod faults {
     /// Plant: the e-stop is engaged (latched until an explicit release); the drives are off
     /// and the brakes on. Controller: the plant it follows says so.
     pub const ESTOP: u32 = 1 << 12;
+    /// Plant: a joint limit tripped (a joint beyond its soft limit moving out, or faster than
+    /// its speed limit); the drives are off and the brakes on, latched until a release. Which
+    /// joints: [`POSITION_LIMIT_JOINTS`] and [`SPEED_LIMIT_JOINTS`].
+    pub const LIMIT: u32 = 1 << 13;
+    /// Plant, bits 16 to 18: joint `j + 1` tripped its soft position limit.
+    pub const POSITION_LIMIT_JOINTS: u32 = 0b111 << 16;
+    /// Plant, bits 20 to 22: joint `j + 1` tripped its speed limit.
+    pub const SPEED_LIMIT_JOINTS: u32 = 0b111 << 20;
 }
 
 /// What an e-stop request asks ([`EstopV1::action`]).
