@@ -73,6 +73,17 @@
 // The flags that mean the effort is the previous one.
 #define AFC_FLAG_HELD ((AFC_FLAG_NON_FINITE_INPUT | AFC_FLAG_SINGULAR_JACOBIAN) | AFC_FLAG_STALE_INPUT)
 
+#if defined(AFC_FEATURE_EMULATOR)
+// `afc_drive_offer_estop`: drives off, brakes on, latched (the wire's `EstopAction::Engage`).
+#define AFC_ESTOP_ENGAGE 1
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// `afc_drive_offer_estop`: unlatch the e-stop and reset tripped limits; the drives re-arm on
+// the first command answering a state published after it.
+#define AFC_ESTOP_RELEASE 2
+#endif
+
 // No fresh sample for `lost_after_ns`: holding.
 #define AFC_LINK_PLANT_LOST (1 << 8)
 
@@ -185,6 +196,46 @@
 #if defined(AFC_FEATURE_WIRE)
 // `command_seq`, `state_seq`: none.
 #define PUMA_SEQ_NONE UINT64_MAX
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `puma_estop_v1.action`: drives off, brakes on, latched.
+#define PUMA_ESTOP_ENGAGE 1
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `puma_estop_v1.action`: unlatch; the drives re-arm with the next fresh command.
+#define PUMA_ESTOP_RELEASE 2
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `puma_estop_v1.source`: `puma-estop`.
+#define PUMA_ESTOP_SOURCE_TOOL 1
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `puma_estop_v1.source`: the monitor's dashboard.
+#define PUMA_ESTOP_SOURCE_DASHBOARD 2
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `puma_estop_v1.source`: a program through the C library.
+#define PUMA_ESTOP_SOURCE_C 3
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `puma_estop_v1.source`: another program.
+#define PUMA_ESTOP_SOURCE_OTHER 4
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `sizeof(puma_estop_v1)`.
+#define PUMA_ESTOP_V1_SIZE 32
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// `sizeof(puma_estop_ack_v1)`.
+#define PUMA_ESTOP_ACK_V1_SIZE 64
 #endif
 
 #if defined(AFC_FEATURE_WIRE)
@@ -659,6 +710,11 @@ typedef uint32_t puma_role;
 // A configured controller (opaque), with the scenario's reference when made from one.
 typedef struct afc_controller afc_controller;
 
+#if defined(AFC_FEATURE_EMULATOR)
+// The drive link (opaque).
+typedef struct afc_drive afc_drive;
+#endif
+
 // The link logic (opaque).
 typedef struct afc_link afc_link;
 
@@ -787,6 +843,65 @@ typedef struct afc_snapshot {
   // The model's factors (a2, a3, d3, d4): what an estimator learned.
   double dh_factors[4];
 } afc_snapshot;
+
+#if defined(AFC_FEATURE_EMULATOR)
+// A command as the drive received it (the fields of `puma_command_v1` the drive reads).
+typedef struct afc_drive_command {
+  // The controller's sequence number.
+  uint64_t seq;
+  // The state it answers (`UINT64_MAX`: none).
+  uint64_t state_seq;
+  // When that state was sampled (ns).
+  uint64_t state_sampled_ns;
+  // Effort per joint (joint sense, V or N m).
+  double effort[3];
+  // `PUMA_EFFORT_VOLTAGE` or `PUMA_EFFORT_TORQUE`; another value is rejected.
+  uint32_t kind;
+  // `AFC_MODE_RUN` or `AFC_MODE_HOLD` (the values of `PUMA_MODE_*`); another value is
+  // rejected.
+  uint32_t mode;
+} afc_drive_command;
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// What the drives do over the coming period.
+typedef struct afc_drive_output {
+  // The effort to apply (zero when braked).
+  double effort[3];
+  // Non-zero: brakes on, every joint.
+  uint32_t brake;
+  // Padding, always 0.
+  uint32_t reserved;
+} afc_drive_output;
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// The drive link's counters (`plant::drive::DriveCounters`).
+typedef struct afc_drive_counters {
+  // Latches without a fresh command (not counting the first).
+  uint64_t stale_command_ticks;
+  // Commands rejected.
+  uint64_t rejected_commands;
+  // Periods braked for lack of commands.
+  uint64_t command_lost_ticks;
+  // Times the grace window ran out.
+  uint64_t command_lost_events;
+  // Commands that arrived after the latch of the state they answer.
+  uint64_t late_commands;
+  // The longest run of periods without a fresh command while one was in force.
+  uint64_t longest_command_gap;
+  // E-stop engagements.
+  uint64_t estop_engagements;
+  // E-stop releases.
+  uint64_t estop_releases;
+  // Periods run with the e-stop engaged.
+  uint64_t estop_ticks;
+  // Limit trips.
+  uint64_t limit_trips;
+  // Periods run with a limit tripped.
+  uint64_t limit_ticks;
+} afc_drive_counters;
+#endif
 
 // A plant sample as a host received it, for the link.
 typedef struct afc_link_sample {
@@ -990,6 +1105,52 @@ typedef struct puma_command_v1 {
 } puma_command_v1;
 #endif
 
+#if defined(AFC_FEATURE_WIRE)
+// An e-stop request (`wire::EstopV1`), as a drive receives it.
+typedef struct puma_estop_v1 {
+  // Sequence number of the sender's requests.
+  uint64_t seq;
+  // When it was published (CLOCK_MONOTONIC ns).
+  uint64_t publish_ns;
+  // `PUMA_ESTOP_ENGAGE` or `PUMA_ESTOP_RELEASE` (another value: refuse it).
+  uint32_t action;
+  // Who sent it: `PUMA_ESTOP_SOURCE_*`.
+  uint32_t source;
+  // The sender's process id.
+  uint32_t pid;
+  // Padding, always 0.
+  uint32_t reserved;
+} puma_estop_v1;
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// The drive's answer to an e-stop request (`wire::EstopAckV1`).
+typedef struct puma_estop_ack_v1 {
+  // The request's sequence number.
+  uint64_t request_seq;
+  // When the request was published.
+  uint64_t request_publish_ns;
+  // When the drive took it (CLOCK_MONOTONIC ns).
+  uint64_t received_ns;
+  // The sequence number of the state whose latch took it (the last one published).
+  uint64_t tick;
+  // Plant time of that state (s).
+  double plant_time_s;
+  // The request's action.
+  uint32_t action;
+  // The request's source.
+  uint32_t source;
+  // The request's sender.
+  uint32_t pid;
+  // 1: done; 0: refused (an unknown action).
+  uint32_t accepted;
+  // 1: the e-stop is engaged after the request.
+  uint32_t engaged;
+  // Padding, always 0.
+  uint32_t reserved;
+} puma_estop_ack_v1;
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -1124,6 +1285,134 @@ afc_status afc_model_forward(const struct afc_controller *controller,
 afc_status afc_model_jacobian(const struct afc_controller *controller,
                               const double (*q)[3],
                               double (*j)[9]);
+
+#if defined(AFC_FEATURE_EMULATOR)
+// A drive link for the drives of `plant` (their unit, their limits, and the joint limits of
+// its scenario, `[plant.limits]`): braked until the first command. The brakes go on once
+// `grace_periods` periods in a row have passed without a fresh command (at least 1; 30 at
+// 1 kHz in the trio). `*out` is a handle to free with [`afc_drive_free`].
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `plant` is null or a live handle; `out` is null or writable.
+afc_status afc_drive_new(const struct afc_plant *plant,
+                         uint64_t grace_periods,
+                         struct afc_drive **out);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// Frees a drive link (null is ignored).
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a handle from this library, not used afterwards.
+void afc_drive_free(struct afc_drive *drive);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// Offers a received command; call it for every command received since the last latch.
+// `due` is the state whose latch this is (`UINT64_MAX`: none, as in lockstep): a command
+// answering an older one missed its own latch and is counted late. `*accepted` is 1 if it
+// became the command in force, 0 if it was rejected (another unit, an unknown mode, not
+// finite, or beyond 1000 times the drive's limit: counted and flagged, not an error).
+// Allocation-free.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `command` is null or points to an `afc_drive_command`;
+// `accepted` is null or writable.
+afc_status afc_drive_offer_command(struct afc_drive *drive,
+                                   const struct afc_drive_command *command,
+                                   uint64_t due,
+                                   uint32_t *accepted);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// Offers an e-stop request (`AFC_ESTOP_ENGAGE` or `AFC_ESTOP_RELEASE`; another value is
+// `AFC_STATUS_BAD_ENUM` and changes nothing). It acts from the next latch. `next_seq` is the
+// sequence number of the next state the host will publish: after a release, a command must
+// answer it or a later one to re-arm. A release also resets tripped limits. `*engaged`
+// receives whether the e-stop is engaged after it (null: not wanted). Allocation-free.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `engaged` is null or writable.
+afc_status afc_drive_offer_estop(struct afc_drive *drive,
+                                 uint32_t action,
+                                 uint64_t next_seq,
+                                 uint32_t *engaged);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// Shows the link a state the drive measured (joint angles and speeds, as its encoders report
+// them); call it for every state, before the latch that follows it. A joint beyond its soft
+// limit moving out, or faster than its speed limit, trips the limit: braked from that latch
+// on, latched until a release. `*tripped` receives the limits this state trips, as flag bits
+// (`PUMA_FAULT_LIMIT` and the joint masks; 0: none; null: not wanted). Allocation-free.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `q` and `qd` are null or point to 3 doubles each;
+// `tripped` is null or writable.
+afc_status afc_drive_observe(struct afc_drive *drive,
+                             const double *q,
+                             const double *qd,
+                             uint32_t *tripped);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// The latch: what the drives do over the coming period, from the commands, requests and
+// states offered since the last one. `published` is how many states the host has published
+// so far. Allocation-free.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `out` is null or writable.
+afc_status afc_drive_latch(struct afc_drive *drive,
+                           uint64_t published,
+                           struct afc_drive_output *out);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// The drive's bits for the state to publish (`PUMA_FAULT_*`): the standing ones (e-stop,
+// limits and their joints, command lost) and the events since the last call (a rejected or
+// a late command), which are then cleared. The host adds its own (braked, saturated, end
+// stop, diverged). Allocation-free.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `flags` is null or writable.
+afc_status afc_drive_take_flags(struct afc_drive *drive, uint32_t *flags);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// Starts engaged or not, and with the limits tripped that `limit_flags` carries (flag bits
+// as `afc_drive_take_flags` reports them), as a previous run of the drive left them (its
+// checkpoint): a drive that cannot tell should start engaged.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle.
+afc_status afc_drive_restore(struct afc_drive *drive, uint32_t estop, uint32_t limit_flags);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
+// The counters so far.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `out` is null or writable.
+afc_status afc_drive_get_counters(const struct afc_drive *drive, struct afc_drive_counters *out);
+#endif
 
 // A link waiting for its first sample; `*out` is a handle to free with [`afc_link_free`].
 // The plant is lost after `lost_after_ns` without a fresh sample, measured on the times the
@@ -1337,6 +1626,31 @@ puma_status puma_receive_command(struct puma_wire *wire, struct puma_command_v1 
 #endif
 
 #if defined(AFC_FEATURE_WIRE)
+// Plant: takes the oldest e-stop request not yet taken into `*out`; `PUMA_STATUS_EMPTY` when
+// there is none. A drive takes them at every latch, before the commands, whatever the
+// controller does; hands each to its drive logic (`afc_drive_offer_estop`) and answers it
+// with [`puma_answer_estop`]. Allocation-free; the first request of a new sender maps that
+// sender's memory in this call (a few hundred microseconds, once per sender).
+//
+// In the `wire` build only (`AFC_FEATURE_WIRE`).
+//
+// # Safety
+// `wire` is null or a live handle; `out` is null or writable.
+puma_status puma_receive_estop(struct puma_wire *wire, struct puma_estop_v1 *out);
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
+// Plant: answers an e-stop request on `<ns>/estop_ack` (the sender, `puma-estop`, waits for
+// it). Allocation-free.
+//
+// In the `wire` build only (`AFC_FEATURE_WIRE`).
+//
+// # Safety
+// `wire` is null or a live handle; `ack` is null or points to a `puma_estop_ack_v1`.
+puma_status puma_answer_estop(struct puma_wire *wire, const struct puma_estop_ack_v1 *ack);
+#endif
+
+#if defined(AFC_FEATURE_WIRE)
 // Controller: publishes a command; `publish_ns` is stamped as it goes out. Allocation-free.
 //
 // In the `wire` build only (`AFC_FEATURE_WIRE`).
@@ -1387,9 +1701,13 @@ puma_status puma_wait(struct puma_wire *wire, uint64_t timeout_ns);
 #endif  /* AFC_H */
 
 /* The layout of the wire payloads, checked by the C compiler against the numbers above (which
- * the Rust side checks against wire::StateV1 and wire::CommandV1 at compile time). */
+ * the Rust side checks against wire::StateV1, wire::CommandV1 and the e-stop's at compile time). */
 #if defined(AFC_FEATURE_WIRE) && !defined(__cplusplus)
 #include <stddef.h>
+_Static_assert(sizeof(puma_estop_v1) == PUMA_ESTOP_V1_SIZE, "puma_estop_v1 size");
+_Static_assert(sizeof(puma_estop_ack_v1) == PUMA_ESTOP_ACK_V1_SIZE, "puma_estop_ack_v1 size");
+_Static_assert(offsetof(puma_estop_ack_v1, plant_time_s) == 32, "puma_estop_ack_v1.plant_time_s");
+_Static_assert(offsetof(puma_estop_ack_v1, reserved) == 60, "puma_estop_ack_v1.reserved");
 _Static_assert(sizeof(puma_state_v1) == PUMA_STATE_V1_SIZE, "puma_state_v1 size");
 _Static_assert(_Alignof(puma_state_v1) == PUMA_STATE_V1_ALIGN, "puma_state_v1 alignment");
 _Static_assert(offsetof(puma_state_v1, plant_time_s) == PUMA_STATE_V1_OFFSET_PLANT_TIME_S, "puma_state_v1.plant_time_s");

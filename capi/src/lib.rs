@@ -40,6 +40,8 @@
 #![allow(non_camel_case_types)]
 
 mod controller;
+#[cfg(feature = "emulator")]
+mod drive;
 mod link;
 #[cfg(feature = "emulator")]
 mod plant;
@@ -48,6 +50,8 @@ mod reference;
 mod wire;
 
 pub use controller::*;
+#[cfg(feature = "emulator")]
+pub use drive::*;
 pub use link::*;
 #[cfg(feature = "emulator")]
 pub use plant::*;

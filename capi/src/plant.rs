@@ -65,6 +65,13 @@ pub struct afc_plant {
     plant: Plant,
 }
 
+impl afc_plant {
+    /// The emulator inside.
+    pub(crate) fn plant(&self) -> &Plant {
+        &self.plant
+    }
+}
+
 /// The emulator of a scenario's plant, at rest at the scenario's start: the robot's stand-in.
 ///
 /// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).

@@ -18,7 +18,7 @@ use std::ffi::c_char;
 use std::mem::{align_of, offset_of, size_of};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use wire::channels::Ipc;
-use wire::payload::{CommandV1, StateV1};
+use wire::payload::{CommandV1, EstopAckV1, EstopV1, StateV1};
 use wire::{Channels, Role, WireError};
 
 /// Version of the payload schema: the `V1` of `puma::StateV1` and `puma::CommandV1`, the type
@@ -144,6 +144,70 @@ pub struct puma_command_v1 {
     pub reserved: u32,
 }
 
+/// An e-stop request (`wire::EstopV1`), as a drive receives it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct puma_estop_v1 {
+    /// Sequence number of the sender's requests.
+    pub seq: u64,
+    /// When it was published (CLOCK_MONOTONIC ns).
+    pub publish_ns: u64,
+    /// `PUMA_ESTOP_ENGAGE` or `PUMA_ESTOP_RELEASE` (another value: refuse it).
+    pub action: u32,
+    /// Who sent it: `PUMA_ESTOP_SOURCE_*`.
+    pub source: u32,
+    /// The sender's process id.
+    pub pid: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+}
+
+/// The drive's answer to an e-stop request (`wire::EstopAckV1`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct puma_estop_ack_v1 {
+    /// The request's sequence number.
+    pub request_seq: u64,
+    /// When the request was published.
+    pub request_publish_ns: u64,
+    /// When the drive took it (CLOCK_MONOTONIC ns).
+    pub received_ns: u64,
+    /// The sequence number of the state whose latch took it (the last one published).
+    pub tick: u64,
+    /// Plant time of that state (s).
+    pub plant_time_s: f64,
+    /// The request's action.
+    pub action: u32,
+    /// The request's source.
+    pub source: u32,
+    /// The request's sender.
+    pub pid: u32,
+    /// 1: done; 0: refused (an unknown action).
+    pub accepted: u32,
+    /// 1: the e-stop is engaged after the request.
+    pub engaged: u32,
+    /// Padding, always 0.
+    pub reserved: u32,
+}
+
+/// `puma_estop_v1.action`: drives off, brakes on, latched.
+pub const PUMA_ESTOP_ENGAGE: u32 = 1;
+/// `puma_estop_v1.action`: unlatch; the drives re-arm with the next fresh command.
+pub const PUMA_ESTOP_RELEASE: u32 = 2;
+/// `puma_estop_v1.source`: `puma-estop`.
+pub const PUMA_ESTOP_SOURCE_TOOL: u32 = 1;
+/// `puma_estop_v1.source`: the monitor's dashboard.
+pub const PUMA_ESTOP_SOURCE_DASHBOARD: u32 = 2;
+/// `puma_estop_v1.source`: a program through the C library.
+pub const PUMA_ESTOP_SOURCE_C: u32 = 3;
+/// `puma_estop_v1.source`: another program.
+pub const PUMA_ESTOP_SOURCE_OTHER: u32 = 4;
+
+/// `sizeof(puma_estop_v1)`.
+pub const PUMA_ESTOP_V1_SIZE: usize = 32;
+/// `sizeof(puma_estop_ack_v1)`.
+pub const PUMA_ESTOP_ACK_V1_SIZE: usize = 64;
+
 // The layout, as numbers both languages check: Rust below, C in the header's trailer.
 
 /// `sizeof(puma_state_v1)`.
@@ -228,6 +292,47 @@ macro_rules! same_offset {
         )+
     };
 }
+
+const _: () = {
+    assert!(size_of::<puma_estop_v1>() == PUMA_ESTOP_V1_SIZE && size_of::<EstopV1>() == PUMA_ESTOP_V1_SIZE);
+    assert!(align_of::<puma_estop_v1>() == align_of::<EstopV1>());
+    same_offset!(
+        puma_estop_v1,
+        EstopV1,
+        seq = 0,
+        publish_ns = 8,
+        action = 16,
+        source = 20,
+        pid = 24,
+        reserved = 28
+    );
+    assert!(
+        size_of::<puma_estop_ack_v1>() == PUMA_ESTOP_ACK_V1_SIZE
+            && size_of::<EstopAckV1>() == PUMA_ESTOP_ACK_V1_SIZE
+    );
+    assert!(align_of::<puma_estop_ack_v1>() == align_of::<EstopAckV1>());
+    same_offset!(
+        puma_estop_ack_v1,
+        EstopAckV1,
+        request_seq = 0,
+        request_publish_ns = 8,
+        received_ns = 16,
+        tick = 24,
+        plant_time_s = 32,
+        action = 40,
+        source = 44,
+        pid = 48,
+        accepted = 52,
+        engaged = 56,
+        reserved = 60,
+    );
+    assert!(PUMA_ESTOP_ENGAGE == wire::EstopAction::Engage as u32);
+    assert!(PUMA_ESTOP_RELEASE == wire::EstopAction::Release as u32);
+    assert!(PUMA_ESTOP_SOURCE_TOOL == wire::EstopSource::Tool as u32);
+    assert!(PUMA_ESTOP_SOURCE_DASHBOARD == wire::EstopSource::Dashboard as u32);
+    assert!(PUMA_ESTOP_SOURCE_C == wire::EstopSource::C as u32);
+    assert!(PUMA_ESTOP_SOURCE_OTHER == wire::EstopSource::Other as u32);
+};
 
 const _: () = {
     assert!(size_of::<puma_state_v1>() == PUMA_STATE_V1_SIZE && size_of::<StateV1>() == PUMA_STATE_V1_SIZE);
@@ -354,7 +459,7 @@ type Pub<T> = iceoryx2::port::publisher::Publisher<Ipc, T, ()>;
 type Sub<T> = iceoryx2::port::subscriber::Subscriber<Ipc, T, ()>;
 
 enum Ports {
-    Plant { states: Pub<StateV1>, commands: Sub<CommandV1> },
+    Plant { states: Pub<StateV1>, commands: Sub<CommandV1>, estops: Sub<EstopV1>, acks: Pub<EstopAckV1> },
     Controller { commands: Pub<CommandV1>, states: Sub<StateV1> },
 }
 
@@ -409,7 +514,12 @@ fn open(ns: &str, role: puma_role) -> Result<puma_wire, WireError> {
     let (channels, ports) = match role {
         puma_role::PUMA_ROLE_PLANT => {
             let c = Channels::open(ns, Role::Plant)?;
-            let ports = Ports::Plant { states: c.state_publisher()?, commands: c.command_subscriber(16)? };
+            let ports = Ports::Plant {
+                states: c.state_publisher()?,
+                commands: c.command_subscriber(16)?,
+                estops: c.estop_subscriber(wire::channels::ESTOP_BUFFER)?,
+                acks: c.estop_ack_publisher()?,
+            };
             (c, ports)
         }
         puma_role::PUMA_ROLE_CONTROLLER => {
@@ -575,6 +685,64 @@ pub unsafe extern "C" fn puma_receive_command(
         |c| unsafe { std::mem::transmute::<CommandV1, puma_command_v1>(c) },
         c"puma_receive_command: iceoryx2 could not receive a command",
     )
+}
+
+/// Plant: takes the oldest e-stop request not yet taken into `*out`; `PUMA_STATUS_EMPTY` when
+/// there is none. A drive takes them at every latch, before the commands, whatever the
+/// controller does; hands each to its drive logic (`afc_drive_offer_estop`) and answers it
+/// with [`puma_answer_estop`]. Allocation-free; the first request of a new sender maps that
+/// sender's memory in this call (a few hundred microseconds, once per sender).
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
+///
+/// # Safety
+/// `wire` is null or a live handle; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn puma_receive_estop(wire: *mut puma_wire, out: *mut puma_estop_v1) -> puma_status {
+    // SAFETY: the caller's contract.
+    let (Some(w), Some(out)) = (unsafe { (wire.as_mut(), out.as_mut()) }) else {
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_receive_estop: a null pointer");
+    };
+    let Ports::Plant { estops, .. } = &w.ports else {
+        return fail_static(
+            PUMA_STATUS_WRONG_ROLE,
+            c"puma_receive_estop: this wire was opened for the other role",
+        );
+    };
+    // SAFETY: the same layout, checked at compile time above.
+    take(
+        estops,
+        out,
+        |e| unsafe { std::mem::transmute::<EstopV1, puma_estop_v1>(e) },
+        c"puma_receive_estop: iceoryx2 could not receive an e-stop request",
+    )
+}
+
+/// Plant: answers an e-stop request on `<ns>/estop_ack` (the sender, `puma-estop`, waits for
+/// it). Allocation-free.
+///
+/// In the `wire` build only (`AFC_FEATURE_WIRE`).
+///
+/// # Safety
+/// `wire` is null or a live handle; `ack` is null or points to a `puma_estop_ack_v1`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn puma_answer_estop(
+    wire: *mut puma_wire,
+    ack: *const puma_estop_ack_v1,
+) -> puma_status {
+    // SAFETY: the caller's contract.
+    let (Some(w), Some(ack)) = (unsafe { (wire.as_mut(), ack.as_ref()) }) else {
+        return fail_static(PUMA_STATUS_NULL_POINTER, c"puma_answer_estop: a null pointer");
+    };
+    let Ports::Plant { acks, .. } = &w.ports else {
+        return fail_static(
+            PUMA_STATUS_WRONG_ROLE,
+            c"puma_answer_estop: this wire was opened for the other role",
+        );
+    };
+    // SAFETY: the same layout, checked at compile time above.
+    let a = unsafe { std::mem::transmute::<puma_estop_ack_v1, EstopAckV1>(*ack) };
+    send(acks, a, c"puma_answer_estop: iceoryx2 could not send the answer")
 }
 
 /// Controller: publishes a command; `publish_ns` is stamped as it goes out. Allocation-free.

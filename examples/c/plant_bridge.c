@@ -1,6 +1,10 @@
 /*
  * A drive bridge in C: the robot's side of the trio's wire contract, as a C or C++ drive or
- * EtherCAT process would speak it. It plays the plant exactly as `puma-plant run` does: a
+ * EtherCAT process would speak it. The drive's logic is the library's (afc_drive_*, the same
+ * state machine as puma-plant's): command acceptance, lateness, the grace window, the brake,
+ * the e-stop's latch (requests on <ns>/estop, answered on <ns>/estop_ack) and the joint limits
+ * of the scenario; this file keeps only the I/O and the clock. It plays the plant exactly as
+ * `puma-plant run` does: a
  * 1 kHz loop on absolute deadlines (clock_nanosleep, TIMER_ABSTIME); at kT it publishes the
  * state on <ns>/state; at the drives' output latch kT + L (afc_drives.latch_s) it takes the
  * newest acceptable command from <ns>/command and integrates the period, until L with the
@@ -13,7 +17,9 @@
  * last state has arrived.
  *
  * The physics is the PUMA 560 emulator through the afc C ABI: the stand-in for real drives.
- * Replace afc_plant_* with your drives' read and write, and the rest stays.
+ * Replace afc_plant_* with your drives' read and write, and the rest stays. Unlike puma-plant it
+ * keeps no checkpoint: a restarted bridge starts with the e-stop released (a real drive keeps
+ * the latch and gives it back with afc_drive_restore).
  *
  * Build against the installed library (tools/install-capi.sh --prefix PREFIX --features full):
  *   cc -O2 examples/c/plant_bridge.c $(pkg-config --cflags --libs afc) -Wl,-rpath,PREFIX/lib -lm -o plant_bridge
@@ -41,8 +47,6 @@
 #include <time.h>
 #include <unistd.h>
 
-/* A command beyond this many times the drive's limit is rejected as absurd, not saturated. */
-#define ABSURD_FACTOR 1000.0
 /* Lockstep: re-send the state this often while waiting (the channel keeps no history). */
 #define RESEND_NS 50000000ull
 
@@ -100,58 +104,72 @@ static int schedule_wait(schedule *s, uint64_t *deadline, uint64_t *wake, uint64
 }
 
 typedef struct {
-    uint64_t ticks, stale_command_ticks, rejected_commands, command_lost_ticks, command_lost_events, skipped_periods,
-        late_commands, late_wakeups, longest_command_gap;
+    uint64_t ticks, skipped_periods, late_wakeups;
 } report;
 
 typedef struct {
     afc_plant *plant;
     puma_wire *wire;
     afc_drives drives;
+    afc_drive *drive; /* the drive's logic: what the drives do at each latch */
+    uint32_t estop_engaged;
     uint64_t period_ns, latch_ns, epoch_ns, seq;
-    uint64_t grace_periods, stale_run; /* the grace window, and the periods run without a command */
-    int lost;
     afc_plant_state next; /* the state at the next deadline, integrated at the latch */
     int have_next;
     double effort[3];
     int have_command;
     puma_command_v1 command;
     uint64_t command_applied_ns;
-    uint32_t faults, brake;
+    uint32_t faults, brake; /* the bridge's own event bits (a diverged step); the brake in force */
     puma_state_v1 last_published;
     report r;
 } bridge;
 
-/* Finite, in this plant's unit, a known mode, and not absurd. */
-static int acceptable(const bridge *b, const puma_command_v1 *c) {
-    if (c->kind != b->drives.effort_kind || (c->mode != PUMA_MODE_RUN && c->mode != PUMA_MODE_HOLD)) return 0;
-    for (int j = 0; j < 3; j++) {
-        if (!isfinite(c->effort[j]) || fabs(c->effort[j]) > ABSURD_FACTOR * b->drives.effort_limit[j]) return 0;
-    }
-    return 1;
-}
-
-/* Drains <ns>/command; the newest acceptable command is the one in force. Whether one came.
- * A command answering a state older than `due` missed its own latch: counted late. */
+/* Drains <ns>/command into the drive logic; the newest command it accepts is the one in force.
+ * Whether one came. A command answering a state older than `due` missed its own latch: the
+ * logic counts it late (PUMA_SEQ_NONE: no such check, as in lockstep). */
 static int take_commands(bridge *b, uint64_t now, uint64_t due) {
     int fresh = 0;
     puma_command_v1 c;
     while (puma_receive_command(b->wire, &c) == PUMA_STATUS_OK) {
-        if (due != PUMA_SEQ_NONE && c.state_seq < due) {
-            b->r.late_commands++;
-            b->faults |= PUMA_FAULT_LATE_COMMAND;
-        }
-        if (acceptable(b, &c)) {
+        afc_drive_command dc = {c.seq, c.state_seq, c.state_sampled_ns, {c.effort[0], c.effort[1], c.effort[2]},
+                                c.kind, c.mode};
+        uint32_t accepted = 0;
+        afc_drive_offer_command(b->drive, &dc, due, &accepted);
+        if (accepted) {
             b->command = c;
             b->have_command = 1;
             fresh = 1;
-        } else {
-            b->r.rejected_commands++;
-            b->faults |= PUMA_FAULT_COMMAND_REJECTED;
         }
     }
     if (fresh) b->command_applied_ns = now;
     return fresh;
+}
+
+/* Takes the e-stop requests waiting, hands each to the drive logic and answers it; they act
+ * from this latch on. */
+static void take_estops(bridge *b, uint64_t now) {
+    puma_estop_v1 r;
+    while (puma_receive_estop(b->wire, &r) == PUMA_STATUS_OK) {
+        uint32_t engaged = 0;
+        int accepted = afc_drive_offer_estop(b->drive, r.action, b->seq, &engaged) == AFC_STATUS_OK;
+        /* An unknown action is refused (AFC_STATUS_BAD_ENUM) and changes nothing. */
+        if (accepted) b->estop_engaged = engaged;
+        else engaged = b->estop_engaged;
+        puma_estop_ack_v1 ack;
+        memset(&ack, 0, sizeof ack);
+        ack.request_seq = r.seq;
+        ack.request_publish_ns = r.publish_ns;
+        ack.received_ns = now;
+        ack.tick = b->seq > 0 ? b->seq - 1 : 0; /* the state whose latch this is */
+        ack.plant_time_s = b->last_published.plant_time_s;
+        ack.action = r.action;
+        ack.source = r.source;
+        ack.pid = r.pid;
+        ack.accepted = (uint32_t)accepted;
+        ack.engaged = engaged;
+        puma_answer_estop(b->wire, &ack);
+    }
 }
 
 static void set_brake(bridge *b, uint32_t joints) {
@@ -159,26 +177,13 @@ static void set_brake(bridge *b, uint32_t joints) {
     b->brake = joints;
 }
 
-/* The effort and the brake for the coming period, after a latch that found a fresh command
- * or not: the command in force within the grace window, the brake after it. */
-static void arm_command(bridge *b, int fresh) {
-    b->stale_run = fresh ? 0 : b->stale_run + 1;
-    if (b->have_command && b->stale_run > b->r.longest_command_gap) b->r.longest_command_gap = b->stale_run;
-    int lost = b->have_command && b->stale_run >= b->grace_periods;
-    if (lost && !b->lost) b->r.command_lost_events++;
-    b->lost = lost;
-    int hold = (b->have_command && !lost) ? b->command.mode == PUMA_MODE_HOLD : 1;
-    if (lost) {
-        b->faults |= PUMA_FAULT_COMMAND_LOST;
-        b->r.command_lost_ticks++;
-    }
-    if (!hold) {
-        memcpy(b->effort, b->command.effort, sizeof b->effort);
-        if (b->brake != 0) set_brake(b, 0);
-    } else {
-        memset(b->effort, 0, sizeof b->effort);
-        if (b->brake != 7) set_brake(b, 7);
-    }
+/* The latch: the drive logic says what the drives do over the coming period. */
+static void arm_command(bridge *b) {
+    afc_drive_output d;
+    afc_drive_latch(b->drive, b->seq, &d);
+    memcpy(b->effort, d.effort, sizeof b->effort);
+    uint32_t joints = d.brake ? 7u : 0u;
+    if (b->brake != joints) set_brake(b, joints);
 }
 
 /* One period with the effort in force; a diverged step is refused (state held) and flagged. */
@@ -194,7 +199,14 @@ static afc_plant_state integrate(bridge *b) {
 static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint64_t sampled, uint32_t extra) {
     puma_state_v1 st;
     memset(&st, 0, sizeof st);
-    uint32_t f = b->faults | extra;
+    /* The drive watches what its encoders measure: a tripped limit shows in this state and
+     * brakes from the next latch. */
+    uint32_t drive_flags = 0;
+    afc_drive_observe(b->drive, s->q_measured, s->qd, NULL);
+    afc_drive_take_flags(b->drive, &drive_flags);
+    afc_drive_counters counters;
+    afc_drive_get_counters(b->drive, &counters);
+    uint32_t f = b->faults | drive_flags | extra;
     if (s->saturated) f |= PUMA_FAULT_SATURATED;
     if (s->at_end_stop) f |= PUMA_FAULT_END_STOP;
     if (s->braked) f |= PUMA_FAULT_BRAKED;
@@ -216,8 +228,8 @@ static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint6
     st.command_seq = b->have_command ? b->command.seq : PUMA_SEQ_NONE;
     st.command_applied_ns = b->command_applied_ns;
     st.command_state_sampled_ns = b->have_command ? b->command.state_sampled_ns : 0;
-    st.stale_command_ticks = b->r.stale_command_ticks;
-    st.rejected_commands = b->r.rejected_commands;
+    st.stale_command_ticks = counters.stale_command_ticks;
+    st.rejected_commands = counters.rejected_commands;
     st.faults = f;
     st.saturated_joints = s->saturated;
     puma_status status = puma_publish_state(b->wire, &st);
@@ -233,9 +245,8 @@ static int publish(bridge *b, const afc_plant_state *s, uint64_t deadline, uint6
     }
     b->seq++;
     b->r.ticks = b->seq;
-    /* COMMAND_REJECTED, DIVERGED, COMMAND_LOST and LATE_COMMAND are reported once per event. */
-    b->faults &= ~(PUMA_FAULT_COMMAND_REJECTED | PUMA_FAULT_DIVERGED | PUMA_FAULT_COMMAND_LOST
-                   | PUMA_FAULT_LATE_COMMAND);
+    /* DIVERGED is reported once per event (the drive logic reports its own events once). */
+    b->faults &= ~PUMA_FAULT_DIVERGED;
     return 1;
 }
 
@@ -247,9 +258,9 @@ static int tick(bridge *b, uint64_t deadline, uint64_t wake) {
     uint64_t due = b->seq - 1;
     sleep_until(deadline + b->latch_ns);
     uint64_t now = now_ns();
-    int fresh = take_commands(b, now, due);
-    if (!fresh && b->seq > 1) b->r.stale_command_ticks++;
-    arm_command(b, fresh);
+    take_estops(b, now);
+    take_commands(b, now, due);
+    arm_command(b);
     b->next = integrate(b);
     b->have_next = 1;
     return 1;
@@ -298,7 +309,8 @@ static int run_lockstep(bridge *b, uint64_t max_ticks, uint64_t timeout_ns) {
             }
             puma_wait(b->wire, 10000000ull);
         }
-        arm_command(b, 1);
+        take_estops(b, now_ns());
+        arm_command(b);
         s = integrate(b);
     }
 }
@@ -388,8 +400,12 @@ int main(int argc, char **argv) {
         fprintf(stderr, "plant_bridge: plant.latch_substeps = 0 (no dead time) is for offline runs and lockstep only\n");
         return 2;
     }
-    b.grace_periods = (uint64_t)ceil(timeout_ms * 1e6 / (double)b.period_ns);
-    if (b.grace_periods == 0) b.grace_periods = 1;
+    uint64_t grace_periods = (uint64_t)ceil(timeout_ms * 1e6 / (double)b.period_ns);
+    if (grace_periods == 0) grace_periods = 1;
+    if (afc_drive_new(b.plant, grace_periods, &b.drive) != AFC_STATUS_OK) {
+        fprintf(stderr, "plant_bridge: %s\n", afc_last_error());
+        return 1;
+    }
     uint64_t max_ticks = duration > 0.0 ? (uint64_t)llround(duration / b.drives.period_s) + 1 : 0;
 
     char timer_slack[64] = "on, 1 ns", fifo_s[96] = "off", cpu_s[96] = "off", mlock_s[96] = "off", pm_qos_s[160] = "off";
@@ -465,6 +481,8 @@ int main(int argc, char **argv) {
     uint64_t now = now_ns();
     publish(&b, &s, now, now, PUMA_FAULT_SHUTDOWN);
     long rss_end = resident_kb();
+    afc_drive_counters c;
+    afc_drive_get_counters(b.drive, &c);
     if (out) {
         char path[4096];
         snprintf(path, sizeof path, "%s/plant.json", out);
@@ -479,21 +497,26 @@ int main(int argc, char **argv) {
                     "\"pm_qos\": \"%s\"},\n"
                     "  \"report\": {\"ticks\": %llu, \"stale_command_ticks\": %llu, \"rejected_commands\": %llu, "
                     "\"command_lost_ticks\": %llu, \"command_lost_events\": %llu, \"skipped_periods\": %llu, "
-                    "\"late_commands\": %llu, \"late_wakeups\": %llu, \"longest_command_gap\": %llu},\n"
+                    "\"late_commands\": %llu, \"late_wakeups\": %llu, \"longest_command_gap\": %llu, "
+                    "\"estop_engagements\": %llu, \"estop_releases\": %llu, \"estop_ticks\": %llu, "
+                    "\"limit_trips\": %llu, \"limit_ticks\": %llu},\n"
                     "  \"resident_kb\": {\"start\": %ld, \"end\": %ld}\n}\n",
                     scenario, fifo_s, cpu_s, mlock_s, timer_slack, pm_qos_s, (unsigned long long)b.r.ticks,
-                    (unsigned long long)b.r.stale_command_ticks, (unsigned long long)b.r.rejected_commands,
-                    (unsigned long long)b.r.command_lost_ticks, (unsigned long long)b.r.command_lost_events,
-                    (unsigned long long)b.r.skipped_periods, (unsigned long long)b.r.late_commands,
-                    (unsigned long long)b.r.late_wakeups, (unsigned long long)b.r.longest_command_gap, rss_start,
-                    rss_end);
+                    (unsigned long long)c.stale_command_ticks, (unsigned long long)c.rejected_commands,
+                    (unsigned long long)c.command_lost_ticks, (unsigned long long)c.command_lost_events,
+                    (unsigned long long)b.r.skipped_periods, (unsigned long long)c.late_commands,
+                    (unsigned long long)b.r.late_wakeups, (unsigned long long)c.longest_command_gap,
+                    (unsigned long long)c.estop_engagements, (unsigned long long)c.estop_releases,
+                    (unsigned long long)c.estop_ticks, (unsigned long long)c.limit_trips,
+                    (unsigned long long)c.limit_ticks, rss_start, rss_end);
             fclose(f);
         }
     }
     fprintf(stderr, "plant_bridge: %llu ticks, %llu without a fresh command, %llu commands rejected\n",
-            (unsigned long long)b.r.ticks, (unsigned long long)b.r.stale_command_ticks,
-            (unsigned long long)b.r.rejected_commands);
+            (unsigned long long)b.r.ticks, (unsigned long long)c.stale_command_ticks,
+            (unsigned long long)c.rejected_commands);
     puma_wire_close(b.wire);
+    afc_drive_free(b.drive);
     afc_plant_free(b.plant);
     free(file);
     if (dma_latency_fd >= 0) close(dma_latency_fd);

@@ -89,9 +89,11 @@ pub struct PlantConfig {
     pub qd0: Vector3,
 }
 
-/// The soft position limits by default: this far inside each end stop (5 degrees), so that
-/// the drive stops a joint before it reaches the stop.
-pub const SOFT_LIMIT_MARGIN_RAD: f64 = 5.0 * core::f64::consts::PI / 180.0;
+/// The soft position limits by default: this far inside each end stop (1 degree), so that
+/// the drive stops a joint before it reaches the stop. Not more: a controller that takes
+/// over a braked arm in scenario D (`tests/tests/faults.rs`) drives joint 3 to 2.5 degrees
+/// from its stop (0.741 of 0.785 rad, measured 2026-12-18), and must not trip.
+pub const SOFT_LIMIT_MARGIN_RAD: f64 = 1.0 * core::f64::consts::PI / 180.0;
 
 /// `[plant.limits]`: the limits the drive enforces, narrower than the arm's if given. Beyond
 /// them the drive brakes and reports a `limit` fault naming the joint ([`crate::drive`]).
@@ -275,7 +277,7 @@ impl PlantConfig {
             let bad = |value| PlantError::Config {
                 key: Q[j],
                 value,
-                expected: "lowest < highest, inside the default soft limits (5 degrees inside the end stops)",
+                expected: "lowest < highest, inside the default soft limits (1 degree inside the end stops)",
             };
             if lo.is_nan() || lo < dlo {
                 return Err(bad(lo));

@@ -54,7 +54,7 @@ fn c_loses_control_under_the_model_reading() {
 #[test]
 fn c_under_the_model_reading_is_stopped_by_the_drive_s_limits() {
     // With the drive's limits (the default), the same loss of control trips joint 3's soft
-    // limit within a fifth of a second: the drive brakes the arm, and the run ends there.
+    // limit within a quarter of a second (0.233 s): the drive brakes the arm, and the run ends there.
     let s = summary("C", &["controller.reading=model"]);
     assert!(!s.stable);
     let why = s.stability.reasons.join("; ");

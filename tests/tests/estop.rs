@@ -2,7 +2,8 @@
 //! engagement brakes from the latch that takes it, so the next state shows it; it latches
 //! across kills and restarts of the controller and the plant, and across a new launch on the
 //! namespace; a release lets the arm move only with fresh commands. The latencies are printed
-//! (run with --nocapture), never asserted; the ticks are.
+//! (run with --nocapture), never asserted; the ticks are. The C drive bridge, whose drive logic
+//! is the library's (`afc_drive_*`), is held to the same.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -38,14 +39,24 @@ fn percentiles(mut v: Vec<f64>) -> String {
 /// 100 engagements and releases against a running plant and controller: every engagement is
 /// braked in the state after the acknowledged one, the arm stands still while engaged, and
 /// after each release it moves again.
-fn hundred_engagements(ns: &str, out: &Path, loops: &[&str]) {
+/// The plant side: `puma-plant run`, or the C drive bridge (`examples/c/plant_bridge.c`).
+fn plant_side(c_bridge: bool) -> (std::path::PathBuf, &'static [&'static str]) {
+    match c_bridge {
+        false => (bin("puma-plant"), &["run"]),
+        true => (system_tests::c_plant_bridge().to_path_buf(), &[]),
+    }
+}
+
+fn hundred_engagements(ns: &str, out: &Path, c_bridge: bool, loops: &[&str]) {
     let probe = Peer::open(ns);
     let sub = probe.states();
     let states = || drain(&sub);
     let o = out.to_str().unwrap();
-    let mut plant_args = vec!["run", "--ns", ns, "--out", o, "--duration", "3600"];
+    let (program, leading) = plant_side(c_bridge);
+    let mut plant_args = leading.to_vec();
+    plant_args.extend_from_slice(&["--ns", ns, "--out", o, "--duration", "3600"]);
     plant_args.extend_from_slice(loops);
-    let mut plant = Proc::start("plant", &bin("puma-plant"), &plant_args, &out.join("plant.log"));
+    let mut plant = Proc::start("plant", &program, &plant_args, &out.join("plant.log"));
     plant.wait_ready(Duration::from_secs(20));
     let mut ctrl_args = vec!["run", "--ns", ns, "--out", o, "--duration", "3600", "--startup-timeout", "20"];
     ctrl_args.extend_from_slice(loops);
@@ -92,11 +103,14 @@ fn hundred_engagements(ns: &str, out: &Path, loops: &[&str]) {
         let moving = until_seq(&states, &mut seen, released.tick + 10);
         assert_eq!(moving.faults & faults::BRAKED, 0, "release {n}: state {} still braked", moving.seq);
     }
-    eprintln!("e-stop {loops:?}: request to the latch that took it: {}", percentiles(to_latch_us));
-    eprintln!("e-stop {loops:?}: request to the first state showing it: {}", percentiles(to_state_us));
+    let side = if c_bridge { "C bridge" } else { "puma-plant" };
+    eprintln!("e-stop {side} {loops:?}: request to the latch that took it: {}", percentiles(to_latch_us));
+    eprintln!("e-stop {side} {loops:?}: request to the first state showing it: {}", percentiles(to_state_us));
     if loops.is_empty() {
         // Real time only: lockstep has no period to skip.
-        eprintln!("e-stop {loops:?}: periods lost right after the acting latch: {skipped_after} of 100");
+        eprintln!(
+            "e-stop {side} {loops:?}: periods lost right after the acting latch: {skipped_after} of 100"
+        );
     }
     controller.signal(SIGINT);
     controller.wait(Duration::from_secs(20));
@@ -111,14 +125,28 @@ fn hundred_engagements(ns: &str, out: &Path, loops: &[&str]) {
 fn every_engagement_brakes_at_the_next_tick_in_lockstep() {
     let _turn = take_turn();
     let (ns, out) = (namespace("estop-lockstep"), out_dir("estop-lockstep"));
-    hundred_engagements(&ns, &out, &["--lockstep"]);
+    hundred_engagements(&ns, &out, false, &["--lockstep"]);
+}
+
+#[test]
+fn the_c_drive_bridge_honours_the_estop_at_the_next_tick_in_lockstep() {
+    let _turn = take_turn();
+    let (ns, out) = (namespace("estop-c-lockstep"), out_dir("estop-c-lockstep"));
+    hundred_engagements(&ns, &out, true, &["--lockstep"]);
+}
+
+#[test]
+fn the_c_drive_bridge_honours_the_estop_at_the_next_tick_in_real_time() {
+    let _turn = take_turn();
+    let (ns, out) = (namespace("estop-c-rt"), out_dir("estop-c-rt"));
+    hundred_engagements(&ns, &out, true, &[]);
 }
 
 #[test]
 fn every_engagement_brakes_at_the_next_tick_in_real_time() {
     let _turn = take_turn();
     let (ns, out) = (namespace("estop-rt"), out_dir("estop-rt"));
-    hundred_engagements(&ns, &out, &[]);
+    hundred_engagements(&ns, &out, false, &[]);
 }
 
 /// No plant: `puma-estop` says so and fails; with one, it exits 0 naming the tick.

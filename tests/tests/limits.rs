@@ -1,18 +1,34 @@
 //! The drive's limits, end to end: a trio whose controller drives a joint past its soft limit
 //! is braked by the plant at the next tick, and the run says which joint and which limit. D
 //! under the model reading (the controller's wrong model of the arm) drives joint 3 up into
-//! its soft limit (0.698 rad, 5 degrees inside its end stop) within 0.06 s.
+//! its soft limit (0.768 rad, 1 degree inside its end stop) within 0.1 s.
 
 use std::time::Duration;
 use system_tests::{SIGINT, TrioArgs, bin, namespace, out_dir, read_json, start_trio, take_turn};
 
 #[test]
 fn a_joint_past_its_soft_limit_brakes_the_arm_and_the_summary_names_it() {
+    past_the_soft_limit("limit", (bin("puma-plant"), &["run"]), &["--set", "controller.reading=model"]);
+}
+
+#[test]
+fn the_c_drive_bridge_enforces_the_same_limits() {
+    // The bridge reads the scenario itself (with no overrides): the model reading is the
+    // controller's only.
+    let program = system_tests::c_plant_bridge().to_path_buf();
+    past_the_soft_limit("limit-c", (program, &["--scenario", "D"]), &[]);
+}
+
+/// Runs the lockstep trio with the plant side `plant` (`plant_set`: its own overrides) and
+/// the controller under the model reading, and checks the trip against `puma-sim`.
+fn past_the_soft_limit(name: &str, plant: (std::path::PathBuf, &[&str]), plant_set: &[&str]) {
     let _turn = take_turn();
-    let (ns, out) = (namespace("limit"), out_dir("limit"));
-    let loops = ["--lockstep", "--duration", "1", "--set", "controller.reading=model"];
-    let args = TrioArgs { monitor: &["--mode", "lockstep"], loops: &loops, controller: &[] };
-    let (mut monitor, mut plant, mut controller) = start_trio(&ns, &out, (bin("puma-plant"), &["run"]), args);
+    let (ns, out) = (namespace(name), out_dir(name));
+    let mut loops = vec!["--lockstep", "--duration", "1"];
+    loops.extend_from_slice(plant_set);
+    let controller = if plant_set.is_empty() { &["--set", "controller.reading=model"][..] } else { &[][..] };
+    let args = TrioArgs { monitor: &["--mode", "lockstep"], loops: &loops, controller };
+    let (mut monitor, mut plant, mut controller) = start_trio(&ns, &out, plant, args);
     assert!(plant.wait(Duration::from_secs(60)).success(), "see {}", out.join("plant.log").display());
     assert!(controller.wait(Duration::from_secs(60)).success());
     monitor.signal(SIGINT);
