@@ -1380,6 +1380,17 @@ afc_status afc_drive_latch(struct afc_drive *drive,
 #endif
 
 #if defined(AFC_FEATURE_EMULATOR)
+// Lockstep: `*answered` is 1 if the command in force answers state `seq` (the last one
+// published): a lockstep drive latches and advances only then. Allocation-free.
+//
+// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+//
+// # Safety
+// `drive` is null or a live handle; `answered` is null or writable.
+afc_status afc_drive_answers(const struct afc_drive *drive, uint64_t seq, uint32_t *answered);
+#endif
+
+#if defined(AFC_FEATURE_EMULATOR)
 // The drive's bits for the state to publish (`PUMA_FAULT_*`): the standing ones (e-stop,
 // limits and their joints, command lost) and the events since the last call (a rejected or
 // a late command), which are then cleared. The host adds its own (braked, saturated, end

@@ -280,6 +280,30 @@ pub unsafe extern "C" fn afc_drive_latch(
     AFC_STATUS_OK
 }
 
+/// Lockstep: `*answered` is 1 if the command in force answers state `seq` (the last one
+/// published): a lockstep drive latches and advances only then. Allocation-free.
+///
+/// In the `emulator` build only (`AFC_FEATURE_EMULATOR`).
+///
+/// # Safety
+/// `drive` is null or a live handle; `answered` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_drive_answers(
+    drive: *const afc_drive,
+    seq: u64,
+    answered: *mut u32,
+) -> afc_status {
+    // SAFETY: the caller's contract.
+    let (Some(d), Some(answered)) = (unsafe { (drive.as_ref(), answered.as_mut()) }) else {
+        return fail_static(
+            AFC_STATUS_NULL_POINTER,
+            c"afc_drive_answers: a null pointer (drive or answered)",
+        );
+    };
+    *answered = u32::from(d.link.answers(seq));
+    AFC_STATUS_OK
+}
+
 /// The drive's bits for the state to publish (`PUMA_FAULT_*`): the standing ones (e-stop,
 /// limits and their joints, command lost) and the events since the last call (a rejected or
 /// a late command), which are then cleared. The host adds its own (braked, saturated, end

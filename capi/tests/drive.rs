@@ -63,6 +63,14 @@ fn commands_estops_and_limits_through_the_abi() {
     let braked = afc_drive_output { effort: [0.0; 3], brake: 1, reserved: 0 };
     let running = |e: f64| afc_drive_output { effort: [e; 3], brake: 0, reserved: 0 };
     assert_eq!(tick(d, 0, Q0, [0.0; 3], &command(0, 2.0)), running(2.0));
+    let mut answered = 0;
+    // SAFETY: a live handle and a valid pointer.
+    unsafe {
+        assert_eq!(afc_drive_answers(d, 0, &mut answered), AFC_STATUS_OK);
+        assert_eq!(answered, 1, "the command in force answers state 0");
+        assert_eq!(afc_drive_answers(d, 1, &mut answered), AFC_STATUS_OK);
+        assert_eq!(answered, 0);
+    }
     // Another unit, an unknown mode, an absurd effort: rejected, the one in force stays.
     for bad in [
         afc_drive_command { kind: PUMA_EFFORT_TORQUE, ..command(1, 1.0) },
@@ -142,6 +150,7 @@ fn refusals_are_named() {
         assert_eq!(afc_drive_observe(null_mut(), null(), null(), null_mut()), AFC_STATUS_NULL_POINTER);
         assert_eq!(afc_drive_offer_command(null_mut(), null(), 0, null_mut()), AFC_STATUS_NULL_POINTER);
         assert_eq!(afc_drive_take_flags(null_mut(), null_mut()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_drive_answers(null(), 0, null_mut()), AFC_STATUS_NULL_POINTER);
         assert_eq!(afc_drive_get_counters(null(), null_mut()), AFC_STATUS_NULL_POINTER);
         assert_eq!(afc_drive_restore(null_mut(), 0, 0), AFC_STATUS_NULL_POINTER);
         afc_plant_free(plant);

@@ -38,16 +38,33 @@ pub struct ModelAnswer {
 
 const FIELDS: [&str; 4] = ["q", "qd", "qdd", "tau"];
 
-/// Parses and answers one line; the error is the message to print (without the line number).
-pub fn answer_line(dynamics: &Dynamics, line: &str) -> Result<ModelAnswer, String> {
+/// Why a line was not answered: the message to print (without the line number).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct LineError(String);
+
+impl From<String> for LineError {
+    fn from(message: String) -> Self {
+        Self(message)
+    }
+}
+
+impl From<&str> for LineError {
+    fn from(message: &str) -> Self {
+        Self(message.to_owned())
+    }
+}
+
+/// Parses and answers one line.
+pub fn answer_line(dynamics: &Dynamics, line: &str) -> Result<ModelAnswer, LineError> {
     let value: serde_json::Value = serde_json::from_str(line).map_err(|e| format!("not valid JSON: {e}"))?;
     let object = value
         .as_object()
         .ok_or("expected a JSON object such as {\"q\":[0,0,0],\"qd\":[0,0,0],\"qdd\":[0,0,0]}")?;
     if let Some(key) = object.keys().find(|k| !FIELDS.contains(&k.as_str())) {
-        return Err(format!("unknown field `{key}` (expected q, qd, qdd and optionally tau)"));
+        return Err(format!("unknown field `{key}` (expected q, qd, qdd and optionally tau)").into());
     }
-    let vector = |key: &str| -> Result<Option<Vector3>, String> {
+    let vector = |key: &str| -> Result<Option<Vector3>, LineError> {
         let Some(v) = object.get(key) else { return Ok(None) };
         let items =
             v.as_array().ok_or_else(|| format!("field `{key}`: expected an array of 3 numbers, got {v}"))?;
@@ -55,20 +72,21 @@ pub fn answer_line(dynamics: &Dynamics, line: &str) -> Result<ModelAnswer, Strin
             return Err(format!(
                 "field `{key}`: expected an array of 3 numbers, got {} elements",
                 items.len()
-            ));
+            )
+            .into());
         }
         let mut out = Vector3::zeros();
         for (j, item) in items.iter().enumerate() {
             let x =
                 item.as_f64().ok_or_else(|| format!("field `{key}`[{j}]: expected a number, got {item}"))?;
             if !x.is_finite() {
-                return Err(format!("field `{key}`[{j}]: non-finite number"));
+                return Err(format!("field `{key}`[{j}]: non-finite number").into());
             }
             out[j] = x;
         }
         Ok(Some(out))
     };
-    let required = |key: &str| vector(key)?.ok_or_else(|| format!("missing field `{key}`"));
+    let required = |key: &str| vector(key)?.ok_or_else(|| LineError(format!("missing field `{key}`")));
     let (q, qd, qdd) = (required("q")?, required("qd")?, required("qdd")?);
     let tau_in = vector("tau")?;
 

@@ -427,7 +427,7 @@ impl Emulator {
                 let now = monotonic_ns();
                 self.take_estops(now);
                 self.take_commands(now, None);
-                if self.command.is_some_and(|c| c.state_seq == answered) {
+                if self.link.answers(answered) {
                     break;
                 }
                 if signals::termination_requested() {

@@ -295,7 +295,9 @@ static int run_lockstep(bridge *b, uint64_t max_ticks, uint64_t timeout_ns) {
         for (;;) {
             now = now_ns();
             take_commands(b, now, PUMA_SEQ_NONE);
-            if (b->have_command && b->command.state_seq == answered) break;
+            uint32_t done = 0;
+            afc_drive_answers(b->drive, answered, &done);
+            if (done) break;
             if (stop_requested) return 1;
             if (now - waited_since > timeout_ns) {
                 fprintf(stderr, "plant_bridge: lockstep: no command answered state %llu within %llu ms\n",

@@ -59,7 +59,7 @@ impl Receiver {
     /// Returns once they are open, or with the error that kept them closed.
     pub fn spawn(ns: &str, max_queued: usize) -> anyhow::Result<Self> {
         let (tx, batches) = mpsc::channel::<Vec<Sample>>();
-        let (ready_tx, ready) = mpsc::sync_channel::<Result<(), String>>(1);
+        let (ready_tx, ready) = mpsc::sync_channel::<Result<(), wire::WireError>>(1);
         let queued = Arc::new(AtomicUsize::new(0));
         let stop = Arc::new(AtomicBool::new(false));
         let (q, s, ns) = (queued.clone(), stop.clone(), ns.to_owned());
@@ -80,7 +80,7 @@ impl Receiver {
                     ports
                 }
                 Err(e) => {
-                    let _ = ready_tx.send(Err(e.to_string()));
+                    let _ = ready_tx.send(Err(e));
                     return;
                 }
             };
@@ -121,7 +121,7 @@ impl Receiver {
             Ok(Ok(())) => Ok(Self { batches, queued, stop, thread: Some(thread), peak_queued: 0 }),
             Ok(Err(e)) => {
                 let _ = thread.join();
-                Err(anyhow::anyhow!(e))
+                Err(e.into())
             }
             Err(_) => {
                 let _ = thread.join();

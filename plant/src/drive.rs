@@ -15,6 +15,10 @@
 //! | holding | the command in force says hold | brakes on |
 //! | running | the command in force says run | its effort, brakes off |
 //!
+//! **Lockstep.** A lockstep host publishes a state, offers commands until the one in force
+//! answers it ([`DriveLink::answers`]), then latches and advances: the trio equals the offline
+//! simulator to the bit.
+//!
 //! **Command loss** is counted as a drive counts it: in periods the plant ran, latched and
 //! found no fresh command. The command in force is held for the grace window (`grace_periods`),
 //! then the brakes go on. A plant's own late wake-ups are not loss: no controller could have
@@ -427,6 +431,13 @@ impl DriveLink {
             f |= DriveFlags::COMMAND_LOST;
         }
         f | self.tripped.flags()
+    }
+
+    /// Lockstep: whether the command in force answers state `seq`, the last one published; a
+    /// lockstep plant latches and advances only then (the controller took that state and
+    /// answered it, whatever else arrived meanwhile).
+    pub fn answers(&self, seq: u64) -> bool {
+        self.command.is_some_and(|c| c.state_seq == seq)
     }
 
     /// The command in force, if any.

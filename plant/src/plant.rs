@@ -371,6 +371,7 @@ impl PlantConfig {
     }
 }
 
+#[cfg(feature = "scenario")]
 impl scenario::PlantSection for PlantConfig {
     fn check(&mut self, q0: Vector3) -> Result<(), scenario::SectionError> {
         self.q0 = q0;

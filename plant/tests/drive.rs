@@ -52,6 +52,20 @@ fn braked_until_the_first_command_then_its_effort() {
 }
 
 #[test]
+fn lockstep_advances_on_the_command_answering_the_last_state() {
+    let mut l = link(3);
+    assert!(!l.answers(0), "no command yet");
+    assert!(l.offer_command(&run(0, 0, 1.0), None));
+    assert!(l.answers(0) && !l.answers(1));
+    // A stale command (of an older state) does not answer the newer one; a rejected one
+    // does not replace the one in force.
+    assert!(!l.offer_command(&run(1, 1, f64::NAN), None));
+    assert!(!l.answers(1) && l.answers(0));
+    assert!(l.offer_command(&run(1, 1, 1.0), None));
+    assert!(l.answers(1));
+}
+
+#[test]
 fn a_hold_command_brakes() {
     let mut l = link(3);
     let hold = DriveCommand { mode: Some(CommandMode::Hold), ..run(0, 0, 5.0) };

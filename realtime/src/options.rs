@@ -43,10 +43,10 @@ impl Granted {
         matches!(self, Self::On(_))
     }
 
-    fn of(result: Result<String, String>) -> Self {
+    fn of<E: std::fmt::Display>(result: Result<String, E>) -> Self {
         match result {
             Ok(what) => Self::On(what),
-            Err(why) => Self::Refused(why),
+            Err(why) => Self::Refused(why.to_string()),
         }
     }
 }
@@ -62,10 +62,23 @@ impl std::fmt::Display for Granted {
     }
 }
 
-impl std::str::FromStr for Granted {
-    type Err = String;
+/// A text that is not a [`Granted`].
+#[derive(Debug, thiserror::Error)]
+#[error("`{0}`: expected off, on, `on, <what>` or `refused: <why>`")]
+pub struct ParseGrantedError(String);
 
-    fn from_str(s: &str) -> Result<Self, String> {
+/// Why the real-time options were not applied.
+#[derive(Debug, thiserror::Error)]
+pub enum RtError {
+    /// An option was refused, and `strict` asked to fail on that.
+    #[error("a real-time option was refused and --strict was given: {0:?}")]
+    Refused(Box<RtReport>),
+}
+
+impl std::str::FromStr for Granted {
+    type Err = ParseGrantedError;
+
+    fn from_str(s: &str) -> Result<Self, ParseGrantedError> {
         if s == "off" {
             Ok(Self::Off)
         } else if let Some(why) = s.strip_prefix("refused: ") {
@@ -73,7 +86,7 @@ impl std::str::FromStr for Granted {
         } else if let Some(what) = s.strip_prefix("on") {
             Ok(Self::On(what.trim_start_matches([',', ' ']).to_owned()))
         } else {
-            Err(format!("`{s}`: expected off, on, `on, <what>` or `refused: <why>`"))
+            Err(ParseGrantedError(s.to_owned()))
         }
     }
 }
@@ -129,11 +142,11 @@ fn os_error() -> String {
 impl RtOptions {
     /// Applies the options to the calling thread/process. Returns the report and what must
     /// stay held, or, with `strict`, an error naming the first refusal.
-    pub fn apply(&self) -> Result<(RtReport, RtHold), String> {
+    pub fn apply(&self) -> Result<(RtReport, RtHold), RtError> {
         // SAFETY: a plain syscall with valid arguments.
         let slack_set = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong) } == 0;
         let mut report = RtReport {
-            timer_slack: Granted::of(if slack_set { Ok("1 ns".into()) } else { Err(os_error()) }),
+            timer_slack: Granted::of(if slack_set { Ok("1 ns".to_owned()) } else { Err(os_error()) }),
             ..RtReport::default()
         };
         if self.mlock {
@@ -175,7 +188,7 @@ impl RtOptions {
             }));
         }
         if self.strict && report.any_refused() {
-            return Err(format!("a real-time option was refused and --strict was given: {report:?}"));
+            return Err(RtError::Refused(Box::new(report)));
         }
         Ok((report, hold))
     }
@@ -221,7 +234,7 @@ impl RtArgs {
     /// Applies the options over `defaults` (the process's own, `None` where the loop needs no
     /// real-time scheduling, as in lockstep); every refusal is said on stderr, prefixed with
     /// `process`. Keep the returned hold alive while the loop runs.
-    pub fn apply(&self, process: &str, defaults: Option<RtOptions>) -> Result<(RtReport, RtHold), String> {
+    pub fn apply(&self, process: &str, defaults: Option<RtOptions>) -> Result<(RtReport, RtHold), RtError> {
         let d = match (self.no_rt, defaults) {
             (true, _) | (false, None) => RtOptions::default(),
             (false, Some(d)) => d,
@@ -276,6 +289,6 @@ mod tests {
         assert!(why.contains("pinned CPU"), "{why}");
         assert!(options.strict || report.any_refused());
         let strict = RtOptions { strict: true, ..options };
-        assert!(strict.apply().unwrap_err().contains("--strict"));
+        assert!(strict.apply().unwrap_err().to_string().contains("--strict"));
     }
 }

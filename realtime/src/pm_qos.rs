@@ -62,27 +62,48 @@ fn per_cpu_path(cpu: usize) -> PathBuf {
     PathBuf::from(format!("/sys/devices/system/cpu/cpu{cpu}/power/pm_qos_resume_latency_us"))
 }
 
+/// Why a PM QoS request was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum PmQosError {
+    /// The OS refused a file operation on the request's file.
+    #[error("{action} {}: {source}", .path.display())]
+    Io {
+        /// What was done (`opening`, `writing 0 to`, ...).
+        action: &'static str,
+        /// The file.
+        path: PathBuf,
+        /// The OS's reason.
+        source: std::io::Error,
+    },
+    /// The per-CPU form without a pinned CPU.
+    #[error("the per-CPU form needs a pinned CPU (--cpu), and this process has none")]
+    NoPinnedCpu,
+}
+
 /// Makes the request. `Ok`: the hold and what is in force, for the report; `Err`: why the OS
 /// refused it. `cpu` is the CPU the process is pinned to, which the per-CPU form needs.
-pub fn request(form: PmQos, cpu: Option<usize>) -> Result<(PmQosHold, String), String> {
+pub fn request(form: PmQos, cpu: Option<usize>) -> Result<(PmQosHold, String), PmQosError> {
+    fn io(action: &'static str, path: &std::path::Path) -> impl FnOnce(std::io::Error) -> PmQosError + use<> {
+        let path = path.to_owned();
+        move |source| PmQosError::Io { action, path, source }
+    }
     match form {
         PmQos::Off => Ok((PmQosHold::default(), String::new())),
         PmQos::Global => {
             let mut file = std::fs::OpenOptions::new()
                 .write(true)
                 .open(DMA_LATENCY)
-                .map_err(|e| format!("opening {DMA_LATENCY}: {e}"))?;
+                .map_err(io("opening", DMA_LATENCY.as_ref()))?;
             // The request is a native-endian 32-bit number of microseconds.
-            file.write_all(&0i32.to_ne_bytes()).map_err(|e| format!("writing 0 to {DMA_LATENCY}: {e}"))?;
+            file.write_all(&0i32.to_ne_bytes()).map_err(io("writing 0 to", DMA_LATENCY.as_ref()))?;
             Ok((PmQosHold { _dma_latency: Some(file), restore: None }, format!("{DMA_LATENCY} held at 0 us")))
         }
         PmQos::Cpu => {
-            let cpu = cpu.ok_or("the per-CPU form needs a pinned CPU (--cpu), and this process has none")?;
+            let cpu = cpu.ok_or(PmQosError::NoPinnedCpu)?;
             let path = per_cpu_path(cpu);
-            let before =
-                std::fs::read_to_string(&path).map_err(|e| format!("reading {}: {e}", path.display()))?;
+            let before = std::fs::read_to_string(&path).map_err(io("reading", &path))?;
             // "n/a": no idle state with any exit latency; writing "0" would mean no constraint.
-            std::fs::write(&path, "n/a").map_err(|e| format!("writing n/a to {}: {e}", path.display()))?;
+            std::fs::write(&path, "n/a").map_err(io("writing n/a to", &path))?;
             Ok((
                 PmQosHold { _dma_latency: None, restore: Some((path, before.trim().to_owned())) },
                 format!("cpu {cpu} pm_qos_resume_latency_us n/a (was {})", before.trim()),
@@ -132,6 +153,7 @@ mod tests {
     #[test]
     fn a_cpu_that_does_not_exist_is_refused_naming_the_file() {
         let why = request(PmQos::Cpu, Some(4096)).unwrap_err();
+        let why = why.to_string();
         assert!(why.contains("cpu4096"), "{why}");
     }
 }

@@ -112,7 +112,8 @@ pub struct Restored {
 }
 
 /// What starts a real-time controller cycle.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum WakeOn {
     /// The deadline: each plant tick plus the offset.

@@ -5,6 +5,7 @@
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use system_tests::peers::{Peer, drain};
 use system_tests::{OutDir, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 
 fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
@@ -62,11 +63,23 @@ fn started(out: &Path) {
     }
 }
 
+/// Waits until the trio on `ns` has run `plant_s` seconds of plant time (a state that late), so
+/// that a kill lands mid-run however fast the machine is today.
+fn until_plant_time(ns: &str, plant_s: f64) {
+    let probe = Peer::open(ns);
+    let states = probe.states();
+    let until = Instant::now() + Duration::from_secs(60);
+    while !drain(&states).iter().any(|s| s.plant_time_s >= plant_s) {
+        assert!(Instant::now() < until, "the trio did not reach {plant_s} s of plant time within 60 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn supervised_run(name: &str, kill: &str) -> (OutDir, serde_json::Value, String) {
     let (ns, out) = (namespace(name), out_dir(name));
     let child = run_sh(&ns, &out, &["--respawn", "all", "--duration", "8"]);
     started(&out);
-    std::thread::sleep(Duration::from_secs(3));
+    until_plant_time(&ns, 3.0);
     kill9(kill, &ns);
     let (code, stderr) = finish(child, &out);
     assert_eq!(code, Some(0), "every outage recovered, so run.sh succeeds: {stderr}");
