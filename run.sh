@@ -21,8 +21,8 @@
 #       the OS refuses is reported and the run goes on; summary.json says what was granted.
 #       The monitor runs at nice 10: it yields to the loops. --no-rt: none of it (--rt is
 #       accepted: the default). Polling costs: an idle CPU burns its core while the trio runs.
-# --wake timer|state: what starts a controller cycle: its timer at each tick plus the offset
-#       (the default), or the plant's state as soon as it arrives, the timer being the bound.
+# --wake timer|state: what starts a controller cycle: the plant's state as soon as it arrives,
+#       the timer being the bound (the default), or its timer at each tick plus the offset.
 # --lockstep: the plant advances only when the controller has answered; deterministic, equal
 #       to `puma-sim run` sample for sample; --duration is then simulated time.
 # --plant c: the plant side is examples/c/plant_bridge.c (the wire contract spoken from C,
