@@ -4,7 +4,7 @@ use afc::Controller;
 use anyhow::{Context, bail};
 use clap::{Args, Parser, Subcommand};
 use controller::{Node, NodeSettings, WakeOn};
-use realtime::{PmQos, RtArgs, RtOptions, signals};
+use realtime::{RtArgs, RtOptions, signals};
 use record::report::{ResidentKb, Restored};
 use scenario::{Actuation, DriveView, Scenario};
 use std::path::PathBuf;
@@ -165,15 +165,9 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         Controller::new(scenario.controller).with_context(|| format!("scenario {}", scenario.source))?;
     let limits = scenario.plant.effort_limit();
     let restored = args.restore.as_deref().map(|path| restore(&mut controller, path, limits));
-    // Real time by default (SCHED_FIFO 81 on CPU 1, above the plant's 80 on CPU 0, and
-    // mlockall); a lockstep run needs none of it.
-    let defaults = (!args.lockstep).then_some(RtOptions {
-        fifo: Some(81),
-        cpu: Some(1),
-        mlock: true,
-        pm_qos: PmQos::Global,
-        strict: false,
-    });
+    // Real time by default (RtOptions::CONTROLLER, above the plant); a lockstep run needs none
+    // of it.
+    let defaults = (!args.lockstep).then_some(RtOptions::CONTROLLER);
     let (rt, _rt_hold) = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
     let kind = match scenario.plant.actuation {

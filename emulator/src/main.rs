@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use emulator::checkpoint::CheckpointFile;
 use emulator::{Emulator, EmulatorSettings};
 use plant::PlantConfig;
-use realtime::{PmQos, RtArgs, RtOptions, signals};
+use realtime::{RtArgs, RtOptions, signals};
 use record::report::{ResidentKb, Resumed};
 use std::io::{self, BufWriter};
 use std::path::PathBuf;
@@ -139,15 +139,8 @@ fn run_emulator(args: RunArgs) -> anyhow::Result<ExitCode> {
     let scenario = scenario::Scenario::<PlantConfig>::load(&args.scenario, &args.set)?;
     let config = scenario.plant.clone();
     let period_ns = (config.period_s * 1e9).round() as u64;
-    // Real time by default (SCHED_FIFO 80 on CPU 0, below the controller's 81 on CPU 1, and
-    // mlockall); a lockstep run needs none of it.
-    let defaults = (!args.lockstep).then_some(RtOptions {
-        fifo: Some(80),
-        cpu: Some(0),
-        mlock: true,
-        pm_qos: PmQos::Global,
-        strict: false,
-    });
+    // Real time by default (RtOptions::PLANT); a lockstep run needs none of it.
+    let defaults = (!args.lockstep).then_some(RtOptions::PLANT);
     let (rt, _rt_hold) = args.rt.apply("puma-plant", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Plant)?;
     let settings = EmulatorSettings {

@@ -303,8 +303,11 @@ fn plan(args: &Args, duration_s: f64, out: PathBuf, bin: PathBuf, supervised: Ve
             plant_rt = s(&["--no-rt"]);
         }
     } else if c_plant && !args.lockstep {
-        plant_rt =
-            s(&["--fifo", "80", "--mlock", "--cpu", "0", "--pm-qos", pm_qos.as_deref().unwrap_or("global")]);
+        // The C bridge has the flags but no defaults: it is given puma-plant's.
+        plant_rt = realtime::RtOptions::PLANT.as_args();
+        if let Some(p) = &pm_qos {
+            plant_rt.extend(s(&["--pm-qos", p]));
+        }
     }
     if let (Some(p), true, false) = (&pm_qos, rt, args.lockstep) {
         ctrl_rt.extend(s(&["--pm-qos", p]));

@@ -19,6 +19,35 @@ pub struct RtOptions {
     pub strict: bool,
 }
 
+impl RtOptions {
+    /// The plant's real-time defaults: SCHED_FIFO 80 on CPU 0, below the controller, with
+    /// mlockall and the global PM QoS request. The one definition: `puma-plant`, the launcher
+    /// (for the C bridge, which has flags but no defaults) and the tests read it.
+    pub const PLANT: Self =
+        Self { fifo: Some(80), cpu: Some(0), mlock: true, pm_qos: PmQos::Global, strict: false };
+
+    /// The controller's: SCHED_FIFO 81 on CPU 1, above the plant (it must answer each state
+    /// within the period), with mlockall and the global PM QoS request.
+    pub const CONTROLLER: Self = Self { fifo: Some(81), cpu: Some(1), ..Self::PLANT };
+
+    /// As the loops' command-line flags (`--fifo 80 --mlock --cpu 0 --pm-qos global`), for a
+    /// program that takes the flags but has no defaults (the C drive bridge).
+    pub fn as_args(&self) -> Vec<String> {
+        let mut args = Vec::new();
+        if let Some(p) = self.fifo {
+            args.extend(["--fifo".to_owned(), p.to_string()]);
+        }
+        if self.mlock {
+            args.push("--mlock".to_owned());
+        }
+        if let Some(c) = self.cpu {
+            args.extend(["--cpu".to_owned(), c.to_string()]);
+        }
+        args.extend(["--pm-qos".to_owned(), self.pm_qos.name().to_owned()]);
+        args
+    }
+}
+
 /// Whether one option is in force. In JSON (`plant.json`, `summary.json`) it is the text
 /// `off`, `on`, `on, <what>` or `refused: <why>`, as the C drive bridge writes it too.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]

@@ -38,6 +38,17 @@ pub enum PmQos {
     Cpu,
 }
 
+impl PmQos {
+    /// `off`, `global` or `cpu`: the command line's word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Off => "off",
+            Self::Global => "global",
+            Self::Cpu => "cpu",
+        }
+    }
+}
+
 /// The held request: dropping it releases the request.
 #[derive(Debug, Default)]
 pub struct PmQosHold {

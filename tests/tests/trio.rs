@@ -24,12 +24,11 @@ fn start_trio_with(
     // The C bridge has real-time flags but no defaults: in real time it gets what
     // puma-plant takes by default, so both sides are measured alike.
     let realtime = !loops.contains(&"--lockstep");
+    let defaults = realtime::RtOptions::PLANT.as_args();
+    let defaults: Vec<&str> = defaults.iter().map(String::as_str).collect();
     let plant: (std::path::PathBuf, &[&str]) = match side {
         PlantSide::Rust => (bin("puma-plant"), &["run"]),
-        PlantSide::CBridge if realtime => (
-            system_tests::c_plant_bridge().to_path_buf(),
-            &["--fifo", "80", "--mlock", "--cpu", "0", "--pm-qos", "global"],
-        ),
+        PlantSide::CBridge if realtime => (system_tests::c_plant_bridge().to_path_buf(), &defaults),
         PlantSide::CBridge => (system_tests::c_plant_bridge().to_path_buf(), &[]),
     };
     system_tests::start_trio(ns, out, plant, system_tests::TrioArgs { monitor, loops, controller: &[] })
