@@ -180,12 +180,7 @@ impl Emulator {
     pub fn keep_checkpoint(&mut self, mut file: CheckpointFile) {
         // The state it starts from, at once: a process that dies before its first tick leaves
         // it for the next one.
-        file.write(&Checkpoint::of(
-            self.plant.ticks(),
-            &self.plant.sample(),
-            self.link.estop_engaged(),
-            self.link.limit_trips(),
-        ));
+        file.write(&checkpoint_of(&self.plant, &self.link, &self.plant.sample()));
         self.checkpoint = Some(file);
     }
 
@@ -309,12 +304,7 @@ impl Emulator {
             }
         };
         if let Some(file) = &mut self.checkpoint {
-            file.write(&Checkpoint::of(
-                self.plant.ticks(),
-                &sample,
-                self.link.estop_engaged(),
-                self.link.limit_trips(),
-            ));
+            file.write(&checkpoint_of(&self.plant, &self.link, &sample));
         }
         sample
     }
@@ -492,6 +482,11 @@ pub fn drive_command(c: &CommandV1) -> DriveCommand {
             _ => None,
         },
     }
+}
+
+/// What the checkpoint keeps of `sample`: the arm's state and the drive link's latches.
+fn checkpoint_of(plant: &Plant, link: &DriveLink, sample: &PlantSample) -> Checkpoint {
+    Checkpoint::of(plant.ticks(), sample, link.estop_engaged(), link.limit_trips())
 }
 
 #[cfg(test)]

@@ -207,15 +207,15 @@ pub fn check_path(
             Ok((p.pos, Some(p.vel)))
         }
     };
+    // The inverse kinematics gives angles in (-pi, pi]: a joint that turns through pi (the
+    // waist, round a circle about its axis) moves by the wrapped difference.
+    let wrapped =
+        |d: f64| (d + core::f64::consts::PI).rem_euclid(core::f64::consts::TAU) - core::f64::consts::PI;
     let n = (duration_s / period_s).ceil() as u64;
     let mut last: Option<Vector3> = None;
     for k in 0..=n {
         let t = (k as f64 * period_s).min(duration_s);
         let (q, qd) = joint_at(t).map_err(|why| (t, why))?;
-        // The inverse kinematics gives angles in (-pi, pi]: a joint that turns through pi
-        // (the waist, round a circle about its axis) moves by the wrapped difference.
-        let wrapped =
-            |d: f64| (d + core::f64::consts::PI).rem_euclid(core::f64::consts::TAU) - core::f64::consts::PI;
         let qd = qd.unwrap_or_else(|| last.map_or(Vector3::zeros(), |l| (q - l).map(wrapped) / period_s));
         for j in 0..3 {
             let [lo, hi] = limits.q_rad[j];
