@@ -28,6 +28,24 @@ impl Reading {
     }
 }
 
+impl core::str::FromStr for Reading {
+    type Err = ParseReadingError;
+
+    /// `sensor` or `model`, as on the command line.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sensor" => Ok(Self::Sensor),
+            "model" => Ok(Self::Model),
+            _ => Err(ParseReadingError),
+        }
+    }
+}
+
+/// A reading named neither `sensor` nor `model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("expected sensor or model")]
+pub struct ParseReadingError;
+
 /// Everything the controller is configured with. Field names are the scenario file's keys.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize), serde(deny_unknown_fields))]

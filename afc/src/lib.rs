@@ -35,7 +35,7 @@ mod math;
 pub mod reference;
 
 pub use adaptation::{AdaptationOptions, Law};
-pub use config::{Config, Reading};
+pub use config::{Config, ParseReadingError, Reading};
 pub use controller::{Controller, Flags, Input, Output, SampleClock, Snapshot};
 pub use error::{ConfigError, RestoreError};
 pub use estimator::{EstimatorConfig, EstimatorKind};

@@ -20,9 +20,30 @@ pub mod receiver;
 pub mod recorder;
 #[cfg(feature = "zenoh")]
 pub mod remote;
+pub mod session;
+pub mod summary;
 pub mod tui;
 
 pub use recorder::{GapCounter, Joined, Recorder};
+
+/// Where a Zenoh session is, and Zenoh's own configuration file if one is given (the
+/// `--zenoh-*` flags; used with the `zenoh` feature).
+#[derive(Debug, Clone, Default)]
+pub struct Endpoints {
+    /// `--zenoh-listen`.
+    pub listen: Vec<String>,
+    /// `--zenoh-connect`.
+    pub connect: Vec<String>,
+    /// `--zenoh-config`.
+    pub config: Option<std::path::PathBuf>,
+}
+
+impl Endpoints {
+    /// Whether any endpoint is named (in the flags or the file).
+    pub fn any(&self) -> bool {
+        !self.listen.is_empty() || !self.connect.is_empty() || self.config.is_some()
+    }
+}
 
 use wire::payload::TelemetryV2;
 

@@ -9,7 +9,7 @@
 use crate::live::Fault;
 use hdrhistogram::Histogram;
 use kinematics::{ArmGeometry, IkBranch, Vector3};
-use record::summary::EstopRecord;
+use record::summary::{EstopRecord, FaultKind};
 use record::{TraceRow, hgrm};
 use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
@@ -69,17 +69,17 @@ pub struct Joined {
     pub telemetry: TelemetryV2,
 }
 
-const FAULT_BITS: [(u32, &str); 10] = [
-    (faults::COMMAND_LOST, "command_lost"),
-    (faults::COMMAND_REJECTED, "command_rejected"),
-    (faults::DIVERGED, "diverged"),
-    (faults::PLANT_LOST, "plant_lost"),
-    (faults::STATE_REJECTED, "state_rejected"),
-    (faults::OUTPUT_HELD, "output_held"),
-    (faults::LATE, "late_cycle"),
-    (faults::LATE_COMMAND, "late_command"),
-    (faults::ESTOP, "estop"),
-    (faults::LIMIT, "limit"),
+const FAULT_BITS: [(u32, FaultKind); 10] = [
+    (faults::COMMAND_LOST, FaultKind::CommandLost),
+    (faults::COMMAND_REJECTED, FaultKind::CommandRejected),
+    (faults::DIVERGED, FaultKind::Diverged),
+    (faults::PLANT_LOST, FaultKind::PlantLost),
+    (faults::STATE_REJECTED, FaultKind::StateRejected),
+    (faults::OUTPUT_HELD, FaultKind::OutputHeld),
+    (faults::LATE, FaultKind::LateCycle),
+    (faults::LATE_COMMAND, FaultKind::LateCommand),
+    (faults::ESTOP, FaultKind::Estop),
+    (faults::LIMIT, FaultKind::Limit),
 ];
 
 /// Most e-stop requests recorded in one run (a stuck key would otherwise grow it without end;
@@ -183,8 +183,9 @@ impl Recorder {
     fn fault(&mut self, word: u32, time_s: f64) {
         for (bit, kind) in FAULT_BITS {
             if word & bit != 0 {
-                let f = self.faults.entry(kind).or_insert(Fault {
-                    kind: kind.into(),
+                // Keyed by name: the summary lists them in alphabetical order.
+                let f = self.faults.entry(kind.name()).or_insert(Fault {
+                    kind,
                     count: 0,
                     first_s: time_s,
                     last_s: time_s,

@@ -41,23 +41,7 @@ pub const MAX_MESSAGE_BYTES: usize = 4 << 20;
 /// The viewer's queue (samples); at 100 Hz, 10 s. A full queue drops the newest.
 pub const VIEW_QUEUE: usize = 1024;
 
-/// Where a session is, and Zenoh's own configuration file if one is given.
-#[derive(Debug, Clone, Default)]
-pub struct Endpoints {
-    /// `--zenoh-listen`.
-    pub listen: Vec<String>,
-    /// `--zenoh-connect`.
-    pub connect: Vec<String>,
-    /// `--zenoh-config`.
-    pub config: Option<std::path::PathBuf>,
-}
-
-impl Endpoints {
-    /// Whether any endpoint is named (in the flags or the file).
-    pub fn any(&self) -> bool {
-        !self.listen.is_empty() || !self.connect.is_empty() || self.config.is_some()
-    }
-}
+pub use crate::Endpoints;
 
 /// The session's configuration: the file's, if any, then the monitor's own settings over it.
 pub fn config(e: &Endpoints) -> Result<zenoh::Config> {

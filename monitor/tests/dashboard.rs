@@ -52,7 +52,7 @@ fn status() -> Status {
         deadline_misses: 2,
         error: Some(3.4e-5),
         faults: vec![Fault {
-            kind: "plant_lost".into(),
+            kind: record::summary::FaultKind::PlantLost,
             count: 3,
             first_s: 1.25,
             last_s: 2.5,

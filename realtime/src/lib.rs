@@ -14,6 +14,8 @@ pub mod alloc_counter;
 pub mod clock;
 pub mod memory;
 pub mod options;
+#[cfg(feature = "cli")]
+pub mod parse;
 pub mod pm_qos;
 pub mod schedule;
 pub mod signals;

@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod csv;
+pub mod files;
 pub mod hgrm;
 pub mod metrics;
 pub mod report;

@@ -123,6 +123,16 @@ pub enum WakeOn {
     State,
 }
 
+impl WakeOn {
+    /// `timer` or `state`, as in the reports and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Timer => "timer",
+            Self::State => "state",
+        }
+    }
+}
+
 /// `controller.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ControllerReport {
@@ -151,13 +161,15 @@ pub fn write<T: Serialize>(path: &Path, report: &T) -> std::io::Result<()> {
 
 /// Reads a report, waiting up to `wait` for its writer (a process at exit) to finish it.
 /// `Ok(None)`: no file by then. `Err`: a file that is not such a report, named with why.
-pub fn read<T: DeserializeOwned>(path: &Path, wait: Duration) -> Result<Option<T>, String> {
+pub fn read<T: DeserializeOwned>(path: &Path, wait: Duration) -> Result<Option<T>, crate::ReadError> {
     let until = Instant::now() + wait;
     loop {
         let last_error = match safefile::read_to_string(path, crate::MAX_REPORT_BYTES) {
             Ok(text) => match serde_json::from_str::<T>(&text) {
                 Ok(v) => return Ok(Some(v)),
-                Err(e) => Some(format!("{}: {e}", path.display())),
+                Err(source) => {
+                    Some(crate::ReadError::Json { path: path.to_path_buf(), what: "a report", source })
+                }
             },
             Err(_) => None,
         };

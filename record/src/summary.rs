@@ -13,7 +13,7 @@ pub struct TrioSummary {
     /// Scenario name.
     pub scenario: String,
     /// `realtime` or `lockstep`.
-    pub mode: String,
+    pub mode: RunMode,
     /// The iceoryx2 namespace.
     pub namespace: String,
     /// Simulated time covered (s).
@@ -42,6 +42,28 @@ pub struct TrioSummary {
     /// Added by the launcher when it supervised processes (`--respawn`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supervision: Option<Supervision>,
+}
+
+/// How the trio was paced.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum RunMode {
+    /// Each loop on its own clock, as on a real arm.
+    #[default]
+    Realtime,
+    /// The plant advances only when the controller has answered: deterministic.
+    Lockstep,
+}
+
+impl RunMode {
+    /// `realtime` or `lockstep`, as in summary.json and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Realtime => "realtime",
+            Self::Lockstep => "lockstep",
+        }
+    }
 }
 
 /// The real-time options in force, per loop.
@@ -162,7 +184,7 @@ pub struct Channels {
 }
 
 /// What was recorded.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Recording {
     /// One tick in this many.
     pub every: u64,
@@ -216,12 +238,66 @@ pub struct Memory {
     pub monitor: ResidentKb,
 }
 
+/// What a fault is: a flag seen on the wire (`wire::faults`), or a process that died.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultKind {
+    /// The plant braked: no fresh command within its grace window.
+    #[default]
+    CommandLost,
+    /// The plant refused a command (not finite, or out of order).
+    CommandRejected,
+    /// The plant's integration diverged.
+    Diverged,
+    /// The controller held: no fresh state within its timeout.
+    PlantLost,
+    /// The controller refused a state.
+    StateRejected,
+    /// The controller's output was held at its last value.
+    OutputHeld,
+    /// A controller cycle ended after its deadline.
+    LateCycle,
+    /// A command reached the plant after its latch.
+    LateCommand,
+    /// The e-stop was engaged.
+    Estop,
+    /// A joint tripped a soft limit or a speed limit.
+    Limit,
+    /// A process died (added by the launcher).
+    ProcessDied,
+}
+
+impl FaultKind {
+    /// Its name in summary.json (`command_lost`, ..., `process_died`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::CommandLost => "command_lost",
+            Self::CommandRejected => "command_rejected",
+            Self::Diverged => "diverged",
+            Self::PlantLost => "plant_lost",
+            Self::StateRejected => "state_rejected",
+            Self::OutputHeld => "output_held",
+            Self::LateCycle => "late_cycle",
+            Self::LateCommand => "late_command",
+            Self::Estop => "estop",
+            Self::Limit => "limit",
+            Self::ProcessDied => "process_died",
+        }
+    }
+}
+
+impl std::fmt::Display for FaultKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One fault kind seen on the wire, or a process that died (`process_died`, added by the
 /// launcher).
 #[derive(Debug, Clone, Default, Serialize, Deserialize, PartialEq)]
 pub struct Fault {
-    /// What (`command_lost`, `plant_lost`, ..., `estop`, `limit`, `process_died`).
-    pub kind: String,
+    /// What.
+    pub kind: FaultKind,
     /// Samples that carried it (a death: 1).
     pub count: u64,
     /// Plant or controller time when first seen (s); a death: seconds into the run.
@@ -255,7 +331,7 @@ impl Fault {
             (None, false) => {
                 format!("{} (joints {}; {})", self.kind, joints.join(", "), self.limits.join(", "))
             }
-            (None, true) => self.kind.clone(),
+            (None, true) => self.kind.name().to_owned(),
         }
     }
 }
@@ -328,7 +404,7 @@ pub struct Supervision {
 
 impl TrioSummary {
     /// Samples of one fault kind (0 if never seen).
-    pub fn fault_count(&self, kind: &str) -> u64 {
+    pub fn fault_count(&self, kind: FaultKind) -> u64 {
         self.faults.iter().find(|f| f.kind == kind).map_or(0, |f| f.count)
     }
 
@@ -346,5 +422,37 @@ impl TrioSummary {
     pub fn write(&self, path: &std::path::Path) -> std::io::Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)? + "\n";
         safefile::write(path, text).map_err(std::io::Error::other)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The names the code prints are the ones summary.json holds, so that a summary written
+    /// before these were enums still reads.
+    #[test]
+    fn names_are_the_serialised_strings() {
+        use FaultKind::*;
+        for k in [
+            CommandLost,
+            CommandRejected,
+            Diverged,
+            PlantLost,
+            StateRejected,
+            OutputHeld,
+            LateCycle,
+            LateCommand,
+            Estop,
+            Limit,
+            ProcessDied,
+        ] {
+            assert_eq!(serde_json::to_string(&k).unwrap(), format!("\"{}\"", k.name()));
+            assert_eq!(serde_json::from_str::<FaultKind>(&format!("\"{}\"", k.name())).unwrap(), k);
+        }
+        for m in [RunMode::Realtime, RunMode::Lockstep] {
+            assert_eq!(serde_json::to_string(&m).unwrap(), format!("\"{}\"", m.name()));
+        }
+        assert!(serde_json::from_str::<FaultKind>("\"plant_gone\"").is_err(), "an unknown kind is refused");
     }
 }

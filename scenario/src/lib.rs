@@ -91,7 +91,7 @@ pub enum ScenarioError {
         /// When along the path (s).
         time_s: f64,
         /// What is wrong there, naming the joint.
-        why: String,
+        why: PathError,
     },
     /// A `--set key=value` override that does not apply.
     #[error("override `{0}`: {1}")]
@@ -185,23 +185,56 @@ pub struct PathLimits {
     pub qd_rad_s: [f64; 3],
 }
 
+/// Where a reference leaves what the arm can follow, and which joint.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PathError {
+    /// A task-space point the arm cannot reach on its branch.
+    #[error("[{:.4}, {:.4}, {:.4}] m is out of the arm's reach ({why})", pos[0], pos[1], pos[2])]
+    Unreachable {
+        /// The point (m).
+        pos: [f64; 3],
+        /// What the inverse kinematics said.
+        why: kinematics::KinematicsError,
+    },
+    /// A joint outside its soft limits.
+    #[error("joint {joint} at {q_rad:.4} rad, outside its soft limits [{:.4}, {:.4}] rad", range[0], range[1])]
+    OutsideSoftLimits {
+        /// The joint, from 1.
+        joint: usize,
+        /// Where the path puts it (rad).
+        q_rad: f64,
+        /// Its soft limits (rad).
+        range: [f64; 2],
+    },
+    /// A joint faster than its speed limit (or with no finite speed).
+    #[error("joint {joint} at {qd_rad_s:.3} rad/s, beyond its speed limit {limit_rad_s:.3} rad/s")]
+    TooFast {
+        /// The joint, from 1.
+        joint: usize,
+        /// Its speed there (rad/s).
+        qd_rad_s: f64,
+        /// Its speed limit (rad/s).
+        limit_rad_s: f64,
+    },
+}
+
 /// Checks the joint path of `reference` at every `period_s` over `[0, duration_s]`: each
 /// point reachable (task space, on `branch`), inside the soft limits, and no faster than the
 /// speed limits (task space: the joint path's difference over a period). The first point
-/// that is not is returned, with what is wrong there.
+/// that is not is returned: its time (s) and what is wrong there.
 pub fn check_path(
     reference: &Reference,
     branch: IkBranch,
     duration_s: f64,
     period_s: f64,
     limits: &PathLimits,
-) -> Result<(), (f64, String)> {
-    let joint_at = |t: f64| -> Result<(Vector3, Option<Vector3>), String> {
+) -> Result<(), (f64, PathError)> {
+    let joint_at = |t: f64| -> Result<(Vector3, Option<Vector3>), PathError> {
         let p = reference.at(t);
         if reference.is_task_space() {
-            let q = ArmGeometry::PUMA560.inverse(&p.pos, branch).map_err(|e| {
-                format!("[{:.4}, {:.4}, {:.4}] m is out of the arm's reach ({e})", p.pos.x, p.pos.y, p.pos.z)
-            })?;
+            let q = ArmGeometry::PUMA560
+                .inverse(&p.pos, branch)
+                .map_err(|why| PathError::Unreachable { pos: p.pos.into(), why })?;
             Ok((q, None))
         } else {
             Ok((p.pos, Some(p.vel)))
@@ -215,30 +248,17 @@ pub fn check_path(
     let mut last: Option<Vector3> = None;
     for k in 0..=n {
         let t = (k as f64 * period_s).min(duration_s);
-        let (q, qd) = joint_at(t).map_err(|why| (t, why))?;
+        let at = |e: PathError| (t, e);
+        let (q, qd) = joint_at(t).map_err(at)?;
         let qd = qd.unwrap_or_else(|| last.map_or(Vector3::zeros(), |l| (q - l).map(wrapped) / period_s));
         for j in 0..3 {
-            let [lo, hi] = limits.q_rad[j];
-            if !(lo..=hi).contains(&q[j]) {
-                return Err((
-                    t,
-                    format!(
-                        "joint {} at {:.4} rad, outside its soft limits [{lo:.4}, {hi:.4}] rad",
-                        j + 1,
-                        q[j]
-                    ),
-                ));
+            let range = limits.q_rad[j];
+            if !(range[0]..=range[1]).contains(&q[j]) {
+                return Err(at(PathError::OutsideSoftLimits { joint: j + 1, q_rad: q[j], range }));
             }
             if qd[j].is_nan() || qd[j].abs() > limits.qd_rad_s[j] {
-                return Err((
-                    t,
-                    format!(
-                        "joint {} at {:.3} rad/s, beyond its speed limit {:.3} rad/s",
-                        j + 1,
-                        qd[j].abs(),
-                        limits.qd_rad_s[j]
-                    ),
-                ));
+                let (qd_rad_s, limit_rad_s) = (qd[j].abs(), limits.qd_rad_s[j]);
+                return Err(at(PathError::TooFast { joint: j + 1, qd_rad_s, limit_rad_s }));
             }
         }
         last = Some(q);

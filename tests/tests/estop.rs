@@ -296,5 +296,5 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
     assert_eq!(actions, [("engage", Some(engaged.tick)), ("release", Some(released.tick))], "{:?}", s.estop);
     let e = &s.estop[0];
     assert_eq!((e.source.as_str(), e.accepted, e.ticks_to_braked), ("other", Some(true), Some(1)), "{e:?}");
-    assert!(s.faults.iter().any(|f| f.kind == "estop"), "{:?}", s.faults);
+    assert!(s.faults.iter().any(|f| f.kind == record::summary::FaultKind::Estop), "{:?}", s.faults);
 }

@@ -248,8 +248,11 @@ fn an_unsupervised_death_is_in_the_summary_naming_the_process() {
     let (code, stderr) = finish(child, &out);
     assert_ne!(code, Some(0), "a death ends the run as a failure: {stderr}");
     let s = record::summary::TrioSummary::read(&out.join("summary.json")).expect("a TrioSummary");
-    let death =
-        s.faults.iter().find(|f| f.kind == "process_died").unwrap_or_else(|| panic!("{:?}", s.faults));
+    let death = s
+        .faults
+        .iter()
+        .find(|f| f.kind == record::summary::FaultKind::ProcessDied)
+        .unwrap_or_else(|| panic!("{:?}", s.faults));
     assert_eq!(
         (death.process.as_deref(), death.exit_status, death.signal),
         (Some("plant"), Some(137), Some(9)),
