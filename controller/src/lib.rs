@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod node;
+pub mod process;
 pub mod restore;
 
 pub use node::{Node, NodeError, NodeReport, NodeSettings, WakeOn};

@@ -14,5 +14,6 @@ pub mod checkpoint;
 pub mod estop;
 pub mod model_tool;
 pub mod node;
+pub mod process;
 
 pub use node::{Emulator, EmulatorError, EmulatorReport, EmulatorSettings};

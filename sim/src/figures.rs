@@ -299,3 +299,85 @@ pub fn draw_all(
     }
     Ok(files)
 }
+
+/// The CDF of the steady error and the success rate against each DH factor and against the
+/// steering margin, as `<prefix>sweep_cdf.png`, `<prefix>sweep_factors.png` and
+/// `<prefix>sweep_margin.png`.
+pub fn sweep_figures(
+    out: &Path,
+    trials: &[crate::sweep::Trial],
+    range: [f64; 2],
+    prefix: &str,
+) -> Result<()> {
+    let mut sorted: Vec<f64> = trials.iter().map(|t| t.outcome.steady_max_m * 1e3).collect();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len() as f64;
+    let cdf = Series {
+        label: "trials".into(),
+        points: sorted.iter().enumerate().map(|(k, e)| (e.max(1e-6).log10(), (k + 1) as f64 / n)).collect(),
+    };
+    line_chart(
+        &out.join(format!("{prefix}sweep_cdf.png")),
+        "Steady-state true task error over random DH errors",
+        "log10 of the last-2-s max error (mm)",
+        "fraction of trials",
+        &[cdf],
+    )?;
+    // Which length hurts most: the success rate in ten bins of each factor, over the range drawn.
+    let names = ["a2", "a3", "d3", "d4"];
+    let by_factor: Vec<Series> = (0..4)
+        .map(|f| Series {
+            label: names[f].into(),
+            points: success_in_bins(trials, range, 10, |t| t.dh_factors[f]),
+        })
+        .collect();
+    line_chart(
+        &out.join(format!("{prefix}sweep_factors.png")),
+        "Success (stable, < 0.1 mm) against each DH length factor",
+        "factor of the controller's length (true = 1)",
+        "fraction of trials that succeed",
+        &by_factor,
+    )?;
+    // Why: success against the steering margin of the model (see sweep::Steering), in bins of
+    // 0.125 over [-1, 1.5]; a margin below -1 (a near-singular Jhat reaches -150) counts in the
+    // first bin, above 1.5 in the last.
+    line_chart(
+        &out.join(format!("{prefix}sweep_margin.png")),
+        "Success against the model's steering margin, min eig of sym(J Jhat^-1) on the circle",
+        "steering margin (1 = exact model, < 0 = some direction steered wrong)",
+        "fraction of trials that succeed",
+        &[Series {
+            label: "trials".into(),
+            points: success_in_bins(trials, [-1.0, 1.5], 20, |t| t.steering.gain_margin),
+        }],
+    )?;
+    Ok(())
+}
+
+/// The success rate of the trials in `bins` equal bins of `value` over `[lo, hi]` (the last bin
+/// closed; values outside clamped into the end bins, NaN left out), as (bin centre, rate) for
+/// every bin that holds a trial.
+fn success_in_bins(
+    trials: &[crate::sweep::Trial],
+    [lo, hi]: [f64; 2],
+    bins: usize,
+    value: impl Fn(&crate::sweep::Trial) -> f64,
+) -> Vec<(f64, f64)> {
+    let width = (hi - lo) / bins as f64;
+    (0..bins)
+        .filter_map(|bin| {
+            let from = lo + width * bin as f64;
+            let in_bin: Vec<&crate::sweep::Trial> = trials
+                .iter()
+                .filter(|t| {
+                    let v = value(t).clamp(lo, hi);
+                    v >= from && (v < from + width || bin == bins - 1)
+                })
+                .collect();
+            (!in_bin.is_empty()).then(|| {
+                let ok = in_bin.iter().filter(|t| t.outcome.success).count() as f64;
+                (from + 0.5 * width, ok / in_bin.len() as f64)
+            })
+        })
+        .collect()
+}

@@ -3,9 +3,11 @@
 
 #![warn(missing_docs)]
 
+pub mod commands;
 pub mod error;
 pub mod figures;
 pub mod output;
+pub mod progress;
 pub mod run;
 pub mod setup;
 pub mod sweep;

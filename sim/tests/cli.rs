@@ -76,3 +76,25 @@ fn an_unknown_integrator_is_refused_naming_the_key_and_the_choices() {
         assert!(err.contains(needle), "{needle} missing from: {err}");
     }
 }
+
+#[test]
+fn out_of_range_options_are_refused_naming_the_option_before_anything_runs() {
+    let dir = std::env::temp_dir().join(format!("puma-sim-ranges-{}", std::process::id()));
+    let out = dir.to_string_lossy().into_owned();
+    for (args, needle) in [
+        (&["run", "D", "--duration", "0"][..], "'--duration <DURATION>'"),
+        (&["run", "D", "--duration", "inf"], "expected 0 < duration <= 3600 s"),
+        (&["run", "D", "--reading", "camera"], "expected sensor or model"),
+        (&["sweep", "D", "--trials", "0"], "'--trials <TRIALS>'"),
+        (&["sweep", "D", "--factor-range", "0", "1"], "expected a factor in (0, 10]"),
+        (&["sweep", "D", "--factor-range", "1.5", "0.5"], "--factor-range 1.5 0.5: expected LOW < HIGH"),
+        (&["tune", "D", "--holdout", "0"], "'--holdout <HOLDOUT>'"),
+    ] {
+        let run =
+            Command::new(env!("CARGO_BIN_EXE_puma-sim")).args(args).args(["--out", &out]).output().unwrap();
+        assert!(!run.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(err.contains(needle), "{args:?}: {needle} missing from: {err}");
+        assert!(!dir.exists(), "{args:?} wrote its output folder");
+    }
+}

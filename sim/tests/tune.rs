@@ -118,6 +118,7 @@ fn tune_refuses_a_joint_space_scenario_and_an_empty_training_set() {
     assert!(log.contains("joint space") && log.contains("scenarios/A.toml"), "{log}");
     let out = puma_sim(&["tune", "D", "--train", "0"], &out_dir);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--train and --holdout must be at least 1"));
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("'--train <TRAIN>'") && log.contains("at least 1"), "{log}");
     assert!(!out_dir.join("tune.json").exists());
 }

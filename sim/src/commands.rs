@@ -1,0 +1,246 @@
+//! `puma-sim`'s subcommands as functions: `run`, `sweep` and `tune`, each loading its scenario,
+//! running, writing its files and figures, and saying what it found. `main.rs` parses the
+//! command line (with the range checks in its value parsers) and calls these.
+
+use crate::progress::Progress;
+use crate::{Scenario, figures, output, sweep, tune};
+use anyhow::{Context, Result, ensure};
+use plant::EffortKind;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The scenario, with `--reading` and `--set` applied.
+pub fn load(scenario: &str, reading: Option<afc::Reading>, set: &[String]) -> Result<Scenario> {
+    let mut overrides = set.to_vec();
+    if let Some(r) = reading {
+        overrides.push(format!("controller.reading={}", r.name()));
+    }
+    Ok(Scenario::load(scenario, &overrides)?)
+}
+
+/// `puma-sim run`.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// A built-in scenario or a file.
+    pub scenario: String,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Simulated time (s), instead of the scenario's.
+    pub duration: Option<f64>,
+    /// Where X comes from, instead of the scenario's.
+    pub reading: Option<afc::Reading>,
+    /// `KEY=VALUE` overrides.
+    pub set: Vec<String>,
+    /// Whether to draw the figures.
+    pub figures: bool,
+}
+
+/// Runs one scenario; writes summary.json, trace.csv and the figures into `out`.
+pub fn run(o: &RunOptions) -> Result<()> {
+    let scenario = load(&o.scenario, o.reading, &o.set)?;
+    let total = o.duration.unwrap_or(scenario.duration_s);
+    eprintln!("puma-sim: {} ({}), {total} s simulated", scenario.name, scenario.description);
+    let result = crate::run(&scenario, o.duration, |t| {
+        eprint!("\r  t = {t:5.1} / {total} s");
+        std::io::stderr().flush().ok();
+    })?;
+    eprintln!();
+    let task_space = scenario.controller.law.is_task_space();
+    let writing = std::time::Instant::now();
+    output::write_run(&o.out, &result, task_space)?;
+    let writing_s = writing.elapsed().as_secs_f64();
+    let drawing = std::time::Instant::now();
+    if o.figures {
+        let unit = if scenario.plant.actuation == EffortKind::Voltage { "V" } else { "N m" };
+        let model = scenario.controller.reading == afc::Reading::Model;
+        figures::draw_all(&o.out, &result.trace, task_space, model, unit).context("drawing the figures")?;
+    }
+    let figures_took = o.figures.then(|| drawing.elapsed().as_secs_f64());
+    report_run(&scenario, &result.summary, writing_s, figures_took);
+    eprintln!("  wrote {}", o.out.display());
+    Ok(())
+}
+
+/// A run's lines: the tracking, the effort and stability, the speed.
+fn report_run(scenario: &Scenario, s: &record::Summary, writing_s: f64, drawing_s: Option<f64>) {
+    match s.task_error_m {
+        Some(e) => eprintln!(
+            "  task error (true): rms {:.3} mm, max {:.3} mm, last 2 s max {:.5} mm",
+            e.rms * 1e3,
+            e.max * 1e3,
+            e.steady_max * 1e3
+        ),
+        None => eprintln!("  joint error, last 2 s max (rad): {:?}", s.joint_error_rad.steady_max),
+    }
+    if let Some(e) = s.task_error_model_m {
+        eprintln!("  task error (model coordinates): last 2 s max {:.5} mm", e.steady_max * 1e3);
+    }
+    eprintln!(
+        "  max |voltage| {:?} V, max |torque| {:?} N m, stable: {} {:?}",
+        s.voltage_v.max_abs.map(|v| (v * 10.0).round() / 10.0),
+        s.torque_nm.max_abs.map(|v| (v * 10.0).round() / 10.0),
+        s.stable,
+        s.stability.reasons,
+    );
+    eprintln!(
+        "  speed: simulation {:.3} s wall for {:.1} s, {:.0}x real time on one core ({:.2} us per period, integrator {}); trace.csv and summary.json {:.3} s; figures {}",
+        s.wall_time_s,
+        s.simulated_s,
+        s.realtime_factor,
+        s.wall_time_s / (s.simulated_s / scenario.controller.period_s).max(1.0) * 1e6,
+        scenario.plant.integrator.name(),
+        writing_s,
+        drawing_s.map_or("skipped".to_string(), |d| format!("{d:.3} s"))
+    );
+}
+
+/// `puma-sim sweep`.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// A built-in scenario or a file.
+    pub scenario: String,
+    /// The range every DH factor is drawn from.
+    pub factor_range: [f64; 2],
+    /// Number of trials (at least 1).
+    pub trials: usize,
+    /// Seed of the draws.
+    pub seed: u64,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Where X comes from, instead of the scenario's.
+    pub reading: Option<afc::Reading>,
+    /// `KEY=VALUE` overrides.
+    pub set: Vec<String>,
+}
+
+/// Monte Carlo over random DH factors, on every core; writes sweep.json and the figures.
+pub fn sweep(o: &SweepOptions) -> Result<()> {
+    let [low, high] = o.factor_range;
+    ensure!(low < high, "--factor-range {low} {high}: expected LOW < HIGH");
+    let scenario = load(&o.scenario, o.reading, &o.set)?;
+    eprintln!(
+        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}], seed {}",
+        scenario.name, o.trials, o.seed
+    );
+    let progress = Progress::new(o.trials as u64);
+    let summary =
+        sweep::sweep(&scenario, o.trials, o.seed, o.factor_range, |done, _| progress.set(done as u64))?;
+    progress.finish();
+    safefile::out_dir(&o.out).context("the output folder")?;
+    let path = o.out.join("sweep.json");
+    safefile::write(&path, serde_json::to_string_pretty(&summary)? + "\n")?;
+    figures::sweep_figures(&o.out, &summary.trial, o.factor_range, "")?;
+    report_sweep(&summary, &path);
+    Ok(())
+}
+
+/// A sweep's lines: success and stability, the speed, the estimator if there is one.
+fn report_sweep(summary: &sweep::SweepSummary, path: &Path) {
+    eprintln!(
+        "  success (stable, < 0.1 mm, no saturation after {} s): {:.1} %, stable: {:.1} %, median steady error {:.4} mm; {:.1} trials/s on {} threads ({:.2} per thread); wrote {}",
+        sweep::TRANSIENT_S,
+        summary.success_rate * 100.0,
+        summary.stable_rate * 100.0,
+        summary.steady_error_percentiles_m[2] * 1e3,
+        summary.trials_per_second,
+        summary.threads,
+        summary.trials_per_second_per_thread,
+        path.display()
+    );
+    if let Some(e) = &summary.estimation {
+        eprintln!(
+            "  estimator: every factor within 1 % at the end in {:.1} % of the trials (median from {} s), the model's wrist centre within 0.1 mm in {:.1} % (median from {} s); steering margin of the learned models: min {:.3}, median {:.3}, negative in {:.1} %",
+            e.factors_within_1pct_rate * 100.0,
+            e.factors_within_1pct_median_s.map_or("-".into(), |t| format!("{t:.3}")),
+            e.fit_within_0p1mm_rate * 100.0,
+            e.fit_within_0p1mm_median_s.map_or("-".into(), |t| format!("{t:.3}")),
+            e.steering_margin_end_min,
+            e.steering_margin_end_median,
+            e.negative_margin_end_rate * 100.0
+        );
+    }
+}
+
+/// `puma-sim tune`: the scenario, the output folder and the search's options.
+pub fn tune(name: &str, out: &Path, options: tune::Options) -> Result<()> {
+    let scenario = load(name, None, &[])?;
+    let text = match scenario::BUILT_IN.iter().find(|(n, _, _)| *n == name) {
+        Some((_, _, text)) => (*text).to_owned(),
+        None => safefile::read_to_string(Path::new(name), scenario::MAX_SCENARIO_BYTES)?,
+    };
+    let tune::Options { train, seed, random, refine, holdout, holdout_seed } = options;
+    let evaluations = 1 + random + refine;
+    eprintln!(
+        "puma-sim: tuning {} on {train} training draws (seed {seed}): up to {evaluations} candidates, then {holdout} held-out draws (seed {holdout_seed}), on {} threads",
+        scenario.name,
+        sweep::threads_for(train)
+    );
+    // A line per candidate, with the time left for the candidates (the held-out runs after
+    // them take about 2 * holdout / train candidates' time more).
+    let started = std::time::Instant::now();
+    let lines = std::cell::Cell::new(0usize);
+    let result = tune::tune(&scenario, options, |line| {
+        lines.set(lines.get() + 1);
+        let done = lines.get();
+        if done <= evaluations {
+            let per = started.elapsed().as_secs_f64() / done as f64;
+            eprintln!("{line} [{done} of {evaluations}, ETA {:.0} s]", per * (evaluations - done) as f64);
+        } else {
+            eprintln!("{line}");
+        }
+    })?;
+    safefile::out_dir(out).context("the output folder")?;
+    let command = format!(
+        "puma-sim tune {name} --train {train} --seed {seed} --random {random} --refine {refine} --holdout {holdout} --holdout-seed {holdout_seed}"
+    );
+    let file = tune::tuned_file(&text, &result, scenario.controller.gamma, scenario.duration_s, &command)?;
+    let scenario_path = out.join(format!("{}-tuned.toml", scenario.name));
+    safefile::write(&scenario_path, &file)?;
+    // The written file must load as it is.
+    Scenario::load(&scenario_path.to_string_lossy(), &[])
+        .with_context(|| format!("the written {} does not load", scenario_path.display()))?;
+    let path = out.join("tune.json");
+    safefile::write(&path, serde_json::to_string_pretty(&result)? + "\n")?;
+    tune_figures(out, &result)?;
+    report_tune(&result, &scenario_path, &path);
+    Ok(())
+}
+
+/// The search's cost per candidate, and the held-out trials' sweep figures.
+fn tune_figures(out: &Path, result: &tune::TuneResult) -> Result<()> {
+    let curve = |label: &str, f: &dyn Fn(&tune::Evaluation) -> f64| figures::Series {
+        label: label.into(),
+        points: result.evaluations.iter().map(|e| (e.index as f64, f(e))).collect(),
+    };
+    figures::line_chart(
+        &out.join("tune_cost.png"),
+        "Gain search: training cost per candidate (random, then compass)",
+        "candidate",
+        "cost (failure fraction + 0.1 x error score)",
+        &[curve("candidate", &|e| e.score.cost), curve("best so far", &|e| e.best_cost)],
+    )?;
+    figures::sweep_figures(out, &result.holdout_trials, sweep::DEFAULT_FACTOR_RANGE, "holdout_")
+}
+
+/// The chosen gains, against the scenario's own, in training and on the held-out draws.
+fn report_tune(result: &tune::TuneResult, scenario_path: &Path, path: &Path) {
+    let g = &result.best.gains;
+    eprintln!(
+        "  chosen: gamma*q11 {:.4e}, q22/q11 {:.4e}, a {:.5}, b {:.5}\n  training success {:.1} % (own gains {:.1} %); held-out success {:.1} % (own gains {:.1} %), stable {:.1} %, saturated after {} s {:.1} %\n  {:.1} trials/s, {:.0} s; wrote {} and {}",
+        g.gamma_q11,
+        g.q_ratio,
+        g.a_rad,
+        g.b_rad_s,
+        result.best.score.success_rate * 100.0,
+        result.start.score.success_rate * 100.0,
+        result.holdout.success_rate * 100.0,
+        result.holdout_start.success_rate * 100.0,
+        result.holdout.stable_rate * 100.0,
+        sweep::TRANSIENT_S,
+        result.holdout.late_saturation_rate * 100.0,
+        result.trials_per_second,
+        result.wall_time_s,
+        scenario_path.display(),
+        path.display()
+    );
+}
