@@ -5,6 +5,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench_file;
 pub mod cyclictest;
 pub mod files;
 pub mod pingpong;

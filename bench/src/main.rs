@@ -1,6 +1,6 @@
 //! `puma-bench`: the latency benchmark's tools (`bench.sh` drives them).
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use bench::files::{CyclictestFile, CyclictestThread, PingFile};
 use bench::pingpong::{self, Channel, Wake};
 use clap::{Parser, Subcommand};
@@ -78,6 +78,14 @@ enum Command {
         /// Settings to record (JSON text).
         #[arg(long, default_value = "{}")]
         settings: String,
+    },
+    /// Checks a benchmark folder's output, not its figures: bench.json read as its type (a
+    /// missing or unknown key names itself), every side-by-side figure measured, the goals,
+    /// the runs and the files beside it. CI runs it after a 2-second benchmark.
+    Check {
+        /// The folder bench.sh wrote.
+        #[arg(long)]
+        dir: PathBuf,
     },
 }
 
@@ -166,6 +174,14 @@ fn run(cli: Cli) -> Result<()> {
                 serde_json::from_str(&settings).context("--settings is not JSON")?;
             let bench = bench::report::report(&dir, settings)?;
             print!("{}", bench::report::table(&bench));
+            Ok(())
+        }
+        Command::Check { dir } => {
+            let missing = bench::bench_file::check(&dir)?;
+            if !missing.is_empty() {
+                bail!("{}: {}", dir.display(), missing.join("; "));
+            }
+            eprintln!("puma-bench: {} is complete", dir.display());
             Ok(())
         }
     }

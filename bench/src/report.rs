@@ -1,45 +1,25 @@
-//! `bench.json`, the percentile plot and the table of docs/benchmark.md, from a benchmark folder:
-//! `DIR/rep-N/{cyclictest.json, ipc-*.json, trio/summary.json}` and their `.hgrm` files.
+//! `bench.json` ([`Bench`]), the percentile plot and the table of docs/benchmark.md, from a
+//! benchmark folder: `DIR/rep-N/{cyclictest.json, ipc-*.json, trio/summary.json}` and their
+//! `.hgrm` files.
 
-use crate::files::{self, CyclictestFile, CyclictestThread, PingFile, percentile};
+use crate::bench_file::{
+    Bench, Breakdown, ByPercentile, Difference, Goal, Machine, Misses, Num, OneWay, Outcome, PairingNote,
+    Pct, Ratio, Ratios, Run, SideBySide, TrioDefault, TrioFigures, WakeLatencies, num,
+};
+use crate::files::{self, CyclictestFile, CyclictestThread, PingFile};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
 use record::hgrm::Percentiles;
-use record::report::WakeOn;
-use record::summary::{RtOptions, Stalls, TrioSummary};
-use serde::Serialize;
-use serde_json::{Value, json};
+use record::summary::TrioSummary;
 use std::path::{Path, PathBuf};
 
-/// The percentiles every comparison uses.
-const PCTS: [&str; 4] = files::PERCENTILES;
-
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    v.retain(|x| x.is_finite());
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) })
-}
-
-/// The median, minimum and maximum of the finite values, as the report gives every pairing.
-fn spread(values: &[f64]) -> Value {
-    let finite: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    json!({
-        "median": median(finite.clone()),
-        "min": finite.iter().copied().reduce(f64::min),
-        "max": finite.iter().copied().reduce(f64::max),
-    })
-}
-
-fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or(f64::NAN)
+/// The median of the finite values.
+fn median(values: Vec<f64>) -> Num {
+    crate::bench_file::Spread::of(&values).median
 }
 
 /// What this machine is.
-pub fn machine(fifo_in_force: bool) -> Value {
+pub fn machine(fifo_in_force: bool) -> Machine {
     let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default().trim().to_owned();
     let cpuinfo = read("/proc/cpuinfo");
     let model = cpuinfo
@@ -78,15 +58,15 @@ pub fn machine(fifo_in_force: bool) -> Value {
     } else {
         "unknown (no /proc/config.gz, no debugfs), not PREEMPT_RT".to_owned()
     };
-    json!({
-        "kernel": read("/proc/sys/kernel/osrelease"),
-        "kernel_version": version,
-        "preemption": preempt,
-        "cores": std::thread::available_parallelism().map_or(0, |n| n.get()),
-        "cpu": model,
-        "hypervisor": cpuinfo.contains(" hypervisor"),
-        "sched_fifo_in_force": fifo_in_force,
-    })
+    Machine {
+        kernel: read("/proc/sys/kernel/osrelease"),
+        kernel_version: version,
+        preemption: preempt,
+        cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
+        cpu: model.to_owned(),
+        hypervisor: cpuinfo.contains(" hypervisor"),
+        sched_fifo_in_force: fifo_in_force,
+    }
 }
 
 struct Rep {
@@ -110,16 +90,43 @@ struct Rep {
 }
 
 /// Which trio run pairs with which cyclictest run: like with like in PM QoS.
-const PAIRINGS: [(&str, &str); 2] =
-    [("", "PM QoS held on both sides"), ("_no_pm_qos", "no PM QoS on either side")];
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pairing {
+    /// The trio holding PM QoS, cyclictest holding it (its default).
+    Held,
+    /// Neither.
+    Off,
+}
+
+impl Pairing {
+    const ALL: [Pairing; 2] = [Pairing::Held, Pairing::Off];
+
+    /// As bench.json names it: the suffix of its keys, and what it holds equal.
+    fn note(self) -> PairingNote {
+        let (suffix, pm_qos) = match self {
+            Pairing::Held => ("", "PM QoS held on both sides"),
+            Pairing::Off => ("_no_pm_qos", "no PM QoS on either side"),
+        };
+        PairingNote { suffix: suffix.into(), pm_qos: pm_qos.into() }
+    }
+}
 
 impl Rep {
     /// The pair of a pairing: (the trio, cyclictest in its pattern).
-    fn pair(&self, suffix: &str) -> (Option<&TrioSummary>, Option<&CyclictestFile>) {
-        match suffix {
-            "" => (self.trio.as_ref(), self.pattern.as_ref()),
-            _ => (self.trio_no_pm_qos.as_ref(), self.pattern_no_pm_qos.as_ref()),
+    fn pair(&self, pairing: Pairing) -> (Option<&TrioSummary>, Option<&CyclictestFile>) {
+        match pairing {
+            Pairing::Held => (self.trio.as_ref(), self.pattern.as_ref()),
+            Pairing::Off => (self.trio_no_pm_qos.as_ref(), self.pattern_no_pm_qos.as_ref()),
         }
+    }
+
+    /// Whether it has both runs of `pairing`.
+    fn has(&self, pairing: Pairing) -> bool {
+        matches!(self.pair(pairing), (Some(_), Some(_)))
+    }
+
+    fn ipc(&self, name: &str) -> Option<&PingFile> {
+        self.ipc.iter().find(|(n, _)| n == name).map(|(_, v)| v)
     }
 }
 
@@ -174,10 +181,6 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
     Ok(out)
 }
 
-fn ipc_of<'a>(rep: &'a Rep, name: &str) -> Option<&'a PingFile> {
-    rep.ipc.iter().find(|(n, _)| n == name).map(|(_, v)| v)
-}
-
 /// `count` events per `scale` of `n` (NaN where `n` is 0).
 fn per(scale: f64, count: f64, n: f64) -> f64 {
     if n > 0.0 { count * scale / n } else { f64::NAN }
@@ -199,8 +202,8 @@ const TICK: Figure = |t| &t.plant.tick_latency_us;
 const SENSOR_TO_ACTUATOR: Figure = |t| &t.latency.sensor_to_actuator_us;
 
 /// `p` of a trio run's `figure`, NaN where the run is missing.
-fn of_trio(trio: Option<&TrioSummary>, figure: Figure, p: &str) -> f64 {
-    trio.map_or(f64::NAN, |t| percentile(figure(t), p))
+fn of_trio(trio: Option<&TrioSummary>, figure: Figure, p: Pct) -> f64 {
+    trio.map_or(f64::NAN, |t| p.of(figure(t)))
 }
 
 /// A count the summary may lack, as a figure (NaN where it does).
@@ -214,269 +217,263 @@ fn misses(trio: &TrioSummary) -> f64 {
 }
 
 /// The figures of a trio run that tell whether it tracked as the simulator does.
-#[derive(Serialize)]
-struct Outcome<'a> {
-    wake: Option<WakeOn>,
-    last_2s_max_error_mm: f64,
-    brakes_for_lost_commands: Option<u64>,
-    plant_lost_events: Option<u64>,
-    late_commands_per_10k: f64,
-    deadline_misses: Option<u64>,
-    sensor_to_actuator_us: &'a Percentiles,
-    state_to_wake_us: &'a Percentiles,
-    stalls: &'a Stalls,
-    rt_options: &'a RtOptions,
-}
-
-impl<'a> Outcome<'a> {
-    fn of(trio: &'a TrioSummary) -> Self {
-        let steady_max_m = trio.tracking.task_error_m.as_ref().map_or(f64::NAN, |e| e.steady_max);
-        Self {
-            wake: trio.controller.wake,
-            last_2s_max_error_mm: 1e3 * steady_max_m,
-            brakes_for_lost_commands: trio.plant.brakes_for_lost_commands,
-            plant_lost_events: trio.controller.plant_lost_events,
-            late_commands_per_10k: per(1e4, count(trio.plant.late_commands), trio.plant.ticks as f64),
-            deadline_misses: trio.controller.deadline_misses,
-            sensor_to_actuator_us: &trio.latency.sensor_to_actuator_us,
-            state_to_wake_us: &trio.controller.state_to_wake_us,
-            stalls: &trio.stalls,
-            rt_options: &trio.rt_options,
-        }
+fn outcome(trio: &TrioSummary) -> Outcome {
+    let steady_max_m = trio.tracking.task_error_m.as_ref().map_or(f64::NAN, |e| e.steady_max);
+    Outcome {
+        wake: trio.controller.wake,
+        last_2s_max_error_mm: num(1e3 * steady_max_m),
+        brakes_for_lost_commands: trio.plant.brakes_for_lost_commands,
+        plant_lost_events: trio.controller.plant_lost_events,
+        late_commands_per_10k: num(per(1e4, count(trio.plant.late_commands), trio.plant.ticks as f64)),
+        deadline_misses: trio.controller.deadline_misses,
+        sensor_to_actuator_us: trio.latency.sensor_to_actuator_us,
+        state_to_wake_us: trio.controller.state_to_wake_us,
+        stalls: trio.stalls.clone(),
+        rt_options: trio.rt_options.clone(),
     }
 }
 
-/// Builds the report; returns `bench.json`'s value.
-pub fn report(dir: &Path, settings: Value) -> Result<Value> {
+/// Builds the report from the folder's repetitions; writes bench.json, percentiles.png and
+/// table.md into it.
+pub fn report(dir: &Path, settings: serde_json::Value) -> Result<Bench> {
     let reps = reps(dir)?;
-    let mut runs = Vec::new();
-    // Per repetition: the figures side by side.
-    for (k, r) in reps.iter().enumerate() {
-        let trio = &r.main_trio;
-        let c = &trio.controller;
-        let breakdown = json!({
-            "wake_up": c.wake_latency_us,
-            "drain": c.drain_us,
-            "compute": c.compute_us,
-            "publish": c.publish_us,
-            "state_age_at_drain": c.state_age_us,
-            "plant_tick_to_command_applied": trio.latency.sensor_to_actuator_us,
-        });
-        runs.push(json!({
-            "rep": k + 1,
-            "cyclictest": r.cyclictest,
-            "cyclictest_pattern": r.pattern,
-            "cyclictest_pattern_no_pm_qos": r.pattern_no_pm_qos,
-            "ipc": r.ipc.iter().map(|(n, v)| Ok((n.clone(), serde_json::to_value(v)?))).collect::<Result<serde_json::Map<_, _>>>()?,
-            "trio": {
-                "cycles": c.cycles,
-                "deadline_misses": c.deadline_misses,
-                "deadline_misses_per_100k": misses(trio),
-                "skipped_periods": c.skipped_periods,
-                "wake_latency_us": c.wake_latency_us,
-                "compute_us": c.compute_us,
-                "sensor_to_actuator_us": trio.latency.sensor_to_actuator_us,
-                "rt_options": trio.rt_options,
-                "breakdown_us": breakdown,
-            },
-            "trio_no_pm_qos": r.trio_no_pm_qos.as_ref().map(Outcome::of),
-            "trio_timer": r.trio.as_ref().map(Outcome::of),
-            "trio_default": r.trio_default.as_ref().map(Outcome::of),
-        }));
-    }
-    // Ratios, ours over the reference, pair by pair, then the median.
-    let mut ratios = serde_json::Map::new();
-    let mut ratio = |name: String, pairs: Vec<(f64, f64)>| {
-        let r: Vec<f64> = pairs.iter().map(|(ours, reference)| ours / reference).collect();
-        let mut entry = spread(&r);
-        entry["pairs"] = json!(pairs.iter().map(|(o, r)| json!([o, r])).collect::<Vec<_>>());
-        entry["ratios"] = json!(r);
-        ratios.insert(name, entry);
+    let ratios = ratios(&reps);
+    let side_by_side = side_by_side(&reps);
+    let latch_us = settings["latch_us"].as_f64().filter(|l| l.is_finite()).unwrap_or(250.0);
+    let goals = goals(&ratios, &side_by_side, &reps, latch_us);
+    let fifo =
+        reps.iter().all(|r| r.main_trio.rt_options.controller.as_ref().is_some_and(|c| c.fifo.is_on()));
+    let bench = Bench {
+        machine: machine(fifo),
+        settings,
+        pairings: Pairing::ALL.map(Pairing::note).to_vec(),
+        side_by_side,
+        ratios,
+        goals,
+        runs: reps.iter().enumerate().map(|(k, r)| run_of(k + 1, r)).collect(),
     };
-    for p in PCTS {
-        ratio(
-            format!("wake_latency_{p}"),
-            reps.iter()
-                .map(|r| (percentile(WAKE(&r.main_trio), p), percentile(&r.cyclictest.latency_us, p)))
-                .collect(),
-        );
+    safefile::write(&dir.join(record::files::BENCH), serde_json::to_string_pretty(&bench)? + "\n")?;
+    plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
+    safefile::write(&dir.join("table.md"), table(&bench))?;
+    Ok(bench)
+}
+
+/// One repetition's figures, as bench.json keeps them.
+fn run_of(rep: usize, r: &Rep) -> Run {
+    let trio = &r.main_trio;
+    let c = &trio.controller;
+    Run {
+        rep,
+        cyclictest: r.cyclictest.clone(),
+        cyclictest_pattern: r.pattern.clone(),
+        cyclictest_pattern_no_pm_qos: r.pattern_no_pm_qos.clone(),
+        ipc: r.ipc.iter().cloned().collect(),
+        trio: TrioFigures {
+            cycles: c.cycles,
+            deadline_misses: c.deadline_misses,
+            deadline_misses_per_100k: num(misses(trio)),
+            skipped_periods: c.skipped_periods,
+            wake_latency_us: c.wake_latency_us,
+            compute_us: c.compute_us,
+            sensor_to_actuator_us: trio.latency.sensor_to_actuator_us,
+            rt_options: trio.rt_options.clone(),
+            breakdown_us: Breakdown {
+                wake_up: c.wake_latency_us,
+                drain: c.drain_us,
+                compute: c.compute_us,
+                publish: c.publish_us,
+                state_age_at_drain: c.state_age_us,
+                plant_tick_to_command_applied: trio.latency.sensor_to_actuator_us,
+            },
+        },
+        trio_no_pm_qos: r.trio_no_pm_qos.as_ref().map(outcome),
+        trio_timer: r.trio.as_ref().map(outcome),
+        trio_default: r.trio_default.as_ref().map(outcome),
     }
+}
+
+/// cyclictest's thread on `cpu` of `pattern`, at `p`; NaN where there is none.
+fn thread(pattern: Option<&CyclictestFile>, cpu: usize, p: Pct) -> f64 {
+    on_cpu(pattern, cpu).map_or(f64::NAN, |t| p.of(&t.latency_us))
+}
+
+/// cyclictest's wake-ups later than one period per 100 000, one thread.
+fn over(r: &Rep) -> f64 {
+    per(1e5, r.cyclictest.over_one_period as f64, r.cyclictest.cycles as f64)
+}
+
+/// The same on the controller's CPU (thread 1) of the trio's pattern.
+fn over_pattern(pattern: Option<&CyclictestFile>) -> f64 {
+    on_cpu(pattern, 1).map_or(f64::NAN, |t| per(1e5, t.over_one_period as f64, t.cycles as f64))
+}
+
+/// Ours over the reference at each percentile, over the repetitions that have both; `None`
+/// where none has.
+fn by_percentile(
+    reps: &[&Rep],
+    pair: impl Fn(&Rep, Pct) -> Option<(f64, f64)>,
+) -> Option<ByPercentile<Ratio>> {
+    let pairs = |p| reps.iter().filter_map(|r| pair(r, p)).collect::<Vec<_>>();
+    (!pairs(Pct::P50).is_empty()).then(|| ByPercentile::from_fn(|p| Ratio::of(&pairs(p))))
+}
+
+/// Ratios, ours over the reference, pair by pair (each pair from one repetition).
+fn ratios(reps: &[Rep]) -> Ratios {
+    let all: Vec<&Rep> = reps.iter().collect();
+    let paired = |pairing| reps.iter().filter(|r| r.has(pairing)).collect::<Vec<_>>();
     // Like with like: the controller's wake-up against cyclictest's thread on the controller's
     // CPU, the plant's against the thread on the plant's, from the two-thread run with the same
     // PM QoS, in the same repetition.
-    let thread = |pattern: Option<&CyclictestFile>, t: usize, p: &str| {
-        on_cpu(pattern, t).map_or(f64::NAN, |t| percentile(&t.latency_us, p))
+    let vs_pattern = |pairing, figure: Figure, cpu| {
+        by_percentile(&paired(pairing), |r, p| {
+            let (trio, pattern) = r.pair(pairing);
+            Some((of_trio(trio, figure, p), thread(pattern, cpu, p)))
+        })
     };
-    let paired =
-        |suffix: &'static str| reps.iter().filter(move |r| matches!(r.pair(suffix), (Some(_), Some(_))));
-    for (suffix, _) in PAIRINGS {
-        if paired(suffix).next().is_none() {
-            continue;
-        }
-        // (the ratio's name, the trio's figure, cyclictest's thread on the same CPU)
-        for (name, figure, cpu) in [("wake_latency_vs_pattern", WAKE, 1), ("plant_tick_vs_pattern", TICK, 0)]
-        {
-            for p in PCTS {
-                ratio(
-                    format!("{name}{suffix}_{p}"),
-                    paired(suffix)
-                        .map(|r| {
-                            let (trio, pattern) = r.pair(suffix);
-                            (of_trio(trio, figure, p), thread(pattern, cpu, p))
-                        })
-                        .collect(),
-                );
-            }
-        }
-    }
-    for wake in ["busy", "event"] {
-        for p in PCTS {
-            let pairs: Vec<(f64, f64)> = reps
-                .iter()
-                .filter_map(|r| {
-                    Some((
-                        percentile(&ipc_of(r, &format!("ours_{wake}"))?.one_way_us, p),
-                        percentile(&ipc_of(r, &format!("raw_{wake}"))?.one_way_us, p),
-                    ))
-                })
-                .collect();
-            if !pairs.is_empty() {
-                ratio(format!("one_way_{wake}_{p}"), pairs);
-            }
-        }
-    }
-    let over = |r: &Rep| per(1e5, r.cyclictest.over_one_period as f64, r.cyclictest.cycles as f64);
-    ratio("deadline_misses_per_100k".into(), reps.iter().map(|r| (misses(&r.main_trio), over(r))).collect());
-    // On the controller's CPU (thread 1).
-    let over_pattern = |pattern: Option<&CyclictestFile>| {
-        on_cpu(pattern, 1).map_or(f64::NAN, |t| per(1e5, t.over_one_period as f64, t.cycles as f64))
+    let one_way = |wake: &str| {
+        by_percentile(&all, |r, p| {
+            Some((
+                p.of(&r.ipc(&format!("ours_{wake}"))?.one_way_us),
+                p.of(&r.ipc(&format!("raw_{wake}"))?.one_way_us),
+            ))
+        })
     };
     // Differences, not ratios (both are often 0): controller minus cyclictest, pair by pair.
-    for (suffix, _) in PAIRINGS {
-        let pairs: Vec<(f64, f64)> = paired(suffix)
+    let minus_pattern = |pairing| {
+        let pairs: Vec<(f64, f64)> = paired(pairing)
+            .iter()
             .map(|r| {
-                let (trio, pattern) = r.pair(suffix);
+                let (trio, pattern) = r.pair(pairing);
                 (trio.map_or(f64::NAN, misses), over_pattern(pattern))
             })
             .collect();
-        if pairs.is_empty() {
-            continue;
-        }
-        let differences: Vec<f64> = pairs.iter().map(|(a, b)| a - b).collect();
-        let mut entry = spread(&differences);
-        entry["pairs"] = json!(pairs.iter().map(|(a, b)| json!([a, b])).collect::<Vec<_>>());
-        entry["differences"] = json!(differences);
-        ratios.insert(format!("deadline_misses_minus_pattern{suffix}_per_100k"), entry);
+        (!pairs.is_empty()).then(|| Difference::of(&pairs))
+    };
+    let wake = |r: &Rep, p: Pct| Some((p.of(WAKE(&r.main_trio)), p.of(&r.cyclictest.latency_us)));
+    Ratios {
+        wake_latency: ByPercentile::from_fn(|p| {
+            Ratio::of(&reps.iter().filter_map(|r| wake(r, p)).collect::<Vec<_>>())
+        }),
+        wake_latency_vs_pattern: vs_pattern(Pairing::Held, WAKE, 1),
+        wake_latency_vs_pattern_no_pm_qos: vs_pattern(Pairing::Off, WAKE, 1),
+        plant_tick_vs_pattern: vs_pattern(Pairing::Held, TICK, 0),
+        plant_tick_vs_pattern_no_pm_qos: vs_pattern(Pairing::Off, TICK, 0),
+        one_way_busy: one_way("busy"),
+        one_way_event: one_way("event"),
+        deadline_misses_per_100k: Ratio::of(
+            &reps.iter().map(|r| (misses(&r.main_trio), over(r))).collect::<Vec<_>>(),
+        ),
+        deadline_misses_minus_pattern_per_100k: minus_pattern(Pairing::Held),
+        deadline_misses_minus_pattern_no_pm_qos_per_100k: minus_pattern(Pairing::Off),
     }
+}
 
-    // Side by side: the median over repetitions of each figure.
+/// Side by side: the median over repetitions of each figure.
+fn side_by_side(reps: &[Rep]) -> SideBySide {
     let med = |get: &dyn Fn(&Rep) -> f64| median(reps.iter().map(get).collect());
-    let block = |get: &dyn Fn(&Rep, &str) -> f64| {
-        PCTS.iter().map(|p| (p.to_string(), json!(med(&|r| get(r, p))))).collect::<serde_json::Map<_, _>>()
+    let block = |get: &dyn Fn(&Rep, Pct) -> f64| ByPercentile::from_fn(|p| med(&|r| get(r, p)));
+    let ipc = |name: &str| block(&|r, p| r.ipc(name).map_or(f64::NAN, |v| p.of(&v.one_way_us)));
+    let default = |figure: fn(&Outcome) -> Num| {
+        med(&|r| r.trio_default.as_ref().and_then(|t| figure(&outcome(t))).unwrap_or(f64::NAN))
     };
-    let ipc_block = |name: &'static str| {
-        block(&move |r, p| ipc_of(r, name).map_or(f64::NAN, |v| percentile(&v.one_way_us, p)))
-    };
-    let of_default = |figure: fn(&Outcome) -> f64| {
-        med(&move |r| r.trio_default.as_ref().map_or(f64::NAN, |t| figure(&Outcome::of(t))))
-    };
-    let side = json!({
-        "wake_latency_us": {
-            "cyclictest": block(&|r, p| percentile(&r.cyclictest.latency_us, p)),
-            "cyclictest_pattern_plant_cpu": block(&|r, p| thread(r.pattern.as_ref(), 0, p)),
-            "cyclictest_pattern_controller_cpu": block(&|r, p| thread(r.pattern.as_ref(), 1, p)),
-            "controller": block(&|r, p| of_trio(r.trio.as_ref(), WAKE, p)),
-            "plant": block(&|r, p| of_trio(r.trio.as_ref(), TICK, p)),
-            "cyclictest_pattern_no_pm_qos_plant_cpu": block(&|r, p| thread(r.pattern_no_pm_qos.as_ref(), 0, p)),
-            "cyclictest_pattern_no_pm_qos_controller_cpu": block(&|r, p| thread(r.pattern_no_pm_qos.as_ref(), 1, p)),
-            "controller_no_pm_qos": block(&|r, p| of_trio(r.trio_no_pm_qos.as_ref(), WAKE, p)),
-            "plant_no_pm_qos": block(&|r, p| of_trio(r.trio_no_pm_qos.as_ref(), TICK, p)),
+    SideBySide {
+        wake_latency_us: WakeLatencies {
+            cyclictest: block(&|r, p| p.of(&r.cyclictest.latency_us)),
+            cyclictest_pattern_plant_cpu: block(&|r, p| thread(r.pattern.as_ref(), 0, p)),
+            cyclictest_pattern_controller_cpu: block(&|r, p| thread(r.pattern.as_ref(), 1, p)),
+            controller: block(&|r, p| of_trio(r.trio.as_ref(), WAKE, p)),
+            plant: block(&|r, p| of_trio(r.trio.as_ref(), TICK, p)),
+            cyclictest_pattern_no_pm_qos_plant_cpu: block(&|r, p| thread(r.pattern_no_pm_qos.as_ref(), 0, p)),
+            cyclictest_pattern_no_pm_qos_controller_cpu: block(&|r, p| {
+                thread(r.pattern_no_pm_qos.as_ref(), 1, p)
+            }),
+            controller_no_pm_qos: block(&|r, p| of_trio(r.trio_no_pm_qos.as_ref(), WAKE, p)),
+            plant_no_pm_qos: block(&|r, p| of_trio(r.trio_no_pm_qos.as_ref(), TICK, p)),
         },
-        "one_way_latency_us": {
-            "raw_busy": ipc_block("raw_busy"),
-            "ours_busy": ipc_block("ours_busy"),
-            "raw_event": ipc_block("raw_event"),
-            "ours_event": ipc_block("ours_event"),
+        one_way_latency_us: OneWay {
+            raw_busy: ipc("raw_busy"),
+            ours_busy: ipc("ours_busy"),
+            raw_event: ipc("raw_event"),
+            ours_event: ipc("ours_event"),
         },
-        "controller_compute_us": block(&|r, p| percentile(&r.main_trio.controller.compute_us, p)),
-        "sensor_to_actuator_us": block(&|r, p| percentile(SENSOR_TO_ACTUATOR(&r.main_trio), p)),
-        "deadline_misses_per_100k": {
-            "controller": med(&|r| misses(&r.main_trio)),
-            "cyclictest_over_one_period": med(&over),
-            "cyclictest_pattern_over_one_period": med(&|r| over_pattern(r.pattern.as_ref())),
-            "cyclictest_pattern_no_pm_qos_over_one_period": med(&|r| over_pattern(r.pattern_no_pm_qos.as_ref())),
+        controller_compute_us: block(&|r, p| p.of(&r.main_trio.controller.compute_us)),
+        sensor_to_actuator_us: block(&|r, p| p.of(SENSOR_TO_ACTUATOR(&r.main_trio))),
+        deadline_misses_per_100k: Misses {
+            controller: med(&|r| misses(&r.main_trio)),
+            cyclictest_over_one_period: med(&over),
+            cyclictest_pattern_over_one_period: med(&|r| over_pattern(r.pattern.as_ref())),
+            cyclictest_pattern_no_pm_qos_over_one_period: med(&|r| {
+                over_pattern(r.pattern_no_pm_qos.as_ref())
+            }),
         },
-        // The trio as run.sh runs it by default: does it track as the simulator does?
-        "trio_default": {
-            "wake": reps[0].trio_default.as_ref().map(|t| t.controller.wake),
-            "last_2s_max_error_mm": of_default(|o| o.last_2s_max_error_mm),
-            "late_commands_per_10k": of_default(|o| o.late_commands_per_10k),
+        trio_default: TrioDefault {
+            wake: reps[0].trio_default.as_ref().and_then(|t| t.controller.wake),
+            last_2s_max_error_mm: default(|o| o.last_2s_max_error_mm),
+            late_commands_per_10k: default(|o| o.late_commands_per_10k),
             // The machine's floor for them: cyclictest's wake-ups 150 us late or more, on the
             // controller's CPU in the trio's pattern, in the same minutes.
-            "cyclictest_over_150_us_per_10k": med(&|r| {
-                on_cpu(r.pattern.as_ref(), 1).map_or(f64::NAN, |t| per(1e4, t.over_150_us as f64, t.cycles as f64))
+            cyclictest_over_150_us_per_10k: med(&|r| {
+                on_cpu(r.pattern.as_ref(), 1)
+                    .map_or(f64::NAN, |t| per(1e4, t.over_150_us as f64, t.cycles as f64))
             }),
-            "brakes_for_lost_commands": of_default(|o| count(o.brakes_for_lost_commands)),
-            "sensor_to_actuator_us": block(&|r, p| of_trio(r.trio_default.as_ref(), SENSOR_TO_ACTUATOR, p)),
+            brakes_for_lost_commands: default(|o| o.brakes_for_lost_commands.map(|b| b as f64)),
+            sensor_to_actuator_us: block(&|r, p| of_trio(r.trio_default.as_ref(), SENSOR_TO_ACTUATOR, p)),
         },
-    });
-    let r = |name: &str| ratios.get(name).and_then(|v| v["median"].as_f64());
-    let goal = |text: &str, measured: Option<f64>, limit: f64| json!({ "goal": text, "measured": measured, "limit": limit, "met": measured.map(|m| m <= limit) });
-    let latch_us = f(&settings["latch_us"]);
-    let latch_us = if latch_us.is_finite() { latch_us } else { 250.0 };
-    let goals = vec![
+    }
+}
+
+/// The benchmark's goals, measured.
+fn goals(ratios: &Ratios, side: &SideBySide, reps: &[Rep], latch_us: f64) -> Vec<Goal> {
+    let goal = |text: &str, measured: Num, limit: f64| Goal {
+        goal: text.into(),
+        measured,
+        limit,
+        met: measured.map(|m| m <= limit),
+    };
+    let p99 = |r: &Option<ByPercentile<Ratio>>| r.as_ref().and_then(|r| r.p99.spread.median);
+    let p50 = |r: &Option<ByPercentile<Ratio>>| r.as_ref().and_then(|r| r.p50.spread.median);
+    vec![
         goal(
             "controller wake-up p99 / same-pattern cyclictest p99 (controller's CPU), both holding PM QoS, <= 1.1, median of pairs",
-            r("wake_latency_vs_pattern_p99"),
+            p99(&ratios.wake_latency_vs_pattern),
             1.1,
         ),
         goal(
             "controller wake-up p99 / same-pattern cyclictest p99 (controller's CPU), neither holding PM QoS, <= 1.1, median of pairs",
-            r("wake_latency_vs_pattern_no_pm_qos_p99"),
+            p99(&ratios.wake_latency_vs_pattern_no_pm_qos),
             1.1,
         ),
         goal(
             "deadline misses per 100k - same-pattern cyclictest over-one-period per 100k <= 0, PM QoS held, median of pairs",
-            r("deadline_misses_minus_pattern_per_100k"),
+            ratios.deadline_misses_minus_pattern_per_100k.as_ref().and_then(|d| d.spread.median),
             0.0,
         ),
         goal(
             "state channel one-way p50, reader awake (busy) / raw ping-pong p50 <= 1.2",
-            r("one_way_busy_p50"),
+            p50(&ratios.one_way_busy),
             1.2,
         ),
         goal(
             "state channel one-way p99, reader awake (busy) / raw ping-pong p99 <= 1.2",
-            r("one_way_busy_p99"),
+            p99(&ratios.one_way_busy),
             1.2,
         ),
-        goal("controller compute p99.9 < 5 us", med(&|r| r.main_trio.controller.compute_us.p999), 5.0),
+        goal(
+            "controller compute p99.9 < 5 us",
+            median(reps.iter().map(|r| r.main_trio.controller.compute_us.p999).collect()),
+            5.0,
+        ),
         goal(
             "sensor-to-actuator p99 <= latch + 50 us (the trio as run.sh runs it)",
-            med(&|r| of_trio(r.trio_default.as_ref(), SENSOR_TO_ACTUATOR, "p99")),
+            side.trio_default.sensor_to_actuator_us.p99,
             latch_us + 50.0,
         ),
         goal(
             "last-2-s max error <= 0.05 mm (1.5x offline; the trio as run.sh runs it), median of repetitions",
-            of_default(|o| o.last_2s_max_error_mm),
+            side.trio_default.last_2s_max_error_mm,
             0.05,
         ),
-    ];
-    let fifo =
-        reps.iter().all(|r| r.main_trio.rt_options.controller.as_ref().is_some_and(|c| c.fifo.is_on()));
-    let bench = json!({
-        "machine": machine(fifo),
-        "settings": settings,
-        "pairings": PAIRINGS.iter().map(|(s, what)| json!({"suffix": s, "pm_qos": what})).collect::<Vec<_>>(),
-        "side_by_side": side,
-        "ratios": ratios,
-        "goals": goals,
-        "runs": runs,
-    });
-    safefile::write(&dir.join("bench.json"), serde_json::to_string_pretty(&bench)? + "\n")?;
-    plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
-    safefile::write(&dir.join("table.md"), table(&bench))?;
-    Ok(bench)
+    ]
 }
 
 /// Parses a `.hgrm` into (percentile, value in us) points.
@@ -569,120 +566,134 @@ fn percentile_label(x: f64) -> String {
     format!("{:.*} %", decimals, 100.0 * (1.0 - 1.0 / x.max(1.0)))
 }
 
-fn fmt(v: &Value) -> String {
-    match v.as_f64() {
-        Some(x) if x.is_finite() && x >= 100.0 => format!("{x:.0}"),
-        Some(x) if x.is_finite() => format!("{x:.2}"),
-        _ => "-".into(),
+/// A figure in the table: no decimals from 100 on, two below, "-" where not measured.
+fn fmt(v: Num) -> String {
+    match v {
+        Some(x) if x >= 100.0 => format!("{x:.0}"),
+        Some(x) => format!("{x:.2}"),
+        None => "-".into(),
     }
 }
 
 /// A small number with four significant digits (an error in mm).
-fn fmt4(v: &Value) -> String {
-    v.as_f64().filter(|x| x.is_finite()).map_or("-".into(), |x| format!("{x:.4}"))
+fn fmt4(v: Num) -> String {
+    v.map_or("-".into(), |x| format!("{x:.4}"))
+}
+
+/// A row of the table: a figure's percentiles and, against its reference, the median ratios.
+fn row(name: &str, block: &ByPercentile<Num>, ratios: Option<&ByPercentile<Ratio>>) -> String {
+    let ratios = ratios.map_or(String::new(), |r| Pct::ALL.map(|p| fmt(r.get(p).spread.median)).join(" / "));
+    format!(
+        "| {name} | {} | {} | {} | {} | {ratios} |\n",
+        fmt(block.p50),
+        fmt(block.p99),
+        fmt(block.p999),
+        fmt(block.max)
+    )
 }
 
 /// The table of docs/benchmark.md.
-pub fn table(bench: &Value) -> String {
-    let m = &bench["machine"];
-    let s = &bench["side_by_side"];
-    let r = &bench["ratios"];
+pub fn table(bench: &Bench) -> String {
+    let m = &bench.machine;
     let mut out = format!(
         "Machine: {} cores, {}, kernel {} ({}), hypervisor: {}, SCHED_FIFO in force: {}. Settings: {}.\n\n",
-        m["cores"],
-        m["cpu"].as_str().unwrap_or("?"),
-        m["kernel"].as_str().unwrap_or("?"),
-        m["preemption"].as_str().unwrap_or("?"),
-        m["hypervisor"],
-        m["sched_fifo_in_force"],
-        bench["settings"]
+        m.cores, m.cpu, m.kernel, m.preemption, m.hypervisor, m.sched_fifo_in_force, bench.settings
     );
     out += "| figure (us unless said) | p50 | p99 | p99.9 | max | ratio p50 / p99 / p99.9 / max (median over pairs) |\n";
     out += "| --- | --- | --- | --- | --- | --- |\n";
-    let row = |name: &str, block: &Value, ratio_prefix: Option<&str>| {
-        let ratios = ratio_prefix.map_or("".to_string(), |pre| {
-            PCTS.iter().map(|p| fmt(&r[format!("{pre}_{p}")]["median"])).collect::<Vec<_>>().join(" / ")
-        });
-        format!(
-            "| {name} | {} | {} | {} | {} | {ratios} |\n",
-            fmt(&block["p50"]),
-            fmt(&block["p99"]),
-            fmt(&block["p999"]),
-            fmt(&block["max"])
-        )
-    };
-    let w = &s["wake_latency_us"];
-    out += &row("cyclictest wake-up, one thread", &w["cyclictest"], None);
-    for (suffix, what) in PAIRINGS {
-        if w[format!("controller{suffix}")]["p50"].is_null() {
-            continue;
-        }
-        for (who, cpu, ratio) in [
-            ("controller", "controller", "wake_latency_vs_pattern"),
-            ("plant", "plant", "plant_tick_vs_pattern"),
-        ] {
-            out += &row(
-                &format!("cyclictest wake-up, trio's pattern, {cpu}'s CPU ({what})"),
-                &w[format!("cyclictest_pattern{suffix}_{cpu}_cpu")],
-                None,
-            );
-            let timer = if who == "controller" { ", timer" } else { "" };
-            out += &row(
-                &format!("{who} wake-up{timer} ({what}; ratio: against the pattern)"),
-                &w[format!("{who}{suffix}")],
-                Some(&format!("{ratio}{suffix}")),
-            );
-        }
-    }
-    out += &row("raw iceoryx2 one-way, busy-polling", &s["one_way_latency_us"]["raw_busy"], None);
-    out += &row(
-        "state channel one-way, busy-polling",
-        &s["one_way_latency_us"]["ours_busy"],
-        Some("one_way_busy"),
-    );
-    out += &row("raw iceoryx2 one-way, event-woken", &s["one_way_latency_us"]["raw_event"], None);
-    out += &row(
-        "state channel one-way, event-woken",
-        &s["one_way_latency_us"]["ours_event"],
-        Some("one_way_event"),
-    );
-    out += &row("controller compute", &s["controller_compute_us"], None);
-    out += &row("sensor to actuator (timer wake-ups)", &s["sensor_to_actuator_us"], None);
-    let t = &s["trio_default"];
-    out += &row(
-        &format!(
-            "sensor to actuator (as run.sh runs it: woken by the {})",
-            t["wake"].as_str().unwrap_or("?")
-        ),
-        &t["sensor_to_actuator_us"],
-        None,
-    );
-    let d = &s["deadline_misses_per_100k"];
-    let ranges = |name: &str| {
-        let v = &r[name];
-        format!("median {}, range {} to {}", fmt(&v["median"]), fmt(&v["min"]), fmt(&v["max"]))
-    };
-    out += &format!(
-        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU, PM QoS held), {} (no PM QoS); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair, PM QoS held: {}; neither holding it: {}. Plant's, PM QoS held: {}.\n\nThe trio as run.sh runs it (median of repetitions): last-2-s max error {} mm, late commands {} per 10 000 ticks (cyclictest's wake-ups 150 us late or more, which would miss the latch: {} per 10 000), brakes for lost commands {}.\n\n",
-        fmt(&d["controller"]),
-        fmt(&d["cyclictest_over_one_period"]),
-        fmt(&d["cyclictest_pattern_over_one_period"]),
-        fmt(&d["cyclictest_pattern_no_pm_qos_over_one_period"]),
-        ranges("deadline_misses_minus_pattern_per_100k"),
-        ranges("wake_latency_vs_pattern_p99"),
-        ranges("wake_latency_vs_pattern_no_pm_qos_p99"),
-        ranges("plant_tick_vs_pattern_p99"),
-        fmt4(&t["last_2s_max_error_mm"]),
-        fmt(&t["late_commands_per_10k"]),
-        fmt(&t["cyclictest_over_150_us_per_10k"]),
-        fmt(&t["brakes_for_lost_commands"]),
-    );
+    out += &latency_rows(bench);
+    out += &prose(bench);
     out += "| goal | measured | met |\n| --- | --- | --- |\n";
-    for g in bench["goals"].as_array().into_iter().flatten() {
-        out +=
-            &format!("| {} | {} | {} |\n", g["goal"].as_str().unwrap_or(""), fmt(&g["measured"]), g["met"]);
+    for g in &bench.goals {
+        let met = g.met.map_or("null".to_owned(), |m| m.to_string());
+        out += &format!("| {} | {} | {met} |\n", g.goal, fmt(g.measured));
     }
     out
+}
+
+/// The table's latency rows.
+fn latency_rows(bench: &Bench) -> String {
+    let s = &bench.side_by_side;
+    let r = &bench.ratios;
+    let w = &s.wake_latency_us;
+    let mut out = row("cyclictest wake-up, one thread", &w.cyclictest, None);
+    let pairings = [
+        (
+            Pairing::Held,
+            [&w.cyclictest_pattern_controller_cpu, &w.controller, &w.cyclictest_pattern_plant_cpu, &w.plant],
+            [&r.wake_latency_vs_pattern, &r.plant_tick_vs_pattern],
+        ),
+        (
+            Pairing::Off,
+            [
+                &w.cyclictest_pattern_no_pm_qos_controller_cpu,
+                &w.controller_no_pm_qos,
+                &w.cyclictest_pattern_no_pm_qos_plant_cpu,
+                &w.plant_no_pm_qos,
+            ],
+            [&r.wake_latency_vs_pattern_no_pm_qos, &r.plant_tick_vs_pattern_no_pm_qos],
+        ),
+    ];
+    for (pairing, [c_pattern, controller, p_pattern, plant], [c_ratio, p_ratio]) in pairings {
+        if controller.p50.is_none() {
+            continue;
+        }
+        let what = pairing.note().pm_qos;
+        out +=
+            &row(&format!("cyclictest wake-up, trio's pattern, controller's CPU ({what})"), c_pattern, None);
+        out += &row(
+            &format!("controller wake-up, timer ({what}; ratio: against the pattern)"),
+            controller,
+            c_ratio.as_ref(),
+        );
+        out += &row(&format!("cyclictest wake-up, trio's pattern, plant's CPU ({what})"), p_pattern, None);
+        out += &row(&format!("plant wake-up ({what}; ratio: against the pattern)"), plant, p_ratio.as_ref());
+    }
+    let o = &s.one_way_latency_us;
+    out += &row("raw iceoryx2 one-way, busy-polling", &o.raw_busy, None);
+    out += &row("state channel one-way, busy-polling", &o.ours_busy, r.one_way_busy.as_ref());
+    out += &row("raw iceoryx2 one-way, event-woken", &o.raw_event, None);
+    out += &row("state channel one-way, event-woken", &o.ours_event, r.one_way_event.as_ref());
+    out += &row("controller compute", &s.controller_compute_us, None);
+    out += &row("sensor to actuator (timer wake-ups)", &s.sensor_to_actuator_us, None);
+    let t = &s.trio_default;
+    let wake = t.wake.map_or("?", |w| w.name());
+    out += &row(
+        &format!("sensor to actuator (as run.sh runs it: woken by the {wake})"),
+        &t.sensor_to_actuator_us,
+        None,
+    );
+    out
+}
+
+/// The paragraphs after the latency rows: deadline misses, the pairs' ranges, the trio as
+/// run.sh runs it.
+fn prose(bench: &Bench) -> String {
+    let s = &bench.side_by_side;
+    let r = &bench.ratios;
+    let d = &s.deadline_misses_per_100k;
+    let t = &s.trio_default;
+    let range = |v: Option<&crate::bench_file::Spread>| {
+        v.map_or("median -, range - to -".to_owned(), |v| {
+            format!("median {}, range {} to {}", fmt(v.median), fmt(v.min), fmt(v.max))
+        })
+    };
+    let p99 = |v: &Option<ByPercentile<Ratio>>| range(v.as_ref().map(|v| &v.p99.spread));
+    format!(
+        "\nDeadline misses per 100 000 cycles: controller {}, cyclictest wake-ups later than one period {} (one thread), {} (trio's pattern, controller's CPU, PM QoS held), {} (no PM QoS); controller minus pattern, pair by pair: {}.\n\nController wake-up p99 over the pattern's, pair by pair, PM QoS held: {}; neither holding it: {}. Plant's, PM QoS held: {}.\n\nThe trio as run.sh runs it (median of repetitions): last-2-s max error {} mm, late commands {} per 10 000 ticks (cyclictest's wake-ups 150 us late or more, which would miss the latch: {} per 10 000), brakes for lost commands {}.\n\n",
+        fmt(d.controller),
+        fmt(d.cyclictest_over_one_period),
+        fmt(d.cyclictest_pattern_over_one_period),
+        fmt(d.cyclictest_pattern_no_pm_qos_over_one_period),
+        range(r.deadline_misses_minus_pattern_per_100k.as_ref().map(|d| &d.spread)),
+        p99(&r.wake_latency_vs_pattern),
+        p99(&r.wake_latency_vs_pattern_no_pm_qos),
+        p99(&r.plant_tick_vs_pattern),
+        fmt4(t.last_2s_max_error_mm),
+        fmt(t.late_commands_per_10k),
+        fmt(t.cyclictest_over_150_us_per_10k),
+        fmt(t.brakes_for_lost_commands),
+    )
 }
 
 #[cfg(test)]
