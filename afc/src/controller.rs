@@ -327,6 +327,41 @@ impl Controller {
         Ok(())
     }
 
+    /// The task-space law's errors: `E` and `Edot` in task space, taken to the joints through
+    /// `Jhat^-1` into `out`, and the scalar each joint's adaptation follows (`Jhat^T (E p12 +
+    /// Edot p22)` for the improved law, `e p12 + edot p22` otherwise); `None`, flagged, for a
+    /// singular Jacobian.
+    fn task_space_errors(&self, input: &Input, p12: f64, p22: f64, out: &mut Output) -> Option<Vector3> {
+        let reference = &input.reference;
+        let arm = self.model.at_unchecked(&input.q);
+        let j_hat: Matrix3 = arm.jacobian();
+        let (x, xd) = match self.config.reading {
+            Reading::Sensor => (input.x, input.xd),
+            Reading::Model => (arm.position(), j_hat * input.qd),
+        };
+        out.x_used = x;
+        let big_e = reference.pos - x;
+        let big_edot = reference.vel - xd;
+        out.task_error = big_e;
+        // `solve` is `None` for a singular Jacobian; a nearly singular one can still
+        // overflow, which counts as singular too.
+        let lu = j_hat.lu();
+        let solved = lu
+            .solve(&big_e)
+            .zip(lu.solve(&big_edot))
+            .filter(|(e, edot)| e.iter().chain(edot.iter()).all(|x| x.is_finite()));
+        let Some((e, edot)) = solved else {
+            out.flags.0 |= Flags::SINGULAR_JACOBIAN;
+            return None;
+        };
+        out.e = e;
+        out.edot = edot;
+        Some(match self.config.law {
+            Law::Improved => j_hat.transpose() * (big_e * p12 + big_edot * p22),
+            _ => e * p12 + edot * p22,
+        })
+    }
+
     /// One control period. Never allocates, never panics.
     pub fn step(&mut self, input: &Input) -> Output {
         self.cycles += 1;
@@ -361,40 +396,16 @@ impl Controller {
         let reference = &input.reference;
         let [p12, p22] = self.lyapunov.p_n();
         // The per-joint errors and the scalar each joint's adaptation follows.
-        let w: Vector3;
-        if task_space {
-            let arm = self.model.at_unchecked(&input.q);
-            let j_hat: Matrix3 = arm.jacobian();
-            let (x, xd) = match self.config.reading {
-                Reading::Sensor => (input.x, input.xd),
-                Reading::Model => (arm.position(), j_hat * input.qd),
-            };
-            out.x_used = x;
-            let big_e = reference.pos - x;
-            let big_edot = reference.vel - xd;
-            out.task_error = big_e;
-            // `solve` is `None` for a singular Jacobian; a nearly singular one can still
-            // overflow, which counts as singular too.
-            let lu = j_hat.lu();
-            let solved = lu
-                .solve(&big_e)
-                .zip(lu.solve(&big_edot))
-                .filter(|(e, edot)| e.iter().chain(edot.iter()).all(|x| x.is_finite()));
-            let Some((e, edot)) = solved else {
-                out.flags.0 |= Flags::SINGULAR_JACOBIAN;
-                return out;
-            };
-            out.e = e;
-            out.edot = edot;
-            w = match self.config.law {
-                Law::Improved => j_hat.transpose() * (big_e * p12 + big_edot * p22),
-                _ => e * p12 + edot * p22,
-            };
+        let w: Vector3 = if task_space {
+            match self.task_space_errors(input, p12, p22, &mut out) {
+                Some(w) => w,
+                None => return out,
+            }
         } else {
             out.e = reference.pos - input.q;
             out.edot = reference.vel - input.qd;
-            w = out.e * p12 + out.edot * p22;
-        }
+            out.e * p12 + out.edot * p22
+        };
         if input.hold_adaptation.iter().any(|&h| h) {
             out.flags.0 |= Flags::ADAPTATION_HELD;
         }

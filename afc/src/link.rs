@@ -487,76 +487,8 @@ impl Link {
             cycle.flags |= LinkFlags::STATE_REJECTED;
         }
         match self.pending.take() {
-            Some(s) if !s.shutting_down => {
-                if self.epoch_ns != Some(s.tick_epoch_ns) {
-                    cycle.event = Some(Event::Acquired {
-                        tick_epoch_ns: s.tick_epoch_ns,
-                        period_ns: s.period_ns,
-                        reacquired: self.counters.acquisitions > 0,
-                    });
-                    self.epoch_ns = Some(s.tick_epoch_ns);
-                    self.counters.acquisitions += 1;
-                    // A new stream: its first sample has no predecessor to measure dt from.
-                    self.clock.restart();
-                }
-                let dt_s = self.clock.dt(s.time_s, controller.config().period_s);
-                self.lost = false;
-                self.shut_down = false;
-                self.stale_run = 0;
-                self.last_fresh_ns = now_ns;
-                self.last_seq = Some(s.seq);
-                cycle.reference = reference(s.time_s);
-                let out = controller.step(&crate::Input {
-                    dt_s,
-                    reference: cycle.reference,
-                    q: Vector3::from(s.q),
-                    qd: Vector3::from(s.qd),
-                    x: Vector3::from(s.x),
-                    xd: Vector3::from(s.xd),
-                    hold_adaptation: [s.not_following; 3],
-                });
-                if out.flags.held() {
-                    cycle.flags |= LinkFlags::OUTPUT_HELD;
-                }
-                cycle.mode = Mode::Run;
-                cycle.effort = out.effort.into();
-                cycle.answered =
-                    Some(Answered { seq: s.seq, sampled_ns: s.sampled_ns, publish_ns: s.publish_ns });
-                cycle.time_s = s.time_s;
-                cycle.output = Some(out);
-                self.last_effort = cycle.effort;
-            }
-            other => {
-                if other.is_some() && !self.shut_down {
-                    self.shut_down = true;
-                    cycle.event = Some(Event::ShutDown);
-                }
-                self.counters.stale_state_cycles += 1;
-                self.stale_run += 1;
-                // Time without a fresh sample: on the host's clock, or in periods where the
-                // host's times do not advance.
-                let silent_ns = now_ns
-                    .saturating_sub(self.last_fresh_ns)
-                    .max(self.stale_run.saturating_mul(self.settings.period_ns));
-                if self.last_seq.is_some() && !self.shut_down {
-                    self.counters.longest_silence_ns = self.counters.longest_silence_ns.max(silent_ns);
-                }
-                // Lost means it was there: not before the first sample was used.
-                if silent_ns >= self.settings.lost_after_ns && !self.shut_down && self.last_seq.is_some() {
-                    if !self.lost {
-                        self.counters.plant_lost_events += 1;
-                        cycle.event = Some(Event::Lost);
-                    }
-                    self.lost = true;
-                }
-                if self.lost {
-                    cycle.flags |= LinkFlags::PLANT_LOST;
-                } else if !self.shut_down && self.last_seq.is_some() {
-                    // A late or missing sample: the last effort again, up to the timeout.
-                    cycle.mode = Mode::Run;
-                    cycle.effort = self.last_effort;
-                }
-            }
+            Some(s) if !s.shutting_down => self.step_on(s, controller, reference, now_ns, &mut cycle),
+            other => self.go_without(other.is_some(), now_ns, &mut cycle),
         }
         // Late: woke a whole period after the deadline, or periods were skipped before this
         // cycle (the skip after a late wake-up is the same stall, counted once).
@@ -571,6 +503,87 @@ impl Link {
         self.counters.cycles += 1;
         self.counters.skipped_periods += timing.skipped;
         cycle
+    }
+
+    /// A fresh sample: the controller steps on it (a new tick epoch is a new acquisition).
+    fn step_on(
+        &mut self,
+        s: PlantSample,
+        controller: &mut Controller,
+        reference: impl FnOnce(f64) -> RefPoint,
+        now_ns: u64,
+        cycle: &mut Cycle,
+    ) {
+        if self.epoch_ns != Some(s.tick_epoch_ns) {
+            cycle.event = Some(Event::Acquired {
+                tick_epoch_ns: s.tick_epoch_ns,
+                period_ns: s.period_ns,
+                reacquired: self.counters.acquisitions > 0,
+            });
+            self.epoch_ns = Some(s.tick_epoch_ns);
+            self.counters.acquisitions += 1;
+            // A new stream: its first sample has no predecessor to measure dt from.
+            self.clock.restart();
+        }
+        let dt_s = self.clock.dt(s.time_s, controller.config().period_s);
+        self.lost = false;
+        self.shut_down = false;
+        self.stale_run = 0;
+        self.last_fresh_ns = now_ns;
+        self.last_seq = Some(s.seq);
+        cycle.reference = reference(s.time_s);
+        let out = controller.step(&crate::Input {
+            dt_s,
+            reference: cycle.reference,
+            q: Vector3::from(s.q),
+            qd: Vector3::from(s.qd),
+            x: Vector3::from(s.x),
+            xd: Vector3::from(s.xd),
+            hold_adaptation: [s.not_following; 3],
+        });
+        if out.flags.held() {
+            cycle.flags |= LinkFlags::OUTPUT_HELD;
+        }
+        cycle.mode = Mode::Run;
+        cycle.effort = out.effort.into();
+        cycle.answered = Some(Answered { seq: s.seq, sampled_ns: s.sampled_ns, publish_ns: s.publish_ns });
+        cycle.time_s = s.time_s;
+        cycle.output = Some(out);
+        self.last_effort = cycle.effort;
+    }
+
+    /// No fresh sample (none, or the plant's last, `shutting_down`): the last effort again up
+    /// to the timeout, then the plant is lost and the cycle holds.
+    fn go_without(&mut self, shutting_down: bool, now_ns: u64, cycle: &mut Cycle) {
+        if shutting_down && !self.shut_down {
+            self.shut_down = true;
+            cycle.event = Some(Event::ShutDown);
+        }
+        self.counters.stale_state_cycles += 1;
+        self.stale_run += 1;
+        // Time without a fresh sample: on the host's clock, or in periods where the
+        // host's times do not advance.
+        let silent_ns = now_ns
+            .saturating_sub(self.last_fresh_ns)
+            .max(self.stale_run.saturating_mul(self.settings.period_ns));
+        if self.last_seq.is_some() && !self.shut_down {
+            self.counters.longest_silence_ns = self.counters.longest_silence_ns.max(silent_ns);
+        }
+        // Lost means it was there: not before the first sample was used.
+        if silent_ns >= self.settings.lost_after_ns && !self.shut_down && self.last_seq.is_some() {
+            if !self.lost {
+                self.counters.plant_lost_events += 1;
+                cycle.event = Some(Event::Lost);
+            }
+            self.lost = true;
+        }
+        if self.lost {
+            cycle.flags |= LinkFlags::PLANT_LOST;
+        } else if !self.shut_down && self.last_seq.is_some() {
+            // A late or missing sample: the last effort again, up to the timeout.
+            cycle.mode = Mode::Run;
+            cycle.effort = self.last_effort;
+        }
     }
 
     /// Records when the cycle's command went out: after the next period began, a deadline miss.

@@ -7,7 +7,7 @@ use afc::Controller;
 use anyhow::{Context, bail};
 use clap::Args;
 use realtime::{RtArgs, RtOptions, signals};
-use record::report::{ResidentKb, Restored};
+use record::report::{ControllerReport, ResidentKb, Restored};
 use scenario::{Actuation, DriveView, Scenario};
 use std::path::PathBuf;
 use wire::payload::EffortKindWire;
@@ -101,6 +101,29 @@ fn restore(controller: &mut Controller, path: &std::path::Path, limits: Option<[
     }
 }
 
+/// The node's settings from the options.
+fn settings(args: &RunArgs, offset_us: u64, period_s: f64, actuation: Actuation) -> NodeSettings {
+    NodeSettings {
+        wake: args.wake,
+        offset_ns: offset_us * 1000,
+        state_timeout_ns: (args.state_timeout_ms * 1e6).round() as u64,
+        max_cycles: args.duration.map(|d| (d / period_s).round() as u64),
+        startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
+        kind: match actuation {
+            Actuation::Voltage => EffortKindWire::Voltage,
+            Actuation::Torque => EffortKindWire::Torque,
+        },
+        extra_load_ns: args.extra_load_us * 1000,
+    }
+}
+
+/// `controller.json` in `dir`.
+fn write_report(dir: &std::path::Path, file: &ControllerReport) -> anyhow::Result<()> {
+    safefile::out_dir(dir).context("the output folder")?;
+    let path = dir.join(record::files::CONTROLLER_REPORT);
+    record::report::write(&path, file).with_context(|| format!("writing {}", path.display()))
+}
+
 /// `puma-controller run`: the node on the scenario, until its duration or a signal.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     signals::install();
@@ -127,19 +150,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let defaults = (!args.lockstep).then_some(RtOptions::CONTROLLER);
     let (rt, _rt_hold) = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.ns, Role::Controller)?;
-    let kind = match scenario.plant.actuation {
-        Actuation::Voltage => EffortKindWire::Voltage,
-        Actuation::Torque => EffortKindWire::Torque,
-    };
-    let settings = NodeSettings {
-        wake: args.wake,
-        offset_ns: offset_us * 1000,
-        state_timeout_ns: (args.state_timeout_ms * 1e6).round() as u64,
-        max_cycles: args.duration.map(|d| (d / period_s).round() as u64),
-        startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
-        kind,
-        extra_load_ns: args.extra_load_us * 1000,
-    };
+    let settings = settings(&args, offset_us, period_s, scenario.plant.actuation);
     let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
     if restored.as_ref().is_some_and(|r| r.ok) {
         // A restarted controller: the arm is wherever the last one left it.
@@ -175,18 +186,17 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let result = result.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
     let report = node.report();
     if let Some(dir) = &args.out {
-        safefile::out_dir(dir).context("the output folder")?;
-        let file = record::report::ControllerReport {
+        let resident_kb = ResidentKb { start: rss_start, end: realtime::memory::resident_kb() };
+        let file = ControllerReport {
             scenario: scenario.name.clone(),
             rt_options: rt,
             report,
             offset_us,
             wake: args.wake,
             restored,
-            resident_kb: ResidentKb { start: rss_start, end: realtime::memory::resident_kb() },
+            resident_kb,
         };
-        let path = dir.join(record::files::CONTROLLER_REPORT);
-        record::report::write(&path, &file).with_context(|| format!("writing {}", path.display()))?;
+        write_report(dir, &file)?;
     }
     let c = report.link;
     eprintln!(

@@ -8,7 +8,7 @@
 //! - [`motor`], voltage-driven DC motors and ideal torque drives;
 //! - [`integrator`], explicit Runge-Kutta methods (RK4, and fifth and sixth orders);
 //! - [`noise`], seeded measurement noise on the published `x` and `q` (off by default);
-//! - [`plant`], the emulator, one control period per [`Plant::tick`];
+//! - [`plant`], the simulated arm ([`Plant`]), one control period per [`Plant::tick`];
 //! - [`drive`], the drive's link to its controller: acceptance, the grace window, the brake and
 //!   the e-stop and the joint limits, as pure logic (no clock, no I/O);
 

@@ -347,37 +347,9 @@ impl Summariser {
         let n = self.rows.max(1) as f64;
         let saturation_fraction = self.saturated.map(|c| c as f64 / n);
 
-        let mut reasons = Vec::new();
-        if let Some(e) = failure {
-            reasons.push(format!("the plant stopped at t = {simulated_s:.3} s: {e}"));
-        }
         let steady_error =
             task.map_or(joint.steady_max.iter().copied().fold(0.0, f64::max), |t| t.steady_max);
-        let limit = if task_space { 0.05 } else { 0.25 };
-        // NaN (a run that went non-finite) fails too.
-        if steady_error.is_nan() || steady_error >= limit {
-            reasons.push(format!(
-                "steady-state error {steady_error:.4} {} >= {limit}",
-                if task_space { "m" } else { "rad" }
-            ));
-        }
-        for j in 0..3 {
-            let frac = steady.iter().filter(|e| e.saturated[j]).count() as f64 / steady.len().max(1) as f64;
-            if frac > 0.5 {
-                reasons.push(format!(
-                    "joint {} drive saturated {:.0} % of the last {STEADY_WINDOW_S} s",
-                    j + 1,
-                    frac * 100.0
-                ));
-            }
-        }
-        let theta_max = theta_final
-            .iter()
-            .flatten()
-            .fold(0.0f64, |m, t| if t.is_finite() { m.max(t.abs()) } else { f64::INFINITY });
-        if theta_max >= 1e4 {
-            reasons.push(format!("rule centres diverged (max |theta| = {theta_max:.3e})"));
-        }
+        let reasons = instability(failure, simulated_s, steady_error, task_space, &steady, &theta_final);
         let stable = reasons.is_empty();
         // The configuration was checked at load: the solve cannot fail here.
         let p_n = Lyapunov::solve(cfg.k1, cfg.k2, cfg.q).map_or([f64::NAN; 2], |l| l.p_n());
@@ -421,4 +393,47 @@ impl Summariser {
             }),
         }
     }
+}
+
+/// Why a run is not stable: the plant stopped, the steady error at or above the limit (0.05 m
+/// in task space, 0.25 rad in joint space; NaN too), a drive saturated more than half the
+/// steady window, the rule centres diverged. Empty when it is stable.
+fn instability(
+    failure: Option<&str>,
+    simulated_s: f64,
+    steady_error: f64,
+    task_space: bool,
+    steady: &[&SteadyEntry],
+    theta_final: &[[f64; 9]; 3],
+) -> Vec<String> {
+    let mut reasons = Vec::new();
+    if let Some(e) = failure {
+        reasons.push(format!("the plant stopped at t = {simulated_s:.3} s: {e}"));
+    }
+    let limit = if task_space { 0.05 } else { 0.25 };
+    // NaN (a run that went non-finite) fails too.
+    if steady_error.is_nan() || steady_error >= limit {
+        reasons.push(format!(
+            "steady-state error {steady_error:.4} {} >= {limit}",
+            if task_space { "m" } else { "rad" }
+        ));
+    }
+    for j in 0..3 {
+        let frac = steady.iter().filter(|e| e.saturated[j]).count() as f64 / steady.len().max(1) as f64;
+        if frac > 0.5 {
+            reasons.push(format!(
+                "joint {} drive saturated {:.0} % of the last {STEADY_WINDOW_S} s",
+                j + 1,
+                frac * 100.0
+            ));
+        }
+    }
+    let theta_max = theta_final
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, t| if t.is_finite() { m.max(t.abs()) } else { f64::INFINITY });
+    if theta_max >= 1e4 {
+        reasons.push(format!("rule centres diverged (max |theta| = {theta_max:.3e})"));
+    }
+    reasons
 }

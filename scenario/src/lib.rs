@@ -457,6 +457,55 @@ fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), Scena
     Ok(())
 }
 
+/// The start, at rest on the reference: a joint reference's `q0_rad`, or a circle's first
+/// point on the start branch (which a circle needs and a joint reference must not have).
+fn start(
+    source: &str,
+    reference: &Reference,
+    start_branch: Option<BranchFile>,
+) -> Result<(IkBranch, Vector3), ScenarioError> {
+    let out_of_range = |key: &str, value: String, expected: String| ScenarioError::OutOfRange {
+        file: source.to_owned(),
+        line: None,
+        key: key.to_owned(),
+        value,
+        expected,
+    };
+    match *reference {
+        Reference::JointCosine { q0_rad, .. } => {
+            if start_branch.is_some() {
+                return Err(out_of_range(
+                    "start_branch",
+                    "(set)".into(),
+                    "no start_branch with a joint reference (the start is q0_rad)".into(),
+                ));
+            }
+            let q0 = Vector3::from(q0_rad);
+            Ok((ArmGeometry::PUMA560.branch_of(&q0).unwrap_or_default(), q0))
+        }
+        Reference::Circle { .. } => {
+            let branch: IkBranch = start_branch
+                .ok_or_else(|| {
+                    out_of_range(
+                        "start_branch",
+                        "(missing)".into(),
+                        "left_up, left_down, right_up or right_down: the IK branch of the start".into(),
+                    )
+                })?
+                .into();
+            let start = reference.at(0.0).pos;
+            let q0 = ArmGeometry::PUMA560.inverse(&start, branch).map_err(|e| {
+                out_of_range(
+                    "reference",
+                    format!("start {:?}", [start.x, start.y, start.z]),
+                    format!("a start point the arm can reach ({e})"),
+                )
+            })?;
+            Ok((branch, q0))
+        }
+    }
+}
+
 fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P>, ScenarioError> {
     let out_of_range = |key: String, value: String, expected: String| ScenarioError::OutOfRange {
         file: source.to_owned(),
@@ -497,41 +546,7 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         ));
     }
 
-    // The start, at rest on the reference.
-    let (branch, q0) = match f.reference {
-        Reference::JointCosine { q0_rad, .. } => {
-            if f.start_branch.is_some() {
-                return Err(out_of_range(
-                    "start_branch".into(),
-                    "(set)".into(),
-                    "no start_branch with a joint reference (the start is q0_rad)".into(),
-                ));
-            }
-            let q0 = Vector3::from(q0_rad);
-            (ArmGeometry::PUMA560.branch_of(&q0).unwrap_or_default(), q0)
-        }
-        Reference::Circle { .. } => {
-            let branch: IkBranch = f
-                .start_branch
-                .ok_or_else(|| {
-                    out_of_range(
-                        "start_branch".into(),
-                        "(missing)".into(),
-                        "left_up, left_down, right_up or right_down: the IK branch of the start".into(),
-                    )
-                })?
-                .into();
-            let start = f.reference.at(0.0).pos;
-            let q0 = ArmGeometry::PUMA560.inverse(&start, branch).map_err(|e| {
-                out_of_range(
-                    "reference".into(),
-                    format!("start {:?}", [start.x, start.y, start.z]),
-                    format!("a start point the arm can reach ({e})"),
-                )
-            })?;
-            (branch, q0)
-        }
-    };
+    let (branch, q0) = start(source, &f.reference, f.start_branch)?;
     let mut plant = f.plant;
     plant.check(q0).map_err(|e| out_of_range(format!("plant.{}", e.key), e.value, e.expected))?;
     let mut controller = f.controller;

@@ -120,6 +120,20 @@ impl ReferencePath {
     }
 }
 
+/// What the controller reads of the plant's sample: the measured joints and end point, and
+/// the brake (the adaptation holds while the arm is braked).
+fn input(sample: &plant::PlantSample, reference: RefPoint, dt_s: f64) -> Input {
+    Input {
+        dt_s,
+        reference,
+        q: sample.q_measured,
+        qd: sample.qd,
+        x: sample.x_measured,
+        xd: sample.xd,
+        hold_adaptation: sample.braked,
+    }
+}
+
 /// Runs `scenario` as [`run`] does, but hands each period to `observe` instead of keeping it
 /// (sweeps and the gain search need the summary and a few counts, not the trace). The
 /// reference comes from `path` if it is this scenario's and has the period, else it is
@@ -149,16 +163,7 @@ pub fn simulate(
         let PathPoint { reference, q_ref, .. } = path
             .and_then(|p| p.get(k, sample.time_s))
             .unwrap_or_else(|| PathPoint::at(scenario, sample.time_s));
-        let input = Input {
-            dt_s,
-            reference,
-            q: sample.q_measured,
-            qd: sample.qd,
-            x: sample.x_measured,
-            xd: sample.xd,
-            hold_adaptation: sample.braked,
-        };
-        let out = controller.step(&input);
+        let out = controller.step(&input(&sample, reference, dt_s));
         let mut row = TraceRow {
             t: sample.time_s,
             reference: reference.pos,

@@ -189,9 +189,44 @@ pub struct TuneResult {
     pub trials_per_second: f64,
 }
 
-/// Runs the search. `progress(message)` is called after every evaluation with a one-line
-/// account of it.
-pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> Result<TuneResult, SimError> {
+/// Compass search from `best`, at most `refine` evaluations: try +- step on each axis in turn,
+/// move to the first improvement, halve the step after a full round without one.
+fn compass(
+    best: Evaluation,
+    refine: usize,
+    evaluate: &mut impl FnMut(Gains, &'static str) -> Result<Evaluation, SimError>,
+) -> Result<Evaluation, SimError> {
+    let mut best = best;
+    let mut step: [f64; 4] = BOX.map(|[lo, hi]| (hi - lo) / 8.0);
+    let mut used = 0;
+    'search: while used < refine && step.iter().any(|&s| s > 0.01) {
+        let mut improved = false;
+        for axis in 0..4 {
+            for sign in [1.0, -1.0] {
+                if used >= refine {
+                    break 'search;
+                }
+                let mut x = best.gains.log();
+                x[axis] = (x[axis] + sign * step[axis]).clamp(BOX[axis][0] - 1.0, BOX[axis][1] + 1.0);
+                used += 1;
+                let e = evaluate(Gains::from_log(x), "compass")?;
+                if e.score.cost < best.score.cost {
+                    best = e;
+                    improved = true;
+                    break;
+                }
+            }
+        }
+        if !improved {
+            step = step.map(|s| s / 2.0);
+        }
+    }
+    Ok(best)
+}
+
+/// What the search refuses: a held-out seed equal to the training one, a joint-space law (the
+/// gains searched are the task-space law's), no draws.
+fn check(scenario: &Scenario, options: &Options) -> Result<(), SimError> {
     if options.seed == options.holdout_seed {
         return Err(SimError::HoldoutSeedReused(options.seed));
     }
@@ -204,6 +239,13 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
     if options.train == 0 || options.holdout == 0 {
         return Err(SimError::NoDraws);
     }
+    Ok(())
+}
+
+/// Runs the search. `progress(message)` is called after every evaluation with a one-line
+/// account of it.
+pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> Result<TuneResult, SimError> {
+    check(scenario, &options)?;
     let started = std::time::Instant::now();
     let train = sweep::draw_factors(options.train, options.seed, sweep::DEFAULT_FACTOR_RANGE);
     let mut trials = 0usize;
@@ -239,32 +281,7 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
             best = e;
         }
     }
-    // Compass search: try +- step on each axis in turn, move to the first improvement, halve
-    // the step after a full round without one.
-    let mut step: [f64; 4] = BOX.map(|[lo, hi]| (hi - lo) / 8.0);
-    let mut used = 0;
-    'search: while used < options.refine && step.iter().any(|&s| s > 0.01) {
-        let mut improved = false;
-        for axis in 0..4 {
-            for sign in [1.0, -1.0] {
-                if used >= options.refine {
-                    break 'search;
-                }
-                let mut x = best.gains.log();
-                x[axis] = (x[axis] + sign * step[axis]).clamp(BOX[axis][0] - 1.0, BOX[axis][1] + 1.0);
-                used += 1;
-                let e = evaluate(Gains::from_log(x), "compass")?;
-                if e.score.cost < best.score.cost {
-                    best = e;
-                    improved = true;
-                    break;
-                }
-            }
-        }
-        if !improved {
-            step = step.map(|s| s / 2.0);
-        }
-    }
+    let best = compass(best, options.refine, &mut evaluate)?;
 
     progress(&format!("  held-out: {} draws, seed {}", options.holdout, options.holdout_seed));
     let holdout_draws =

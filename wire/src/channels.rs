@@ -520,12 +520,14 @@ impl Channels {
             .map_err(|error| WireError::Listener { service: format!("{}/{channel}", self.ns), error })
     }
 
-    /// Lockstep: notifier of "a new state is published" (the plant's).
+    /// Notifier of "a new state is published" (the plant's, at every tick, in real time and
+    /// in lockstep).
     pub fn state_ready_notifier(&self) -> Result<Notifier<Ipc>, WireError> {
         self.notifier(&self.state_ready, "state_ready")
     }
 
-    /// Lockstep: listener for "a new state is published" (the controller's).
+    /// Listener for "a new state is published": a state-woken controller's (`--wake state`,
+    /// the default) and a lockstep controller's.
     pub fn state_ready_listener(&self) -> Result<Listener<Ipc>, WireError> {
         self.listener(&self.state_ready, "state_ready")
     }
