@@ -61,6 +61,73 @@ pub struct PingFile {
     pub rt_options: realtime::RtReport,
 }
 
+impl CyclictestFile {
+    /// From cyclictest's histogram file (`--histfile`), run at `interval_us`, with PM QoS held
+    /// (its default) or not (`--default-system`); and the latency of all threads together.
+    pub fn of_histogram(
+        text: &str,
+        interval_us: u64,
+        pm_qos_held: bool,
+    ) -> anyhow::Result<(CyclictestFile, hdrhistogram::Histogram<u64>)> {
+        let per_thread = crate::cyclictest::parse_threads(text, interval_us)?;
+        let c = crate::cyclictest::merge(&per_thread)?;
+        let threads = per_thread
+            .iter()
+            .map(|t| CyclictestThread {
+                cycles: t.latency.len(),
+                latency_us: record::hgrm::percentiles(&t.latency),
+                over_one_period: t.over_one_period,
+                over_150_us: t.latency.count_between(150_000, u64::MAX),
+                overflows: t.overflows,
+            })
+            .collect();
+        let pm_qos =
+            if pm_qos_held { "held at 0 us (cyclictest's default)" } else { "off (--default-system)" };
+        let file = CyclictestFile {
+            cycles: c.latency.len(),
+            latency_us: record::hgrm::percentiles(&c.latency),
+            over_one_period: c.over_one_period,
+            overflows: c.overflows,
+            interval_us,
+            pm_qos: pm_qos.into(),
+            threads,
+        };
+        Ok((file, c.latency))
+    }
+}
+
+impl PingFile {
+    /// The ping side of a ping-pong of `pings` pings.
+    pub fn of(
+        channel: crate::pingpong::Channel,
+        wake: crate::pingpong::Wake,
+        pings: u64,
+        r: &crate::pingpong::PingResult,
+        rt_options: realtime::RtReport,
+    ) -> Self {
+        PingFile {
+            channel: crate::pingpong::channel_name(channel).into(),
+            wake: crate::pingpong::wake_name(wake).into(),
+            pings,
+            missing: r.missing,
+            one_way_us: record::hgrm::percentiles(&r.one_way),
+            round_trip_us: record::hgrm::percentiles(&r.round_trip),
+            rt_options,
+        }
+    }
+}
+
+/// Writes `value` as JSON into `out` and the histogram `hgrm` beside it (`.hgrm`).
+pub fn write(out: &Path, value: &impl Serialize, hgrm: &hdrhistogram::Histogram<u64>) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        safefile::out_dir(dir).context("the output folder")?;
+    }
+    safefile::write(out, serde_json::to_string_pretty(value)? + "\n")?;
+    safefile::write(&out.with_extension("hgrm"), record::hgrm::percentile_distribution(hgrm))?;
+    Ok(())
+}
+
 /// Reads one of these files.
 pub fn read<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
     use anyhow::Context;

@@ -1,9 +1,9 @@
 //! `puma-bench`: the latency benchmark's tools (`bench.sh` drives them).
 
 use anyhow::{Context, Result, bail};
-use bench::files::{CyclictestFile, CyclictestThread, PingFile};
+use bench::files::{self, CyclictestFile, PingFile};
 use bench::pingpong::{self, Channel, Wake};
-use clap::{Parser, Subcommand};
+use clap::Parser;
 use realtime::RtArgs;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -12,12 +12,6 @@ use std::process::ExitCode;
 /// report that sets the trio beside both. `./bench.sh` runs them all in turn.
 #[derive(Parser)]
 #[command(version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
 enum Command {
     /// Ping-pong between two processes at 1 kHz with the state sample's payload; writes
     /// OUT (JSON: one-way and round-trip percentiles) and OUT with .hgrm (one-way).
@@ -29,7 +23,7 @@ enum Command {
         #[arg(long, value_enum)]
         wake: Wake,
         /// Seconds of pings (one per millisecond).
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, value_parser = realtime::parse::positive)]
         duration: f64,
         /// Result file (JSON).
         #[arg(long)]
@@ -90,7 +84,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
+    match run(Command::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("puma-bench: {e:#}");
@@ -99,40 +93,14 @@ fn main() -> ExitCode {
     }
 }
 
-fn write(
-    out: &std::path::Path,
-    value: &impl serde::Serialize,
-    hgrm: &hdrhistogram::Histogram<u64>,
-) -> Result<()> {
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        safefile::out_dir(dir).context("the output folder")?;
-    }
-    safefile::write(out, serde_json::to_string_pretty(value)? + "\n")?;
-    let h = out.with_extension("hgrm");
-    safefile::write(&h, record::hgrm::percentile_distribution(hgrm))?;
-    Ok(())
-}
-
-fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+fn run(command: Command) -> Result<()> {
+    match command {
         Command::Pingpong { channel, wake, duration, out, pong_cpu, rt } => {
-            anyhow::ensure!(
-                duration.is_finite() && duration > 0.0,
-                "--duration {duration}: expected a positive number"
-            );
             let ns = format!("bench-{}", std::process::id());
             let count = (duration * 1000.0).round() as u64;
             let (r, report) = pingpong::run(&ns, channel, wake, 1_000_000, count, pong_cpu, &rt)?;
-            let file = PingFile {
-                channel: pingpong::channel_name(channel).into(),
-                wake: pingpong::wake_name(wake).into(),
-                pings: count,
-                missing: r.missing,
-                one_way_us: record::hgrm::percentiles(&r.one_way),
-                round_trip_us: record::hgrm::percentiles(&r.round_trip),
-                rt_options: report,
-            };
-            write(&out, &file, &r.one_way)
+            let file = PingFile::of(channel, wake, count, &r, report);
+            files::write(&out, &file, &r.one_way)
         }
         Command::Pong { ns, channel, wake, rt } => {
             let (_report, _hold) = rt.apply("puma-bench pong", None).map_err(anyhow::Error::msg)?;
@@ -141,33 +109,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Cyclictest { histfile, out, interval_us, pm_qos } => {
             let text = std::fs::read_to_string(&histfile)
                 .with_context(|| format!("reading {}", histfile.display()))?;
-            let per_thread = bench::cyclictest::parse_threads(&text, interval_us)?;
-            let c = bench::cyclictest::merge(&per_thread)?;
-            let threads = per_thread
-                .iter()
-                .map(|t| CyclictestThread {
-                    cycles: t.latency.len(),
-                    latency_us: record::hgrm::percentiles(&t.latency),
-                    over_one_period: t.over_one_period,
-                    over_150_us: t.latency.count_between(150_000, u64::MAX),
-                    overflows: t.overflows,
-                })
-                .collect();
-            let file = CyclictestFile {
-                cycles: c.latency.len(),
-                latency_us: record::hgrm::percentiles(&c.latency),
-                over_one_period: c.over_one_period,
-                overflows: c.overflows,
-                interval_us,
-                pm_qos: if pm_qos == "held" {
-                    "held at 0 us (cyclictest's default)"
-                } else {
-                    "off (--default-system)"
-                }
-                .into(),
-                threads,
-            };
-            write(&out, &file, &c.latency)
+            let (file, latency) = CyclictestFile::of_histogram(&text, interval_us, pm_qos == "held")?;
+            files::write(&out, &file, &latency)
         }
         Command::Report { dir, settings } => {
             let settings: serde_json::Value =

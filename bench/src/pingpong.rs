@@ -56,90 +56,96 @@ struct Ports {
 fn open(ns: &str, channel: Channel, ping_side: bool) -> Result<Ports> {
     set_log_level(LogLevel::Error);
     match channel {
-        Channel::Ours => {
-            let channels = Channels::open(ns, if ping_side { Role::Plant } else { Role::Controller })?;
-            let (ping_pub, ping_sub, pong_pub, pong_sub) = if ping_side {
-                (Some(channels.state_publisher()?), None, None, Some(channels.command_subscriber(16)?))
-            } else {
-                (None, Some(channels.state_subscriber(16)?), Some(channels.command_publisher()?), None)
-            };
-            let (notifier, listener) = if ping_side {
-                (channels.state_ready_notifier()?, channels.command_ready_listener()?)
-            } else {
-                (channels.command_ready_notifier()?, channels.state_ready_listener()?)
-            };
-            Ok(Ports {
-                _node: None,
-                _channels: Some(channels),
-                ping_pub,
-                ping_sub,
-                pong_pub,
-                pong_sub,
-                notifier,
-                listener,
-            })
-        }
-        Channel::Raw => {
-            // The trio's own private root, as the trio's channels.
-            let config = wire::channels::config()?;
-            let node = NodeBuilder::new()
-                .config(&config)
-                .signal_handling_mode(SignalHandlingMode::Disabled)
-                .create::<Ipc>()
-                .map_err(|x| anyhow!("node: {x:?}"))?;
-            let name = |s: &str| -> Result<ServiceName> {
-                format!("{ns}/raw_{s}").as_str().try_into().map_err(|x| anyhow!("service name: {x:?}"))
-            };
-            let ping = node
-                .service_builder(&name("ping")?)
-                .publish_subscribe::<StateV1>()
-                .open_or_create()
-                .map_err(|x| anyhow!("ping service: {x:?}"))?;
-            let pong = node
-                .service_builder(&name("pong")?)
-                .publish_subscribe::<CommandV1>()
-                .open_or_create()
-                .map_err(|x| anyhow!("pong service: {x:?}"))?;
-            let ping_ev = node
-                .service_builder(&name("ping_ev")?)
-                .event()
-                .open_or_create()
-                .map_err(|x| anyhow!("ping event: {x:?}"))?;
-            let pong_ev = node
-                .service_builder(&name("pong_ev")?)
-                .event()
-                .open_or_create()
-                .map_err(|x| anyhow!("pong event: {x:?}"))?;
-            let (ping_pub, ping_sub, pong_pub, pong_sub) = if ping_side {
-                (
-                    Some(ping.publisher_builder().create().map_err(|x| anyhow!("ping publisher: {x:?}"))?),
-                    None,
-                    None,
-                    Some(pong.subscriber_builder().create().map_err(|x| anyhow!("pong subscriber: {x:?}"))?),
-                )
-            } else {
-                (
-                    None,
-                    Some(ping.subscriber_builder().create().map_err(|x| anyhow!("ping subscriber: {x:?}"))?),
-                    Some(pong.publisher_builder().create().map_err(|x| anyhow!("pong publisher: {x:?}"))?),
-                    None,
-                )
-            };
-            let (tx, rx) = if ping_side { (&ping_ev, &pong_ev) } else { (&pong_ev, &ping_ev) };
-            let notifier = tx.notifier_builder().create().map_err(|x| anyhow!("notifier: {x:?}"))?;
-            let listener = rx.listener_builder().create().map_err(|x| anyhow!("listener: {x:?}"))?;
-            Ok(Ports {
-                _node: Some(node),
-                _channels: None,
-                ping_pub,
-                ping_sub,
-                pong_pub,
-                pong_sub,
-                notifier,
-                listener,
-            })
-        }
+        Channel::Ours => open_ours(ns, ping_side),
+        Channel::Raw => open_raw(ns, ping_side),
     }
+}
+
+/// The trio's own channels: state pings, command pongs, their events.
+fn open_ours(ns: &str, ping_side: bool) -> Result<Ports> {
+    let channels = Channels::open(ns, if ping_side { Role::Plant } else { Role::Controller })?;
+    let (ping_pub, ping_sub, pong_pub, pong_sub) = if ping_side {
+        (Some(channels.state_publisher()?), None, None, Some(channels.command_subscriber(16)?))
+    } else {
+        (None, Some(channels.state_subscriber(16)?), Some(channels.command_publisher()?), None)
+    };
+    let (notifier, listener) = if ping_side {
+        (channels.state_ready_notifier()?, channels.command_ready_listener()?)
+    } else {
+        (channels.command_ready_notifier()?, channels.state_ready_listener()?)
+    };
+    Ok(Ports {
+        _node: None,
+        _channels: Some(channels),
+        ping_pub,
+        ping_sub,
+        pong_pub,
+        pong_sub,
+        notifier,
+        listener,
+    })
+}
+
+/// Raw iceoryx2 services of the same payloads, in the trio's private root.
+fn open_raw(ns: &str, ping_side: bool) -> Result<Ports> {
+    // The trio's own private root, as the trio's channels.
+    let config = wire::channels::config()?;
+    let node = NodeBuilder::new()
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|x| anyhow!("node: {x:?}"))?;
+    let name = |s: &str| -> Result<ServiceName> {
+        format!("{ns}/raw_{s}").as_str().try_into().map_err(|x| anyhow!("service name: {x:?}"))
+    };
+    let ping = node
+        .service_builder(&name("ping")?)
+        .publish_subscribe::<StateV1>()
+        .open_or_create()
+        .map_err(|x| anyhow!("ping service: {x:?}"))?;
+    let pong = node
+        .service_builder(&name("pong")?)
+        .publish_subscribe::<CommandV1>()
+        .open_or_create()
+        .map_err(|x| anyhow!("pong service: {x:?}"))?;
+    let ping_ev = node
+        .service_builder(&name("ping_ev")?)
+        .event()
+        .open_or_create()
+        .map_err(|x| anyhow!("ping event: {x:?}"))?;
+    let pong_ev = node
+        .service_builder(&name("pong_ev")?)
+        .event()
+        .open_or_create()
+        .map_err(|x| anyhow!("pong event: {x:?}"))?;
+    let (ping_pub, ping_sub, pong_pub, pong_sub) = if ping_side {
+        (
+            Some(ping.publisher_builder().create().map_err(|x| anyhow!("ping publisher: {x:?}"))?),
+            None,
+            None,
+            Some(pong.subscriber_builder().create().map_err(|x| anyhow!("pong subscriber: {x:?}"))?),
+        )
+    } else {
+        (
+            None,
+            Some(ping.subscriber_builder().create().map_err(|x| anyhow!("ping subscriber: {x:?}"))?),
+            Some(pong.publisher_builder().create().map_err(|x| anyhow!("pong publisher: {x:?}"))?),
+            None,
+        )
+    };
+    let (tx, rx) = if ping_side { (&ping_ev, &pong_ev) } else { (&pong_ev, &ping_ev) };
+    let notifier = tx.notifier_builder().create().map_err(|x| anyhow!("notifier: {x:?}"))?;
+    let listener = rx.listener_builder().create().map_err(|x| anyhow!("listener: {x:?}"))?;
+    Ok(Ports {
+        _node: Some(node),
+        _channels: None,
+        ping_pub,
+        ping_sub,
+        pong_pub,
+        pong_sub,
+        notifier,
+        listener,
+    })
 }
 
 /// Waits for one sample on `sub`, spinning or sleeping on `listener`; `None` after `timeout`.

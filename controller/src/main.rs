@@ -1,18 +1,13 @@
 //! `puma-controller`: the adaptive fuzzy controller as a 1 kHz process. This file parses the
 //! command line; [`controller::process`] runs it.
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
 use controller::process::{self, RunArgs};
 use std::process::ExitCode;
+
 /// The paper's adaptive fuzzy controller of the PUMA 560, at 1 kHz over iceoryx2.
 #[derive(Parser)]
 #[command(version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
 enum Command {
     /// Run the control loop: read <ns>/state, publish <ns>/command and <ns>/telemetry.
     ///
@@ -24,7 +19,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let Command::Run(args) = Cli::parse().command;
+    let Command::Run(args) = Command::parse();
     match process::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -2,7 +2,7 @@
 //! queries through [`emulator::model_tool`], `run` is [`emulator::process`].
 
 use anyhow::Context;
-use clap::{Parser, Subcommand};
+use clap::Parser;
 use emulator::process::{self, RunArgs};
 use std::io::{self, BufWriter};
 use std::process::ExitCode;
@@ -10,12 +10,6 @@ use std::process::ExitCode;
 /// PUMA 560 plant: arm dynamics (first three joints, wrist locked), gears, friction and motors.
 #[derive(Parser)]
 #[command(version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
 enum Command {
     /// Query the model: one JSON object per line on stdin, one answer per line on stdout.
     ///
@@ -52,7 +46,7 @@ fn main() -> ExitCode {
 }
 
 fn run() -> anyhow::Result<ExitCode> {
-    match Cli::parse().command {
+    match Command::parse() {
         Command::Model => {
             let rejected = emulator::model_tool::run(
                 io::stdin().lock(),

@@ -140,6 +140,48 @@ impl Publisher {
     }
 }
 
+/// One sample into the view, and (`print`, without a dashboard) onto stdout as a JSON line;
+/// whether it ends the view (the run's summary, without a dashboard). A sample that is not
+/// JSON, or not of its key's shape, is ignored with a message.
+fn take(
+    sample: &zenoh::sample::Sample,
+    view: &mut LiveView,
+    print: bool,
+    stdout: &mut impl Write,
+) -> Result<bool> {
+    let key = printable(sample.key_expr().as_str().rsplit('/').next().unwrap_or(""));
+    let bytes = sample.payload().to_bytes();
+    let value: serde_json::Value = match serde_json::from_slice(&bytes) {
+        Ok(v) => v,
+        Err(e) => {
+            let key = printable(sample.key_expr().as_str());
+            eprintln!("puma-monitor: ignoring a sample on {key}: not JSON ({e})");
+            return Ok(false);
+        }
+    };
+    if print {
+        writeln!(stdout, "{}", serde_json::json!({ "key": key, "value": value }))
+            .context("writing to stdout")?;
+    }
+    match key.as_str() {
+        "telemetry" => match serde_json::from_value::<TelemetryPoint>(value) {
+            Ok(p) => view.point(p),
+            Err(e) => eprintln!("puma-monitor: ignoring a telemetry sample: {e}"),
+        },
+        "status" => match serde_json::from_value::<Status>(value) {
+            Ok(s) => view.status(s),
+            Err(e) => eprintln!("puma-monitor: ignoring a status sample: {e}"),
+        },
+        "summary" => {
+            view.ended = true;
+            // Without a dashboard the view ends with the run.
+            return Ok(print);
+        }
+        _ => {}
+    }
+    Ok(false)
+}
+
 /// The viewing side: `puma-monitor --zenoh-connect ENDPOINT --ns NAME` without `--out`. With a
 /// dashboard it shows the same view as the local one; without, it prints every sample as a
 /// JSON line `{"key": ..., "value": ...}` on stdout. It ends when the run's summary arrives
@@ -171,38 +213,10 @@ pub fn view(ns: &str, endpoints: &Endpoints, mut dashboard: Option<Dashboard>, q
         if realtime::signals::termination_requested() {
             break;
         }
-        if let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(20)) {
-            let key = printable(sample.key_expr().as_str().rsplit('/').next().unwrap_or(""));
-            let bytes = sample.payload().to_bytes();
-            let value: serde_json::Value = match serde_json::from_slice(&bytes) {
-                Ok(v) => v,
-                Err(e) => {
-                    let key = printable(sample.key_expr().as_str());
-                    eprintln!("puma-monitor: ignoring a sample on {key}: not JSON ({e})");
-                    continue;
-                }
-            };
-            if dashboard.is_none() {
-                writeln!(stdout, "{}", serde_json::json!({ "key": key, "value": value }))
-                    .context("writing to stdout")?;
-            }
-            match key.as_str() {
-                "telemetry" => match serde_json::from_value::<TelemetryPoint>(value) {
-                    Ok(p) => view.point(p),
-                    Err(e) => eprintln!("puma-monitor: ignoring a telemetry sample: {e}"),
-                },
-                "status" => match serde_json::from_value::<Status>(value) {
-                    Ok(s) => view.status(s),
-                    Err(e) => eprintln!("puma-monitor: ignoring a status sample: {e}"),
-                },
-                "summary" => {
-                    view.ended = true;
-                    if dashboard.is_none() {
-                        break;
-                    }
-                }
-                _ => {}
-            }
+        if let Ok(Some(sample)) = subscriber.recv_timeout(Duration::from_millis(20))
+            && take(&sample, &mut view, dashboard.is_none(), &mut stdout)?
+        {
+            break;
         }
         if let Some(d) = dashboard.as_mut()
             && Instant::now() >= next_frame

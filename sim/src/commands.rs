@@ -244,3 +244,29 @@ fn report_tune(result: &tune::TuneResult, scenario_path: &Path, path: &Path) {
         path.display()
     );
 }
+
+// The value parsers of the command line: clap refuses a value out of range, naming the option.
+
+/// `--duration`: 0 < d <= 3600 s.
+pub fn duration(s: &str) -> Result<f64, &'static str> {
+    match s.parse::<f64>() {
+        Ok(d) if d.is_finite() && d > 0.0 && d <= 3600.0 => Ok(d),
+        _ => Err("expected 0 < duration <= 3600 s"),
+    }
+}
+
+/// A DH factor's bound: 0 < f <= 10.
+pub fn factor(s: &str) -> Result<f64, &'static str> {
+    match s.parse::<f64>() {
+        Ok(f) if f.is_finite() && f > 0.0 && f <= 10.0 => Ok(f),
+        _ => Err("expected a factor in (0, 10]"),
+    }
+}
+
+/// A count of at least 1.
+pub fn at_least_one(s: &str) -> Result<usize, &'static str> {
+    match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err("expected a whole number of at least 1"),
+    }
+}

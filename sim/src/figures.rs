@@ -209,6 +209,47 @@ fn path_3d(path: &Path, trace: &[TraceRow]) -> Result<()> {
     Ok(())
 }
 
+/// The task-space run's figures: the path in 3-D and from above, the error, and its last 2 s.
+fn task_space_figures(
+    out: &mut impl FnMut(&str) -> PathBuf,
+    trace: &[TraceRow],
+    model_reading: bool,
+) -> Result<()> {
+    let axes = ["x", "y", "z"];
+    path_3d(&out("path_3d.png"), trace)?;
+    let xy = vec![
+        Series {
+            label: "desired".into(),
+            points: decimate(trace).map(|r| (r.reference.x, r.reference.y)).collect(),
+        },
+        Series {
+            label: "actual".into(),
+            points: decimate(trace).map(|r| (r.x_true.x, r.x_true.y)).collect(),
+        },
+    ];
+    line_chart(&out("path_xy.png"), "End-point path, top view", "x (m)", "y (m)", &xy)?;
+    let mut err: Vec<Series> = (0..3)
+        .map(|a| series(trace, format!("{} true", axes[a]), move |r| 1e3 * r.task_error()[a]))
+        .collect();
+    if model_reading {
+        err.push(series(trace, "|E| in the model's coordinates", |r| 1e3 * r.task_error_model().norm()));
+    }
+    line_chart(&out("task_error.png"), "Task-space tracking error", "t (s)", "error (mm)", &err)?;
+    let tail_from = trace.last().map_or(0.0, |r| r.t) - 2.0;
+    let tail: Vec<TraceRow> = trace.iter().filter(|r| r.t >= tail_from).copied().collect();
+    let err_tail: Vec<Series> = (0..3)
+        .map(|a| series(&tail, format!("{} true", axes[a]), move |r| 1e3 * r.task_error()[a]))
+        .collect();
+    line_chart(
+        &out("task_error_steady.png"),
+        "Task-space error, last 2 s",
+        "t (s)",
+        "error (mm)",
+        &err_tail,
+    )?;
+    Ok(())
+}
+
 /// Draws every figure of a run into `dir`; returns the files written.
 pub fn draw_all(
     dir: &Path,
@@ -223,7 +264,6 @@ pub fn draw_all(
         files.push(p.clone());
         p
     };
-    let axes = ["x", "y", "z"];
     let applied: [Series; 3] =
         std::array::from_fn(|j| series(trace, format!("joint {}", j + 1), |r| r.applied[j]));
     let (effort_title, effort_label) = if effort_unit == "V" {
@@ -254,37 +294,7 @@ pub fn draw_all(
         )?;
     }
     if task_space {
-        path_3d(&out("path_3d.png"), trace)?;
-        let xy = vec![
-            Series {
-                label: "desired".into(),
-                points: decimate(trace).map(|r| (r.reference.x, r.reference.y)).collect(),
-            },
-            Series {
-                label: "actual".into(),
-                points: decimate(trace).map(|r| (r.x_true.x, r.x_true.y)).collect(),
-            },
-        ];
-        line_chart(&out("path_xy.png"), "End-point path, top view", "x (m)", "y (m)", &xy)?;
-        let mut err: Vec<Series> = (0..3)
-            .map(|a| series(trace, format!("{} true", axes[a]), move |r| 1e3 * r.task_error()[a]))
-            .collect();
-        if model_reading {
-            err.push(series(trace, "|E| in the model's coordinates", |r| 1e3 * r.task_error_model().norm()));
-        }
-        line_chart(&out("task_error.png"), "Task-space tracking error", "t (s)", "error (mm)", &err)?;
-        let tail_from = trace.last().map_or(0.0, |r| r.t) - 2.0;
-        let tail: Vec<TraceRow> = trace.iter().filter(|r| r.t >= tail_from).copied().collect();
-        let err_tail: Vec<Series> = (0..3)
-            .map(|a| series(&tail, format!("{} true", axes[a]), move |r| 1e3 * r.task_error()[a]))
-            .collect();
-        line_chart(
-            &out("task_error_steady.png"),
-            "Task-space error, last 2 s",
-            "t (s)",
-            "error (mm)",
-            &err_tail,
-        )?;
+        task_space_figures(&mut out, trace, model_reading)?;
     } else {
         let zero: [Series; 3] = std::array::from_fn(|j| {
             series(trace, format!("joint {}", j + 1), |r| r.theta[j][afc::fuzzy::ZERO_RULE])

@@ -1,7 +1,7 @@
 //! `puma-sim`: run the paper's scenarios offline, faster than real time. This file parses the
 //! command line; [`sim::commands`] runs each subcommand.
 
-use clap::{Parser, Subcommand};
+use clap::Parser;
 use sim::{commands, sweep, tune};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,12 +10,6 @@ use std::process::ExitCode;
 /// plant code in one process, in lockstep, at 1 kHz.
 #[derive(Parser)]
 #[command(version, about, long_about = None)]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Subcommand)]
 enum Command {
     /// Run one scenario; write summary.json, trace.csv and the figures into --out.
     Run {
@@ -25,7 +19,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Simulated time (s), at most an hour; the scenario's own by default.
-        #[arg(long, value_parser = duration)]
+        #[arg(long, value_parser = commands::duration)]
         duration: Option<f64>,
         /// Where X comes from, sensor or model (overrides controller.reading).
         #[arg(long)]
@@ -43,11 +37,11 @@ enum Command {
         /// A, B, C, D, E, D-torque, or a path to a scenario TOML file.
         scenario: String,
         /// The range every factor is drawn from: LOW HIGH, with 0 < LOW < HIGH <= 10.
-        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = factor,
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::factor,
               default_values_t = sweep::DEFAULT_FACTOR_RANGE)]
         factor_range: Vec<f64>,
         /// Number of trials.
-        #[arg(long, default_value_t = 100, value_parser = at_least_one)]
+        #[arg(long, default_value_t = 100, value_parser = commands::at_least_one)]
         trials: usize,
         /// Seed of the DH-factor draws.
         #[arg(long, default_value_t = 1)]
@@ -72,7 +66,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
         /// Training draws of the DH factors.
-        #[arg(long, default_value_t = 128, value_parser = at_least_one)]
+        #[arg(long, default_value_t = 128, value_parser = commands::at_least_one)]
         train: usize,
         /// Seed of the training draws and of the random search.
         #[arg(long, default_value_t = 7)]
@@ -84,7 +78,7 @@ enum Command {
         #[arg(long, default_value_t = 48)]
         refine: usize,
         /// Held-out draws (never seen by the search).
-        #[arg(long, default_value_t = 1000, value_parser = at_least_one)]
+        #[arg(long, default_value_t = 1000, value_parser = commands::at_least_one)]
         holdout: usize,
         /// Seed of the held-out draws (must differ from --seed).
         #[arg(long, default_value_t = 1000)]
@@ -92,32 +86,8 @@ enum Command {
     },
 }
 
-/// `--duration`: 0 < d <= 3600 s.
-fn duration(s: &str) -> Result<f64, &'static str> {
-    match s.parse::<f64>() {
-        Ok(d) if d.is_finite() && d > 0.0 && d <= 3600.0 => Ok(d),
-        _ => Err("expected 0 < duration <= 3600 s"),
-    }
-}
-
-/// A DH factor's bound: 0 < f <= 10.
-fn factor(s: &str) -> Result<f64, &'static str> {
-    match s.parse::<f64>() {
-        Ok(f) if f.is_finite() && f > 0.0 && f <= 10.0 => Ok(f),
-        _ => Err("expected a factor in (0, 10]"),
-    }
-}
-
-/// A count of at least 1.
-fn at_least_one(s: &str) -> Result<usize, &'static str> {
-    match s.parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(n),
-        _ => Err("expected a whole number of at least 1"),
-    }
-}
-
 fn main() -> ExitCode {
-    let done = match Cli::parse().command {
+    let done = match Command::parse() {
         Command::Run { scenario, out, duration, reading, set, no_figures } => {
             commands::run(&commands::RunOptions {
                 scenario,
