@@ -7,6 +7,7 @@ use crate::files::{CyclictestFile, PingFile};
 use record::hgrm::Percentiles;
 use record::report::WakeOn;
 use record::summary::{RtOptions, Stalls};
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -19,7 +20,7 @@ pub fn num(x: f64) -> Num {
 }
 
 /// The four percentiles every comparison uses.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ByPercentile<T> {
     /// Median.
@@ -78,7 +79,7 @@ impl<T> ByPercentile<T> {
 }
 
 /// The median, minimum and maximum over the pairs, and the pairs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Spread {
     /// Median.
@@ -105,7 +106,7 @@ impl Spread {
 }
 
 /// Ours over the reference, pair by pair (each pair from the same repetition).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Ratio {
     /// Of the ratios.
     #[serde(flatten)]
@@ -129,7 +130,7 @@ impl Ratio {
 }
 
 /// Ours minus the reference, pair by pair (for counts, often both 0).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Difference {
     /// Of the differences.
     #[serde(flatten)]
@@ -153,7 +154,7 @@ impl Difference {
 }
 
 /// The whole file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Bench {
     /// What the machine is.
@@ -173,7 +174,7 @@ pub struct Bench {
 }
 
 /// What this machine is.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Machine {
     /// `uname -r`.
@@ -193,7 +194,7 @@ pub struct Machine {
 }
 
 /// A pairing's name suffix and what it holds equal.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PairingNote {
     /// `""` or `"_no_pm_qos"`.
@@ -203,7 +204,7 @@ pub struct PairingNote {
 }
 
 /// The median over repetitions of each figure.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SideBySide {
     /// Wake-up latency, the trio's loops beside cyclictest.
@@ -221,7 +222,7 @@ pub struct SideBySide {
 }
 
 /// Wake-up latencies side by side.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WakeLatencies {
     /// cyclictest, one thread.
@@ -245,7 +246,7 @@ pub struct WakeLatencies {
 }
 
 /// One-way latency of the transport.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OneWay {
     /// Raw iceoryx2, the reader busy-polling.
@@ -259,7 +260,7 @@ pub struct OneWay {
 }
 
 /// Deadline misses per 100 000 cycles, side by side.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Misses {
     /// The controller's.
@@ -273,7 +274,7 @@ pub struct Misses {
 }
 
 /// The trio as run.sh runs it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrioDefault {
     /// What woke its controller.
@@ -292,7 +293,7 @@ pub struct TrioDefault {
 }
 
 /// Ours against the reference, pair by pair; absent where a repetition lacked the runs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Ratios {
     /// The controller's wake-up over one-thread cyclictest's.
@@ -318,7 +319,7 @@ pub struct Ratios {
 }
 
 /// A goal of the benchmark.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Goal {
     /// What it asks.
@@ -332,7 +333,7 @@ pub struct Goal {
 }
 
 /// One repetition.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Run {
     /// From 1.
@@ -356,7 +357,7 @@ pub struct Run {
 }
 
 /// The timing of the trio run the one-figure comparisons use.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct TrioFigures {
     /// Controller cycles.
@@ -380,7 +381,7 @@ pub struct TrioFigures {
 }
 
 /// Where a controller cycle's time goes.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Breakdown {
     /// The wake-up's lateness.
@@ -398,7 +399,7 @@ pub struct Breakdown {
 }
 
 /// The figures of a trio run that tell whether it tracked as the simulator does.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Outcome {
     /// What woke its controller.
@@ -421,6 +422,12 @@ pub struct Outcome {
     pub stalls: Stalls,
     /// What the OS granted.
     pub rt_options: RtOptions,
+}
+
+/// bench.json's JSON Schema (draft 2020-12), generated from [`Bench`]: `bench/bench.schema.json`
+/// is this, and a test keeps it so.
+pub fn schema() -> String {
+    serde_json::to_string_pretty(&schemars::schema_for!(Bench)).expect("a schema serialises") + "\n"
 }
 
 /// What a benchmark folder lacks: bench.json read as [`Bench`] (a missing or unknown key is

@@ -8,7 +8,7 @@ use std::path::Path;
 
 /// `cyclictest*.json`: cyclictest's wake-up latency, all threads together, then each (thread
 /// `k` pinned to CPU `k` in the trio's pattern).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CyclictestFile {
     /// Wake-ups measured.
     pub cycles: u64,
@@ -27,7 +27,7 @@ pub struct CyclictestFile {
 }
 
 /// One cyclictest thread.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CyclictestThread {
     /// Wake-ups measured.
     pub cycles: u64,
@@ -43,7 +43,7 @@ pub struct CyclictestThread {
 }
 
 /// `ipc-*.json`: the ping side of a ping-pong.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PingFile {
     /// `raw` or `ours`.
     pub channel: String,

@@ -73,6 +73,8 @@ enum Command {
         #[arg(long, default_value = "{}")]
         settings: String,
     },
+    /// Prints bench.json's JSON Schema, generated from its type (bench/bench.schema.json).
+    Schema,
     /// Checks a benchmark folder's output, not its figures: bench.json read as its type (a
     /// missing or unknown key names itself), every side-by-side figure measured, the goals,
     /// the runs and the files beside it. CI runs it after a 2-second benchmark.
@@ -117,6 +119,10 @@ fn run(command: Command) -> Result<()> {
                 serde_json::from_str(&settings).context("--settings is not JSON")?;
             let bench = bench::report::report(&dir, settings)?;
             print!("{}", bench::report::table(&bench));
+            Ok(())
+        }
+        Command::Schema => {
+            print!("{}", bench::bench_file::schema());
             Ok(())
         }
         Command::Check { dir } => {

@@ -120,6 +120,20 @@ impl std::str::FromStr for Granted {
     }
 }
 
+#[cfg(feature = "schema")]
+impl schemars::JsonSchema for Granted {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Granted".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "string",
+            "description": "`off`, `on`, `on, <what>` or `refused: <why>`"
+        })
+    }
+}
+
 impl Serialize for Granted {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.collect_str(self)
@@ -135,6 +149,7 @@ impl<'de> Deserialize<'de> for Granted {
 
 /// What is in force, option by option.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct RtReport {
     /// SCHED_FIFO.
     pub fifo: Granted,

@@ -12,6 +12,7 @@ pub fn new_histogram() -> Histogram<u64> {
 
 /// Percentiles in microseconds.
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Percentiles {
     /// Median.
     pub p50: f64,

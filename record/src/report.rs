@@ -114,6 +114,7 @@ pub struct Restored {
 /// What starts a real-time controller cycle.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum WakeOn {
     /// The deadline: each plant tick plus the offset.

@@ -68,6 +68,7 @@ impl RunMode {
 
 /// The real-time options in force, per loop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct RtOptions {
     /// The plant's.
     pub plant: Option<RtReport>,
@@ -142,6 +143,7 @@ pub struct Latency {
 
 /// What the machine did: the hypervisor's steal time, late wake-ups, the longest gaps ridden out.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Stalls {
     /// Steal time over the run, all CPUs (ms).
     pub steal_ms: Option<f64>,
