@@ -8,7 +8,9 @@ ensure_packages() {
     shift
     local missing=() pkg
     for pkg in "$@"; do
-        dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
+        # Installed, not merely known: a removed package keeps its configuration files, and
+        # `dpkg -s` still succeeds for it.
+        [ "$(dpkg-query -W -f='${db:Status-Status}' "$pkg" 2>/dev/null)" = installed ] || missing+=("$pkg")
     done
     [ ${#missing[@]} -eq 0 ] && return 0
     local as_root=()

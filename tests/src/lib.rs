@@ -277,6 +277,28 @@ pub mod peers {
         }
     }
 
+    /// Waits until the trio on `ns` has run `plant_s` seconds of plant time (a state that
+    /// late), at most 60 s of wall time: a test that needs the trio to have run a while waits
+    /// for that, not for a guessed time, so that a slow machine only makes it slower. The
+    /// plant time reached.
+    pub fn until_plant_time(ns: &str, plant_s: f64) -> f64 {
+        let probe = Peer::open(ns);
+        let states = probe.states();
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        loop {
+            if let Some(t) = drain(&states).iter().map(|s| s.plant_time_s).reduce(f64::max)
+                && t >= plant_s
+            {
+                return t;
+            }
+            assert!(
+                std::time::Instant::now() < until,
+                "the trio on {ns} did not reach {plant_s} s of plant time within 60 s"
+            );
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
+
     /// Everything waiting on a subscriber.
     pub fn drain<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy>(
         sub: &Subscriber<Ipc, T, ()>,

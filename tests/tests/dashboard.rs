@@ -26,11 +26,22 @@ fn wait_for(session: &str, timeout: Duration, done: impl Fn(&str) -> bool) -> St
     }
 }
 
+/// The plant time the dashboard's header shows (`plant t 12.3 s`); 0 before it shows one.
+fn plant_t(screen: &str) -> f64 {
+    screen
+        .split("plant t ")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(0.0)
+}
+
 struct Session(String);
 
 impl Drop for Session {
     fn drop(&mut self) {
-        tmux(&["kill-session", "-t", &self.0]);
+        // Not `tmux()`: a second panic while unwinding would abort and hide the first.
+        let _ = Command::new("tmux").args(["kill-session", "-t", &self.0]).output();
     }
 }
 
@@ -51,8 +62,9 @@ fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
         monitor::tui::PANES.iter().all(|p| s.contains(p)) && s.contains("LIVE") && s.contains("plant t 1.")
     });
     assert!(live.contains("effort (V, limit 40)") && live.contains("scenario D"), "{live}");
-    // Let it run a little, freeze and unfreeze, then stop it from the keyboard.
-    std::thread::sleep(Duration::from_secs(3));
+    // Let it run 3 s of plant time, freeze and unfreeze, then stop it from the keyboard.
+    let t = plant_t(&live);
+    wait_for(&session.0, Duration::from_secs(60), |s| plant_t(s) >= t + 3.0);
     tmux(&["send-keys", "-t", &session.0, "p"]);
     wait_for(&session.0, Duration::from_secs(10), |s| s.contains("FROZEN"));
     tmux(&["send-keys", "-t", &session.0, "p"]);
@@ -60,11 +72,14 @@ fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
     // `e` engages the plant's e-stop: the header shows what the plant's states say; `R`
     // releases it.
     tmux(&["send-keys", "-t", &session.0, "e"]);
-    wait_for(&session.0, Duration::from_secs(10), |s| s.contains("E-STOP"));
-    std::thread::sleep(Duration::from_secs(1));
+    let engaged = wait_for(&session.0, Duration::from_secs(10), |s| s.contains("E-STOP"));
+    let t = plant_t(&engaged);
+    wait_for(&session.0, Duration::from_secs(60), |s| plant_t(s) >= t + 1.0);
     tmux(&["send-keys", "-t", &session.0, "R"]);
-    wait_for(&session.0, Duration::from_secs(10), |s| !s.contains("E-STOP") && s.contains("LIVE"));
-    std::thread::sleep(Duration::from_secs(2));
+    let released =
+        wait_for(&session.0, Duration::from_secs(10), |s| !s.contains("E-STOP") && s.contains("LIVE"));
+    let t = plant_t(&released);
+    wait_for(&session.0, Duration::from_secs(60), |s| plant_t(s) >= t + 2.0);
     tmux(&["send-keys", "-t", &session.0, "q"]);
     let end = wait_for(&session.0, Duration::from_secs(60), |s| s.contains("run.sh exit="));
     // tmux wraps long lines at the pane's width: join them back before reading the figures.

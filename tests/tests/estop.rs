@@ -243,7 +243,7 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
         assert!(Instant::now() < until, "run.sh did not start the trio: {}", stderr());
         std::thread::sleep(Duration::from_millis(20));
     }
-    std::thread::sleep(Duration::from_secs(2));
+    system_tests::peers::until_plant_time(&ns, 2.0);
     let engaged = request(&ns, EstopAction::Engage);
     drain(&sub);
     let pkill = |program: &str| {
@@ -251,18 +251,21 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
         assert!(Command::new("pkill").args(["-9", "-f", &pattern]).status().unwrap().success(), "{program}");
     };
     let mut held = Vec::new();
-    let collect = |held: &mut Vec<StateV1>, d: Duration| {
-        let until = Instant::now() + d;
-        while Instant::now() < until {
+    // `n` more states (as many ticks of the plant), however long the machine takes.
+    let collect = |held: &mut Vec<StateV1>, n: usize| {
+        let (start, until) = (held.len(), Instant::now() + Duration::from_secs(60));
+        while held.len() - start < n {
+            assert!(Instant::now() < until, "{} of {n} states within 60 s", held.len() - start);
             held.extend(drain(&sub));
             std::thread::sleep(Duration::from_millis(2));
         }
     };
-    collect(&mut held, Duration::from_millis(500));
+    collect(&mut held, 500);
     pkill("puma-controller");
-    collect(&mut held, Duration::from_millis(1500));
+    collect(&mut held, 1500);
     pkill("puma-plant");
-    collect(&mut held, Duration::from_millis(2500));
+    // The restarted plant's states: a new tick epoch.
+    collect(&mut held, 2500);
     let epochs: std::collections::BTreeSet<u64> = held.iter().map(|s| s.tick_epoch_ns).collect();
     assert!(epochs.len() >= 2, "the restarted plant published: {} epochs", epochs.len());
     let running: Vec<&StateV1> = held.iter().filter(|s| s.faults & faults::SHUTDOWN == 0).collect();
@@ -279,7 +282,7 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
     }
     let released = request(&ns, EstopAction::Release);
     let mut after = Vec::new();
-    collect(&mut after, Duration::from_secs(2));
+    collect(&mut after, 2000);
     let free = after.iter().filter(|s| s.faults & faults::BRAKED == 0).count();
     assert!(free > 1000, "moving again after the release: {free} unbraked states of {}", after.len());
     let moved = after.iter().map(|s| (s.q_true[0] - running[0].q_true[0]).abs()).fold(0.0, f64::max);

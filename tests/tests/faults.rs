@@ -4,7 +4,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use std::time::{Duration, Instant};
-use system_tests::peers::{Peer, drain};
+use system_tests::peers::{Peer, drain, until_plant_time};
 use system_tests::{
     Proc, SIGINT, SIGKILL, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn,
 };
@@ -28,14 +28,16 @@ fn stop(p: &mut Proc) {
     assert!(status.success(), "{} exited with {status}", p.name);
 }
 
-/// Collects samples from `sub` for `d`.
+/// The next `n` samples on `sub` (states are ticks, telemetry cycles), however long the
+/// machine takes to make them; at most 60 s, then it panics.
 fn collect<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy>(
     sub: &iceoryx2::port::subscriber::Subscriber<wire::channels::Ipc, T, ()>,
-    d: Duration,
+    n: usize,
 ) -> Vec<T> {
-    let until = Instant::now() + d;
+    let until = Instant::now() + Duration::from_secs(60);
     let mut out = Vec::new();
-    while Instant::now() < until {
+    while out.len() < n {
+        assert!(Instant::now() < until, "{} of {n} samples within 60 s", out.len());
         out.extend(drain(sub));
         std::thread::sleep(Duration::from_millis(2));
     }
@@ -67,11 +69,11 @@ fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters()
     let tel = probe.telemetry();
     let mut c = controller(&ns, &out, "controller.log", &[]);
     let mut p = plant(&ns, &out, "plant1.log", &[]);
-    let before = collect(&tel, Duration::from_millis(1500));
+    let before = collect(&tel, 1500);
     let last_good = *before.iter().rev().find(|t| t.state_seq != u64::MAX).expect("the loop ran");
     p.signal(SIGKILL);
     p.wait(Duration::from_secs(5));
-    let during = collect(&tel, Duration::from_millis(500));
+    let during = collect(&tel, 500);
     // The last cycle that used a state, wherever it fell.
     let last_good = *before.iter().chain(&during).rfind(|t| t.state_seq != u64::MAX).unwrap_or(&last_good);
     // Cycles from the last one with a state to the first flagged PLANT_LOST.
@@ -88,7 +90,7 @@ fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters()
     assert_ne!(last_good.theta[0], theta0, "the parameters had adapted");
 
     let mut p2 = plant(&ns, &out, "plant2.log", &[]);
-    let after = collect(&tel, Duration::from_millis(1500));
+    let after = collect(&tel, 1500);
     let resumed =
         after.iter().find(|t| t.state_seq != u64::MAX).expect("the controller resumed on the new plant");
     let step: f64 = resumed
@@ -115,10 +117,10 @@ fn controller_killed_plant_brakes_flags_and_a_new_controller_takes_over() {
     let states = probe.states();
     let mut p = plant(&ns, &out, "plant.log", &[]);
     let mut c = controller(&ns, &out, "controller1.log", &[]);
-    collect(&states, Duration::from_millis(1000));
+    collect(&states, 1000);
     c.signal(SIGKILL);
     c.wait(Duration::from_secs(5));
-    let during = collect(&states, Duration::from_millis(500));
+    let during = collect(&states, 500);
     let lost = during.iter().find(|s| s.faults & faults::COMMAND_LOST != 0).expect("command_lost is flagged");
     let braked_ms = (lost.sampled_ns - lost.command_applied_ns) as f64 / 1e6;
     eprintln!("controller killed: brake {braked_ms:.1} ms after the last fresh command (grace window 30 ms)");
@@ -128,7 +130,7 @@ fn controller_killed_plant_brakes_flags_and_a_new_controller_takes_over() {
     assert!(during.iter().rev().take(100).all(|s| s.faults & faults::BRAKED != 0), "braked and holding");
     assert_on_the_grid(during.iter().map(|s| s.deadline_ns), 1_000_000, "the plant's ticks");
     let mut c2 = controller(&ns, &out, "controller2.log", &[]);
-    let after = collect(&states, Duration::from_millis(1500));
+    let after = collect(&states, 1500);
     stop(&mut c2);
     stop(&mut p);
     let tail = &after[after.len() - 100..];
@@ -159,11 +161,11 @@ fn a_stalled_monitor_loses_only_its_own_samples() {
     m.wait_ready(Duration::from_secs(20));
     let mut p = plant(&ns, &out, "plant.log", &[]);
     let mut c = controller(&ns, &out, "controller.log", &[]);
-    std::thread::sleep(Duration::from_millis(1000));
-    m.signal(19); // SIGSTOP: 5.5 s, longer than the monitor's 4096-sample buffers hold.
-    std::thread::sleep(Duration::from_millis(5500));
+    let t = until_plant_time(&ns, 1.0);
+    m.signal(19); // SIGSTOP: 5.5 s of plant time, longer than the monitor's 4096-sample buffers hold.
+    let t = until_plant_time(&ns, t + 5.5);
     m.signal(18); // SIGCONT
-    std::thread::sleep(Duration::from_millis(1000));
+    until_plant_time(&ns, t + 1.0);
     stop(&mut c);
     stop(&mut p);
     stop(&mut m);
@@ -300,14 +302,14 @@ fn a_peer_with_another_schema_is_refused_and_the_loop_goes_on() {
     let (ns, out) = (namespace("schema"), out_dir("schema"));
     let mut p = plant(&ns, &out, "plant.log", &[]);
     let mut c = controller(&ns, &out, "controller.log", &[]);
-    std::thread::sleep(Duration::from_millis(800));
+    until_plant_time(&ns, 0.8);
     let probe = Peer::open(&ns);
     let tel = probe.telemetry();
     let err = wire::Channels::pubsub::<StateV2>(&probe.channels.node, &ns, "state")
         .expect_err("another schema is refused");
     let text = err.to_string();
     assert!(text.contains("schema mismatch") && text.contains(&format!("{ns}/state")), "{text}");
-    let after = collect(&tel, Duration::from_millis(500));
+    let after = collect(&tel, 500);
     let fresh = after.iter().filter(|t| t.state_seq != u64::MAX).count();
     // A disturbed loop would lose most of its states. An undisturbed one finds the state there
     // in about 98 % of cycles: the controller wakes 100 us after the tick and the plant
@@ -334,7 +336,7 @@ fn leftovers_of_killed_processes_are_cleaned_by_the_next_start() {
     );
     let mut p = plant(&ns, &out, "p.log", &[]);
     let mut c = controller(&ns, &out, "c.log", &[]);
-    std::thread::sleep(Duration::from_millis(1000));
+    until_plant_time(&ns, 1.0);
     for proc in [&mut m, &mut p, &mut c] {
         proc.signal(SIGKILL);
         proc.wait(Duration::from_secs(5));
@@ -419,7 +421,7 @@ fn overload_counts_every_missed_period_and_keeps_the_grid() {
     let mut p = plant(&ns, &out, "plant.log", &[]);
     // 1.5 ms of work in a 1 ms period: every cycle overruns into the next.
     let mut c = controller(&ns, &out, "controller.log", &["--extra-load-us", "1500"]);
-    let seen = collect(&tel, Duration::from_millis(3000));
+    let seen = collect(&tel, 1500);
     let epoch = drain(&states).last().map(|s| s.tick_epoch_ns).expect("states");
     stop(&mut c);
     stop(&mut p);

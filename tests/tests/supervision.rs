@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use system_tests::peers::{Peer, drain};
+use system_tests::peers::until_plant_time;
 use system_tests::{OutDir, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 
 fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
@@ -60,18 +60,6 @@ fn started(out: &Path) {
     {
         assert!(Instant::now() < until, "run.sh did not start the trio within 60 s");
         std::thread::sleep(Duration::from_millis(20));
-    }
-}
-
-/// Waits until the trio on `ns` has run `plant_s` seconds of plant time (a state that late), so
-/// that a kill lands mid-run however fast the machine is today.
-fn until_plant_time(ns: &str, plant_s: f64) {
-    let probe = Peer::open(ns);
-    let states = probe.states();
-    let until = Instant::now() + Duration::from_secs(60);
-    while !drain(&states).iter().any(|s| s.plant_time_s >= plant_s) {
-        assert!(Instant::now() < until, "the trio did not reach {plant_s} s of plant time within 60 s");
-        std::thread::sleep(Duration::from_millis(5));
     }
 }
 
@@ -140,9 +128,11 @@ fn restarts_that_run_out_end_the_run_naming_the_process() {
     let _turn = take_turn();
     let (ns, out) = (namespace("respawn-out"), out_dir("respawn-out"));
     let child = run_sh(&ns, &out, &["--respawn", "plant", "--max-restarts", "1", "--duration", "20"]);
-    std::thread::sleep(Duration::from_secs(2));
+    started(&out);
+    until_plant_time(&ns, 2.0);
     kill9("puma-plant", &ns);
-    std::thread::sleep(Duration::from_millis(1500));
+    // The restarted plant resumes at the dead one's plant time: half a second on, it runs.
+    until_plant_time(&ns, 2.5);
     kill9("puma-plant", &ns);
     let (code, stderr) = finish(child, &out);
     assert_eq!(code, Some(1), "{stderr}");
@@ -243,7 +233,7 @@ fn an_unsupervised_death_is_in_the_summary_naming_the_process() {
     let (ns, out) = (namespace("death"), out_dir("death"));
     let child = run_sh(&ns, &out, &["--duration", "20"]);
     started(&out);
-    std::thread::sleep(Duration::from_secs(2));
+    until_plant_time(&ns, 2.0);
     kill9("puma-plant", &ns);
     let (code, stderr) = finish(child, &out);
     assert_ne!(code, Some(0), "a death ends the run as a failure: {stderr}");

@@ -117,7 +117,7 @@ fn realtime_tracks_and_reports(side: PlantSide, name: &str) -> serde_json::Value
     let ns = namespace(name);
     let out = out_dir(name);
     let (mut monitor, mut plant, mut controller) = start_trio_with(side, &ns, &out, &[], &[]);
-    std::thread::sleep(Duration::from_secs(6));
+    system_tests::peers::until_plant_time(&ns, 6.0);
     controller.signal(SIGINT);
     plant.signal(SIGINT);
     assert!(controller.wait(Duration::from_secs(20)).success());
