@@ -117,15 +117,18 @@ pub struct Ratio {
     pub ratios: Vec<Num>,
 }
 
+/// `compare` of each (ours, the reference) pair: their spread, the pairs and the values.
+fn compared(pairs: &[(f64, f64)], compare: impl Fn(f64, f64) -> f64) -> (Spread, Vec<[Num; 2]>, Vec<Num>) {
+    let values: Vec<f64> = pairs.iter().map(|&(ours, reference)| compare(ours, reference)).collect();
+    let pairs = pairs.iter().map(|&(a, b)| [num(a), num(b)]).collect();
+    (Spread::of(&values), pairs, values.into_iter().map(num).collect())
+}
+
 impl Ratio {
     /// Of the (ours, the reference) pairs.
     pub fn of(pairs: &[(f64, f64)]) -> Self {
-        let r: Vec<f64> = pairs.iter().map(|(ours, reference)| ours / reference).collect();
-        Ratio {
-            spread: Spread::of(&r),
-            pairs: pairs.iter().map(|&(a, b)| [num(a), num(b)]).collect(),
-            ratios: r.into_iter().map(num).collect(),
-        }
+        let (spread, pairs, ratios) = compared(pairs, |ours, reference| ours / reference);
+        Ratio { spread, pairs, ratios }
     }
 }
 
@@ -144,12 +147,8 @@ pub struct Difference {
 impl Difference {
     /// Of the (ours, the reference) pairs.
     pub fn of(pairs: &[(f64, f64)]) -> Self {
-        let d: Vec<f64> = pairs.iter().map(|(a, b)| a - b).collect();
-        Difference {
-            spread: Spread::of(&d),
-            pairs: pairs.iter().map(|&(a, b)| [num(a), num(b)]).collect(),
-            differences: d.into_iter().map(num).collect(),
-        }
+        let (spread, pairs, differences) = compared(pairs, |ours, reference| ours - reference);
+        Difference { spread, pairs, differences }
     }
 }
 
