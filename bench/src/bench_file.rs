@@ -509,6 +509,14 @@ mod tests {
     }
 
     #[test]
+    fn each_percentile_reads_its_own_field() {
+        let p = Percentiles { p50: 1.0, p99: 2.0, p999: 3.0, max: 4.0, count: 5 };
+        assert_eq!(Pct::ALL.map(|k| k.of(&p)), [1.0, 2.0, 3.0, 4.0]);
+        let block = ByPercentile::from_fn(|k| k.of(&p));
+        assert_eq!(Pct::ALL.map(|k| *block.get(k)), [1.0, 2.0, 3.0, 4.0]);
+    }
+
+    #[test]
     fn a_figure_left_unmeasured_is_named_by_its_path() {
         let block = ByPercentile::from_fn(|p| (p != Pct::P999).then_some(1.0));
         let mut out = Vec::new();

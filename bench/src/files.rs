@@ -135,20 +135,6 @@ pub fn read<T: serde::de::DeserializeOwned>(path: &Path) -> anyhow::Result<T> {
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
-/// The percentiles the report compares, by the names [`percentile`] knows.
-pub const PERCENTILES: [&str; 4] = ["p50", "p99", "p999", "max"];
-
-/// `p` of `percentiles` by its name in [`PERCENTILES`]; NaN for another name.
-pub fn percentile(percentiles: &Percentiles, p: &str) -> f64 {
-    match p {
-        "p50" => percentiles.p50,
-        "p99" => percentiles.p99,
-        "p999" => percentiles.p999,
-        "max" => percentiles.max,
-        _ => f64::NAN,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -162,12 +148,5 @@ mod tests {
         let error = format!("{:#}", read::<CyclictestFile>(&path).unwrap_err());
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(error.contains("cyclictest.json") && error.contains("latency_us"), "{error}");
-    }
-
-    #[test]
-    fn percentiles_by_their_report_names() {
-        let p = Percentiles { p50: 1.0, p99: 2.0, p999: 3.0, max: 4.0, count: 5 };
-        assert_eq!(PERCENTILES.map(|n| percentile(&p, n)), [1.0, 2.0, 3.0, 4.0]);
-        assert!(percentile(&p, "p90").is_nan());
     }
 }
