@@ -299,6 +299,22 @@ pub mod peers {
         }
     }
 
+    /// The next `n` samples on `sub` (states are ticks, telemetry cycles), however long the
+    /// machine takes to make them; at most 60 s, then it panics.
+    pub fn collect<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy>(
+        sub: &Subscriber<Ipc, T, ()>,
+        n: usize,
+    ) -> Vec<T> {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        let mut out = Vec::new();
+        while out.len() < n {
+            assert!(std::time::Instant::now() < until, "{} of {n} samples within 60 s", out.len());
+            out.extend(drain(sub));
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+        out
+    }
+
     /// Everything waiting on a subscriber.
     pub fn drain<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy>(
         sub: &Subscriber<Ipc, T, ()>,

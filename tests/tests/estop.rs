@@ -8,7 +8,7 @@
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-use system_tests::peers::{Peer, drain};
+use system_tests::peers::{Peer, collect, drain};
 use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 use wire::payload::{EstopAckV1, EstopAction, EstopSource, StateV1, faults};
 
@@ -250,22 +250,12 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
         let pattern = format!("{program} run .*--ns {ns} ");
         assert!(Command::new("pkill").args(["-9", "-f", &pattern]).status().unwrap().success(), "{program}");
     };
-    let mut held = Vec::new();
-    // `n` more states (as many ticks of the plant), however long the machine takes.
-    let collect = |held: &mut Vec<StateV1>, n: usize| {
-        let (start, until) = (held.len(), Instant::now() + Duration::from_secs(60));
-        while held.len() - start < n {
-            assert!(Instant::now() < until, "{} of {n} states within 60 s", held.len() - start);
-            held.extend(drain(&sub));
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    };
-    collect(&mut held, 500);
+    let mut held = collect(&sub, 500);
     pkill("puma-controller");
-    collect(&mut held, 1500);
+    held.extend(collect(&sub, 1500));
     pkill("puma-plant");
     // The restarted plant's states: a new tick epoch.
-    collect(&mut held, 2500);
+    held.extend(collect(&sub, 2500));
     let epochs: std::collections::BTreeSet<u64> = held.iter().map(|s| s.tick_epoch_ns).collect();
     assert!(epochs.len() >= 2, "the restarted plant published: {} epochs", epochs.len());
     let running: Vec<&StateV1> = held.iter().filter(|s| s.faults & faults::SHUTDOWN == 0).collect();
@@ -281,8 +271,7 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
         assert_eq!(s.q_true, running[0].q_true, "no motion while engaged (state {})", s.seq);
     }
     let released = request(&ns, EstopAction::Release);
-    let mut after = Vec::new();
-    collect(&mut after, 2000);
+    let after = collect(&sub, 2000);
     let free = after.iter().filter(|s| s.faults & faults::BRAKED == 0).count();
     assert!(free > 1000, "moving again after the release: {free} unbraked states of {}", after.len());
     let moved = after.iter().map(|s| (s.q_true[0] - running[0].q_true[0]).abs()).fold(0.0, f64::max);

@@ -3,8 +3,8 @@
 //! bound; the counts and flags are asserted.
 
 use iceoryx2::prelude::ZeroCopySend;
-use std::time::{Duration, Instant};
-use system_tests::peers::{Peer, drain, until_plant_time};
+use std::time::Duration;
+use system_tests::peers::{Peer, collect, drain, until_plant_time};
 use system_tests::{
     Proc, SIGINT, SIGKILL, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn,
 };
@@ -26,22 +26,6 @@ fn stop(p: &mut Proc) {
     p.signal(SIGINT);
     let status = p.wait(Duration::from_secs(20));
     assert!(status.success(), "{} exited with {status}", p.name);
-}
-
-/// The next `n` samples on `sub` (states are ticks, telemetry cycles), however long the
-/// machine takes to make them; at most 60 s, then it panics.
-fn collect<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + Copy>(
-    sub: &iceoryx2::port::subscriber::Subscriber<wire::channels::Ipc, T, ()>,
-    n: usize,
-) -> Vec<T> {
-    let until = Instant::now() + Duration::from_secs(60);
-    let mut out = Vec::new();
-    while out.len() < n {
-        assert!(Instant::now() < until, "{} of {n} samples within 60 s", out.len());
-        out.extend(drain(sub));
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    out
 }
 
 /// The loop kept its timing through the fault: it went on (its deadlines move on through the
