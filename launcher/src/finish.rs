@@ -48,8 +48,8 @@ pub fn signal_of(exit_status: i32) -> Option<i32> {
 }
 
 /// The run's exit status, from how it ended, each process's exit status and whether the one
-/// that ended it was supervised (it then ran out of restarts); and the processes that failed.
-pub fn exit_of(end: End, statuses: &[(Process, i32)], supervised: &[Process]) -> (Exit, Vec<Process>) {
+/// that ended it `gave_up` (a supervised process out of restarts); and the processes that failed.
+pub fn exit_of(end: End, statuses: &[(Process, i32)], gave_up: bool) -> (Exit, Vec<Process>) {
     let failed: Vec<Process> = statuses
         .iter()
         .filter(|&&(_, rc)| rc != 0 && rc != Exit::Interrupted.code())
@@ -57,7 +57,7 @@ pub fn exit_of(end: End, statuses: &[(Process, i32)], supervised: &[Process]) ->
         .collect();
     let exit = match end {
         End::Interrupted => Exit::Interrupted,
-        End::Died(p, _) if supervised.contains(&p) => Exit::Failed,
+        End::Died(..) if gave_up => Exit::Failed,
         _ if !failed.is_empty() => Exit::Failed,
         _ => Exit::Succeeded,
     };
@@ -167,20 +167,20 @@ mod tests {
     #[test]
     fn the_exit_status_names_what_ended_the_run() {
         let ok = [(Process::Plant, 0), (Process::Controller, 0), (Process::Monitor, 0)];
-        assert_eq!(exit_of(End::Duration, &ok, &[]), (Exit::Succeeded, vec![]));
+        assert_eq!(exit_of(End::Duration, &ok, false), (Exit::Succeeded, vec![]));
         // A process stopped by the launcher's SIGINT reports 130: not a failure.
         let stopped = [(Process::Plant, 130), (Process::Controller, 0)];
-        assert_eq!(exit_of(End::StopAsked, &stopped, &[]).0, Exit::Succeeded);
+        assert_eq!(exit_of(End::StopAsked, &stopped, false).0, Exit::Succeeded);
         let killed = [(Process::Plant, 137), (Process::Controller, 0)];
         assert_eq!(
-            exit_of(End::Died(Process::Plant, 3000), &killed, &[]),
+            exit_of(End::Died(Process::Plant, 3000), &killed, false),
             (Exit::Failed, vec![Process::Plant])
         );
         // Interrupted wins over a failure on the way out.
-        assert_eq!(exit_of(End::Interrupted, &killed, &[]).0, Exit::Interrupted);
+        assert_eq!(exit_of(End::Interrupted, &killed, false).0, Exit::Interrupted);
         // A supervised process that ran out of restarts fails the run, even if its last exit was 0.
         let restarted = [(Process::Plant, 0)];
-        assert_eq!(exit_of(End::Died(Process::Plant, 9), &restarted, &[Process::Plant]).0, Exit::Failed);
+        assert_eq!(exit_of(End::Died(Process::Plant, 9), &restarted, true).0, Exit::Failed);
         assert_eq!(
             [Exit::Succeeded, Exit::Failed, Exit::BadOption, Exit::Interrupted].map(Exit::code),
             [0, 1, 2, 130]

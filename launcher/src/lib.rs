@@ -162,8 +162,7 @@ fn finish(
     gave_up: bool,
     outages: Vec<supervise::Outage>,
 ) -> Result<Exit> {
-    let supervised: &[Process] = if gave_up { &plan.supervised } else { &[] };
-    let (exit, failed) = finish::exit_of(end, &trio.exit_statuses(), supervised);
+    let (exit, failed) = finish::exit_of(end, &trio.exit_statuses(), gave_up);
     for p in failed {
         let log = trio.log_of(p);
         let rc = trio.exit_status(p).unwrap_or(0);
