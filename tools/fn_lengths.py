@@ -13,11 +13,10 @@ FN = re.compile(r"^\s*(pub(\([^)]*\))?\s+)?(const\s+)?(async\s+)?(unsafe\s+)?(ex
 
 def functions(path):
     lines = path.read_text(encoding="utf-8").splitlines()
-    in_test_mod = None
     i = 0
     while i < len(lines):
         line = lines[i]
-        if in_test_mod is None and re.match(r"^\s*#\[cfg\(test\)\]", line):
+        if re.match(r"^\s*#\[cfg\(test\)\]", line):
             # The rest of the file from a test module on (they sit at the end by convention).
             return
         m = FN.match(line)
