@@ -152,8 +152,8 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
                 ipc.push((name.replace('-', "_"), files::read(&p)?));
             }
         }
-        let trio = read_optional(&rep.join("trio").join("summary.json"))?;
-        let trio_no_pm_qos = read_optional(&rep.join("trio-no-pm-qos").join("summary.json"))?;
+        let trio = read_optional(&rep.join("trio").join(record::files::SUMMARY))?;
+        let trio_no_pm_qos = read_optional(&rep.join("trio-no-pm-qos").join(record::files::SUMMARY))?;
         let pattern: Option<CyclictestFile> = read_optional(&rep.join("cyclictest-pattern.json"))?;
         let pattern_no_pm_qos = read_optional(&rep.join("cyclictest-pattern-no-pm-qos.json"))?;
         let Some(main_trio) = trio.clone().or_else(|| trio_no_pm_qos.clone()) else {
@@ -168,7 +168,7 @@ fn reps(dir: &Path) -> Result<Vec<Rep>> {
             pattern_no_pm_qos,
             trio,
             trio_no_pm_qos,
-            trio_default: read_optional(&rep.join("trio-default").join("summary.json"))?,
+            trio_default: read_optional(&rep.join("trio-default").join(record::files::SUMMARY))?,
             main_trio,
             ipc,
             dir: rep,
