@@ -108,8 +108,8 @@ pub fn add_death(summary: &mut TrioSummary, p: Process, exit_status: i32, died_m
     });
 }
 
-/// The run in two lines: the loop's timing and tracking, and what the machine did; then a
-/// line per process whose death ended the run.
+/// The run in two lines: what the machine did, then the loop's timing and tracking (last, where
+/// a user looks); then a line per process whose death ended the run.
 pub fn final_lines(s: &TrioSummary) -> Vec<String> {
     let c = &s.controller;
     let e = s.tracking.task_error_m.as_ref();
@@ -121,7 +121,7 @@ pub fn final_lines(s: &TrioSummary) -> Vec<String> {
     // A counter is missing when its process's report is (it died before writing it).
     let opt =
         |v: Option<u64>, who: &str| v.map_or(format!("unknown ({who} report missing)"), |v| v.to_string());
-    let mut lines = vec![format!(
+    let headline = format!(
         "{} cycles, {} deadline misses, {what} p50/p99/max {:.0}/{:.0}/{:.0} us, lost samples {}; task error rms {:.3} mm, last 2 s max {:.4} mm",
         c.cycles,
         opt(c.deadline_misses, "controller"),
@@ -131,16 +131,17 @@ pub fn final_lines(s: &TrioSummary) -> Vec<String> {
         s.monitor.lost_samples,
         e.map_or(f64::NAN, |e| 1e3 * e.rms),
         e.map_or(f64::NAN, |e| 1e3 * e.steady_max),
-    )];
+    );
     let st = &s.stalls;
     let steal = st.steal_ms.map_or("?".to_owned(), |v| format!("{v:.0}"));
-    lines.push(format!(
+    let mut lines = vec![format!(
         "the machine: steal {steal} ms, late wake-ups plant {} controller {}; brakes for lost commands {}, plant lost {}",
         st.plant_late_wakeups,
         st.controller_late_wakeups,
         opt(s.plant.brakes_for_lost_commands, "plant"),
         opt(c.plant_lost_events, "controller"),
-    ));
+    )];
+    lines.push(headline);
     for f in s.faults.iter().filter(|f| f.kind == FaultKind::ProcessDied) {
         let how = f
             .signal
@@ -196,13 +197,13 @@ mod tests {
         let lines = final_lines(&s);
         assert_eq!(lines.len(), 3);
         assert_eq!(lines[2], "plant died 3.2 s into the run (signal 9): summary.json's faults say so");
-        assert!(lines[0].starts_with("300 cycles, 0 deadline misses"), "{}", lines[0]);
+        assert!(lines[1].starts_with("300 cycles, 0 deadline misses"), "{}", lines[1]);
         // A process that died before writing its report leaves its counters unknown, not "None".
         s.controller.deadline_misses = None;
         s.plant.brakes_for_lost_commands = None;
         let lines = final_lines(&s);
-        assert!(lines[0].contains("unknown (controller report missing) deadline misses"), "{}", lines[0]);
-        assert!(lines[1].contains("brakes for lost commands unknown (plant report missing)"), "{}", lines[1]);
+        assert!(lines[1].contains("unknown (controller report missing) deadline misses"), "{}", lines[1]);
+        assert!(lines[0].contains("brakes for lost commands unknown (plant report missing)"), "{}", lines[0]);
     }
 
     #[test]

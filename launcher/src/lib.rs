@@ -191,10 +191,10 @@ fn finish(
     if added {
         summary.write(&path).with_context(|| format!("writing {}", path.display()))?;
     }
+    say(format!("wrote {}", plan.out.display()));
     for line in finish::final_lines(&summary) {
         say(line);
     }
-    say(format!("wrote {}", plan.out.display()));
     Ok(exit)
 }
 
