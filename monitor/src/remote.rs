@@ -107,12 +107,20 @@ impl Publisher {
                 .wait()
                 .map_err(|e| anyhow!("declaring the Zenoh publisher {prefix}/{what}: {e}"))
         };
-        Ok(Self {
-            telemetry: declare("telemetry")?,
-            status: declare("status")?,
-            summary: declare("summary")?,
-            _session: session,
-        })
+        let telemetry = declare("telemetry")?;
+        // Who watches is worth a line in the log, quiet or not: a viewer is another party on the
+        // network. The same line tells a script that a viewer is ready for the loops to start.
+        let key = format!("{prefix}/telemetry");
+        telemetry
+            .matching_listener()
+            .callback(move |m| match m.matching() {
+                true => eprintln!("puma-monitor: a Zenoh viewer subscribes to {key}"),
+                false => eprintln!("puma-monitor: no Zenoh viewer subscribes to {key} now"),
+            })
+            .background()
+            .wait()
+            .map_err(|e| anyhow!("listening for viewers of {prefix}/telemetry: {e}"))?;
+        Ok(Self { telemetry, status: declare("status")?, summary: declare("summary")?, _session: session })
     }
 
     fn put(publisher: &zenoh::pubsub::Publisher<'static>, value: &impl serde::Serialize) {

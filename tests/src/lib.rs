@@ -141,17 +141,33 @@ impl Proc {
     /// instead of sleeping for a guessed time. Panics, naming the log, if it exits first or
     /// says nothing within `timeout`.
     pub fn wait_ready(&mut self, timeout: Duration) -> &mut Self {
+        self.wait_for_line(|l| l.ends_with(": ready"), "ready", timeout)
+    }
+
+    /// Waits until a line of the process's log satisfies `found` (`what` names it in the
+    /// panic). Panics, naming the log, if the process exits first or `timeout` passes.
+    pub fn wait_for_line(
+        &mut self,
+        found: impl Fn(&str) -> bool,
+        what: &str,
+        timeout: Duration,
+    ) -> &mut Self {
         let until = Instant::now() + timeout;
         loop {
             let log = std::fs::read_to_string(&self.log).unwrap_or_default();
-            if log.lines().any(|l| l.ends_with(": ready")) {
+            if log.lines().any(&found) {
                 return self;
             }
             let child = self.child.as_mut().expect("not yet waited for");
             if let Some(status) = child.try_wait().expect("try_wait") {
-                panic!("{} exited ({status}) before it was ready: {}", self.name, log.trim());
+                panic!("{} exited ({status}) before it was {what}: {}", self.name, log.trim());
             }
-            assert!(Instant::now() < until, "{} was not ready within {timeout:?}: {}", self.name, log.trim());
+            assert!(
+                Instant::now() < until,
+                "{} was not {what} within {timeout:?}: {}",
+                self.name,
+                log.trim()
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
     }

@@ -209,8 +209,13 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
         publisher.send_copy(s).unwrap();
         seen.extend(drain(&tel));
     }
-    std::thread::sleep(Duration::from_millis(50));
-    seen.extend(drain(&tel));
+    // Until the controller has answered the last state.
+    let until = std::time::Instant::now() + Duration::from_secs(10);
+    while !seen.iter().any(|t| t.state_seq >= 1599) {
+        assert!(std::time::Instant::now() < until, "no telemetry of the last state within 10 s");
+        seen.extend(drain(&tel));
+        std::thread::yield_now();
+    }
     stop(&mut c);
     let report = &read_json(&out.join("controller.json"))["report"];
     let rejected = report["rejected_states"].as_u64().unwrap();

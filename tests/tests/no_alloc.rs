@@ -10,6 +10,7 @@ use controller::{Node, NodeSettings, WakeOn};
 use emulator::{Emulator, EmulatorSettings};
 use plant::PlantConfig;
 use realtime::alloc_counter::{CountingAllocator, allocations};
+use std::sync::atomic::{AtomicU32, Ordering};
 use wire::payload::EffortKindWire;
 use wire::{Channels, Role};
 
@@ -49,50 +50,65 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     };
     let mut runner = Node::new(&controller_channels, controller, scenario.reference, node_settings).unwrap();
     emulator.set_epoch(realtime::monotonic_ns());
-    let step = |n: usize, emulator: &mut Emulator, runner: &mut Node| {
-        for k in 0..n {
-            let tick = realtime::monotonic_ns();
-            if k % 10 == 0 {
-                // No state of this tick yet: the wait polls the listener until its bound.
-                assert!(!runner.wait_for_state(tick + 20_000));
-            }
-            emulator.tick(tick, tick).unwrap();
-            // The state of the tick is published and notified: the wait returns at once.
-            assert!(runner.wait_for_state(tick));
-            let now = realtime::monotonic_ns();
-            runner.cycle(now, now, 0).unwrap();
-            while let Ok(Some(s)) = watcher.receive() {
-                std::hint::black_box(s.seq);
-            }
+    // The e-stop thread acts when the loop asks it to, at a chosen tick, and the loop goes on
+    // once it has: where in the count each engagement falls is fixed, whatever the clock does.
+    let asked = std::sync::Arc::new(AtomicU32::new(0));
+    let done = std::sync::Arc::new(AtomicU32::new(0));
+    let ask = |action: u32| {
+        asked.store(action, Ordering::Release);
+        while done.load(Ordering::Acquire) != action {
+            std::thread::yield_now();
         }
     };
+    let step =
+        |n: usize, emulator: &mut Emulator, runner: &mut Node, estop_at: (usize, usize), round: u32| {
+            for k in 0..n {
+                if k == estop_at.0 {
+                    ask(2 * round + 1);
+                } else if k == estop_at.1 {
+                    ask(2 * round + 2);
+                }
+                let tick = realtime::monotonic_ns();
+                if k % 10 == 0 {
+                    // No state of this tick yet: the wait polls the listener until its bound.
+                    assert!(!runner.wait_for_state(tick + 20_000));
+                }
+                emulator.tick(tick, tick).unwrap();
+                // The state of the tick is published and notified: the wait returns at once.
+                assert!(runner.wait_for_state(tick));
+                let now = realtime::monotonic_ns();
+                runner.cycle(now, now, 0).unwrap();
+                while let Ok(Some(s)) = watcher.receive() {
+                    std::hint::black_box(s.seq);
+                }
+            }
+        };
     // E-stops from another thread while the loop runs: engaged and released twice, each held
-    // for a while, the first pair before the count (so the e-stop thread's connection to this
-    // sender is made), the second within it.
+    // for 200 ticks, the first pair before the count (so the e-stop thread's connection to this
+    // sender is made), the second within it. Odd requests engage, even ones release.
     let ns_sender = ns.clone();
-    let go = std::sync::Arc::new(std::sync::Barrier::new(2));
-    let go_sender = go.clone();
+    let (asked_by_loop, done_for_loop) = (asked.clone(), done.clone());
     let sender = std::thread::spawn(move || {
         let mut s = wire::estop::Sender::open(&ns_sender, wire::EstopSource::Other).unwrap();
-        for round in 0..2 {
-            go_sender.wait();
-            std::thread::sleep(std::time::Duration::from_millis(if round == 0 { 20 } else { 300 }));
-            s.send(wire::EstopAction::Engage).unwrap();
-            std::thread::sleep(std::time::Duration::from_millis(200));
-            s.send(wire::EstopAction::Release).unwrap();
+        for request in 1..=4 {
+            while asked_by_loop.load(Ordering::Acquire) != request {
+                std::thread::yield_now();
+            }
+            let action =
+                if request % 2 == 1 { wire::EstopAction::Engage } else { wire::EstopAction::Release };
+            s.send(action).unwrap();
+            done_for_loop.store(request, Ordering::Release);
         }
     });
-    go.wait();
-    step(600, &mut emulator, &mut runner);
+    step(600, &mut emulator, &mut runner, (100, 300), 0);
     let engaged_before = emulator.report().estop_engagements;
-    go.wait();
     let before = allocations();
-    step(5000, &mut emulator, &mut runner);
+    step(5000, &mut emulator, &mut runner, (1000, 1200), 1);
     let after = allocations();
     sender.join().unwrap();
     let r = emulator.report();
     assert_eq!((engaged_before, r.estop_engagements, r.estop_releases), (1, 2, 2), "{r:?}");
-    assert!(r.estop_ticks > 100, "engaged within the count: {} ticks", r.estop_ticks);
+    assert_eq!(r.estop_ticks, 400, "engaged for 200 ticks before the count and 200 within it");
     assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
     assert!(runner.report().link.cycles >= 5400 && emulator.report().ticks >= 5400);
     assert_eq!(runner.report().link.stale_state_cycles, 0, "every cycle had a fresh state");

@@ -14,6 +14,11 @@ fn free_port() -> u16 {
 }
 
 /// Runs plant and controller for 3 s on `ns`, then stops the recording monitor.
+/// The monitor's line saying that a viewer's subscription has reached its publisher.
+fn viewer_subscribed(line: &str) -> bool {
+    line.starts_with("puma-monitor: a Zenoh viewer subscribes to ")
+}
+
 fn loops_for_3_s(ns: &str, out: &std::path::Path, monitor: &mut Proc) {
     let loops = ["--ns", ns, "--out", out.to_str().unwrap(), "--duration", "3"];
     let mut plant =
@@ -52,9 +57,8 @@ fn a_viewer_on_another_process_receives_the_telemetry_status_and_summary() {
         &out.join("viewer.log"),
     );
     viewer.wait_ready(Duration::from_secs(20));
-    // The viewer's session reaches the listener at once (it is up); give the subscription a
-    // moment to be declared to the publisher's side before the loops start.
-    std::thread::sleep(Duration::from_millis(500));
+    // The loops start once the publisher's side knows of the viewer's subscription.
+    monitor.wait_for_line(viewer_subscribed, "seen by a viewer", Duration::from_secs(20));
     loops_for_3_s(&ns, &out, &mut monitor);
     // The viewer ends by itself once the summary has arrived.
     assert!(viewer.wait(Duration::from_secs(30)).success(), "the viewer did not see the summary");
@@ -280,7 +284,7 @@ fn mutual_tls_between_namespaces_refuses_a_peer_without_a_certificate() {
     );
     viewer.wait_ready(Duration::from_secs(20));
     intruder.wait_ready(Duration::from_secs(20));
-    std::thread::sleep(Duration::from_millis(1000));
+    monitor.wait_for_line(viewer_subscribed, "seen by the certified viewer", Duration::from_secs(20));
     loops_for_3_s(&ns, &out, &mut monitor);
     assert!(viewer.wait(Duration::from_secs(30)).success(), "the certified viewer did not see the summary");
     intruder.signal(SIGINT);
