@@ -349,7 +349,11 @@ impl Summariser {
 
         let steady_error =
             task.map_or(joint.steady_max.iter().copied().fold(0.0, f64::max), |t| t.steady_max);
-        let reasons = instability(failure, simulated_s, steady_error, task_space, &steady, &theta_final);
+        let steady_saturation = std::array::from_fn(|j| {
+            steady.iter().filter(|e| e.saturated[j]).count() as f64 / steady.len().max(1) as f64
+        });
+        let reasons =
+            instability(failure, simulated_s, steady_error, task_space, steady_saturation, &theta_final);
         let stable = reasons.is_empty();
         // The configuration was checked at load: the solve cannot fail here.
         let p_n = Lyapunov::solve(cfg.k1, cfg.k2, cfg.q).map_or([f64::NAN; 2], |l| l.p_n());
@@ -397,13 +401,14 @@ impl Summariser {
 
 /// Why a run is not stable: the plant stopped, the steady error at or above the limit (0.05 m
 /// in task space, 0.25 rad in joint space; NaN too), a drive saturated more than half the
-/// steady window, the rule centres diverged. Empty when it is stable.
-fn instability(
+/// steady window (`steady_saturation`: the fraction of it per joint), the rule centres
+/// diverged. Empty when it is stable.
+pub fn instability(
     failure: Option<&str>,
     simulated_s: f64,
     steady_error: f64,
     task_space: bool,
-    steady: &[&SteadyEntry],
+    steady_saturation: [f64; 3],
     theta_final: &[[f64; 9]; 3],
 ) -> Vec<String> {
     let mut reasons = Vec::new();
@@ -418,8 +423,7 @@ fn instability(
             if task_space { "m" } else { "rad" }
         ));
     }
-    for j in 0..3 {
-        let frac = steady.iter().filter(|e| e.saturated[j]).count() as f64 / steady.len().max(1) as f64;
+    for (j, frac) in steady_saturation.into_iter().enumerate() {
         if frac > 0.5 {
             reasons.push(format!(
                 "joint {} drive saturated {:.0} % of the last {STEADY_WINDOW_S} s",

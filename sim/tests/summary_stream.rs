@@ -1,6 +1,7 @@
 //! The summary computed as the rows stream equals the one the batch code (the metrics as they
-//! were before the monitor streamed, kept here verbatim as the oracle) computes from the whole
-//! trace, on every shipped scenario and on a trace whose plant failed part-way.
+//! were before the monitor streamed, kept here as the oracle; the instability reasons' wording
+//! is the library's `instability`, fed the batch figures) computes from the whole trace, on
+//! every shipped scenario and on a trace whose plant failed part-way.
 
 use afc::{CirclePhase, Lyapunov, Reading, Reference};
 use kinematics::Vector3;
@@ -61,36 +62,13 @@ pub fn summarise(
         std::array::from_fn(|j| trace.iter().filter(|r| r.saturated[j]).count() as f64 / n);
     let steady: Vec<&TraceRow> = trace.iter().filter(|r| r.t >= steady_from).collect();
 
-    let mut reasons = Vec::new();
-    if let Some(e) = failure {
-        reasons.push(format!("the plant stopped at t = {simulated_s:.3} s: {e}"));
-    }
     let steady_error = task.map_or(joint.steady_max.iter().copied().fold(0.0, f64::max), |t| t.steady_max);
-    let limit = if task_space { 0.05 } else { 0.25 };
-    // NaN (a run that went non-finite) fails too.
-    if steady_error.is_nan() || steady_error >= limit {
-        reasons.push(format!(
-            "steady-state error {steady_error:.4} {} >= {limit}",
-            if task_space { "m" } else { "rad" }
-        ));
-    }
-    for j in 0..3 {
-        let frac = steady.iter().filter(|r| r.saturated[j]).count() as f64 / steady.len().max(1) as f64;
-        if frac > 0.5 {
-            reasons.push(format!(
-                "joint {} drive saturated {:.0} % of the last {STEADY_WINDOW_S} s",
-                j + 1,
-                frac * 100.0
-            ));
-        }
-    }
-    let theta_max = theta_final
-        .iter()
-        .flatten()
-        .fold(0.0f64, |m, t| if t.is_finite() { m.max(t.abs()) } else { f64::INFINITY });
-    if theta_max >= 1e4 {
-        reasons.push(format!("rule centres diverged (max |theta| = {theta_max:.3e})"));
-    }
+    // The reasons' wording is the library's; what goes into them is computed here, in batch.
+    let steady_saturation = std::array::from_fn(|j| {
+        steady.iter().filter(|r| r.saturated[j]).count() as f64 / steady.len().max(1) as f64
+    });
+    let reasons =
+        instability(failure, simulated_s, steady_error, task_space, steady_saturation, &theta_final);
     let stable = reasons.is_empty();
     // The configuration was checked at load: the solve cannot fail here.
     let p_n = Lyapunov::solve(cfg.k1, cfg.k2, cfg.q).map_or([f64::NAN; 2], |l| l.p_n());
