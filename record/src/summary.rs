@@ -241,8 +241,23 @@ pub struct Memory {
 }
 
 /// What a fault is: a flag seen on the wire (`wire::faults`), or a process that died.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    PartialOrd,
+    Ord,
+    Hash,
+    Serialize,
+    Deserialize,
+    strum::IntoStaticStr,
+    strum::EnumIter,
+)]
 #[serde(rename_all = "snake_case")]
+#[strum(serialize_all = "snake_case")]
 pub enum FaultKind {
     /// The plant braked: no fresh command within its grace window.
     #[default]
@@ -272,19 +287,12 @@ pub enum FaultKind {
 impl FaultKind {
     /// Its name in summary.json (`command_lost`, ..., `process_died`).
     pub fn name(self) -> &'static str {
-        match self {
-            Self::CommandLost => "command_lost",
-            Self::CommandRejected => "command_rejected",
-            Self::Diverged => "diverged",
-            Self::PlantLost => "plant_lost",
-            Self::StateRejected => "state_rejected",
-            Self::OutputHeld => "output_held",
-            Self::LateCycle => "late_cycle",
-            Self::LateCommand => "late_command",
-            Self::Estop => "estop",
-            Self::Limit => "limit",
-            Self::ProcessDied => "process_died",
-        }
+        self.into()
+    }
+
+    /// Every kind, in the order of their declaration.
+    pub fn all() -> impl Iterator<Item = Self> {
+        <Self as strum::IntoEnumIterator>::iter()
     }
 }
 
@@ -435,20 +443,8 @@ mod tests {
     /// before these were enums still reads.
     #[test]
     fn names_are_the_serialised_strings() {
-        use FaultKind::*;
-        for k in [
-            CommandLost,
-            CommandRejected,
-            Diverged,
-            PlantLost,
-            StateRejected,
-            OutputHeld,
-            LateCycle,
-            LateCommand,
-            Estop,
-            Limit,
-            ProcessDied,
-        ] {
+        assert_eq!(FaultKind::all().count(), 11);
+        for k in FaultKind::all() {
             assert_eq!(serde_json::to_string(&k).unwrap(), format!("\"{}\"", k.name()));
             assert_eq!(serde_json::from_str::<FaultKind>(&format!("\"{}\"", k.name())).unwrap(), k);
         }
