@@ -42,9 +42,15 @@ pub enum Channel {
 }
 
 /// One side's ports.
+/// What keeps the ports' services alive: the trio's channels, or this bench's own node.
+#[expect(dead_code, reason = "held for its lifetime, never read")]
+enum Keep {
+    Channels(Channels),
+    Node(Node<Ipc>),
+}
+
 struct Ports {
-    _node: Option<Node<Ipc>>,
-    _channels: Option<Channels>,
+    _keep: Keep,
     ping_pub: Option<Publisher<Ipc, StateV1, ()>>,
     ping_sub: Option<Subscriber<Ipc, StateV1, ()>>,
     pong_pub: Option<Publisher<Ipc, CommandV1, ()>>,
@@ -74,16 +80,7 @@ fn open_ours(ns: &str, ping_side: bool) -> Result<Ports> {
     } else {
         (channels.command_ready_notifier()?, channels.state_ready_listener()?)
     };
-    Ok(Ports {
-        _node: None,
-        _channels: Some(channels),
-        ping_pub,
-        ping_sub,
-        pong_pub,
-        pong_sub,
-        notifier,
-        listener,
-    })
+    Ok(Ports { _keep: Keep::Channels(channels), ping_pub, ping_sub, pong_pub, pong_sub, notifier, listener })
 }
 
 /// Raw iceoryx2 services of the same payloads, in the trio's private root.
@@ -136,16 +133,7 @@ fn open_raw(ns: &str, ping_side: bool) -> Result<Ports> {
     let (tx, rx) = if ping_side { (&ping_ev, &pong_ev) } else { (&pong_ev, &ping_ev) };
     let notifier = tx.notifier_builder().create().map_err(|x| anyhow!("notifier: {x:?}"))?;
     let listener = rx.listener_builder().create().map_err(|x| anyhow!("listener: {x:?}"))?;
-    Ok(Ports {
-        _node: Some(node),
-        _channels: None,
-        ping_pub,
-        ping_sub,
-        pong_pub,
-        pong_sub,
-        notifier,
-        listener,
-    })
+    Ok(Ports { _keep: Keep::Node(node), ping_pub, ping_sub, pong_pub, pong_sub, notifier, listener })
 }
 
 /// Waits for one sample on `sub`, spinning or sleeping on `listener`; `None` after `timeout`.
