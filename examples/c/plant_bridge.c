@@ -46,6 +46,7 @@
 #include <sys/prctl.h>
 #include <time.h>
 #include <unistd.h>
+#include "read_file.h"
 
 /* Lockstep: re-send the state this often while waiting (the channel keeps no history). */
 #define RESEND_NS 50000000ull
@@ -326,19 +327,6 @@ static long resident_kb(void) {
     }
     if (f) fclose(f);
     return kb;
-}
-
-static char *read_file(const char *path) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = n >= 0 ? malloc((size_t)n + 1) : NULL;
-    if (text && fread(text, 1, (size_t)n, f) == (size_t)n) text[n] = 0;
-    else { free(text); text = NULL; }
-    fclose(f);
-    return text;
 }
 
 static void usage(void) {
