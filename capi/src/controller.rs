@@ -6,7 +6,7 @@
 
 #[cfg(feature = "scenario")]
 use crate::text;
-use crate::{afc_status, fail, fail_static, guarded};
+use crate::{afc_status, fail, fail_static, free_handle, guarded};
 use afc_core::{
     Config, Controller, EstimatorConfig, EstimatorKind, Input, Law, Reading, RefPoint, Reference, Snapshot,
     Vector3,
@@ -413,10 +413,8 @@ pub unsafe extern "C" fn afc_controller_from_scenario(
 /// `controller` is null or a handle from this library, not used afterwards.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_controller_free(controller: *mut afc_controller) {
-    if !controller.is_null() {
-        // SAFETY: a handle from Box::into_raw, by the caller's contract.
-        drop(unsafe { Box::from_raw(controller) });
-    }
+    // SAFETY: null or a handle from Box::into_raw, by the caller's contract.
+    unsafe { free_handle(controller) }
 }
 
 /// The configuration a controller runs with.

@@ -7,7 +7,7 @@
 //! `PUMA_FAULT_LIMIT` and its joint masks, ...), which a test keeps equal.
 
 use crate::plant::afc_plant;
-use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, afc_status, fail, fail_static, guarded};
+use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, afc_status, fail, fail_static, free_handle, guarded};
 use afc_status::*;
 use plant::EffortKind;
 use plant::drive::{CommandMode, DriveCommand, DriveLink, DriveSettings, EstopRequest, LimitTrips};
@@ -129,10 +129,8 @@ pub unsafe extern "C" fn afc_drive_new(
 /// `drive` is null or a handle from this library, not used afterwards.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_drive_free(drive: *mut afc_drive) {
-    if !drive.is_null() {
-        // SAFETY: a handle from Box::into_raw, by the caller's contract.
-        drop(unsafe { Box::from_raw(drive) });
-    }
+    // SAFETY: null or a handle from Box::into_raw, by the caller's contract.
+    unsafe { free_handle(drive) }
 }
 
 /// Offers a received command; call it for every command received since the last latch.

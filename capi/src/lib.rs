@@ -204,6 +204,17 @@ pub(crate) fn fail_static<S>(status: S, message: &'static CStr) -> S {
     status
 }
 
+/// Frees a handle this library made with `Box::into_raw` (null is ignored).
+///
+/// # Safety
+/// `p` is null or such a handle, not used afterwards.
+pub(crate) unsafe fn free_handle<T>(p: *mut T) {
+    if !p.is_null() {
+        // SAFETY: a handle from Box::into_raw, by the caller's contract.
+        drop(unsafe { Box::from_raw(p) });
+    }
+}
+
 /// Runs `f`, turning a panic into [`afc_status::AFC_STATUS_PANIC`].
 pub(crate) fn guarded(f: impl FnOnce() -> afc_status) -> afc_status {
     catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|_| fail(AFC_STATUS_PANIC, "a bug: a panic inside afc"))

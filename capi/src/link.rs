@@ -1,7 +1,7 @@
 //! The link logic's ABI (`afc::link`): for a C host that receives plant samples itself, the
 //! acquisition, staleness, loss and re-acquisition the trio's controller node runs.
 
-use crate::{afc_controller, afc_reference_point, afc_status, fail, fail_static, guarded};
+use crate::{afc_controller, afc_reference_point, afc_status, fail, fail_static, free_handle, guarded};
 use afc_core::link::{Cycle, Event, Link, LinkSettings, Mode, Offer, PlantSample, Timing};
 use afc_core::{RefPoint, Vector3};
 use afc_status::*;
@@ -132,10 +132,8 @@ pub unsafe extern "C" fn afc_link_new(
 /// `link` is null or a handle from this library, not used afterwards.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_link_free(link: *mut afc_link) {
-    if !link.is_null() {
-        // SAFETY: a handle from Box::into_raw, by the caller's contract.
-        drop(unsafe { Box::from_raw(link) });
-    }
+    // SAFETY: null or a handle from Box::into_raw, by the caller's contract.
+    unsafe { free_handle(link) }
 }
 
 /// Offers a received sample; call it for every sample received since the last cycle. `*result`

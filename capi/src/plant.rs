@@ -2,7 +2,9 @@
 //! robot's drives (`afc_plant_from_scenario`, `afc_plant_sample`, `afc_plant_tick`,
 //! `afc_plant_set_brake`, `afc_plant_drives`).
 
-use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, afc_status, fail, fail_static, guarded, text};
+use crate::{
+    PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, afc_status, fail, fail_static, free_handle, guarded, text,
+};
 use afc_core::Vector3;
 use afc_status::*;
 use plant::{Plant, PlantConfig};
@@ -115,10 +117,8 @@ pub unsafe extern "C" fn afc_plant_from_scenario(
 /// `plant` is null or a handle from this library, not used afterwards.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn afc_plant_free(plant: *mut afc_plant) {
-    if !plant.is_null() {
-        // SAFETY: a handle from Box::into_raw, by the caller's contract.
-        drop(unsafe { Box::from_raw(plant) });
-    }
+    // SAFETY: null or a handle from Box::into_raw, by the caller's contract.
+    unsafe { free_handle(plant) }
 }
 
 fn plant_state(s: &plant::PlantSample) -> afc_plant_state {

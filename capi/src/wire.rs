@@ -12,7 +12,7 @@
 //! below are checked against both at compile time (here, with `offset_of!`, and in C, with
 //! `_Static_assert` in the header), so a sample is passed to iceoryx2 as it is.
 
-use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, fail_static, fail_with};
+use crate::{PUMA_EFFORT_TORQUE, PUMA_EFFORT_VOLTAGE, fail_static, fail_with, free_handle};
 use std::ffi::CStr;
 use std::ffi::c_char;
 use std::mem::{align_of, offset_of, size_of};
@@ -622,10 +622,8 @@ pub unsafe extern "C" fn puma_wire_open(
 /// `wire` is null or a handle from `puma_wire_open`, not used afterwards.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn puma_wire_close(wire: *mut puma_wire) {
-    if !wire.is_null() {
-        // SAFETY: a handle from Box::into_raw, by the caller's contract.
-        drop(unsafe { Box::from_raw(wire) });
-    }
+    // SAFETY: null or a handle from Box::into_raw, by the caller's contract.
+    unsafe { free_handle(wire) }
 }
 
 /// Plant: publishes a state; `publish_ns` is stamped with CLOCK_MONOTONIC as it goes out.
