@@ -42,8 +42,7 @@ def is_mirror(path, first, last, cache):
 
 
 def main():
-    cache, kept, mirrors = [], 0, 0
-    cache = {}
+    cache, kept, mirrors = {}, 0, 0
     for line in sys.stdin:
         m = ROW.match(line)
         if not m:
