@@ -111,26 +111,72 @@ pub struct SweepOptions {
     pub reading: Option<afc::Reading>,
     /// `KEY=VALUE` overrides.
     pub set: Vec<String>,
+    /// Only this slice of the trials, for `puma-sim merge` to join.
+    pub shard: Option<sweep::Shard>,
 }
 
-/// Monte Carlo over random DH factors, on every core; writes sweep.json and the figures.
+/// Monte Carlo over random DH factors, on every core; writes sweep.json and the figures (a
+/// shard's: its sweep.json only, the figures come with the merge).
 pub fn sweep(o: &SweepOptions) -> Result<()> {
     let [low, high] = o.factor_range;
     ensure!(low < high, "--factor-range {low} {high}: expected LOW < HIGH");
+    if let Some(shard) = o.shard {
+        ensure!(shard.count <= o.trials, "--shard {shard}: more shards than the {} trials", o.trials);
+    }
     let scenario = load(&o.scenario, o.reading, &o.set)?;
+    let id = sweep::SweepId::new(&scenario, o.trials, o.seed, o.factor_range);
+    let slice = o.shard.map_or(0..o.trials, |s| s.trials(o.trials));
     eprintln!(
-        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}], seed {}",
-        scenario.name, o.trials, o.seed
+        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}], seed {}{}",
+        scenario.name,
+        o.trials,
+        o.seed,
+        o.shard.map_or(String::new(), |s| format!(
+            ", shard {s}: trials {} to {}",
+            slice.start,
+            slice.end - 1
+        ))
     );
-    let progress = Progress::new(o.trials as u64);
-    let summary =
-        sweep::sweep(&scenario, o.trials, o.seed, o.factor_range, |done, _| progress.set(done as u64))?;
+    let progress = Progress::new(slice.len() as u64);
+    let summary = sweep::sweep(&scenario, id, o.shard, |done, _| progress.set(done as u64))?;
     progress.finish();
-    safefile::out_dir(&o.out).context("the output folder")?;
-    let path = o.out.join("sweep.json");
-    safefile::write(&path, serde_json::to_string_pretty(&summary)? + "\n")?;
-    figures::sweep_figures(&o.out, &summary.trial, o.factor_range, "")?;
-    report_sweep(&summary, &path);
+    write_sweep(&summary, &o.out, o.shard.is_none())
+}
+
+/// `puma-sim merge`: the shards' sweep.json files (a folder each), joined into one sweep.
+pub fn merge(shards: &[PathBuf], out: &Path) -> Result<()> {
+    let mut read = Vec::with_capacity(shards.len());
+    for dir in shards {
+        let path = dir.join("sweep.json");
+        let text = safefile::read_to_string(&path, MAX_SWEEP_BYTES)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let summary: sweep::SweepSummary = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a sweep's summary", path.display()))?;
+        read.push((path.display().to_string(), summary));
+    }
+    let merged = sweep::merge(read)?;
+    eprintln!(
+        "puma-sim: merged {} shards of the sweep of {} over {} trials, seed {}",
+        merged.merged_from.len(),
+        merged.id.scenario,
+        merged.id.trials,
+        merged.id.seed
+    );
+    write_sweep(&merged, out, true)
+}
+
+/// The largest sweep.json `merge` reads (1 GiB; a trial takes about 400 bytes).
+pub const MAX_SWEEP_BYTES: u64 = 1 << 30;
+
+/// Writes sweep.json into `out` and, if `figures`, the sweep's figures; then its lines.
+fn write_sweep(summary: &sweep::SweepSummary, out: &Path, figures: bool) -> Result<()> {
+    safefile::out_dir(out).context("the output folder")?;
+    let path = out.join("sweep.json");
+    safefile::write(&path, serde_json::to_string_pretty(summary)? + "\n")?;
+    if figures {
+        figures::sweep_figures(out, &summary.trial, summary.id.factor_range, "")?;
+    }
+    report_sweep(summary, &path);
     Ok(())
 }
 

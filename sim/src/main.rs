@@ -55,6 +55,20 @@ enum Command {
         /// Override a scenario key (repeatable).
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
+        /// Run only shard I of N (1-based: a contiguous slice of the trials, the same trials
+        /// whatever N is), for `puma-sim merge` to join; writes sweep.json without figures.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<sim::sweep::Shard>,
+    },
+    /// Join the shards of a sweep (`sweep --shard I/N`, a folder each, in any order) into the
+    /// sweep it would have been unsharded: the same trials to the bit; writes sweep.json and figures.
+    Merge {
+        /// The shards' output folders, every shard of the sweep once.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Search the adaptation gains (gamma*Q, Q22/Q11, a, b) for success over random DH errors:
     /// random search then a compass search on training draws, validated on held-out draws.
@@ -98,7 +112,7 @@ fn main() -> ExitCode {
                 figures: !no_figures,
             })
         }
-        Command::Sweep { scenario, factor_range, trials, seed, out, reading, set } => {
+        Command::Sweep { scenario, factor_range, trials, seed, out, reading, set, shard } => {
             let factor_range = [factor_range[0], factor_range[1]];
             commands::sweep(&commands::SweepOptions {
                 scenario,
@@ -108,8 +122,10 @@ fn main() -> ExitCode {
                 out,
                 reading,
                 set,
+                shard,
             })
         }
+        Command::Merge { shards, out } => commands::merge(&shards, &out),
         Command::Tune { scenario, out, train, seed, random, refine, holdout, holdout_seed } => {
             commands::tune(
                 &scenario,

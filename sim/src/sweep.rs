@@ -9,7 +9,8 @@ use crate::run::{self, ReferencePath};
 use crate::setup::Scenario;
 use kinematics::LengthFactors;
 use rand::{Rng, SeedableRng};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -20,13 +21,15 @@ pub const SUCCESS_ERROR_M: f64 = 1e-4;
 pub const TRANSIENT_S: f64 = 1.0;
 
 /// What one run of a scenario shows, for sweeps and the gain search.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
     /// The run's stability verdict.
     pub stable: bool,
     /// Steady-state maximum true task error (m); NaN in joint space.
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub steady_max_m: f64,
     /// Fraction of the periods after [`TRANSIENT_S`] in which a drive saturated.
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub late_saturation_fraction: f64,
     /// Stable, below [`SUCCESS_ERROR_M`], and no saturation after the transient.
     pub success: bool,
@@ -35,15 +38,17 @@ pub struct Outcome {
 }
 
 /// What a trial's kinematic estimator learned.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EstimationOutcome {
     /// The model's factors at the end (the truth is 1).
+    #[serde(deserialize_with = "nan_as_null::array")]
     pub factors_final: [f64; 4],
     /// From when on every factor stayed within 1 % of the truth (s); null if not at the end.
     pub factors_within_1pct_s: Option<f64>,
     /// From when on the model's wrist centre stayed within 0.1 mm of the truth (s).
     pub fit_within_0p1mm_s: Option<f64>,
     /// The steering margin of the model learned by the end (see [`Steering`]).
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub steering_margin_end: f64,
 }
 
@@ -51,11 +56,13 @@ pub struct EstimationOutcome {
 /// correction `e` moves the wrist by `J e = J Jhat^-1 E`, so the loop's task-space gain is
 /// `G = J Jhat^-1`. Where the symmetric part of `G` has a negative eigenvalue, some task-error
 /// direction is pushed the wrong way.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Steering {
     /// Smallest eigenvalue of `(G + G^T) / 2` over the reference (1 for a perfect model).
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub gain_margin: f64,
     /// Smallest singular value of the model's `Jhat` over the reference (m/rad).
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub jhat_sigma_min: f64,
 }
 
@@ -125,14 +132,16 @@ pub fn judge(scenario: &Scenario, path: Option<&ReferencePath>) -> Result<Outcom
     })
 }
 
-/// Trial `i` of `scenario` with the model's DH factors `factors[i]`, for every `i`, on every
-/// core; `progress(done)` after each.
+/// Trial `first + i` of `scenario` with the model's DH factors `factors[i]`, for every `i`, on
+/// every core; `progress(done)` after each.
 pub fn run_trials(
     scenario: &Scenario,
     factors: &[LengthFactors],
+    first: usize,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<Trial>, SimError> {
-    let indexed: Vec<(usize, [f64; 4])> = factors.iter().map(|f| f.to_array()).enumerate().collect();
+    let indexed: Vec<(usize, [f64; 4])> =
+        factors.iter().enumerate().map(|(i, f)| (first + i, f.to_array())).collect();
     // Every trial follows the same reference: computed once.
     let path = ReferencePath::new(scenario, None);
     par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f, Some(&path)), progress)
@@ -187,7 +196,7 @@ pub fn threads_for(n: usize) -> usize {
 }
 
 /// One trial.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Trial {
     /// Index in the sweep.
     pub index: usize,
@@ -214,17 +223,19 @@ impl Trial {
     }
 }
 
-/// The sweep's result.
-#[derive(Debug, Clone, Serialize)]
+/// The sweep's result: of all its trials, or of a shard's (`shard`), or merged from shards
+/// (`merged_from`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SweepSummary {
-    /// Scenario name.
-    pub scenario: String,
-    /// Number of trials.
-    pub trials: usize,
-    /// Seed.
-    pub seed: u64,
-    /// The range every factor was drawn from.
-    pub factor_range: [f64; 2],
+    /// Which sweep.
+    #[serde(flatten)]
+    pub id: SweepId,
+    /// The slice of the trials this file holds, if it is a shard's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
+    /// The shards a merged sweep was joined from, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub merged_from: Vec<ShardRun>,
     /// Success threshold (m).
     pub success_error_m: f64,
     /// The start transient (s) after which no drive may saturate.
@@ -234,25 +245,37 @@ pub struct SweepSummary {
     /// Fraction that were stable.
     pub stable_rate: f64,
     /// Percentiles of the steady-state error (m) over all trials: p0, p10, p50, p90, p100.
+    #[serde(deserialize_with = "nan_as_null::array")]
     pub steady_error_percentiles_m: [f64; 5],
     /// Fraction of trials with a drive saturated after the transient.
     pub late_saturation_rate: f64,
     /// The kinematic estimator over the trials, when the scenario has one.
     pub estimation: Option<EstimationRates>,
-    /// Worker threads used (one per core).
+    /// Worker threads used (one per core; merged: the most any shard used).
     pub threads: usize,
-    /// Wall time (s).
+    /// Wall time (s; merged: the shards' added, the work whether they ran at once or not).
     pub wall_time_s: f64,
     /// Throughput: trials per wall second.
     pub trials_per_second: f64,
     /// Throughput per worker thread.
     pub trials_per_second_per_thread: f64,
-    /// Every trial.
+    /// Every trial (of the shard, if a shard's), in index order.
     pub trial: Vec<Trial>,
 }
 
+/// One shard of a merged sweep: which, and what it took.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ShardRun {
+    /// Which shard.
+    pub shard: Shard,
+    /// Its worker threads.
+    pub threads: usize,
+    /// Its wall time (s).
+    pub wall_time_s: f64,
+}
+
 /// The kinematic estimator over a sweep's trials.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EstimationRates {
     /// Fraction of trials whose every factor ended within 1 % of the truth.
     pub factors_within_1pct_rate: f64,
@@ -263,8 +286,10 @@ pub struct EstimationRates {
     /// Median time from which it stayed so, over those trials (s).
     pub fit_within_0p1mm_median_s: Option<f64>,
     /// Smallest steering margin of the models learned by the end, and the median.
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub steering_margin_end_min: f64,
     /// The median of the same.
+    #[serde(deserialize_with = "nan_as_null::f64")]
     pub steering_margin_end_median: f64,
     /// Fraction of trials whose learned model still steers some direction the wrong way.
     pub negative_margin_end_rate: f64,
@@ -309,47 +334,253 @@ pub fn draw_factors(trials: usize, seed: u64, range: [f64; 2]) -> Vec<LengthFact
         .collect()
 }
 
-/// Runs the sweep, every factor drawn in `range`; `progress(done, total)` is called after
-/// every trial.
+/// Which sweep: the scenario, how many trials, and how they are drawn. Two shards of one
+/// sweep have the same.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepId {
+    /// Scenario name.
+    pub scenario: String,
+    /// Where the scenario came from (a built-in file name or a path).
+    #[serde(default)]
+    pub source: String,
+    /// The `KEY=VALUE` overrides applied to it.
+    #[serde(default)]
+    pub overrides: Vec<String>,
+    /// Number of trials of the whole sweep (a shard runs its slice of them).
+    pub trials: usize,
+    /// Seed of the draws.
+    pub seed: u64,
+    /// The range every factor is drawn from.
+    pub factor_range: [f64; 2],
+}
+
+impl SweepId {
+    /// The sweep of `trials` trials of `scenario`, drawn from `seed` in `factor_range`.
+    pub fn new(scenario: &Scenario, trials: usize, seed: u64, factor_range: [f64; 2]) -> Self {
+        Self {
+            scenario: scenario.name.clone(),
+            source: scenario.source.clone(),
+            overrides: scenario.overrides.clone(),
+            trials,
+            seed,
+            factor_range,
+        }
+    }
+
+    /// What differs from `other`, if anything.
+    fn differs_from(&self, other: &Self) -> Option<&'static str> {
+        [
+            (self.scenario != other.scenario, "the scenario"),
+            (self.source != other.source, "the scenario's source"),
+            (self.overrides != other.overrides, "the scenario's overrides"),
+            (self.trials != other.trials, "the number of trials"),
+            (self.seed != other.seed, "the seed"),
+            (self.factor_range != other.factor_range, "the factor range"),
+        ]
+        .into_iter()
+        .find_map(|(d, what)| d.then_some(what))
+    }
+
+    /// Every trial's factors.
+    fn draws(&self) -> Vec<LengthFactors> {
+        draw_factors(self.trials, self.seed, self.factor_range)
+    }
+}
+
+/// Runs the sweep's trials, or a shard's slice of them (`shard`), every factor drawn in
+/// `range` from the full sequence of the seed, so that a trial is the same whichever shard
+/// runs it; `progress(done, total)` is called after every trial of this run.
 pub fn sweep(
     scenario: &Scenario,
-    trials: usize,
-    seed: u64,
-    range: [f64; 2],
+    id: SweepId,
+    shard: Option<Shard>,
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<SweepSummary, SimError> {
     let started = std::time::Instant::now();
-    let factors = draw_factors(trials, seed, range);
-    let threads = threads_for(trials);
-    let trial = run_trials(scenario, &factors, |done| progress(done, trials))?;
-    let wall_time_s = started.elapsed().as_secs_f64();
-    let n = trial.len().max(1) as f64;
-    let mut errors: Vec<f64> = trial
-        .iter()
-        .map(|t| if t.outcome.steady_max_m.is_finite() { t.outcome.steady_max_m } else { f64::INFINITY })
+    let slice = shard.map_or(0..id.trials, |s| s.trials(id.trials));
+    let factors = id.draws();
+    let n = slice.len();
+    let threads = threads_for(n);
+    let trial = run_trials(scenario, &factors[slice.clone()], slice.start, |done| progress(done, n))?;
+    let mut summary = SweepSummary::of(id, trial, threads, started.elapsed().as_secs_f64());
+    summary.shard = shard;
+    Ok(summary)
+}
+
+impl SweepSummary {
+    /// The summary of `trial`, trials of the sweep `id`, run on `threads` in `wall_time_s`.
+    pub fn of(id: SweepId, trial: Vec<Trial>, threads: usize, wall_time_s: f64) -> Self {
+        let n = trial.len().max(1) as f64;
+        let rate = |f: &dyn Fn(&Trial) -> bool| trial.iter().filter(|t| f(t)).count() as f64 / n;
+        let mut errors: Vec<f64> = trial
+            .iter()
+            .map(|t| if t.outcome.steady_max_m.is_finite() { t.outcome.steady_max_m } else { f64::INFINITY })
+            .collect();
+        errors.sort_by(f64::total_cmp);
+        let pct = |p: f64| {
+            errors.get(((errors.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
+        };
+        let per_second = trial.len() as f64 / wall_time_s.max(1e-9);
+        Self {
+            id,
+            shard: None,
+            merged_from: Vec::new(),
+            success_error_m: SUCCESS_ERROR_M,
+            transient_s: TRANSIENT_S,
+            success_rate: rate(&|t| t.outcome.success),
+            stable_rate: rate(&|t| t.outcome.stable),
+            steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
+            late_saturation_rate: rate(&|t| t.outcome.late_saturation_fraction > 0.0),
+            estimation: EstimationRates::of(&trial),
+            threads,
+            wall_time_s,
+            trials_per_second: per_second,
+            trials_per_second_per_thread: per_second / threads.max(1) as f64,
+            trial,
+        }
+    }
+}
+
+/// A slice of a sweep: shard `index` of `count`, 1-based (`I/N` on the command line). The
+/// shards `1/N` to `N/N` are contiguous blocks of the trial indices, together each index once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// Which shard, 1 to `count`.
+    pub index: usize,
+    /// How many shards the sweep is cut into.
+    pub count: usize,
+}
+
+impl Shard {
+    /// The trial indices of this shard among `trials`.
+    pub fn trials(self, trials: usize) -> Range<usize> {
+        (self.index - 1) * trials / self.count..self.index * trials / self.count
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let parsed = s.split_once('/').and_then(|(i, n)| Some((i.parse().ok()?, n.parse().ok()?)));
+        match parsed {
+            Some((index, count)) if (1..=count).contains(&index) => Ok(Self { index, count }),
+            Some(_) => Err(format!("shard {s}: I must be between 1 and N")),
+            None => Err(format!("shard {s}: expected I/N, e.g. 2/3")),
+        }
+    }
+}
+
+/// Why shards cannot be merged.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MergeError {
+    /// Nothing to merge.
+    #[error("no shards given")]
+    Empty,
+    /// A file is not a shard's.
+    #[error("{0}: not a shard (a sweep run without --shard)")]
+    NotAShard(String),
+    /// A shard of another sweep.
+    #[error("{file}: another sweep than {first}'s ({what} differs)")]
+    OtherSweep {
+        /// The file.
+        file: String,
+        /// The first file, the one the others are compared with.
+        first: String,
+        /// What differs.
+        what: &'static str,
+    },
+    /// A shard given twice.
+    #[error("{0}: shard {1} given twice")]
+    Twice(String, Shard),
+    /// Shards missing.
+    #[error("shards missing: {0}")]
+    Missing(String),
+    /// A shard's trials are not its slice, or not the sweep's draws.
+    #[error(
+        "{file}: its trials are not those of shard {shard} (indices {from} to {to}, with this seed's draws)"
+    )]
+    WrongTrials {
+        /// The file.
+        file: String,
+        /// Its shard.
+        shard: Shard,
+        /// The first index of its slice.
+        from: usize,
+        /// The last.
+        to: usize,
+    },
+}
+
+/// Joins the shards of one sweep (`(file name, summary)` each, in any order) into the summary
+/// of the whole, as if it had run unsharded: the same trials, to the bit, and the rates over
+/// all of them. Refuses shards of different sweeps, a shard twice or missing, and a shard
+/// whose trials are not its slice of the seed's draws.
+pub fn merge(shards: Vec<(String, SweepSummary)>) -> Result<SweepSummary, MergeError> {
+    let (first_file, first) = shards.first().ok_or(MergeError::Empty)?.clone();
+    let id = first.id;
+    let draws = id.draws();
+    let count = first.shard.ok_or_else(|| MergeError::NotAShard(first_file.clone()))?.count;
+    let mut by_index: Vec<Option<(Shard, SweepSummary)>> = vec![None; count];
+    for (file, s) in shards {
+        let shard = s.shard.ok_or_else(|| MergeError::NotAShard(file.clone()))?;
+        let differs = s.id.differs_from(&id).or((shard.count != count).then_some("the number of shards"));
+        if let Some(what) = differs {
+            return Err(MergeError::OtherSweep { file, first: first_file, what });
+        }
+        let expected = shard.trials(id.trials);
+        let right = s.trial.len() == expected.len()
+            && s.trial
+                .iter()
+                .zip(expected.clone())
+                .all(|(t, i)| t.index == i && t.dh_factors == draws[i].to_array());
+        if !right {
+            return Err(MergeError::WrongTrials { file, shard, from: expected.start, to: expected.end - 1 });
+        }
+        if by_index[shard.index - 1].is_some() {
+            return Err(MergeError::Twice(file, shard));
+        }
+        by_index[shard.index - 1] = Some((shard, s));
+    }
+    let missing: Vec<String> = (1..=count)
+        .filter(|i| by_index[i - 1].is_none())
+        .map(|index| Shard { index, count }.to_string())
         .collect();
-    errors.sort_by(f64::total_cmp);
-    let pct = |p: f64| {
-        errors.get(((errors.len().max(1) - 1) as f64 * p).round() as usize).copied().unwrap_or(f64::NAN)
-    };
-    Ok(SweepSummary {
-        scenario: scenario.name.clone(),
-        trials,
-        seed,
-        factor_range: range,
-        success_error_m: SUCCESS_ERROR_M,
-        transient_s: TRANSIENT_S,
-        success_rate: trial.iter().filter(|t| t.outcome.success).count() as f64 / n,
-        stable_rate: trial.iter().filter(|t| t.outcome.stable).count() as f64 / n,
-        steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
-        late_saturation_rate: trial.iter().filter(|t| t.outcome.late_saturation_fraction > 0.0).count()
-            as f64
-            / n,
-        estimation: EstimationRates::of(&trial),
-        threads,
-        wall_time_s,
-        trials_per_second: trials as f64 / wall_time_s.max(1e-9),
-        trials_per_second_per_thread: trials as f64 / wall_time_s.max(1e-9) / threads as f64,
-        trial,
-    })
+    if !missing.is_empty() {
+        return Err(MergeError::Missing(missing.join(", ")));
+    }
+    let parts: Vec<(Shard, SweepSummary)> = by_index.into_iter().flatten().collect();
+    let merged_from: Vec<ShardRun> = parts
+        .iter()
+        .map(|(shard, s)| ShardRun { shard: *shard, threads: s.threads, wall_time_s: s.wall_time_s })
+        .collect();
+    let threads = merged_from.iter().map(|r| r.threads).max().unwrap_or(1);
+    let wall_time_s = merged_from.iter().map(|r| r.wall_time_s).sum();
+    let trial = parts.into_iter().flat_map(|(_, s)| s.trial).collect();
+    let mut summary = SweepSummary::of(id, trial, threads, wall_time_s);
+    summary.merged_from = merged_from;
+    Ok(summary)
+}
+
+/// Reading back what serde_json wrote: a NaN or an infinity is written as `null`, read as NaN.
+mod nan_as_null {
+    use serde::{Deserialize, Deserializer};
+
+    pub fn f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn array<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+        let values: Vec<Option<f64>> = Vec::deserialize(d)?;
+        let n = values.len();
+        <[Option<f64>; N]>::try_from(values)
+            .map(|a| a.map(|v| v.unwrap_or(f64::NAN)))
+            .map_err(|_| serde::de::Error::invalid_length(n, &"an array of the right length"))
+    }
 }

@@ -286,7 +286,7 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
     progress(&format!("  held-out: {} draws, seed {}", options.holdout, options.holdout_seed));
     let holdout_draws =
         sweep::draw_factors(options.holdout, options.holdout_seed, sweep::DEFAULT_FACTOR_RANGE);
-    let holdout_trials = sweep::run_trials(&best.gains.apply(scenario), &holdout_draws, |_| {})?;
+    let holdout_trials = sweep::run_trials(&best.gains.apply(scenario), &holdout_draws, 0, |_| {})?;
     let held: Vec<Outcome> = holdout_trials.iter().map(|t| t.outcome).collect();
     let held_start = outcomes(scenario, &start.gains, &holdout_draws)?;
     trials += 2 * holdout_draws.len();

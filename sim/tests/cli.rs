@@ -89,6 +89,10 @@ fn out_of_range_options_are_refused_naming_the_option_before_anything_runs() {
         (&["sweep", "D", "--factor-range", "0", "1"], "expected a factor in (0, 10]"),
         (&["sweep", "D", "--factor-range", "1.5", "0.5"], "--factor-range 1.5 0.5: expected LOW < HIGH"),
         (&["tune", "D", "--holdout", "0"], "'--holdout <HOLDOUT>'"),
+        (&["sweep", "D", "--shard", "0/3"], "shard 0/3: I must be between 1 and N"),
+        (&["sweep", "D", "--shard", "4/3"], "shard 4/3: I must be between 1 and N"),
+        (&["sweep", "D", "--shard", "2"], "shard 2: expected I/N"),
+        (&["sweep", "D", "--trials", "2", "--shard", "1/3"], "--shard 1/3: more shards than the 2 trials"),
     ] {
         let run =
             Command::new(env!("CARGO_BIN_EXE_puma-sim")).args(args).args(["--out", &out]).output().unwrap();
