@@ -32,21 +32,26 @@ pub fn header(task_space: bool) -> String {
     cols.join(",")
 }
 
-/// Writes one row (with its newline).
+/// A row's numbers in the order of [`header`]'s columns (a flag as 0 or 1).
+pub fn values(r: &TraceRow) -> impl Iterator<Item = f64> + '_ {
+    let vectors = [&r.reference, &r.x_true, &r.x_used, &r.q, &r.q_ref, &r.command, &r.applied, &r.torque];
+    std::iter::once(r.t)
+        .chain(vectors.into_iter().flat_map(|v| v.iter().copied()))
+        .chain(r.saturated.map(f64::from))
+        .chain(r.theta.iter().flatten().chain(&r.factors).copied())
+        .chain(std::iter::once(f64::from(u8::from(r.estop))))
+}
+
+/// Writes one row (with its newline): each number in Rust's shortest round-trip form, a flag
+/// as 0 or 1.
 pub fn write_row(w: &mut impl Write, r: &TraceRow) -> io::Result<()> {
-    write!(w, "{}", r.t)?;
-    for v in [&r.reference, &r.x_true, &r.x_used, &r.q, &r.q_ref, &r.command, &r.applied, &r.torque] {
-        for x in v.iter() {
-            write!(w, ",{x}")?;
+    for (i, v) in values(r).enumerate() {
+        if i > 0 {
+            w.write_all(b",")?;
         }
+        write!(w, "{v}")?;
     }
-    for s in r.saturated {
-        write!(w, ",{}", u8::from(s))?;
-    }
-    for x in r.theta.iter().flatten().chain(&r.factors) {
-        write!(w, ",{x}")?;
-    }
-    writeln!(w, ",{}", u8::from(r.estop))
+    writeln!(w)
 }
 
 /// Writes a whole trace.
