@@ -384,19 +384,25 @@ pub struct Scenario<P> {
 /// or one that is not a regular file (a FIFO, `/dev/zero`), is refused at once.
 pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
 
+/// Where a built-in scenario (by name) or a file (by path) comes from, and its text: what
+/// [`Scenario::load`] parses.
+pub fn text_of(name_or_path: &str) -> Result<(String, String), ScenarioError> {
+    match BUILT_IN.iter().find(|(name, _, _)| *name == name_or_path) {
+        Some((_, file, text)) => Ok((format!("scenarios/{file}"), (*text).to_owned())),
+        None => {
+            let text =
+                safefile::read_to_string(Path::new(name_or_path), MAX_SCENARIO_BYTES).map_err(|e| {
+                    ScenarioError::Unknown { name: name_or_path.to_owned(), reason: e.to_string() }
+                })?;
+            Ok((name_or_path.to_owned(), text))
+        }
+    }
+}
+
 impl<P: PlantSection> Scenario<P> {
     /// Loads a built-in scenario by name, or a file by path, and applies `key=value` overrides.
     pub fn load(name_or_path: &str, overrides: &[String]) -> Result<Self, ScenarioError> {
-        let (source, text) = match BUILT_IN.iter().find(|(name, _, _)| *name == name_or_path) {
-            Some((_, file, text)) => (format!("scenarios/{file}"), (*text).to_owned()),
-            None => {
-                let text =
-                    safefile::read_to_string(Path::new(name_or_path), MAX_SCENARIO_BYTES).map_err(|e| {
-                        ScenarioError::Unknown { name: name_or_path.to_owned(), reason: e.to_string() }
-                    })?;
-                (name_or_path.to_owned(), text)
-            }
-        };
+        let (source, text) = text_of(name_or_path)?;
         Self::parse(&source, &text, overrides)
     }
 

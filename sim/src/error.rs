@@ -19,6 +19,16 @@ pub enum SimError {
         /// Why.
         error: afc::ConfigError,
     },
+    /// Trials asked of a sweep that it does not have.
+    #[error("trials {start}..{end} of a sweep of {trials}: expected start <= end <= {trials}")]
+    TrialsOutOfRange {
+        /// The first index asked.
+        start: usize,
+        /// One past the last.
+        end: usize,
+        /// The sweep's trials.
+        trials: usize,
+    },
     /// `tune`'s held-out draws would not be unseen.
     #[error("--holdout-seed {0} must differ from --seed: the held-out set must be unseen")]
     HoldoutSeedReused(u64),

@@ -145,25 +145,124 @@ pub fn simulate(
     mut progress: impl FnMut(f64),
     mut observe: impl FnMut(&TraceRow),
 ) -> Result<Summary, SimError> {
-    let duration_s = duration_s.unwrap_or(scenario.duration_s);
-    let mut plant = Plant::new(scenario.plant.clone())
-        .map_err(|error| SimError::Plant { file: scenario.source.clone(), error })?;
-    let mut controller = Controller::new(scenario.controller)
-        .map_err(|error| SimError::Controller { file: scenario.source.clone(), error })?;
-    let periods = periods(scenario, Some(duration_s));
-    let mut summariser = Summariser::new(scenario);
-    let mut failure: Option<String> = None;
-    let limits = scenario.plant.enforced_limits();
-    let started = Instant::now();
-    let path = path.filter(|p| p.fits(scenario));
-    let mut sample = plant.sample();
-    let mut clock = afc::SampleClock::new();
-    for k in 0..periods {
-        let dt_s = clock.dt(sample.time_s, scenario.controller.period_s);
-        let PathPoint { reference, q_ref, .. } = path
-            .and_then(|p| p.get(k, sample.time_s))
-            .unwrap_or_else(|| PathPoint::at(scenario, sample.time_s));
-        let out = controller.step(&input(&sample, reference, dt_s));
+    let mut run = Stepper::new(scenario, duration_s, path)?;
+    while let Some(row) = run.step(None) {
+        observe(&row);
+        if run.periods_done() % 1000 == 0 {
+            progress(row.t);
+        }
+    }
+    Ok(run.finish())
+}
+
+/// A run of a scenario taken one period at a time: [`simulate`] is its loop, and a host that
+/// adds an effort of its own to the controller's (a learning agent's residual, the Python
+/// package's Gymnasium environment) steps it itself. Without a residual, or with a zero one,
+/// it is [`simulate`]'s run to the bit.
+#[derive(Debug)]
+pub struct Stepper<'p> {
+    scenario: Scenario,
+    path: Option<&'p ReferencePath>,
+    plant: Plant,
+    controller: Controller,
+    summariser: Summariser,
+    limits: Option<plant::drive::JointLimits>,
+    sample: plant::PlantSample,
+    clock: afc::SampleClock,
+    k: usize,
+    periods: usize,
+    duration_s: f64,
+    failure: Option<String>,
+    started: Instant,
+}
+
+impl<'p> Stepper<'p> {
+    /// The run of `scenario` over its duration (or `duration_s`), at rest at its start; the
+    /// reference from `path` where it fits (see [`simulate`]).
+    pub fn new(
+        scenario: &Scenario,
+        duration_s: Option<f64>,
+        path: Option<&'p ReferencePath>,
+    ) -> Result<Self, SimError> {
+        let duration_s = duration_s.unwrap_or(scenario.duration_s);
+        let plant = Plant::new(scenario.plant.clone())
+            .map_err(|error| SimError::Plant { file: scenario.source.clone(), error })?;
+        let controller = Controller::new(scenario.controller)
+            .map_err(|error| SimError::Controller { file: scenario.source.clone(), error })?;
+        Ok(Self {
+            path: path.filter(|p| p.fits(scenario)),
+            sample: plant.sample(),
+            plant,
+            controller,
+            summariser: Summariser::new(scenario),
+            limits: scenario.plant.enforced_limits(),
+            clock: afc::SampleClock::new(),
+            k: 0,
+            periods: periods(scenario, Some(duration_s)),
+            duration_s,
+            failure: None,
+            started: Instant::now(),
+            scenario: scenario.clone(),
+        })
+    }
+
+    /// The plant's sample the next period starts from.
+    pub fn sample(&self) -> &plant::PlantSample {
+        &self.sample
+    }
+
+    /// The reference of the next period.
+    pub fn reference(&self) -> RefPoint {
+        self.point().reference
+    }
+
+    fn point(&self) -> PathPoint {
+        self.path
+            .and_then(|p| p.get(self.k, self.sample.time_s))
+            .unwrap_or_else(|| PathPoint::at(&self.scenario, self.sample.time_s))
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// Periods run so far.
+    pub fn periods_done(&self) -> usize {
+        self.k
+    }
+
+    /// Periods the run has in all.
+    pub fn periods(&self) -> usize {
+        self.periods
+    }
+
+    /// Why the run stopped early (the plant failed, or the drive tripped a limit), if it did.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
+    }
+
+    /// One period: the controller's effort for the current sample, plus `residual` where it
+    /// is not zero, held by the plant over the period. Returns the period's row, or `None`
+    /// once the run is over (its duration reached, or stopped by a failure: [`Self::failure`]).
+    pub fn step(&mut self, residual: Option<&Vector3>) -> Option<TraceRow> {
+        if self.k >= self.periods || self.failure.is_some() {
+            return None;
+        }
+        let sample = &self.sample;
+        let dt_s = self.clock.dt(sample.time_s, self.scenario.controller.period_s);
+        let PathPoint { reference, q_ref, .. } = self.point();
+        let out = self.controller.step(&input(sample, reference, dt_s));
+        let mut effort = out.effort;
+        if let Some(r) = residual {
+            // Only where it is not zero: a zero residual leaves the command as it is, to the
+            // sign of a zero.
+            for j in 0..3 {
+                if r[j] != 0.0 {
+                    effort[j] += r[j];
+                }
+            }
+        }
         let mut row = TraceRow {
             t: sample.time_s,
             reference: reference.pos,
@@ -172,41 +271,41 @@ pub fn simulate(
             q: sample.q,
             q_ref,
             applied: Vector3::zeros(),
-            command: out.effort,
+            command: effort,
             torque: Vector3::zeros(),
             saturated: [false; 3],
-            theta: *controller.theta(),
-            factors: controller.factors(),
+            theta: *self.controller.theta(),
+            factors: self.controller.factors(),
             estop: false,
         };
-        if let Some(trips) = limits.map(|l| l.check(sample.q_measured.into(), sample.qd.into()))
+        self.k += 1;
+        if let Some(trips) = self.limits.map(|l| l.check(sample.q_measured.into(), sample.qd.into()))
             && trips.any()
         {
-            failure = Some(format!("the drive tripped a limit at t = {:.3} s ({trips})", sample.time_s));
-            summariser.push(&row);
-            observe(&row);
-            break;
-        }
-        match plant.tick(&out.effort) {
-            Ok(next) => {
-                row.applied = next.applied_effort;
-                row.torque = next.joint_torque_nm;
-                row.saturated = next.saturated;
-                sample = next;
-            }
-            Err(e) => {
-                failure = Some(e.to_string());
-                summariser.push(&row);
-                observe(&row);
-                break;
+            self.failure = Some(format!("the drive tripped a limit at t = {:.3} s ({trips})", sample.time_s));
+        } else {
+            match self.plant.tick(&effort) {
+                Ok(next) => {
+                    row.applied = next.applied_effort;
+                    row.torque = next.joint_torque_nm;
+                    row.saturated = next.saturated;
+                    self.sample = next;
+                }
+                Err(e) => self.failure = Some(e.to_string()),
             }
         }
-        summariser.push(&row);
-        observe(&row);
-        if k % 1000 == 999 {
-            progress(row.t);
-        }
+        self.summariser.push(&row);
+        Some(row)
     }
-    let wall_time_s = started.elapsed().as_secs_f64();
-    Ok(summariser.summary(*controller.theta(), failure.as_deref(), duration_s, wall_time_s))
+
+    /// The run's summary, as `puma-sim run` writes it (over the periods run).
+    pub fn finish(self) -> Summary {
+        let wall_time_s = self.started.elapsed().as_secs_f64();
+        self.summariser.summary(
+            *self.controller.theta(),
+            self.failure.as_deref(),
+            self.duration_s,
+            wall_time_s,
+        )
+    }
 }

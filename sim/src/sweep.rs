@@ -140,11 +140,22 @@ pub fn run_trials(
     first: usize,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<Trial>, SimError> {
+    run_trials_on(threads_for(factors.len()), scenario, factors, first, progress)
+}
+
+/// [`run_trials`] on `threads` worker threads.
+pub fn run_trials_on(
+    threads: usize,
+    scenario: &Scenario,
+    factors: &[LengthFactors],
+    first: usize,
+    progress: impl Fn(usize) + Sync,
+) -> Result<Vec<Trial>, SimError> {
     let indexed: Vec<(usize, [f64; 4])> =
         factors.iter().enumerate().map(|(i, f)| (first + i, f.to_array())).collect();
     // Every trial follows the same reference: computed once.
     let path = ReferencePath::new(scenario, None);
-    par_map(&indexed, |(i, f)| Trial::run(scenario, *i, *f, Some(&path)), progress)
+    par_map_on(threads, &indexed, |(i, f)| Trial::run(scenario, *i, *f, Some(&path)), progress)
 }
 
 /// `f` of every item, on every core (each worker takes the next item), in the items' order;
@@ -154,7 +165,17 @@ pub fn par_map<T: Sync, R: Send>(
     f: impl Fn(&T) -> Result<R, SimError> + Sync,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<R>, SimError> {
-    let threads = threads_for(items.len());
+    par_map_on(threads_for(items.len()), items, f, progress)
+}
+
+/// [`par_map`] on `threads` worker threads (at least one).
+pub fn par_map_on<T: Sync, R: Send>(
+    threads: usize,
+    items: &[T],
+    f: impl Fn(&T) -> Result<R, SimError> + Sync,
+    progress: impl Fn(usize) + Sync,
+) -> Result<Vec<R>, SimError> {
+    let threads = threads.max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(items.len()));
@@ -396,15 +417,32 @@ pub fn sweep(
     shard: Option<Shard>,
     progress: impl Fn(usize, usize) + Sync,
 ) -> Result<SweepSummary, SimError> {
-    let started = std::time::Instant::now();
     let slice = shard.map_or(0..id.trials, |s| s.trials(id.trials));
-    let factors = id.draws();
-    let n = slice.len();
-    let threads = threads_for(n);
-    let trial = run_trials(scenario, &factors[slice.clone()], slice.start, |done| progress(done, n))?;
-    let mut summary = SweepSummary::of(id, trial, threads, started.elapsed().as_secs_f64());
+    let mut summary = sweep_range(scenario, id, slice, None, progress)?;
     summary.shard = shard;
     Ok(summary)
+}
+
+/// Runs the trials `indices` of the sweep `id` (any contiguous range of `0..id.trials`: a
+/// shard's, or a batch of a distributed engine's), as [`sweep`] does, on `threads` worker
+/// threads (default: one per core).
+pub fn sweep_range(
+    scenario: &Scenario,
+    id: SweepId,
+    indices: Range<usize>,
+    threads: Option<usize>,
+    progress: impl Fn(usize, usize) + Sync,
+) -> Result<SweepSummary, SimError> {
+    if indices.start > indices.end || indices.end > id.trials {
+        return Err(SimError::TrialsOutOfRange { start: indices.start, end: indices.end, trials: id.trials });
+    }
+    let started = std::time::Instant::now();
+    let factors = id.draws();
+    let n = indices.len();
+    let threads = threads.unwrap_or_else(|| threads_for(n)).clamp(1, n.max(1));
+    let trial =
+        run_trials_on(threads, scenario, &factors[indices.clone()], indices.start, |done| progress(done, n))?;
+    Ok(SweepSummary::of(id, trial, threads, started.elapsed().as_secs_f64()))
 }
 
 impl SweepSummary {
