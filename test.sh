@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The tests, on a fresh machine: installs the tools they need (tools/packages.sh), then runs
-# `cargo test --workspace --release` with any arguments given (e.g. ./test.sh -p afc).
+# `cargo test --workspace --release` and the Python package's tests (tools/python_tests.sh);
+# with arguments, only `cargo test --workspace --release ARGS` (e.g. ./test.sh -p afc).
 # A missing tool is installed or named here, never turned into a skipped test.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -10,4 +11,9 @@ if ! command -v cargo >/dev/null 2>&1; then
     exit 1
 fi
 ensure_packages "the tests" "${TEST_PACKAGES[@]}"
-exec cargo test --workspace --release "$@"
+if [ $# -gt 0 ]; then
+    exec cargo test --workspace --release "$@"
+fi
+cargo test --workspace --release
+# The Python package (python/): built and installed as a user's pip does, then pytest.
+tools/python_tests.sh
