@@ -69,6 +69,12 @@ pub fn start_trio(
     (monitor, plant, controller)
 }
 
+/// A system test's start: its turn ([`take_turn`]), and a namespace and an output folder of its
+/// own, both named after `test`.
+pub fn begin(test: &str) -> (std::sync::MutexGuard<'static, ()>, String, OutDir) {
+    (take_turn(), namespace(test), out_dir(test))
+}
+
 /// A namespace no other test (or run) uses.
 pub fn namespace(test: &str) -> String {
     let nanos =

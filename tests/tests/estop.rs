@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use system_tests::peers::{Peer, collect, drain};
-use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
+use system_tests::{Proc, SIGINT, begin, bin, nodes_of, read_json, repo_root};
 use wire::payload::{EstopAckV1, EstopAction, EstopSource, StateV1, faults};
 
 fn request(ns: &str, action: EstopAction) -> EstopAckV1 {
@@ -25,6 +25,13 @@ fn until_seq(states: &impl Fn() -> Vec<StateV1>, seen: &mut Vec<StateV1>, seq: u
         if let Some(s) = seen.iter().rev().find(|s| s.seq == seq) {
             return *s;
         }
+        // In lockstep the loop outruns a starved test thread: the probe's buffer (4096 states)
+        // then drops the oldest. Say so, rather than wait for what will not come.
+        let newest = seen.iter().map(|s| s.seq).max().unwrap_or(0);
+        assert!(
+            newest < seq,
+            "state {seq} was dropped by the probe's full buffer before the test drained it (seen up to {newest}; the test thread was starved)"
+        );
         assert!(Instant::now() < until, "state {seq} did not come");
         std::thread::sleep(Duration::from_micros(200));
     }
@@ -123,37 +130,32 @@ fn hundred_engagements(ns: &str, out: &Path, c_bridge: bool, loops: &[&str]) {
 
 #[test]
 fn every_engagement_brakes_at_the_next_tick_in_lockstep() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-lockstep"), out_dir("estop-lockstep"));
+    let (_turn, ns, out) = begin("estop-lockstep");
     hundred_engagements(&ns, &out, false, &["--lockstep"]);
 }
 
 #[test]
 fn the_c_drive_bridge_honours_the_estop_at_the_next_tick_in_lockstep() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-c-lockstep"), out_dir("estop-c-lockstep"));
+    let (_turn, ns, out) = begin("estop-c-lockstep");
     hundred_engagements(&ns, &out, true, &["--lockstep"]);
 }
 
 #[test]
 fn the_c_drive_bridge_honours_the_estop_at_the_next_tick_in_real_time() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-c-rt"), out_dir("estop-c-rt"));
+    let (_turn, ns, out) = begin("estop-c-rt");
     hundred_engagements(&ns, &out, true, &[]);
 }
 
 #[test]
 fn every_engagement_brakes_at_the_next_tick_in_real_time() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-rt"), out_dir("estop-rt"));
+    let (_turn, ns, out) = begin("estop-rt");
     hundred_engagements(&ns, &out, false, &[]);
 }
 
 /// No plant: `puma-estop` says so and fails; with one, it exits 0 naming the tick.
 #[test]
 fn puma_estop_exits_zero_only_when_the_plant_acknowledges() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-tool"), out_dir("estop-tool"));
+    let (_turn, ns, out) = begin("estop-tool");
     let tool = |args: &[&str]| {
         Command::new(bin("puma-estop"))
             .args(["--ns", &ns, "--timeout-ms", "500"])
@@ -186,8 +188,7 @@ fn puma_estop_exits_zero_only_when_the_plant_acknowledges() {
 /// namespace (a new launch, not a resume); released, nothing is left behind.
 #[test]
 fn the_estop_outlives_the_plant_until_it_is_released() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-latch"), out_dir("estop-latch"));
+    let (_turn, ns, out) = begin("estop-latch");
     let probe = Peer::open(&ns);
     let sub = probe.states();
     let start = |log: &str| {
@@ -225,8 +226,7 @@ fn the_estop_outlives_the_plant_until_it_is_released() {
 /// which it tracks again; summary.json lists both requests.
 #[test]
 fn the_estop_holds_across_killed_and_restarted_processes() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("estop-respawn"), out_dir("estop-respawn"));
+    let (_turn, ns, out) = begin("estop-respawn");
     let probe = Peer::open(&ns);
     let sub = probe.states();
     let mut run = Command::new(repo_root().join("run.sh"))

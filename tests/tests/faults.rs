@@ -5,9 +5,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 use std::time::Duration;
 use system_tests::peers::{Peer, collect, drain, until_plant_time};
-use system_tests::{
-    Proc, SIGINT, SIGKILL, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn,
-};
+use system_tests::{Proc, SIGINT, SIGKILL, begin, bin, nodes_of, read_json, repo_root};
 use wire::payload::{CommandMode, CommandV1, EffortKindWire, StateV1, TelemetryV2, faults};
 
 fn plant(ns: &str, out: &std::path::Path, log: &str, extra: &[&str]) -> Proc {
@@ -47,8 +45,7 @@ fn assert_on_the_grid(deadlines: impl Iterator<Item = u64>, period_ns: u64, what
 
 #[test]
 fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("plantkill"), out_dir("plantkill"));
+    let (_turn, ns, out) = begin("plantkill");
     let probe = Peer::open(&ns);
     let tel = probe.telemetry();
     let mut c = controller(&ns, &out, "controller.log", &[]);
@@ -95,8 +92,7 @@ fn plant_killed_controller_holds_flags_and_resumes_with_its_adapted_parameters()
 
 #[test]
 fn controller_killed_plant_brakes_flags_and_a_new_controller_takes_over() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("ctrlkill"), out_dir("ctrlkill"));
+    let (_turn, ns, out) = begin("ctrlkill");
     let probe = Peer::open(&ns);
     let states = probe.states();
     let mut p = plant(&ns, &out, "plant.log", &[]);
@@ -133,8 +129,7 @@ fn controller_killed_plant_brakes_flags_and_a_new_controller_takes_over() {
 
 #[test]
 fn a_stalled_monitor_loses_only_its_own_samples() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("monstall"), out_dir("monstall"));
+    let (_turn, ns, out) = begin("monstall");
     let o = out.to_str().unwrap();
     let mut m = Proc::start(
         "monitor",
@@ -183,8 +178,7 @@ fn good_state(seq: u64, epoch: u64, q: [f64; 3], x: [f64; 3]) -> StateV1 {
 
 #[test]
 fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("badstate"), out_dir("badstate"));
+    let (_turn, ns, out) = begin("badstate");
     let fake_plant = Peer::open(&ns);
     let publisher = fake_plant.state_publisher();
     let tel = fake_plant.telemetry();
@@ -236,8 +230,7 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
 
 #[test]
 fn non_finite_or_absurd_commands_are_rejected_and_the_plant_brakes() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("badcmd"), out_dir("badcmd"));
+    let (_turn, ns, out) = begin("badcmd");
     let fake_controller = Peer::open(&ns);
     let publisher = fake_controller.command_publisher();
     let states = fake_controller.states();
@@ -287,8 +280,7 @@ struct StateV2 {
 
 #[test]
 fn a_peer_with_another_schema_is_refused_and_the_loop_goes_on() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("schema"), out_dir("schema"));
+    let (_turn, ns, out) = begin("schema");
     let mut p = plant(&ns, &out, "plant.log", &[]);
     let mut c = controller(&ns, &out, "controller.log", &[]);
     until_plant_time(&ns, 0.8);
@@ -314,8 +306,7 @@ fn a_peer_with_another_schema_is_refused_and_the_loop_goes_on() {
 
 #[test]
 fn leftovers_of_killed_processes_are_cleaned_by_the_next_start() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("leftover"), out_dir("leftover"));
+    let (_turn, ns, out) = begin("leftover");
     let o = out.to_str().unwrap();
     let mut m = Proc::start(
         "monitor",
@@ -346,8 +337,7 @@ fn leftovers_of_killed_processes_are_cleaned_by_the_next_start() {
 
 #[test]
 fn bad_configuration_is_refused_with_a_message_and_nothing_left_behind() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("badcfg"), out_dir("badcfg"));
+    let (_turn, ns, out) = begin("badcfg");
     let run_sh = |args: &[&str]| {
         let duration: &[&str] = if args.contains(&"--duration") { &[] } else { &["--duration", "1"] };
         let o = std::process::Command::new(repo_root().join("run.sh"))
@@ -402,8 +392,7 @@ fn bad_configuration_is_refused_with_a_message_and_nothing_left_behind() {
 
 #[test]
 fn overload_counts_every_missed_period_and_keeps_the_grid() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("overload"), out_dir("overload"));
+    let (_turn, ns, out) = begin("overload");
     let probe = Peer::open(&ns);
     let tel = probe.telemetry();
     let states = probe.states();
@@ -469,8 +458,7 @@ fn as_nobody(
 /// reaches the trio's plant: no command of it arrives.
 #[test]
 fn another_users_controller_never_reaches_the_trio() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("otheruser"), out_dir("otheruser"));
+    let (_turn, ns, out) = begin("otheruser");
     let mut p = plant(&ns, &out, "plant.log", &[]);
     p.wait_ready(Duration::from_secs(20));
     let o = as_nobody(
@@ -500,8 +488,7 @@ fn another_users_controller_never_reaches_the_trio() {
 /// trio does not run inside it.
 #[test]
 fn a_runtime_directory_another_user_made_is_refused() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("foreignroot"), out_dir("foreignroot"));
+    let (_turn, ns, out) = begin("foreignroot");
     let dir = out.join("planted");
     std::fs::create_dir(&dir).unwrap();
     // SAFETY: chown of a directory the test just made.
@@ -528,8 +515,7 @@ fn a_runtime_directory_another_user_made_is_refused() {
 #[test]
 fn a_service_precreated_with_two_publishers_is_refused() {
     use iceoryx2::prelude::*;
-    let _turn = take_turn();
-    let (ns, out) = (namespace("twopub"), out_dir("twopub"));
+    let (_turn, ns, out) = begin("twopub");
     let config = wire::channels::config().unwrap();
     let node = NodeBuilder::new().config(&config).create::<wire::channels::Ipc>().unwrap();
     let name: ServiceName = format!("{ns}/command").as_str().try_into().unwrap();

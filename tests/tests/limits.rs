@@ -4,7 +4,7 @@
 //! its soft limit (0.768 rad, 1 degree inside its end stop) within 0.1 s.
 
 use std::time::Duration;
-use system_tests::{SIGINT, TrioArgs, bin, namespace, out_dir, read_json, start_trio, take_turn};
+use system_tests::{SIGINT, TrioArgs, begin, bin, read_json, start_trio};
 
 #[test]
 fn a_joint_past_its_soft_limit_brakes_the_arm_and_the_summary_names_it() {
@@ -22,8 +22,7 @@ fn the_c_drive_bridge_enforces_the_same_limits() {
 /// Runs the lockstep trio with the plant side `plant` (`plant_set`: its own overrides) and
 /// the controller under the model reading, and checks the trip against `puma-sim`.
 fn past_the_soft_limit(name: &str, plant: (std::path::PathBuf, &[&str]), plant_set: &[&str]) {
-    let _turn = take_turn();
-    let (ns, out) = (namespace(name), out_dir(name));
+    let (_turn, ns, out) = begin(name);
     let mut loops = vec!["--lockstep", "--duration", "1"];
     loops.extend_from_slice(plant_set);
     let controller = if plant_set.is_empty() { &["--set", "controller.reading=model"][..] } else { &[][..] };

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 use std::time::Duration;
-use system_tests::{OutDir, Proc, SIGINT, bin, namespace, out_dir, read_json, take_turn};
+use system_tests::{OutDir, Proc, SIGINT, begin, bin, namespace, out_dir, read_json, take_turn};
 
 /// A lockstep trio of `seconds` (simulated) on scenario D; returns the output folder.
 fn lockstep(name: &str, seconds: &str) -> OutDir {
@@ -172,8 +172,7 @@ fn run_mcap_splits_into_whole_files_that_together_hold_every_sample() {
 
 #[test]
 fn a_real_time_run_records_one_tick_in_five_and_summarises_every_one() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("rec-every"), out_dir("rec-every"));
+    let (_turn, ns, out) = begin("rec-every");
     let args = system_tests::TrioArgs { monitor: &[], loops: &["--duration", "3"], controller: &[] };
     let (mut monitor, mut plant, mut controller): (Proc, Proc, Proc) =
         system_tests::start_trio(&ns, &out, (bin("puma-plant"), &["run"]), args);

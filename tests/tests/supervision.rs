@@ -6,7 +6,7 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use system_tests::peers::until_plant_time;
-use system_tests::{OutDir, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
+use system_tests::{OutDir, begin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
 
 fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
     Command::new(repo_root().join("run.sh"))
@@ -125,8 +125,7 @@ fn a_killed_controller_comes_back_from_the_snapshot_not_from_theta0() {
 
 #[test]
 fn restarts_that_run_out_end_the_run_naming_the_process() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("respawn-out"), out_dir("respawn-out"));
+    let (_turn, ns, out) = begin("respawn-out");
     let child = run_sh(&ns, &out, &["--respawn", "plant", "--max-restarts", "1", "--duration", "20"]);
     started(&out);
     until_plant_time(&ns, 2.0);
@@ -155,8 +154,7 @@ fn restarts_that_run_out_end_the_run_naming_the_process() {
 fn a_restarted_plant_resumes_the_arm_where_it_was() {
     use system_tests::peers::{Peer, drain};
     use system_tests::{Proc, SIGINT, SIGKILL, bin};
-    let _turn = take_turn();
-    let (ns, out) = (namespace("resume"), out_dir("resume"));
+    let (_turn, ns, out) = begin("resume");
     let probe = Peer::open(&ns);
     let states = probe.states();
     let checkpoint = out.join("plant.checkpoint");
@@ -229,8 +227,7 @@ fn a_restarted_plant_resumes_the_arm_where_it_was() {
 /// `None`.
 #[test]
 fn an_unsupervised_death_is_in_the_summary_naming_the_process() {
-    let _turn = take_turn();
-    let (ns, out) = (namespace("death"), out_dir("death"));
+    let (_turn, ns, out) = begin("death");
     let child = run_sh(&ns, &out, &["--duration", "20"]);
     started(&out);
     until_plant_time(&ns, 2.0);
