@@ -678,23 +678,11 @@ fn summarise_trials(
     threads: usize,
     wall_time_s: f64,
 ) -> PyResult<String> {
-    let mut trial: Vec<sim::sweep::Trial> = serde_json::from_str(trial_json)
+    let trial: Vec<sim::sweep::Trial> = serde_json::from_str(trial_json)
         .map_err(|e| PyValueError::new_err(format!("not a list of trials: {e}")))?;
-    trial.sort_by_key(|t| t.index);
     let id = sim::sweep::SweepId::new(&scenario.inner, trials, seed, factor_range);
-    let draws = sim::sweep::draw_factors(trials, seed, factor_range);
-    if trial.len() != trials {
-        return Err(PyValueError::new_err(format!("{} trials of a sweep of {trials}", trial.len())));
-    }
-    if let Some((i, t)) =
-        trial.iter().enumerate().find(|(i, t)| t.index != *i || t.dh_factors != draws[*i].to_array())
-    {
-        return Err(PyValueError::new_err(format!(
-            "trial {i} missing or not this sweep's (found index {}, or other factors)",
-            t.index
-        )));
-    }
-    let summary = sim::sweep::SweepSummary::of(id, trial, threads, wall_time_s);
+    let summary = sim::sweep::gather(id, trial, threads, wall_time_s)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     serde_json::to_string(&summary).map_err(simulation_error)
 }
 

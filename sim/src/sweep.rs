@@ -502,22 +502,42 @@ impl std::fmt::Display for Shard {
     }
 }
 
-impl std::str::FromStr for Shard {
-    type Err = String;
+/// Why a shard's `I/N` was refused.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ShardError {
+    /// Not two numbers around a slash.
+    #[error("shard {0}: expected I/N, e.g. 2/3")]
+    Form(String),
+    /// I outside 1..=N.
+    #[error("shard {0}: I must be between 1 and N")]
+    Range(String),
+}
 
-    fn from_str(s: &str) -> Result<Self, String> {
+impl std::str::FromStr for Shard {
+    type Err = ShardError;
+
+    fn from_str(s: &str) -> Result<Self, ShardError> {
         let parsed = s.split_once('/').and_then(|(i, n)| Some((i.parse().ok()?, n.parse().ok()?)));
         match parsed {
             Some((index, count)) if (1..=count).contains(&index) => Ok(Self { index, count }),
-            Some(_) => Err(format!("shard {s}: I must be between 1 and N")),
-            None => Err(format!("shard {s}: expected I/N, e.g. 2/3")),
+            Some(_) => Err(ShardError::Range(s.to_owned())),
+            None => Err(ShardError::Form(s.to_owned())),
         }
     }
 }
 
-/// Why shards cannot be merged.
+/// Why shards, or gathered trials, cannot make a sweep.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MergeError {
+    /// A trial index with no trial.
+    #[error("trial {0} is missing")]
+    TrialMissing(usize),
+    /// A trial index with more than one, or beyond the sweep.
+    #[error("trial {0} is there twice, or is not one of the sweep's")]
+    TrialTwice(usize),
+    /// A trial whose factors are not the seed's draw.
+    #[error("trial {0} has other factors than this sweep's draw")]
+    ForeignTrial(usize),
     /// Nothing to merge.
     #[error("no shards given")]
     Empty,
@@ -554,6 +574,33 @@ pub enum MergeError {
         /// The last.
         to: usize,
     },
+}
+
+/// The summary of the sweep `id` from its trials, gathered in any order from any batches (a
+/// distributed engine's): what [`sweep`] returns had it run them all, `threads` and
+/// `wall_time_s` being the engine's. Refuses trials that are not every index of the sweep
+/// exactly once, each with the seed's draw.
+pub fn gather(
+    id: SweepId,
+    mut trial: Vec<Trial>,
+    threads: usize,
+    wall_time_s: f64,
+) -> Result<SweepSummary, MergeError> {
+    trial.sort_by_key(|t| t.index);
+    let draws = id.draws();
+    let mut expected = 0..id.trials;
+    for t in &trial {
+        match expected.next() {
+            Some(i) if t.index == i && t.dh_factors == draws[i].to_array() => {}
+            Some(i) if t.index == i => return Err(MergeError::ForeignTrial(i)),
+            Some(i) if t.index > i => return Err(MergeError::TrialMissing(i)),
+            _ => return Err(MergeError::TrialTwice(t.index)),
+        }
+    }
+    if let Some(i) = expected.next() {
+        return Err(MergeError::TrialMissing(i));
+    }
+    Ok(SweepSummary::of(id, trial, threads, wall_time_s))
 }
 
 /// Joins the shards of one sweep (`(file name, summary)` each, in any order) into the summary

@@ -118,3 +118,26 @@ fn the_command_line_merges_shard_folders_into_the_sweep() {
     assert!(!ok && err.contains("whole/sweep.json: not a shard"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn trials_gathered_from_batches_are_the_sweep_only_when_each_comes_once() {
+    let scenario = scenario();
+    let whole = sweep::sweep(&scenario, id(&scenario, 7), None, |_, _| {}).unwrap();
+    let mut shuffled = whole.trial.clone();
+    shuffled.reverse();
+    let gathered = sweep::gather(id(&scenario, 7), shuffled.clone(), 2, 1.0).unwrap();
+    assert_eq!(trials_json(&gathered), trials_json(&whole));
+    assert_eq!(gathered.success_rate, whole.success_rate);
+    let mut missing = shuffled.clone();
+    missing.retain(|t| t.index != 5);
+    assert_eq!(sweep::gather(id(&scenario, 7), missing, 2, 1.0).unwrap_err(), MergeError::TrialMissing(5));
+    let mut twice = shuffled.clone();
+    twice.push(whole.trial[9].clone());
+    assert_eq!(sweep::gather(id(&scenario, 7), twice, 2, 1.0).unwrap_err(), MergeError::TrialTwice(9));
+    let mut foreign = shuffled;
+    foreign[0].dh_factors[2] *= 1.0 + 1e-9;
+    let last = TRIALS - 1;
+    assert_eq!(sweep::gather(id(&scenario, 7), foreign, 2, 1.0).unwrap_err(), MergeError::ForeignTrial(last));
+    let short = whole.trial[..TRIALS - 1].to_vec();
+    assert_eq!(sweep::gather(id(&scenario, 7), short, 2, 1.0).unwrap_err(), MergeError::TrialMissing(last));
+}
