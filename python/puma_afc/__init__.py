@@ -146,16 +146,21 @@ def simulate(scenario: Union[str, os.PathLike, "_core.Scenario"] = "D", duration
 
 
 class _Progress:
-    """A progress bar in a terminal and in Jupyter (tqdm.auto), or nothing."""
+    """A progress bar in a terminal and in Jupyter (tqdm.auto), the caller's own callback
+    (called with the trials done), or nothing."""
 
-    def __init__(self, total: int, show: bool, description: str):
-        self.bar = None
-        if show:
+    def __init__(self, total: int, show: Union[bool, Callable[[int], Any]], description: str):
+        self.bar, self.callback = None, None
+        if callable(show):
+            self.callback = show
+        elif show:
             from tqdm.auto import tqdm
 
             self.bar = tqdm(total=total, desc=description, unit="trial")
 
     def __call__(self, done: int) -> None:
+        if self.callback is not None:
+            self.callback(done)
         if self.bar is not None:
             self.bar.update(done - self.bar.n)
 
@@ -175,14 +180,16 @@ def _trials_frame(trials: Sequence[dict]):
 
 def sweep(scenario: Union[str, os.PathLike, "_core.Scenario"] = "D", trials: int = 100, seed: int = 1,
           factor_range: Sequence[float] = DEFAULT_FACTOR_RANGE, set: Overrides = None,
-          shard: Optional[str] = None, progress: Optional[bool] = None, summary: bool = False,
+          shard: Optional[str] = None, progress: Union[bool, Callable[[int], Any], None] = None,
+          summary: bool = False,
           engine: str = "local", batch: Optional[int] = None):
     """Monte Carlo over the controller's DH factors, as ``puma-sim sweep`` does: the same draws
     (seeded) and the same trials, returned as a DataFrame (``summary=True``: the sweep.json
     dict instead, rates and all).
 
     ``shard="I/N"`` runs only shard I of N (``merge_shards`` joins them). ``progress`` shows a
-    bar (default: when on a terminal or in Jupyter). With ``engine="local"`` the trials run on
+    bar (default: when on a terminal or in Jupyter), or, a callable, is called with the
+    trials done as they finish. With ``engine="local"`` the trials run on
     every core, without the GIL, and Ctrl-C stops the wait; with ``engine="ray"`` they run as
     Ray tasks of ``batch`` trials each on the cluster this process is connected to
     (``ray.init(address=...)`` first; without it Ray starts a local one), the same trials to

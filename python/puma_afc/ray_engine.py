@@ -38,7 +38,7 @@ def default_batch(trials: int, cpus: int) -> int:
 
 
 def sweep(scenario: "_core.Scenario", trials: int, seed: int, factor_range: Tuple[float, float],
-          batch: Optional[int] = None, progress: bool = False, max_retries: int = 3) -> dict:
+          batch: Optional[int] = None, progress=False, max_retries: int = 3) -> dict:
     """The sweep on the Ray cluster this process is connected to (``ray.init(address=...)``
     first; without it a local one is started): sweep.json's dict, as ``puma-sim sweep``
     writes it, the same trials to the bit."""

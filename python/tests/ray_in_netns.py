@@ -48,16 +48,20 @@ def test_a_worker_node_killed_mid_sweep_loses_no_trial(cluster):
     import ray
 
     c, worker = cluster
-    local = pa.sweep("D", trials=120, seed=12, set=SET, summary=True, progress=False)
-    result = {}
+    local = pa.sweep("D", trials=240, seed=12, set=SET, summary=True, progress=False)
+    result, under_way = {}, threading.Event()
+
+    def seen(done):
+        if done >= 40:
+            under_way.set()
 
     def run():
-        result["sweep"] = pa.sweep("D", trials=120, seed=12, set=SET, summary=True, progress=False,
+        result["sweep"] = pa.sweep("D", trials=240, seed=12, set=SET, summary=True, progress=seen,
                                    engine="ray", batch=4)
 
     sweeping = threading.Thread(target=run)
     sweeping.start()
-    time.sleep(1.5)  # some batches done, some on the worker node when it goes
+    assert under_way.wait(timeout=300), "the sweep did not get under way"
     assert sweeping.is_alive(), "the sweep ended before the node could be killed: make it longer"
     c.remove_node(worker, allow_graceful=False)
     sweeping.join(timeout=600)
@@ -68,5 +72,5 @@ def test_a_worker_node_killed_mid_sweep_loses_no_trial(cluster):
         assert time.monotonic() < until, "the killed node is still alive to the cluster"
         time.sleep(0.5)
     indices = [t["index"] for t in result["sweep"]["trial"]]
-    assert indices == list(range(120)), "every trial exactly once"
+    assert indices == list(range(240)), "every trial exactly once"
     assert json.dumps(result["sweep"]["trial"]) == json.dumps(local["trial"])

@@ -41,14 +41,7 @@ def test_shards_merge_into_the_whole_sweep(tmp_path):
         pa.merge_shards([shards[0], tmp_path / "s1"])
 
 
-def test_progress_reaches_the_total(capsys):
+def test_progress_reaches_the_total():
     seen = []
-
-    class Bar:
-        def __call__(self, done):
-            seen.append(done)
-
-    import puma_afc._core as core
-
-    core.sweep_range(pa.Scenario("D", set=SET), 6, 1, (0.5, 1.5), 0, 6, Bar())
+    pa.sweep("D", trials=6, seed=1, set=SET, progress=seen.append)
     assert seen and seen[-1] == 6 and seen == sorted(seen)
