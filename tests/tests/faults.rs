@@ -186,6 +186,7 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
     // to a millisecond late on this machine. The controller waits half a period for it, so
     // that the test checks the rejection of bad samples, not this thread's wake-up latency.
     let mut c = controller(&ns, &out, "controller.log", &["--offset-us", "500"]);
+    c.wait_ready(Duration::from_secs(20));
     let spec = scenario::Scenario::<plant::PlantConfig>::load("D", &[]).unwrap();
     let q: [f64; 3] = spec.q0.into();
     let x: [f64; 3] = kinematics::ArmGeometry::PUMA560.forward(&spec.q0).unwrap().into();
@@ -216,7 +217,11 @@ fn non_finite_or_absurd_states_are_rejected_counted_and_lead_to_hold() {
     eprintln!("bad states: {rejected} rejected of 800 bad");
     assert!(rejected >= 700, "rejected and counted: {rejected}");
     assert!(seen.iter().any(|t| t.flags & faults::STATE_REJECTED != 0));
-    let bad_window: Vec<&TelemetryV2> = seen.iter().filter(|t| (500..1100).contains(&t.cycle)).collect();
+    // By the clock, not by cycle numbers: the controller's first cycle is whenever it saw its
+    // first state, while state k went out at epoch + k ms.
+    let at_ms = |t: &TelemetryV2| t.wake_ns.saturating_sub(epoch) / 1_000_000;
+    let bad_window: Vec<&TelemetryV2> = seen.iter().filter(|t| (500..1100).contains(&at_ms(t))).collect();
+    assert!(!bad_window.is_empty(), "no cycle ran while the states were bad");
     assert!(
         bad_window.iter().all(|t| t.flags & faults::PLANT_LOST != 0),
         "after 30 ms of bad samples: the safe state (hold)"
