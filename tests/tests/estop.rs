@@ -7,6 +7,8 @@
 
 use std::path::Path;
 use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use system_tests::peers::{Peer, collect, drain};
 use system_tests::{Proc, SIGINT, begin, bin, nodes_of, read_json, repo_root};
@@ -27,10 +29,10 @@ fn until_seq(states: &impl Fn() -> Vec<StateV1>, seen: &mut Vec<StateV1>, seq: u
         }
         // In lockstep the loop outruns a starved test thread: the probe's buffer (4096 states)
         // then drops the oldest. Say so, rather than wait for what will not come.
-        let newest = seen.iter().map(|s| s.seq).max().unwrap_or(0);
+        let newest = seen.iter().map(|s| s.seq).max();
         assert!(
-            newest < seq,
-            "state {seq} was dropped by the probe's full buffer before the test drained it (seen up to {newest}; the test thread was starved)"
+            newest.is_none_or(|newest| newest < seq),
+            "state {seq} was dropped by the probe's full buffer before the test drained it (seen up to {newest:?}; the test thread was starved)"
         );
         assert!(Instant::now() < until, "state {seq} did not come");
         std::thread::sleep(Duration::from_micros(200));
@@ -54,10 +56,55 @@ fn plant_side(c_bridge: bool) -> (std::path::PathBuf, &'static [&'static str]) {
     }
 }
 
+/// Every state of a namespace as it comes, drained by a thread of its own (with its own probe:
+/// iceoryx2's ports stay on their thread), so that the test's blocking calls (an e-stop
+/// request waits for its answer) cannot let the probe's buffer overflow while a lockstep loop
+/// runs at tens of thousands of ticks a second.
+struct Collector {
+    seen: Arc<Mutex<Vec<StateV1>>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Collector {
+    fn start(ns: &str) -> Self {
+        let (seen, stop) = (Arc::new(Mutex::new(Vec::new())), Arc::new(AtomicBool::new(false)));
+        let (opened, is_open) = std::sync::mpsc::channel();
+        let (into, until, ns) = (seen.clone(), stop.clone(), ns.to_owned());
+        let thread = std::thread::spawn(move || {
+            let probe = Peer::open(&ns);
+            let sub = probe.states();
+            opened.send(()).unwrap();
+            while !until.load(Ordering::Relaxed) {
+                let got = drain(&sub);
+                match got.is_empty() {
+                    true => std::thread::sleep(Duration::from_micros(50)),
+                    false => into.lock().unwrap().extend(got),
+                }
+            }
+        });
+        is_open.recv().expect("the collector's probe opened");
+        Self { seen, stop, thread: Some(thread) }
+    }
+
+    /// The states collected since the last call.
+    fn take(&self) -> Vec<StateV1> {
+        std::mem::take(&mut *self.seen.lock().unwrap())
+    }
+}
+
+impl Drop for Collector {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 fn hundred_engagements(ns: &str, out: &Path, c_bridge: bool, loops: &[&str]) {
-    let probe = Peer::open(ns);
-    let sub = probe.states();
-    let states = || drain(&sub);
+    let collector = Collector::start(ns);
+    let states = || collector.take();
     let o = out.to_str().unwrap();
     let (program, leading) = plant_side(c_bridge);
     let mut plant_args = leading.to_vec();
