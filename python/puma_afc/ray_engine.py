@@ -62,13 +62,15 @@ def sweep(scenario: "_core.Scenario", trials: int, seed: int, factor_range: Tupl
 
     bar = _Progress(trials, progress, f"sweep {scenario.name} on Ray")
     done: dict = {}
+    finished = 0
     try:
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
                 start, end = pending.pop(ref)
                 done[start] = ray.get(ref)
-                bar(sum(min(trials, s + size) - s for s in done))
+                finished += end - start
+                bar(finished)
     finally:
         bar.close()
     trial = [t for start in sorted(done) for t in json.loads(done[start])]
