@@ -65,15 +65,21 @@ pub fn run(args: &Args) -> Result<Exit> {
     launch(&plan)
 }
 
+/// The arguments of `cargo` that build the trio's binaries, as `run.sh` does before it starts
+/// them (with `monitor/zenoh` when the telemetry goes out over Zenoh).
+pub fn trio_build(zenoh: bool) -> Vec<&'static str> {
+    let mut args = vec!["build", "--release", "-q", "-p", "emulator", "-p", "controller", "-p", "monitor"];
+    if zenoh {
+        args.extend(["--features", "monitor/zenoh"]);
+    }
+    args
+}
+
 /// `cargo build` of the trio, and the C plant bridge with `cc` for `--plant c`.
 fn build(args: &Args, bin: &Path) -> Result<()> {
     let cargo = |a: &[&str]| Command::new("cargo").args(a).status();
     say("building (release)");
-    let mut trio = vec!["build", "--release", "-q", "-p", "emulator", "-p", "controller", "-p", "monitor"];
-    if args.zenoh() {
-        trio.extend(["--features", "monitor/zenoh"]);
-    }
-    match cargo(&trio) {
+    match cargo(&trio_build(args.zenoh())) {
         Err(_) => anyhow::bail!("cargo not found on PATH; install the Rust toolchain (rustup) first"),
         Ok(s) if !s.success() => anyhow::bail!("the build failed"),
         Ok(_) => {}

@@ -25,6 +25,23 @@ pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ is in the repository").to_path_buf()
 }
 
+/// `run.sh`, once what it builds is built: the launcher, then the trio as the launcher builds
+/// it (`launcher::trio_build`), once per test binary. A build on a fresh 2-core machine takes
+/// minutes, and has no deadline here; a test's deadlines on `run.sh` then count only its run
+/// (cargo's own check of a fresh build takes a second or two). Panics when a build fails.
+pub fn run_sh() -> PathBuf {
+    static BUILT: std::sync::Once = std::sync::Once::new();
+    BUILT.call_once(|| {
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let launcher = ["build", "--release", "-q", "-p", "launcher"];
+        for args in [&launcher[..], &launcher::trio_build(false)] {
+            let status = Command::new(&cargo).args(args).current_dir(repo_root()).status();
+            assert!(status.is_ok_and(|s| s.success()), "cargo {} failed", args.join(" "));
+        }
+    });
+    repo_root().join("run.sh")
+}
+
 /// The tests of one test binary take turns: a trio keeps both cores busy, which would starve a
 /// real-time run beside it on a 2-core machine (cargo runs the test binaries one after another).
 pub fn take_turn() -> std::sync::MutexGuard<'static, ()> {

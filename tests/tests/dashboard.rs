@@ -4,7 +4,7 @@
 
 use std::process::Command;
 use std::time::{Duration, Instant};
-use system_tests::{namespace, out_dir, read_json, repo_root, take_turn};
+use system_tests::{namespace, out_dir, read_json, take_turn};
 
 fn tmux(args: &[&str]) -> String {
     let out = Command::new("tmux").args(args).output().unwrap_or_else(|e| {
@@ -53,11 +53,11 @@ fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
     let session = Session(ns.clone());
     let script = format!(
         "{} --tui --duration 60 --ns {ns} --out {}; echo run.sh exit=$?; sleep 60",
-        repo_root().join("run.sh").display(),
+        system_tests::run_sh().display(),
         out.display()
     );
     tmux(&["new-session", "-d", "-s", &session.0, "-x", "132", "-y", "42", &script]);
-    // The build is done (cargo test built the binaries); the panes come up within seconds.
+    // The build is done (`run_sh()` built what run.sh builds); the panes come up within seconds.
     let live = wait_for(&session.0, Duration::from_secs(120), |s| {
         monitor::tui::PANES.iter().all(|p| s.contains(p)) && s.contains("LIVE") && s.contains("plant t 1.")
     });

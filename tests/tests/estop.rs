@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use system_tests::peers::{Peer, collect, drain};
-use system_tests::{Proc, SIGINT, begin, bin, nodes_of, read_json, repo_root};
+use system_tests::{Proc, SIGINT, begin, bin, nodes_of, read_json};
 use wire::payload::{EstopAckV1, EstopAction, EstopSource, StateV1, faults};
 
 fn request(ns: &str, action: EstopAction) -> EstopAckV1 {
@@ -276,7 +276,7 @@ fn the_estop_holds_across_killed_and_restarted_processes() {
     let (_turn, ns, out) = begin("estop-respawn");
     let probe = Peer::open(&ns);
     let sub = probe.states();
-    let mut run = Command::new(repo_root().join("run.sh"))
+    let mut run = Command::new(system_tests::run_sh())
         .args(["--respawn", "all", "--duration", "14", "--ns", &ns, "--out"])
         .arg(&*out)
         .stdin(Stdio::null())

@@ -328,7 +328,7 @@ fn leftovers_of_killed_processes_are_cleaned_by_the_next_start() {
     }
     // The plant's two (its loop's and its e-stop thread's), the controller's, the monitor's.
     assert_eq!(nodes_of(&ns).len(), 4, "four dead nodes left: {:?}", nodes_of(&ns));
-    let status = std::process::Command::new(repo_root().join("run.sh"))
+    let status = std::process::Command::new(system_tests::run_sh())
         .args(["--duration", "2", "--ns", &ns, "--out"])
         .arg(out.join("again"))
         .status()
@@ -345,7 +345,7 @@ fn bad_configuration_is_refused_with_a_message_and_nothing_left_behind() {
     let (_turn, ns, out) = begin("badcfg");
     let run_sh = |args: &[&str]| {
         let duration: &[&str] = if args.contains(&"--duration") { &[] } else { &["--duration", "1"] };
-        let o = std::process::Command::new(repo_root().join("run.sh"))
+        let o = std::process::Command::new(system_tests::run_sh())
             .args(args)
             .args(["--ns", &ns])
             .args(duration)
@@ -373,7 +373,7 @@ fn bad_configuration_is_refused_with_a_message_and_nothing_left_behind() {
     let (ok, err) = run_sh(&["--duration", "x"]);
     assert!(!ok && err.contains("--duration"), "{err}");
     // No cargo on the PATH: said, not a crash.
-    let o = std::process::Command::new(repo_root().join("run.sh"))
+    let o = std::process::Command::new(system_tests::run_sh())
         .env("PATH", "/usr/bin:/bin")
         .args(["--ns", &ns])
         .output()

@@ -6,10 +6,10 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use system_tests::peers::until_plant_time;
-use system_tests::{OutDir, begin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
+use system_tests::{OutDir, begin, namespace, nodes_of, out_dir, read_json, take_turn};
 
 fn run_sh(ns: &str, out: &Path, args: &[&str]) -> Child {
-    Command::new(repo_root().join("run.sh"))
+    Command::new(system_tests::run_sh())
         .args(args)
         .args(["--ns", ns, "--out"])
         .arg(out)

@@ -2,7 +2,7 @@
 //! every process; none asserts a timing figure (this machine stalls for milliseconds at random).
 
 use std::time::Duration;
-use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, repo_root, take_turn};
+use system_tests::{Proc, SIGINT, bin, namespace, nodes_of, out_dir, read_json, take_turn};
 
 /// Which program plays the plant.
 #[derive(Clone, Copy)]
@@ -241,7 +241,7 @@ fn run_sh_leaves_a_complete_folder_and_nothing_behind() {
     let _turn = take_turn();
     let ns = namespace("runsh");
     let out = out_dir("runsh");
-    let status = std::process::Command::new(repo_root().join("run.sh"))
+    let status = std::process::Command::new(system_tests::run_sh())
         .args(["--duration", "2", "--ns", &ns, "--out"])
         .arg(out.as_os_str())
         .status()
@@ -256,8 +256,7 @@ fn run_sh_leaves_a_complete_folder_and_nothing_behind() {
     let ps = std::process::Command::new("pgrep").args(["-f", &ns]).output().unwrap();
     assert!(ps.stdout.is_empty(), "processes left: {}", String::from_utf8_lossy(&ps.stdout));
     // A bad option is refused with a message and a non-zero exit.
-    let bad =
-        std::process::Command::new(repo_root().join("run.sh")).args(["--duration", "-3"]).output().unwrap();
+    let bad = std::process::Command::new(system_tests::run_sh()).args(["--duration", "-3"]).output().unwrap();
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--duration"));
 }
