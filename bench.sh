@@ -25,6 +25,7 @@
 #       QoS, against cyclictest --default-system only).
 # --stress: stress-ng (installed if missing) loads both CPUs and 256 MB of memory during every run
 #       (stress-ng --cpu 2 --vm 1 --vm-bytes 256M): the "load held" case of docs/faults.md.
+# First, puma-bench doctor checks the machine (DIR/doctor.txt, DIR/doctor.json, in bench.json).
 # Writes DIR/bench.json, DIR/table.md, DIR/percentiles.png, and every run's files in DIR/rep-N.
 set -uo pipefail
 cd "$(dirname "$0")"
@@ -55,13 +56,20 @@ install() {  # install Debian packages whose command is missing
     command -v "$cmd" >/dev/null 2>&1 || { echo "bench.sh: could not install $pkg" >&2; exit 1; }
 }
 install cyclictest rt-tests
-# The preemption model is read from debugfs; mount it if it is not (root only; harmless if refused).
+# The preemption model is read from debugfs, the kernel's events from tracefs; mount them if they
+# are not (root only; harmless if refused).
 [ -r /sys/kernel/debug/sched/preempt ] || mount -t debugfs none /sys/kernel/debug 2>/dev/null || true
+[ -r /sys/kernel/tracing/available_tracers ] || mount -t tracefs nodev /sys/kernel/tracing 2>/dev/null || true
 [ "$stress" = 1 ] && install stress-ng stress-ng
 
 echo "bench.sh: building (release)" >&2
 cargo build --release -q -p bench -p emulator -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
 bin=target/release
+
+# The machine first: what it is and what to change (kept in bench.json).
+echo "bench.sh: checking the machine (puma-bench doctor)" >&2
+"$bin/puma-bench" doctor --out "$out/doctor.json" >"$out/doctor.txt" || { echo "bench.sh: the machine check failed" >&2; exit 1; }
+tail -n 1 "$out/doctor.txt" | sed 's/^/bench.sh: machine: /' >&2
 
 cyc_rt=() pattern_rt=() ping_rt=() run_rt=(--no-rt)
 # The PM QoS variants of each side: cyclictest's default holds it, --default-system does not;

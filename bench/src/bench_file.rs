@@ -170,6 +170,9 @@ pub struct Bench {
     pub goals: Vec<Goal>,
     /// Each repetition's figures.
     pub runs: Vec<Run>,
+    /// The machine check bench.sh ran first (`puma-bench doctor`); absent from older files.
+    #[serde(default)]
+    pub doctor: Option<crate::doctor::Doctor>,
 }
 
 /// What this machine is.
@@ -439,6 +442,9 @@ pub fn check(dir: &std::path::Path) -> anyhow::Result<Vec<String>> {
     if bench.goals.len() != 8 {
         missing.push(format!("goals: {} of 8", bench.goals.len()));
     }
+    if bench.doctor.is_none() {
+        missing.push("doctor".into());
+    }
     match bench.runs.first() {
         None => missing.push("runs: none".into()),
         Some(run) => {
@@ -456,6 +462,7 @@ pub fn check(dir: &std::path::Path) -> anyhow::Result<Vec<String>> {
         }
     }
     for f in [
+        record::files::DOCTOR,
         "percentiles.png",
         "table.md",
         "rep-1/cyclictest.hgrm",

@@ -1,12 +1,13 @@
 //! The latency benchmark's parts: [`pingpong`] (the transport's own latency), [`cyclictest`]
 //! (the kernel's wake-up latency, from Debian's rt-tests), [`files`] (the JSON files they
-//! write) and [`report`] (bench.json, the
+//! write), [`doctor`] (the machine's real-time readiness) and [`report`] (bench.json, the
 //! percentile plot and the table of docs/benchmark.md, the trio set beside both).
 
 #![warn(missing_docs)]
 
 pub mod bench_file;
 pub mod cyclictest;
+pub mod doctor;
 pub mod files;
 pub mod pingpong;
 pub mod report;

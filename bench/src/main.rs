@@ -73,6 +73,28 @@ enum Command {
         #[arg(long, default_value = "{}")]
         settings: String,
     },
+    /// Checks this machine's real-time readiness for the trio's loops (kernel, CPUs, memory,
+    /// interrupts, hypervisor, tracing) and says what to change. Prints one block a check, or
+    /// the JSON report with --json; --out writes the JSON report as well (bench.sh keeps it in
+    /// bench.json). Run it as root: some files are root's alone.
+    Doctor {
+        /// Print the JSON report instead of the text.
+        #[arg(long)]
+        json: bool,
+        /// Write the JSON report to this file too.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Seconds over which to sample the steal time (0: not sampled), at most 60.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(0..=60))]
+        steal_seconds: u64,
+        /// Seconds of `rtla timerlat top` on the controller's CPU, where the kernel has the
+        /// tracer (0: not run), at most 600.
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(0..=600))]
+        rtla_seconds: u64,
+        /// Check the facts of an earlier report (its JSON) instead of reading this machine.
+        #[arg(long)]
+        facts: Option<PathBuf>,
+    },
     /// Prints bench.json's JSON Schema, generated from its type (bench/bench.schema.json).
     Schema,
     /// Checks a benchmark folder's output, not its figures: bench.json read as its type (a
@@ -119,6 +141,20 @@ fn run(command: Command) -> Result<()> {
                 serde_json::from_str(&settings).context("--settings is not JSON")?;
             let bench = bench::report::report(&dir, settings)?;
             print!("{}", bench::report::table(&bench));
+            Ok(())
+        }
+        Command::Doctor { json, out, steal_seconds, rtla_seconds, facts } => {
+            let loops = bench::doctor::Loops::trio();
+            let facts = match facts {
+                Some(path) => files::read::<bench::doctor::Doctor>(&path)?.facts,
+                None => bench::doctor::Facts::read(steal_seconds as f64, loops.controller_cpu, rtla_seconds),
+            };
+            let report = bench::doctor::Doctor::of(facts, loops);
+            let text = serde_json::to_string_pretty(&report)? + "\n";
+            if let Some(out) = out {
+                safefile::write(&out, &text).with_context(|| format!("writing {}", out.display()))?;
+            }
+            print!("{}", if json { text } else { report.text() });
             Ok(())
         }
         Command::Schema => {

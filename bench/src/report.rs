@@ -6,6 +6,7 @@ use crate::bench_file::{
     Bench, Breakdown, ByPercentile, Difference, Goal, Machine, Misses, Num, OneWay, Outcome, PairingNote,
     Pct, Ratio, Ratios, Run, SideBySide, TrioDefault, TrioFigures, WakeLatencies, num,
 };
+use crate::doctor::Verdict;
 use crate::files::{self, CyclictestFile, CyclictestThread, PingFile};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::prelude::*;
@@ -18,53 +19,23 @@ fn median(values: Vec<f64>) -> Num {
     crate::bench_file::Spread::of(&values).median
 }
 
-/// What this machine is.
+/// What this machine is: the doctor's facts, read without the steal sample or rtla.
 pub fn machine(fifo_in_force: bool) -> Machine {
-    let read = |p: &str| std::fs::read_to_string(p).unwrap_or_default().trim().to_owned();
-    let cpuinfo = read("/proc/cpuinfo");
+    let facts = crate::doctor::Facts::read(0.0, 0, 0);
+    let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let model = cpuinfo
         .lines()
         .find(|l| l.starts_with("model name"))
         .and_then(|l| l.split(':').nth(1))
         .unwrap_or("")
         .trim();
-    let version = read("/proc/sys/kernel/version");
-    let preempt_debug = read("/sys/kernel/debug/sched/preempt");
-    let cmdline = read("/proc/cmdline");
-    // The kernel's build configuration says which preemption model a dynamic kernel boots
-    // with, and HZ; debugfs (closed in some sandboxes) would say which one is active now.
-    let config = std::process::Command::new("zcat")
-        .arg("/proc/config.gz")
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-        .unwrap_or_default();
-    let set = |key: &str| config.lines().any(|l| l == format!("{key}=y"));
-    let hz = config.lines().find_map(|l| l.strip_prefix("CONFIG_HZ=")).unwrap_or("?").to_owned();
-    let default_model = ["NONE", "VOLUNTARY", "PREEMPT"]
-        .into_iter()
-        .find(|m| set(&format!("CONFIG_PREEMPT_{m}")) || (*m == "PREEMPT" && set("CONFIG_PREEMPT")))
-        .map(|m| m.to_lowercase());
-    let preempt = if version.contains("PREEMPT_RT") || set("CONFIG_PREEMPT_RT") {
-        "PREEMPT_RT".to_owned()
-    } else if !preempt_debug.is_empty() {
-        format!("{preempt_debug} (dynamic; the active one in parentheses), HZ {hz}")
-    } else if let Some(p) = cmdline.split_whitespace().find(|w| w.starts_with("preempt=")) {
-        format!("{p} (kernel command line), HZ {hz}")
-    } else if let Some(m) = default_model {
-        let dynamic = if version.contains("PREEMPT_DYNAMIC") { "PREEMPT_DYNAMIC, " } else { "" };
-        format!(
-            "{dynamic}{m} (the build's default; no preempt= on the command line), HZ {hz}, not PREEMPT_RT"
-        )
-    } else {
-        "unknown (no /proc/config.gz, no debugfs), not PREEMPT_RT".to_owned()
-    };
     Machine {
-        kernel: read("/proc/sys/kernel/osrelease"),
-        kernel_version: version,
-        preemption: preempt,
+        preemption: crate::doctor::preemption_line(&facts),
+        kernel: facts.kernel,
+        kernel_version: facts.kernel_version,
         cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
         cpu: model.to_owned(),
-        hypervisor: cpuinfo.contains(" hypervisor"),
+        hypervisor: facts.hypervisor,
         sched_fifo_in_force: fifo_in_force,
     }
 }
@@ -251,11 +222,21 @@ pub fn report(dir: &Path, settings: serde_json::Value) -> Result<Bench> {
         ratios,
         goals,
         runs: reps.iter().enumerate().map(|(k, r)| run_of(k + 1, r)).collect(),
+        doctor: doctor(dir)?,
     };
     safefile::write(&dir.join(record::files::BENCH), serde_json::to_string_pretty(&bench)? + "\n")?;
     plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
     safefile::write(&dir.join("table.md"), table(&bench))?;
     Ok(bench)
+}
+
+/// The doctor's report bench.sh wrote first, where there is one.
+fn doctor(dir: &Path) -> Result<Option<crate::doctor::Doctor>> {
+    let path = dir.join(record::files::DOCTOR);
+    if !path.exists() {
+        return Ok(None);
+    }
+    files::read(&path).map(Some)
 }
 
 /// One repetition's figures, as bench.json keeps them.
@@ -608,7 +589,24 @@ pub fn table(bench: &Bench) -> String {
         let met = g.met.map_or("null".to_owned(), |m| m.to_string());
         out += &format!("| {} | {} | {met} |\n", g.goal, fmt(g.measured));
     }
+    if let Some(d) = &bench.doctor {
+        out += &format!(
+            "\nMachine check (`puma-bench doctor`): {} to change, {} unknown, {} ok.\n\n| check | verdict | found | change |\n| --- | --- | --- | --- |\n",
+            d.count(Verdict::Change),
+            d.count(Verdict::Unknown),
+            d.count(Verdict::Ok)
+        );
+        for c in &d.checks {
+            let to = c.change.as_deref().unwrap_or("");
+            out += &format!("| {} | {} | {} | {} |\n", c.id, c.verdict.name(), cell(&c.found), cell(to));
+        }
+    }
     out
+}
+
+/// Text for a markdown table's cell.
+fn cell(text: &str) -> String {
+    text.replace('|', "\\|").replace('\n', " ")
 }
 
 /// The table's latency rows.

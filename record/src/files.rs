@@ -19,6 +19,8 @@ pub const STOP_REQUEST: &str = "stop.request";
 pub const LAUNCHER_LOG: &str = "run.sh.log";
 /// The latency benchmark's figures.
 pub const BENCH: &str = "bench.json";
+/// The machine check the benchmark ran first (`puma-bench doctor`).
+pub const DOCTOR: &str = "doctor.json";
 
 /// Part `k` of the recording: `run.mcap`, then `run.1.mcap`, `run.2.mcap`...
 pub fn mcap_part(k: usize) -> String {
