@@ -125,6 +125,11 @@ impl EstopPort {
         self.requests.dequeue()
     }
 
+    /// Whether a request waits for the next latch (its thread has received it).
+    pub fn waiting(&self) -> bool {
+        self.requests.ready()
+    }
+
     /// Queues the answer to a request for the thread to publish.
     pub fn answer(&mut self, ack: EstopAckV1) {
         if self.acks.enqueue(ack).is_err() {

@@ -190,6 +190,11 @@ impl Emulator {
         self.link.restore_estop(engaged);
     }
 
+    /// Whether an e-stop request has been received and waits for the next tick's latch.
+    pub fn estop_waiting(&self) -> bool {
+        self.estop.waiting()
+    }
+
     /// Whether the e-stop is engaged.
     pub fn estop_engaged(&self) -> bool {
         self.link.estop_engaged()

@@ -51,7 +51,9 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     let mut runner = Node::new(&controller_channels, controller, scenario.reference, node_settings).unwrap();
     emulator.set_epoch(realtime::monotonic_ns());
     // The e-stop thread acts when the loop asks it to, at a chosen tick, and the loop goes on
-    // once it has: where in the count each engagement falls is fixed, whatever the clock does.
+    // once the plant's e-stop thread has received the request (it waits for the next latch):
+    // where in the count each engagement falls is fixed, whatever the clock does. (Going on
+    // once it was sent let CI's loaded machine latch an engagement 5 ticks late.)
     let asked = std::sync::Arc::new(AtomicU32::new(0));
     let done = std::sync::Arc::new(AtomicU32::new(0));
     let ask = |action: u32| {
@@ -63,10 +65,16 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     let step =
         |n: usize, emulator: &mut Emulator, runner: &mut Node, estop_at: (usize, usize), round: u32| {
             for k in 0..n {
-                if k == estop_at.0 {
-                    ask(2 * round + 1);
-                } else if k == estop_at.1 {
-                    ask(2 * round + 2);
+                if k == estop_at.0 || k == estop_at.1 {
+                    ask(2 * round + if k == estop_at.0 { 1 } else { 2 });
+                    let asked_at = std::time::Instant::now();
+                    while !emulator.estop_waiting() {
+                        assert!(
+                            asked_at.elapsed().as_secs() < 10,
+                            "the plant never received e-stop request at tick {k}"
+                        );
+                        std::thread::yield_now();
+                    }
                 }
                 let tick = realtime::monotonic_ns();
                 if k % 10 == 0 {
