@@ -10,6 +10,8 @@
 #       once as cyclictest runs by default, holding /dev/cpu_dma_latency at 0 (PM QoS: the CPUs
 #       poll when idle), once with --default-system (no PM QoS: the CPUs may halt); then one
 #       thread, as before;
+#       with --rt, then a 1 kHz loop with the controller's CPU and priority under the flight
+#       recorder (puma-bench why): each wake-up 100 us late or more classified by its cause;
 #   (b) a raw iceoryx2 ping-pong between two processes with the state sample's payload, and the
 #       same over our own state channel, each busy-polling and event-woken;
 #   (c) the trio, real-time mode, scenario D (./run.sh), woken by its timer (to compare its
@@ -122,6 +124,13 @@ for k in $(seq "$repeat"); do
         || fail "cyclictest failed (see $d/cyclictest.log)"
     stop_stress
     "$bin/puma-bench" cyclictest --histfile "$d/cyclictest.hist" --pm-qos held --out "$d/cyclictest.json" || fail "reading cyclictest's histogram"
+    if [ "$rt" = 1 ]; then
+        echo "bench.sh: repetition $k/$repeat: (a) why the loop's wake-ups are late (puma-bench why), ${duration} s" >&2
+        start_stress
+        "$bin/puma-bench" why --duration "$duration" --out "$d/why.json" >"$d/why.txt" 2>&1 \
+            || { stop_stress; fail "puma-bench why failed (see $d/why.txt)"; }
+        stop_stress
+    fi
     for channel in raw ours; do
         for wake in busy event; do
             echo "bench.sh: repetition $k/$repeat: (b) ping-pong, $channel channel, $wake, ${duration} s" >&2

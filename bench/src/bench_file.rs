@@ -173,6 +173,26 @@ pub struct Bench {
     /// The machine check bench.sh ran first (`puma-bench doctor`); absent from older files.
     #[serde(default)]
     pub doctor: Option<crate::doctor::Doctor>,
+    /// Why the loop's wake-ups were late (`puma-bench why`, once a repetition, with `--rt`).
+    #[serde(default)]
+    pub why: Option<Causes>,
+}
+
+/// The late wake-ups of `puma-bench why` over the repetitions, by cause.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Causes {
+    /// Cycles run.
+    pub cycles: u64,
+    /// Wake-ups 100 us late or more.
+    pub late_wakeups: u64,
+    /// How many of them were classified (the rest the reader did not keep up with).
+    pub classified: usize,
+    /// Per cause kind (`preempted`, `vcpu_not_running`, ...).
+    pub by_cause: BTreeMap<String, usize>,
+    /// The share of the classified ones with a named cause (not `unexplained`, not
+    /// `not_recorded`).
+    pub named: Num,
 }
 
 /// What this machine is.
@@ -444,6 +464,9 @@ pub fn check(dir: &std::path::Path) -> anyhow::Result<Vec<String>> {
     }
     if bench.doctor.is_none() {
         missing.push("doctor".into());
+    }
+    if bench.settings["rt"] == true && bench.why.is_none() {
+        missing.push("why (the flight recorder's causes, with --rt)".into());
     }
     match bench.runs.first() {
         None => missing.push("runs: none".into()),

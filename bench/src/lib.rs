@@ -10,4 +10,6 @@ pub mod cyclictest;
 pub mod doctor;
 pub mod files;
 pub mod pingpong;
+pub mod recorder;
 pub mod report;
+pub mod why;

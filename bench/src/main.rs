@@ -95,6 +95,39 @@ enum Command {
         #[arg(long)]
         facts: Option<PathBuf>,
     },
+    /// A 1 kHz timer loop with the controller's CPU and priority under the flight recorder
+    /// (a tracefs instance on its CPU): every wake-up later than --threshold-us is classified
+    /// by what held the CPU (a task by name and pid, an interrupt, a softirq, the vCPU not
+    /// running), with the evidence. --hog and --loopback inject a known cause. Needs root.
+    Why {
+        /// Seconds to run, at most 600.
+        #[arg(long, default_value_t = 10.0, value_parser = realtime::parse::positive_at_most(600.0))]
+        duration: f64,
+        /// Classify wake-ups this late or later (us), at most 100 000.
+        #[arg(long, default_value_t = 100.0, value_parser = realtime::parse::positive_at_most(100_000.0))]
+        threshold_us: f64,
+        /// Inject a SCHED_FIFO 90 thread on the loop's CPU that spins for BURST_MS every 500 ms.
+        #[arg(long, value_name = "BURST_MS", value_parser = realtime::parse::positive_at_most(100.0))]
+        hog: Option<f64>,
+        /// Inject loopback TCP traffic between two threads pinned to the loop's CPU (its
+        /// network softirqs).
+        #[arg(long, conflicts_with = "hog")]
+        loopback: bool,
+        /// Print the JSON report instead of the text.
+        #[arg(long)]
+        json: bool,
+        /// Write the JSON report to this file too.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run the same loop without the recorder (for the recorder's cost: compare the
+        /// wake-up percentiles of runs with and without it, interleaved).
+        #[arg(long, conflicts_with = "keep_traces")]
+        no_recorder: bool,
+        /// Keep each late wake-up's events in this folder (cycle-N.trace, as tracefs printed
+        /// them, the wake-up in the first line).
+        #[arg(long)]
+        keep_traces: Option<PathBuf>,
+    },
     /// Prints bench.json's JSON Schema, generated from its type (bench/bench.schema.json).
     Schema,
     /// Checks a benchmark folder's output, not its figures: bench.json read as its type (a
@@ -150,6 +183,28 @@ fn run(command: Command) -> Result<()> {
                 None => bench::doctor::Facts::read(steal_seconds as f64, loops.controller_cpu, rtla_seconds),
             };
             let report = bench::doctor::Doctor::of(facts, loops);
+            let text = serde_json::to_string_pretty(&report)? + "\n";
+            if let Some(out) = out {
+                safefile::write(&out, &text).with_context(|| format!("writing {}", out.display()))?;
+            }
+            print!("{}", if json { text } else { report.text() });
+            Ok(())
+        }
+        Command::Why { duration, threshold_us, hog, loopback, json, out, no_recorder, keep_traces } => {
+            let inject = match (hog, loopback) {
+                (Some(burst_ms), _) => Some(bench::why::Inject::Hog { fifo: 90, burst_ms, every_ms: 500.0 }),
+                (None, true) => Some(bench::why::Inject::Loopback),
+                (None, false) => None,
+            };
+            let options = bench::why::WhyOptions {
+                duration_s: duration,
+                threshold_us,
+                inject,
+                keep_traces,
+                record: !no_recorder,
+                ..bench::why::WhyOptions::controller()
+            };
+            let report = bench::why::run(&options)?;
             let text = serde_json::to_string_pretty(&report)? + "\n";
             if let Some(out) = out {
                 safefile::write(&out, &text).with_context(|| format!("writing {}", out.display()))?;

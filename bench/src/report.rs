@@ -223,6 +223,7 @@ pub fn report(dir: &Path, settings: serde_json::Value) -> Result<Bench> {
         goals,
         runs: reps.iter().enumerate().map(|(k, r)| run_of(k + 1, r)).collect(),
         doctor: doctor(dir)?,
+        why: causes(&reps)?,
     };
     safefile::write(&dir.join(record::files::BENCH), serde_json::to_string_pretty(&bench)? + "\n")?;
     plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
@@ -237,6 +238,32 @@ fn doctor(dir: &Path) -> Result<Option<crate::doctor::Doctor>> {
         return Ok(None);
     }
     files::read(&path).map(Some)
+}
+
+/// The repetitions' `why.json` summed, where there are any.
+fn causes(reps: &[Rep]) -> Result<Option<crate::bench_file::Causes>> {
+    let mut out: Option<crate::bench_file::Causes> = None;
+    for r in reps {
+        let Some(why) = read_optional::<crate::why::WhyReport>(&r.dir.join("why.json"))? else { continue };
+        let c = out.get_or_insert_with(|| crate::bench_file::Causes {
+            cycles: 0,
+            late_wakeups: 0,
+            classified: 0,
+            by_cause: Default::default(),
+            named: None,
+        });
+        c.cycles += why.cycles;
+        c.late_wakeups += why.late_wakeups;
+        c.classified += why.late.len();
+        for (cause, n) in why.by_cause {
+            *c.by_cause.entry(cause).or_insert(0) += n;
+        }
+    }
+    if let Some(c) = &mut out {
+        let unnamed: usize = ["unexplained", "not_recorded"].iter().filter_map(|k| c.by_cause.get(*k)).sum();
+        c.named = (c.classified > 0).then(|| 1.0 - unnamed as f64 / c.classified as f64);
+    }
+    Ok(out)
 }
 
 /// One repetition's figures, as bench.json keeps them.
@@ -588,6 +615,17 @@ pub fn table(bench: &Bench) -> String {
     for g in &bench.goals {
         let met = g.met.map_or("null".to_owned(), |m| m.to_string());
         out += &format!("| {} | {} | {met} |\n", g.goal, fmt(g.measured));
+    }
+    if let Some(c) = &bench.why {
+        let by: Vec<String> = c.by_cause.iter().map(|(k, n)| format!("{k} {n}")).collect();
+        out += &format!(
+            "\nWhy the loop's wake-ups were late (`puma-bench why`, the controller's CPU and priority, a repetition each): {} cycles, {} woke 100 us late or more, {} classified: {}; a named cause for {}.\n",
+            c.cycles,
+            c.late_wakeups,
+            c.classified,
+            by.join(", "),
+            c.named.map_or("none".to_owned(), |n| format!("{:.1} %", 100.0 * n))
+        );
     }
     if let Some(d) = &bench.doctor {
         out += &format!(

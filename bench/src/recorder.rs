@@ -1,0 +1,171 @@
+//! The flight recorder: a tracefs instance of its own (`/sys/kernel/tracing/instances/NAME`)
+//! that keeps the loop CPUs' scheduler, interrupt, IPI and page-fault events in the kernel's ring
+//! buffer, stamped with CLOCK_MONOTONIC (`trace_clock mono`) as the loops are. Nothing runs on the
+//! loops' path: the kernel writes the events, and the reader drains them when a late cycle is
+//! known, without stopping the recording (a frozen buffer, as this kernel has no snapshot one,
+//! stopped it for 40 ms a read on this machine: late cycles in those stretches had no events).
+//! Needs root.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// Where tracefs mounts.
+pub const TRACEFS: &str = "/sys/kernel/tracing";
+
+/// The events recorded: what can hold a CPU, and how a task came to run.
+pub const EVENTS: [&str; 14] = [
+    "sched/sched_switch",
+    "sched/sched_wakeup",
+    "irq/irq_handler_entry",
+    "irq/irq_handler_exit",
+    "irq/softirq_entry",
+    "irq/softirq_exit",
+    "irq_vectors/local_timer_entry",
+    "irq_vectors/local_timer_exit",
+    "irq_vectors/reschedule_entry",
+    "irq_vectors/reschedule_exit",
+    "irq_vectors/call_function_single_entry",
+    "irq_vectors/call_function_single_exit",
+    "ipi/ipi_send_cpu",
+    "exceptions/page_fault_user",
+];
+
+/// Removes the instances `PREFIX<pid>` whose process is gone (a recorder killed before it could
+/// remove its own).
+pub fn remove_stale(prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(Path::new(TRACEFS).join("instances")) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix(prefix).and_then(|p| p.parse::<u32>().ok()) else { continue };
+        if !Path::new("/proc").join(pid.to_string()).exists() {
+            let _ = std::fs::remove_dir(e.path());
+        }
+    }
+}
+
+/// A recording tracefs instance; removed when dropped.
+#[derive(Debug)]
+pub struct Recorder {
+    dir: PathBuf,
+    /// Events this kernel lacks (the architecture's vectors off x86, say): recorded without them.
+    pub missing: Vec<&'static str>,
+}
+
+fn write(path: &Path, value: &str) -> io::Result<()> {
+    std::fs::write(path, value).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+}
+
+/// `tracing_cpumask`'s hexadecimal form of a CPU set.
+pub fn cpumask(cpus: &[usize]) -> String {
+    let top = cpus.iter().copied().max().unwrap_or(0);
+    let mut words = vec![0u32; top / 32 + 1];
+    for &c in cpus {
+        words[c / 32] |= 1 << (c % 32);
+    }
+    words.iter().rev().map(|w| format!("{w:08x}")).collect::<Vec<_>>().join(",")
+}
+
+impl Recorder {
+    /// Creates the instance `name` on `cpus` with `buffer_kb` of ring buffer per CPU, and starts it.
+    pub fn start(name: &str, cpus: &[usize], buffer_kb: u32) -> io::Result<Self> {
+        let root = Path::new(TRACEFS);
+        if !root.join("instances").is_dir() {
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                format!("{TRACEFS} is not mounted (mount -t tracefs nodev {TRACEFS})"),
+            ));
+        }
+        let dir = root.join("instances").join(name);
+        if dir.exists() {
+            // A recorder of an earlier run that did not end: its name is ours.
+            let _ = std::fs::remove_dir(&dir);
+        }
+        std::fs::create_dir(&dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
+        // Made first, so that a configuration that fails still removes the instance (on drop).
+        let mut recorder = Recorder { dir, missing: Vec::new() };
+        recorder.missing = recorder.configure(cpus, buffer_kb)?;
+        Ok(recorder)
+    }
+
+    fn configure(&self, cpus: &[usize], buffer_kb: u32) -> io::Result<Vec<&'static str>> {
+        write(&self.dir.join("tracing_on"), "0")?;
+        write(&self.dir.join("trace_clock"), "mono")?;
+        write(&self.dir.join("tracing_cpumask"), &cpumask(cpus))?;
+        write(&self.dir.join("buffer_size_kb"), &buffer_kb.to_string())?;
+        let mut missing = Vec::new();
+        for event in EVENTS {
+            let enable = self.dir.join("events").join(event).join("enable");
+            if !enable.exists() {
+                missing.push(event);
+                continue;
+            }
+            write(&enable, "1")?;
+        }
+        write(&self.dir.join("tracing_on"), "1")?;
+        Ok(missing)
+    }
+
+    /// Takes every event recorded since the last read: `trace_pipe` read without blocking until
+    /// it is empty. Recording goes on meanwhile (nothing is frozen), and a read that does not
+    /// wait arms no wake-up on the loops' CPUs. Returns the text and how many events the ring
+    /// buffer overwrote before they were read (tracefs' `[LOST n EVENTS]` lines).
+    pub fn read(&self) -> io::Result<(String, u64)> {
+        use std::io::Read;
+        use std::os::unix::fs::OpenOptionsExt;
+        let path = self.dir.join("trace_pipe");
+        let mut pipe = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NONBLOCK)
+            .open(&path)
+            .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
+        let mut bytes = Vec::new();
+        let mut chunk = vec![0u8; 1 << 16];
+        loop {
+            match pipe.read(&mut chunk) {
+                Ok(0) => break,
+                Ok(n) => bytes.extend_from_slice(&chunk[..n]),
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(io::Error::new(e.kind(), format!("{}: {e}", path.display()))),
+            }
+        }
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        Ok((text.clone(), lost(&text)))
+    }
+}
+
+/// The events tracefs says it lost (`CPU:1 [LOST 120 EVENTS]`).
+pub fn lost(text: &str) -> u64 {
+    text.lines()
+        .filter_map(|l| l.split_once("[LOST ")?.1.split_whitespace().next()?.parse::<u64>().ok())
+        .sum()
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        let _ = std::fs::write(self.dir.join("tracing_on"), "0");
+        let _ = std::fs::remove_dir(&self.dir);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lost_events_are_counted() {
+        assert_eq!(
+            lost(
+                "CPU:1 [LOST 120 EVENTS]\n  x-1 [001] d.... 1.000001: page_fault_user: a=1\nCPU:1 [LOST 3 EVENTS]\n"
+            ),
+            123
+        );
+    }
+
+    #[test]
+    fn cpu_masks_in_words_of_32() {
+        assert_eq!(cpumask(&[1]), "00000002");
+        assert_eq!(cpumask(&[0, 1]), "00000003");
+        assert_eq!(cpumask(&[33, 2]), "00000002,00000004");
+    }
+}

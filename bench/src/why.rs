@@ -1,0 +1,485 @@
+//! `puma-bench why`: a 1 kHz timer loop with the controller's real-time settings, under the
+//! flight recorder, and every late wake-up classified (`lateness::classify`) with its evidence.
+//! It answers "why is this machine late" for the loop's own pattern, and, with an injection (a
+//! SCHED_FIFO hog above the loop, loopback network load pinned to its CPU), it proves the
+//! attribution: the tests assert that the injected cause is the one named.
+//!
+//! The loop records each late wake-up in a fixed queue (no allocation on its path); the
+//! reader, on another CPU, looks at the queue every 20 ms and, where a late wake-up waits,
+//! drains the recorder and classifies the wake-ups from its events.
+
+use crate::recorder::Recorder;
+use anyhow::{Context, Result};
+use lateness::{Attribution, Late};
+use realtime::RtOptions;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// A load to inject while the loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "inject")]
+pub enum Inject {
+    /// A thread on the loop's CPU at SCHED_FIFO `fifo` (above the loop's) that spins for
+    /// `burst_ms` every `every_ms`.
+    Hog {
+        /// Its priority.
+        fifo: i32,
+        /// How long each burst spins (ms).
+        burst_ms: f64,
+        /// How often a burst starts (ms).
+        every_ms: f64,
+    },
+    /// Two threads on the loop's CPU (not real time) streaming TCP to each other over loopback
+    /// without pause: the network's receive softirq runs on that CPU.
+    Loopback,
+}
+
+/// What to run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WhyOptions {
+    /// The loop's CPU.
+    pub cpu: usize,
+    /// The loop's SCHED_FIFO priority.
+    pub fifo: i32,
+    /// How long (s).
+    pub duration_s: f64,
+    /// A wake-up this late or later is classified (us).
+    pub threshold_us: f64,
+    /// The injected load, if any.
+    pub inject: Option<Inject>,
+    /// Whether the flight recorder runs (off: the same loop without it, for its cost).
+    pub record: bool,
+    /// Where to keep each late wake-up's events as tracefs printed them (`cycle-N.trace`, the
+    /// late wake-up in its first line): the classifier's test fixtures are such files.
+    pub keep_traces: Option<std::path::PathBuf>,
+}
+
+impl WhyOptions {
+    /// The controller's CPU and priority (`RtOptions::CONTROLLER`), 10 s, 100 us.
+    pub fn controller() -> Self {
+        WhyOptions {
+            cpu: RtOptions::CONTROLLER.cpu.unwrap_or(1),
+            fifo: RtOptions::CONTROLLER.fifo.unwrap_or(81),
+            duration_s: 10.0,
+            threshold_us: 100.0,
+            inject: None,
+            record: true,
+            keep_traces: None,
+        }
+    }
+}
+
+/// A late wake-up and its classification.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LateWake {
+    /// The cycle.
+    pub cycle: u64,
+    /// When it was due (CLOCK_MONOTONIC ns).
+    pub due_ns: u64,
+    /// The classification.
+    #[serde(flatten)]
+    pub attribution: Attribution,
+}
+
+/// What `why` found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WhyReport {
+    /// The loop's CPU.
+    pub cpu: usize,
+    /// The loop's thread id.
+    pub pid: u32,
+    /// The injected load's thread id, where one ran.
+    pub inject_pid: Option<u32>,
+    /// The injection.
+    pub inject: Option<Inject>,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Whether the flight recorder ran.
+    pub recorded: bool,
+    /// Every wake-up's lateness (us): p50, p99, p99.9, max.
+    pub wake_latency_us: [f64; 4],
+    /// Wake-ups at or above the threshold (classified where the recorder ran).
+    pub late_wakeups: u64,
+    /// The injected hog's bursts (CLOCK_MONOTONIC ns, from and to).
+    pub bursts_ns: Vec<(u64, u64)>,
+    /// The threshold (us).
+    pub threshold_us: f64,
+    /// Late wake-ups per cause kind.
+    pub by_cause: BTreeMap<String, usize>,
+    /// Late wake-ups the queue could not hold (the reader fell behind).
+    pub dropped: u64,
+    /// Events this kernel does not have, recorded without.
+    pub missing_events: Vec<String>,
+    /// How many times the recorder was read.
+    pub reads: usize,
+    /// Events the ring buffer overwrote before they were read (a late wake-up among them is
+    /// not recorded).
+    pub lost_events: u64,
+    /// Every late wake-up, in order.
+    pub late: Vec<LateWake>,
+}
+
+impl WhyReport {
+    /// The fraction of late wake-ups whose cause satisfies `pred` (NaN with none).
+    pub fn share(&self, pred: impl Fn(&lateness::Cause) -> bool) -> f64 {
+        self.late.iter().filter(|l| pred(&l.attribution.cause)).count() as f64 / self.late.len() as f64
+    }
+
+    /// The report's text: the counts, then the worst wake-ups with their evidence.
+    pub fn text(&self) -> String {
+        let mut out = format!(
+            "puma-bench why: {} cycles on CPU {} (pid {}), {} woke {} us late or more",
+            self.cycles, self.cpu, self.pid, self.late_wakeups, self.threshold_us
+        );
+        let [p50, p99, p999, max] = self.wake_latency_us;
+        out += &format!(
+            "; wake-up lateness p50/p99/p99.9/max {p50:.1}/{p99:.1}/{p999:.1}/{max:.1} us{}",
+            if self.recorded { "" } else { " (no recorder)" }
+        );
+        if let (Some(i), Some(p)) = (&self.inject, self.inject_pid) {
+            out += &format!(", injected {} (pid {p})", serde_json::to_string(i).unwrap_or_default());
+        }
+        out += "\n";
+        for (cause, n) in &self.by_cause {
+            out += &format!("  {cause:<18}{n}\n");
+        }
+        let mut worst: Vec<&LateWake> = self.late.iter().collect();
+        worst.sort_by(|a, b| b.attribution.late_us.total_cmp(&a.attribution.late_us));
+        for w in worst.iter().take(5) {
+            let evidence: Vec<String> = w
+                .attribution
+                .evidence
+                .iter()
+                .map(|s| format!("{} {:.0} us", serde_json::to_string(&s.what).unwrap_or_default(), s.us))
+                .collect();
+            out += &format!(
+                "  cycle {}: {:.0} us late: {} ({})\n",
+                w.cycle,
+                w.attribution.late_us,
+                w.attribution.cause.kind(),
+                evidence.join(", ")
+            );
+        }
+        if self.dropped > 0 {
+            out += &format!("  {} late wake-ups not classified: the reader fell behind\n", self.dropped);
+        }
+        out
+    }
+}
+
+/// How many late wake-ups the loop can hand over between two reads.
+const QUEUE: usize = 1024;
+/// How often the reader freezes the recorder.
+/// Often enough that the ring buffer still holds a late wake-up's events under heavy load
+/// (loopback TCP fills 8 MB in some 80 ms here).
+const READ_EVERY: Duration = Duration::from_millis(20);
+
+fn gettid() -> u32 {
+    // SAFETY: gettid has no preconditions.
+    unsafe { libc::gettid() as u32 }
+}
+
+/// The recorder's tracefs instance: this prefix and the process's id.
+const INSTANCE: &str = "puma-why-";
+
+/// What the loop hands the reader: each late wake-up and its cycle.
+type LateQueue = heapless::spsc::Queue<(u64, Late), QUEUE>;
+
+/// What the loop reports when it ends.
+struct LoopEnd {
+    /// The cycles run (fewer than asked where a signal ended the loop).
+    cycles: u64,
+    pid: u32,
+    dropped: u64,
+    late_wakeups: u64,
+    wake: hdrhistogram::Histogram<u64>,
+}
+
+/// Runs the loop, the injection and the recorder; classifies every late wake-up.
+pub fn run(o: &WhyOptions) -> Result<WhyReport> {
+    // Ctrl-C ends the loop at its next cycle, and the recorder is removed as at the end.
+    realtime::signals::install();
+    crate::recorder::remove_stale(INSTANCE);
+    let recorder = o
+        .record
+        .then(|| Recorder::start(&format!("{INSTANCE}{}", std::process::id()), &[o.cpu], 8192))
+        .transpose()
+        .context("starting the flight recorder")?;
+    let bursts = Arc::new(Mutex::new(Vec::new()));
+    let stop = Arc::new(AtomicBool::new(false));
+    let inject_pid = Arc::new(Mutex::new(None));
+    let injector = o
+        .inject
+        .map(|i| spawn_injection(i, o.cpu, stop.clone(), inject_pid.clone(), bursts.clone()))
+        .transpose()?;
+    let queue: &'static mut LateQueue = Box::leak(Box::new(heapless::spsc::Queue::new()));
+    let (producer, consumer) = queue.split();
+    let loop_done = Arc::new(AtomicBool::new(false));
+    let looper = spawn_loop(o, producer, loop_done.clone())?;
+    let read = read_and_classify(o, recorder.as_ref(), consumer, &loop_done)?;
+    stop.store(true, Ordering::Release);
+    if let Some(handle) = injector {
+        handle.join().map_err(|_| anyhow::anyhow!("the injection thread panicked"))??;
+    }
+    let end = looper.join().map_err(|_| anyhow::anyhow!("the loop panicked"))??;
+    let mut by_cause = BTreeMap::new();
+    for l in &read.late {
+        *by_cause.entry(l.attribution.cause.kind().to_owned()).or_insert(0) += 1;
+    }
+    let inject_pid = *inject_pid.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
+    Ok(WhyReport {
+        cpu: o.cpu,
+        pid: end.pid,
+        inject_pid,
+        inject: o.inject,
+        cycles: end.cycles,
+        threshold_us: o.threshold_us,
+        by_cause,
+        dropped: end.dropped,
+        missing_events: recorder.iter().flat_map(|r| &r.missing).map(|s| s.to_string()).collect(),
+        recorded: recorder.is_some(),
+        wake_latency_us: [50.0, 99.0, 99.9, 100.0]
+            .map(|q| end.wake.value_at_quantile(q / 100.0) as f64 / 1e3),
+        late_wakeups: end.late_wakeups,
+        bursts_ns: bursts.lock().map(|b| b.clone()).unwrap_or_default(),
+        reads: read.reads,
+        lost_events: read.lost_events,
+        late: read.late,
+    })
+}
+
+/// The 1 kHz loop on its CPU: absolute deadlines, each wake-up's lateness in a histogram, the
+/// late ones handed over (allocation-free: the histogram is made before, the queue is fixed).
+fn spawn_loop(
+    o: &WhyOptions,
+    mut producer: heapless::spsc::Producer<'static, (u64, Late)>,
+    done: Arc<AtomicBool>,
+) -> Result<std::thread::JoinHandle<Result<LoopEnd>>> {
+    let (cpu, fifo, threshold_ns) = (o.cpu, o.fifo, (o.threshold_us * 1e3) as u64);
+    let cycles = (o.duration_s * 1000.0).round() as u64;
+    Ok(std::thread::Builder::new().name("puma-why-loop".into()).spawn(move || -> Result<LoopEnd> {
+        let rt = RtOptions {
+            fifo: Some(fifo),
+            cpu: Some(cpu),
+            mlock: true,
+            strict: true,
+            ..RtOptions::CONTROLLER
+        };
+        let (_report, _hold) = rt.apply().context("the loop's real-time settings")?;
+        let pid = gettid();
+        let (mut dropped, mut late_wakeups) = (0, 0);
+        let mut wake = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1_000_000_000, 3)?;
+        let period = 1_000_000;
+        let mut due = realtime::clock::monotonic_ns() + period;
+        for cycle in 0..cycles {
+            if realtime::signals::termination_requested() {
+                break;
+            }
+            realtime::clock::sleep_until(due);
+            let woke = realtime::clock::monotonic_ns();
+            wake.saturating_record(woke.saturating_sub(due).max(1));
+            if woke >= due + threshold_ns {
+                late_wakeups += 1;
+                let late = Late { cpu: cpu as u32, pid, due_ns: due, woke_ns: woke };
+                dropped += u64::from(producer.enqueue((cycle, late)).is_err());
+            }
+            due += period;
+            while due <= woke {
+                due += period;
+            }
+        }
+        done.store(true, Ordering::Release);
+        Ok(LoopEnd { cycles: wake.len(), pid, dropped, late_wakeups, wake })
+    })?)
+}
+
+/// What the reader found.
+struct Read {
+    late: Vec<LateWake>,
+    reads: usize,
+    lost_events: u64,
+}
+
+/// The reader, off the loop's CPU: every [`READ_EVERY`], where late wake-ups wait, drains the
+/// recorder and classifies them from the events in their windows.
+fn read_and_classify(
+    o: &WhyOptions,
+    recorder: Option<&Recorder>,
+    mut consumer: heapless::spsc::Consumer<'static, (u64, Late)>,
+    loop_done: &AtomicBool,
+) -> Result<Read> {
+    // The reader's own reads are long system calls (the kernel formats megabytes of events): on a
+    // kernel without full preemption they would hold the loop's CPU. Keep it off that CPU.
+    keep_off(o.cpu);
+    let mut read = Read { late: Vec::new(), reads: 0, lost_events: 0 };
+    // The previous read's lines from the moment of its dequeue on: a wake-up dequeued now may
+    // have woken after that dequeue, before that read.
+    let mut tail = String::new();
+    loop {
+        let finished = loop_done.load(Ordering::Acquire);
+        std::thread::sleep(READ_EVERY);
+        let dequeued_ns = realtime::clock::monotonic_ns();
+        let mut pending = Vec::new();
+        while let Some(item) = consumer.dequeue() {
+            pending.push(item);
+        }
+        if let Some(recorder) = recorder.filter(|_| !pending.is_empty()) {
+            let (text, lost) = recorder.read().context("reading the flight recorder")?;
+            (read.reads, read.lost_events) = (read.reads + 1, read.lost_events + lost);
+            if lost > 0 {
+                // What came before the loss is not whole: the classifier starts from this read.
+                tail.clear();
+            }
+            let windows = windows(&pending, tail.lines().chain(text.lines()));
+            for ((cycle, l), lines) in pending.iter().zip(&windows) {
+                if let Some(dir) = &o.keep_traces {
+                    keep(dir, *cycle, l, lines)?;
+                }
+                let events: Vec<lateness::Event> =
+                    lines.iter().filter_map(|line| lateness::event::parse_line(line)).collect();
+                let attribution = lateness::classify(l, &events);
+                read.late.push(LateWake { cycle: *cycle, due_ns: l.due_ns, attribution });
+            }
+            tail = since(&text, dequeued_ns.saturating_sub(KEEP_BEFORE_NS));
+        }
+        if finished {
+            return Ok(read);
+        }
+    }
+}
+
+/// Each late wake-up's lines: from [`KEEP_BEFORE_NS`] before it was due to [`KEEP_AFTER_NS`]
+/// after it woke. Only these are parsed (under loopback load a read holds a million events a
+/// second). The wake-ups and the lines are both in time order: one sweep.
+fn windows<'a>(pending: &[(u64, Late)], lines: impl Iterator<Item = &'a str>) -> Vec<Vec<&'a str>> {
+    let window = |l: &Late| (l.due_ns.saturating_sub(KEEP_BEFORE_NS), l.woke_ns + KEEP_AFTER_NS);
+    let mut out: Vec<Vec<&str>> = vec![Vec::new(); pending.len()];
+    let mut first = 0;
+    for line in lines {
+        let Some(ts) = lateness::event::timestamp_ns(line) else { continue };
+        while first < pending.len() && window(&pending[first].1).1 < ts {
+            first += 1;
+        }
+        for (k, (_, l)) in pending.iter().enumerate().skip(first) {
+            let (from, to) = window(l);
+            if from > ts {
+                break;
+            }
+            if ts <= to {
+                out[k].push(line);
+            }
+        }
+    }
+    out
+}
+
+/// How far before a late wake-up's due time a kept trace begins, and after its wake-up it ends.
+const KEEP_BEFORE_NS: u64 = 5_000_000;
+const KEEP_AFTER_NS: u64 = 500_000;
+
+/// The lines of a read from `from_ns` on.
+fn since(text: &str, from_ns: u64) -> String {
+    let start = text
+        .lines()
+        .position(|l| lateness::event::timestamp_ns(l).is_some_and(|ts| ts >= from_ns))
+        .unwrap_or(usize::MAX);
+    text.lines().skip(start).map(|l| format!("{l}\n")).collect()
+}
+
+/// Writes a late wake-up's events, on its CPU, as tracefs printed them.
+fn keep(dir: &std::path::Path, cycle: u64, l: &Late, lines: &[&str]) -> Result<()> {
+    let mut out = format!("# late cpu={} pid={} due_ns={} woke_ns={}\n", l.cpu, l.pid, l.due_ns, l.woke_ns);
+    for line in lines {
+        out += line;
+        out += "\n";
+    }
+    safefile::out_dir(dir).context("the traces' folder")?;
+    let path = dir.join(format!("cycle-{cycle}.trace"));
+    safefile::write(&path, out).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Moves the calling thread to every online CPU but `cpu` (where there is another).
+fn keep_off(cpu: usize) {
+    let Some(ids) = core_affinity::get_core_ids() else { return };
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes within it.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    let mut any = false;
+    for id in ids.iter().filter(|id| id.id != cpu) {
+        // SAFETY: the set is valid and the CPU number is the kernel's own.
+        unsafe { libc::CPU_SET(id.id, &mut set) };
+        any = true;
+    }
+    if any {
+        // SAFETY: a valid set of the right size, for the calling thread (0).
+        unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
+    }
+}
+
+fn spawn_injection(
+    inject: Inject,
+    cpu: usize,
+    stop: Arc<AtomicBool>,
+    pid: Arc<Mutex<Option<u32>>>,
+    bursts: Arc<Mutex<Vec<(u64, u64)>>>,
+) -> Result<std::thread::JoinHandle<Result<()>>> {
+    Ok(std::thread::Builder::new().name("puma-why-inject".into()).spawn(move || -> Result<()> {
+        if let Ok(mut p) = pid.lock() {
+            *p = Some(gettid());
+        }
+        match inject {
+            Inject::Hog { fifo, burst_ms, every_ms } => {
+                let rt = RtOptions {
+                    fifo: Some(fifo),
+                    cpu: Some(cpu),
+                    mlock: false,
+                    strict: true,
+                    ..RtOptions::default()
+                };
+                let (_report, _hold) = rt.apply().context("the hog's real-time settings")?;
+                let (burst, every) = ((burst_ms * 1e6) as u64, (every_ms * 1e6) as u64);
+                let mut next = realtime::clock::monotonic_ns() + every;
+                while !stop.load(Ordering::Acquire) {
+                    realtime::clock::sleep_until(next);
+                    let from = realtime::clock::monotonic_ns();
+                    let until = from + burst;
+                    while realtime::clock::monotonic_ns() < until {
+                        std::hint::spin_loop();
+                    }
+                    if let Ok(mut b) = bursts.lock() {
+                        b.push((from, until));
+                    }
+                    next += every;
+                }
+            }
+            Inject::Loopback => {
+                let rt = RtOptions { cpu: Some(cpu), strict: true, ..RtOptions::default() };
+                let (_report, _hold) = rt.apply().context("pinning the loopback sender")?;
+                let listener = std::net::TcpListener::bind("127.0.0.1:0").context("a loopback listener")?;
+                let mut sender = std::net::TcpStream::connect(listener.local_addr()?)?;
+                let (mut receiver, _) = listener.accept()?;
+                // The receiver on the same CPU: the receive path runs there, in the NET_RX
+                // softirq and in the receiver's own system calls (a socket its owner holds
+                // takes the packets in its backlog); without full preemption both hold the loop.
+                let reader = std::thread::Builder::new().name("puma-why-recv".into()).spawn(
+                    move || -> Result<()> {
+                        let (_report, _hold) = rt.apply().context("pinning the loopback receiver")?;
+                        let mut sink = vec![0u8; 1 << 20];
+                        // Until the sender closes: it stops when told.
+                        while std::io::Read::read(&mut receiver, &mut sink)? > 0 {}
+                        Ok(())
+                    },
+                )?;
+                let payload = vec![0u8; 1 << 18];
+                while !stop.load(Ordering::Acquire) {
+                    std::io::Write::write_all(&mut sender, &payload)?;
+                }
+                drop(sender);
+                reader.join().map_err(|_| anyhow::anyhow!("the loopback receiver panicked"))??;
+            }
+        }
+        Ok(())
+    })?)
+}

@@ -1,0 +1,37 @@
+//! Why a cycle was late. The kernel's own events on the loop's CPU (scheduler switches and
+//! wake-ups, hard and soft interrupts, the architecture's vectors, IPIs, page faults), as tracefs
+//! prints them ([`event`]), and each late wake-up classified by what held the CPU while the loop
+//! was due ([`classify`]): another task (named), an interrupt or softirq (named), the vCPU not
+//! running, or unexplained, with the shares as evidence. A late cycle whose own compute overran,
+//! or whose peer's sample came late, is told from the loop's telemetry before the trace is read.
+//!
+//! Pure: text and times in, a verdict out; the recorder around it (a tracefs instance, frozen and
+//! read around each late cycle) is I/O and lives with the process that runs it.
+
+#![warn(missing_docs)]
+
+pub mod classify;
+pub mod event;
+
+pub use classify::{Attribution, Cause, Late, Share, classify};
+pub use event::{Event, Kind, Task};
+
+/// A kept trace (`puma-bench why --keep-traces`): its first line names the late wake-up
+/// (`# late cpu=1 pid=123 due_ns=... woke_ns=...`), the rest are tracefs' lines.
+pub fn fixture(text: &str) -> Result<(Late, Vec<Event>), String> {
+    let head = text.lines().next().and_then(|l| l.strip_prefix("# late ")).ok_or("no '# late' first line")?;
+    let value = |key: &str| -> Result<u64, String> {
+        head.split_whitespace()
+            .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+            .ok_or(format!("no {key} in the first line"))?
+            .parse()
+            .map_err(|e| format!("{key}: {e}"))
+    };
+    let late = Late {
+        cpu: value("cpu")? as u32,
+        pid: value("pid")? as u32,
+        due_ns: value("due_ns")?,
+        woke_ns: value("woke_ns")?,
+    };
+    Ok((late, event::parse(text)))
+}
