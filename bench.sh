@@ -65,7 +65,7 @@ install cyclictest rt-tests
 [ "$stress" = 1 ] && install stress-ng stress-ng
 
 echo "bench.sh: building (release)" >&2
-cargo build --release -q -p bench -p emulator -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
+cargo build --release -q -p bench -p launcher -p emulator -p controller -p monitor || { echo "bench.sh: the build failed" >&2; exit 1; }
 bin=target/release
 
 # The machine first: what it is and what to change (kept in bench.json).
