@@ -151,6 +151,7 @@ pub fn checks(f: &Facts, loops: &Loops) -> Vec<Check> {
         cpufreq(f, loops),
         smt(f, loops),
         irq_affinity(f, loops),
+        damon(f, loops),
         rt_throttling(f),
         transparent_hugepages(f),
         swap(f),
@@ -500,6 +501,36 @@ fn irq_affinity(f: &Facts, loops: &Loops) -> Check {
         numbers.join(" ")
     );
     change("irq_affinity", found, to)
+}
+
+fn damon(f: &Facts, loops: &Loops) -> Check {
+    let quiet = loops.quiet(&f.online_cpus);
+    let on_loops: Vec<&(String, String)> =
+        f.kdamonds.iter().filter(|(_, cpus)| cpu_list(cpus).iter().any(|c| quiet.contains(c))).collect();
+    if on_loops.is_empty() {
+        return ok(
+            "damon",
+            if f.kdamonds.is_empty() {
+                "no DAMON monitor runs"
+            } else {
+                "DAMON's monitors keep off the loops' CPUs"
+            },
+        );
+    }
+    let names: Vec<String> = on_loops.iter().map(|(n, cpus)| format!("{n} (CPUs {cpus})")).collect();
+    let housekeeping: Vec<String> =
+        f.online_cpus.iter().filter(|c| !quiet.contains(c)).map(usize::to_string).collect();
+    change(
+        "damon",
+        format!(
+            "{} may run on a loop's CPU: DAMON, the kernel's memory-access monitor, works in kernel code that does not preempt (puma-bench why found it holding the controller's CPU)",
+            names.join(", ")
+        ),
+        format!(
+            "echo off > /sys/kernel/mm/damon/admin/kdamonds/N/state for each, or keep them off the loops' CPUs: taskset -pc {} $(pgrep kdamond)",
+            housekeeping.join(",")
+        ),
+    )
 }
 
 fn rt_throttling(f: &Facts) -> Check {

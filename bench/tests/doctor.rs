@@ -69,6 +69,7 @@ fn the_project_machine_is_told_what_keeps_it_from_real_time_and_how_to_change_it
             ("cpufreq", Unknown),
             ("smt", Ok),
             ("irq_affinity", Change),
+            ("damon", Ok),
             ("rt_throttling", Ok),
             ("thp", Ok),
             ("swap", Ok),
@@ -102,8 +103,15 @@ fn the_project_machine_is_told_what_keeps_it_from_real_time_and_how_to_change_it
     assert!(by_id(&d, "irq_affinity").found.contains("36 virtio1-req.0"));
     assert!(to("irq_affinity").contains("echo 0 > /proc/irq/$i/smp_affinity_list"));
     assert!(by_id(&d, "hypervisor").found.contains("steal over 1 s"));
+    // The fixture was read before the doctor knew DAMON: none listed, ok; this guest's own
+    // kdamond.0 on both CPUs is a change.
+    let mut with_damon = kvm_guest();
+    with_damon.kdamonds = vec![("kdamond.0".into(), "0-1".into())];
+    let damon = Doctor::of(with_damon, Loops::trio());
+    assert_eq!(by_id(&damon, "damon").verdict, Change);
+    assert!(by_id(&damon, "damon").change.as_deref().unwrap().contains("taskset -pc 0 $(pgrep kdamond)"));
     assert_eq!(d.count(Change), 9);
-    assert!(d.text().ends_with("9 to change, 2 unknown, 6 ok\n"), "{}", d.text());
+    assert!(d.text().ends_with("9 to change, 2 unknown, 7 ok\n"), "{}", d.text());
 }
 
 #[test]
@@ -133,6 +141,8 @@ fn single_changes_flip_single_checks() {
     assert_eq!(flipped(&|f| f.cpus[2].governor = "powersave".into()), ["cpufreq"]);
     assert_eq!(flipped(&|f| f.irqs[0].per_cpu[3] = 5), ["irq_affinity"]);
     assert_eq!(flipped(&|f| f.irqbalance = true), ["irq_affinity"]);
+    assert_eq!(flipped(&|f| f.kdamonds = vec![("kdamond.0".into(), "0-3".into())]), ["damon"]);
+    assert!(flipped(&|f| f.kdamonds = vec![("kdamond.0".into(), "0-1".into())]).is_empty());
     assert_eq!(flipped(&|f| f.thp_enabled = "[always] madvise never".into()), ["thp"]);
     assert_eq!(flipped(&|f| f.swap_kb = Some(4 << 20)), ["swap"]);
     assert_eq!(flipped(&|f| f.rt_runtime_us = Some(500_000)), ["rt_throttling"]);
@@ -169,7 +179,7 @@ fn the_command_reads_this_machine_and_checks_a_saved_report_again_alike() {
     };
     let text = run(&["--steal-seconds", "0", "--rtla-seconds", "0", "--out", out.to_str().unwrap()]);
     let saved: Doctor = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    assert_eq!(saved.checks.len(), 17);
+    assert_eq!(saved.checks.len(), 18);
     assert!(text.starts_with("puma-bench doctor: Linux "), "{text}");
     assert_eq!(text, saved.text(), "the text is the saved report's");
     let again: Doctor = serde_json::from_str(&run(&["--json", "--facts", out.to_str().unwrap()])).unwrap();

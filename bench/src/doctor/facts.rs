@@ -93,6 +93,10 @@ pub struct Facts {
     pub irqs: Vec<Irq>,
     /// Whether an irqbalance process runs.
     pub irqbalance: bool,
+    /// The DAMON monitor threads running (`kdamond.N`): their number and the CPUs each may run
+    /// on (`/proc/PID/status` `Cpus_allowed_list`).
+    #[serde(default)]
+    pub kdamonds: Vec<(String, String)>,
     /// `kernel.sched_rt_runtime_us` (-1: no throttling).
     pub rt_runtime_us: Option<i64>,
     /// `kernel.sched_rt_period_us`.
@@ -182,6 +186,25 @@ fn process_runs(comm: &str) -> bool {
     entries.flatten().any(|e| read(e.path().join("comm")) == comm)
 }
 
+/// The processes whose name starts with `prefix`: their name and `Cpus_allowed_list`.
+fn processes(prefix: &str) -> Vec<(String, String)> {
+    let Ok(entries) = std::fs::read_dir("/proc") else { return Vec::new() };
+    let mut found: Vec<(String, String)> = entries
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().bytes().all(|b| b.is_ascii_digit()))
+        .filter_map(|e| {
+            let comm = read(e.path().join("comm"));
+            comm.starts_with(prefix).then(|| {
+                let status = read(e.path().join("status"));
+                let cpus = status.lines().find_map(|l| l.strip_prefix("Cpus_allowed_list:")).unwrap_or("");
+                (comm, cpus.trim().to_owned())
+            })
+        })
+        .collect();
+    found.sort();
+    found
+}
+
 fn cpu_facts(cpu: usize) -> CpuFacts {
     let dir = Path::new("/sys/devices/system/cpu").join(format!("cpu{cpu}"));
     let idle_states = (0..)
@@ -244,6 +267,7 @@ impl Facts {
             smt_active: read("/sys/devices/system/cpu/smt/active"),
             irqs,
             irqbalance: process_runs("irqbalance"),
+            kdamonds: processes("kdamond"),
             rt_runtime_us: number("/proc/sys/kernel/sched_rt_runtime_us"),
             rt_period_us: number("/proc/sys/kernel/sched_rt_period_us"),
             thp_enabled: read("/sys/kernel/mm/transparent_hugepage/enabled"),
