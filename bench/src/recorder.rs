@@ -55,6 +55,15 @@ fn write(path: &Path, value: &str) -> io::Result<()> {
     std::fs::write(path, value).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))
 }
 
+/// Mounts tracefs where it belongs (root only), as `mount -t tracefs nodev /sys/kernel/tracing`.
+fn mount_tracefs() -> io::Result<()> {
+    let c = |s: &str| std::ffi::CString::new(s).map_err(io::Error::other);
+    let (source, target, kind) = (c("nodev")?, c(TRACEFS)?, c("tracefs")?);
+    // SAFETY: valid NUL-terminated strings; no data argument.
+    let rc = unsafe { libc::mount(source.as_ptr(), target.as_ptr(), kind.as_ptr(), 0, std::ptr::null()) };
+    if rc == 0 { Ok(()) } else { Err(io::Error::last_os_error()) }
+}
+
 /// `tracing_cpumask`'s hexadecimal form of a CPU set.
 pub fn cpumask(cpus: &[usize]) -> String {
     let top = cpus.iter().copied().max().unwrap_or(0);
@@ -70,10 +79,9 @@ impl Recorder {
     pub fn start(name: &str, cpus: &[usize], buffer_kb: u32) -> io::Result<Self> {
         let root = Path::new(TRACEFS);
         if !root.join("instances").is_dir() {
-            return Err(io::Error::new(
-                io::ErrorKind::NotFound,
-                format!("{TRACEFS} is not mounted (mount -t tracefs nodev {TRACEFS})"),
-            ));
+            mount_tracefs().map_err(|e| {
+                io::Error::new(e.kind(), format!("{TRACEFS} is not mounted, and mounting it failed: {e}"))
+            })?;
         }
         let dir = root.join("instances").join(name);
         if dir.exists() {
