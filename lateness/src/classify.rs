@@ -66,10 +66,6 @@ pub enum Cause {
     /// Nothing ran and no event came: the vCPU was not running (the host took it, or woke a
     /// halted vCPU late), or on bare metal an idle state's exit.
     VcpuNotRunning,
-    /// The loop's own compute overran (from its telemetry, not the trace).
-    OwnCompute,
-    /// The sample the loop waited for came late because its peer was late (from telemetry).
-    PeerLate,
     /// No event before the loop was due: the recording did not cover the moment (it had not
     /// started, or its ring buffer overwrote the events before they were read).
     NotRecorded,
@@ -86,8 +82,6 @@ impl Cause {
             Cause::Softirq { .. } => "softirq",
             Cause::Vector { .. } => "vector",
             Cause::VcpuNotRunning => "vcpu_not_running",
-            Cause::OwnCompute => "own_compute",
-            Cause::PeerLate => "peer_late",
             Cause::NotRecorded => "not_recorded",
             Cause::Unexplained => "unexplained",
         }

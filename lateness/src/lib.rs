@@ -2,8 +2,8 @@
 //! wake-ups, hard and soft interrupts, the architecture's vectors, IPIs, page faults), as tracefs
 //! prints them ([`event`]), and each late wake-up classified by what held the CPU while the loop
 //! was due ([`classify`]): another task (named), an interrupt or softirq (named), the vCPU not
-//! running, or unexplained, with the shares as evidence. A late cycle whose own compute overran,
-//! or whose peer's sample came late, is told from the loop's telemetry before the trace is read.
+//! running, or unexplained, with the shares as evidence. (A loop's own overrun, or a peer's late
+//! sample, shows in the loop's telemetry, not on its CPU: the trio's recorder will tell those.)
 //!
 //! Pure: text and times in, a verdict out; the recorder around it (a tracefs instance, frozen and
 //! read around each late cycle) is I/O and lives with the process that runs it.
