@@ -194,8 +194,16 @@ fn a_real_time_run_records_one_tick_in_five_and_summarises_every_one() {
     }
     let (header, rows) = csv_rows(&out.join("trace.csv"));
     assert_eq!(rows.len() as u64, summary["monitor"]["trace_rows"].as_u64().unwrap());
+    // A cycle without a fresh state answers an old one again: its telemetry makes no row of a
+    // state of its own (CI's host once stole 800 ms of a 3 s run: 282 such cycles, 538 rows).
     let all = received("telemetry");
-    assert!((rows.len() as u64 * 5).abs_diff(all) <= all / 50 + 20, "{} rows of {all}", rows.len());
+    let stale = summary["controller"]["stale_state_cycles"].as_u64().unwrap_or(0);
+    let fresh = all.saturating_sub(stale);
+    assert!(
+        (rows.len() as u64 * 5).abs_diff(fresh) <= fresh / 50 + 20,
+        "{} rows of {all} cycles, {stale} of them without a fresh state",
+        rows.len()
+    );
     // The summary is over every tick; the rows kept are a fair sample of them: their rms task
     // error is the summary's within 5 %.
     let tracking = &summary["tracking"];
