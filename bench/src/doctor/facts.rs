@@ -181,20 +181,17 @@ fn pm_qos_now() -> Option<i64> {
     Some(i64::from(i32::from_ne_bytes(value)))
 }
 
-fn process_runs(comm: &str) -> bool {
-    let Ok(entries) = std::fs::read_dir("/proc") else { return false };
-    entries.flatten().any(|e| read(e.path().join("comm")) == comm)
-}
-
-/// The processes whose name starts with `prefix`: their name and `Cpus_allowed_list`.
-fn processes(prefix: &str) -> Vec<(String, String)> {
+/// The processes whose name is one of `names` or starts with one of `prefixes`, in one scan of
+/// `/proc`: their name and `Cpus_allowed_list`, sorted.
+fn processes(names: &[&str], prefixes: &[&str]) -> Vec<(String, String)> {
     let Ok(entries) = std::fs::read_dir("/proc") else { return Vec::new() };
     let mut found: Vec<(String, String)> = entries
         .flatten()
         .filter(|e| e.file_name().to_string_lossy().bytes().all(|b| b.is_ascii_digit()))
         .filter_map(|e| {
             let comm = read(e.path().join("comm"));
-            comm.starts_with(prefix).then(|| {
+            let wanted = names.contains(&comm.as_str()) || prefixes.iter().any(|p| comm.starts_with(p));
+            wanted.then(|| {
                 let status = read(e.path().join("status"));
                 let cpus = status.lines().find_map(|l| l.strip_prefix("Cpus_allowed_list:")).unwrap_or("");
                 (comm, cpus.trim().to_owned())
@@ -225,8 +222,6 @@ fn cpu_facts(cpu: usize) -> CpuFacts {
     }
 }
 
-const TRACEFS: &str = "/sys/kernel/tracing";
-
 impl Facts {
     /// Reads this machine, sampling steal time over `steal_s` seconds (0: not sampled) and
     /// running `rtla timerlat` on `rtla_cpu` for `rtla_s` seconds where the kernel has the tracer
@@ -238,8 +233,9 @@ impl Facts {
         for irq in &mut irqs {
             irq.affinity = read(format!("/proc/irq/{}/smp_affinity_list", irq.irq));
         }
-        let tracers = std::fs::read_to_string(Path::new(TRACEFS).join("available_tracers")).ok();
-        let trace_events = std::fs::read_dir(Path::new(TRACEFS).join("events"))
+        let tracers =
+            std::fs::read_to_string(Path::new(crate::recorder::TRACEFS).join("available_tracers")).ok();
+        let trace_events = std::fs::read_dir(Path::new(crate::recorder::TRACEFS).join("events"))
             .map(|d| {
                 let mut groups: Vec<String> = d
                     .flatten()
@@ -250,6 +246,8 @@ impl Facts {
                 groups
             })
             .unwrap_or_default();
+        let (irqbalance, kdamonds): (Vec<_>, Vec<_>) =
+            processes(&["irqbalance"], &["kdamond"]).into_iter().partition(|(comm, _)| comm == "irqbalance");
         let has_timerlat = tracers.as_deref().is_some_and(|t| t.split_whitespace().any(|w| w == "timerlat"));
         let rtla = (has_timerlat && rtla_s > 0).then(|| run_rtla(rtla_cpu, rtla_s)).flatten();
         Facts {
@@ -266,8 +264,8 @@ impl Facts {
             pm_qos_us: pm_qos_now(),
             smt_active: read("/sys/devices/system/cpu/smt/active"),
             irqs,
-            irqbalance: process_runs("irqbalance"),
-            kdamonds: processes("kdamond"),
+            irqbalance: !irqbalance.is_empty(),
+            kdamonds,
             rt_runtime_us: number("/proc/sys/kernel/sched_rt_runtime_us"),
             rt_period_us: number("/proc/sys/kernel/sched_rt_period_us"),
             thp_enabled: read("/sys/kernel/mm/transparent_hugepage/enabled"),
