@@ -138,7 +138,8 @@ impl Recorder {
             }
         }
         let text = String::from_utf8_lossy(&bytes).into_owned();
-        Ok((text.clone(), lost(&text)))
+        let lost = lost(&text);
+        Ok((text, lost))
     }
 }
 
