@@ -192,10 +192,9 @@ pub fn parse_line(line: &str) -> Option<Event> {
     let (comm, pid) = who.rsplit_once('-')?;
     let mut words = rest.split_whitespace();
     let _flags = words.next()?;
-    let ts = words.next()?.strip_suffix(':')?;
-    let (secs, micros) = ts.split_once('.')?;
-    let ts_ns = secs.parse::<u64>().ok()? * 1_000_000_000
-        + micros.parse::<u64>().ok()? * 10u64.pow(9 - micros.len() as u32);
+    let ts = words.next()?;
+    let ts_ns = stamp_ns(ts)?;
+    let ts = &ts[..ts.len() - 1];
     let after_ts = &rest[rest.find(ts)? + ts.len() + 1..];
     let (name, fields) = after_ts.trim_start().split_once(':')?;
     Some(Event {
@@ -210,14 +209,17 @@ pub fn parse_line(line: &str) -> Option<Event> {
 /// quick filter before [`parse_line`] (a task whose name holds such a word may mislead it; the
 /// full parse then tells).
 pub fn timestamp_ns(line: &str) -> Option<u64> {
-    line.split_whitespace().find_map(|w| {
-        let (secs, micros) = w.strip_suffix(':')?.split_once('.')?;
-        if secs.is_empty() || micros.is_empty() || micros.len() > 9 {
-            return None;
-        }
-        let scale = 10u64.pow(9 - micros.len() as u32);
-        Some(secs.parse::<u64>().ok()? * 1_000_000_000 + micros.parse::<u64>().ok()? * scale)
-    })
+    line.split_whitespace().find_map(stamp_ns)
+}
+
+/// One word of the shape `732.714063:` as ns; `None` for any other word.
+fn stamp_ns(word: &str) -> Option<u64> {
+    let (secs, micros) = word.strip_suffix(':')?.split_once('.')?;
+    if secs.is_empty() || micros.is_empty() || micros.len() > 9 {
+        return None;
+    }
+    let scale = 10u64.pow(9 - micros.len() as u32);
+    Some(secs.parse::<u64>().ok()? * 1_000_000_000 + micros.parse::<u64>().ok()? * scale)
 }
 
 /// Every event of a `trace` file's text, in time order.
