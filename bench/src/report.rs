@@ -19,9 +19,10 @@ fn median(values: Vec<f64>) -> Num {
     crate::bench_file::Spread::of(&values).median
 }
 
-/// What this machine is: the doctor's facts, read without the steal sample or rtla.
-pub fn machine(fifo_in_force: bool) -> Machine {
-    let facts = crate::doctor::Facts::read(0.0, 0, 0);
+/// What the machine is: the doctor's facts where the folder has the doctor's report, else this
+/// machine's, read now without the steal sample or rtla.
+pub fn machine(fifo_in_force: bool, doctor: Option<&crate::doctor::Doctor>) -> Machine {
+    let facts = doctor.map_or_else(|| crate::doctor::Facts::read(0.0, 0, 0), |d| d.facts.clone());
     let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let model = cpuinfo
         .lines()
@@ -214,15 +215,16 @@ pub fn report(dir: &Path, settings: serde_json::Value) -> Result<Bench> {
     let goals = goals(&ratios, &side_by_side, &reps, latch_us);
     let fifo =
         reps.iter().all(|r| r.main_trio.rt_options.controller.as_ref().is_some_and(|c| c.fifo.is_on()));
+    let doctor = doctor(dir)?;
     let bench = Bench {
-        machine: machine(fifo),
+        machine: machine(fifo, doctor.as_ref()),
         settings,
         pairings: Pairing::ALL.map(Pairing::note).to_vec(),
         side_by_side,
         ratios,
         goals,
         runs: reps.iter().enumerate().map(|(k, r)| run_of(k + 1, r)).collect(),
-        doctor: doctor(dir)?,
+        doctor,
         why: causes(&reps)?,
     };
     safefile::write(&dir.join(record::files::BENCH), serde_json::to_string_pretty(&bench)? + "\n")?;
