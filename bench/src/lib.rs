@@ -10,6 +10,5 @@ pub mod cyclictest;
 pub mod doctor;
 pub mod files;
 pub mod pingpong;
-pub mod recorder;
 pub mod report;
 pub mod why;

@@ -8,8 +8,8 @@
 //! reader, on another CPU, looks at the queue every 20 ms and, where a late wake-up waits,
 //! drains the recorder and classifies the wake-ups from its events.
 
-use crate::recorder::Recorder;
 use anyhow::{Context, Result};
+use lateness::recorder::Flight;
 use lateness::{Attribution, Late};
 use realtime::RtOptions;
 use serde::{Deserialize, Serialize};
@@ -202,10 +202,11 @@ struct LoopEnd {
 pub fn run(o: &WhyOptions) -> Result<WhyReport> {
     // Ctrl-C ends the loop at its next cycle, and the recorder is removed as at the end.
     realtime::signals::install();
-    crate::recorder::remove_stale(INSTANCE);
-    let recorder = o
+    lateness::recorder::remove_stale(INSTANCE);
+    let name = format!("{INSTANCE}{}", std::process::id());
+    let mut recorder = o
         .record
-        .then(|| Recorder::start(&format!("{INSTANCE}{}", std::process::id()), &[o.cpu], 8192))
+        .then(|| Flight::start(&name, &[o.cpu], 8192, lateness::window::BEFORE_NS))
         .transpose()
         .context("starting the flight recorder")?;
     let bursts = Arc::new(Mutex::new(Vec::new()));
@@ -219,14 +220,14 @@ pub fn run(o: &WhyOptions) -> Result<WhyReport> {
     let (producer, consumer) = queue.split();
     let loop_done = Arc::new(AtomicBool::new(false));
     let looper = spawn_loop(o, producer, loop_done.clone())?;
-    let read = read_and_classify(o, recorder.as_ref(), consumer, &loop_done)?;
+    let late = read_and_classify(o, recorder.as_mut(), consumer, &loop_done)?;
     stop.store(true, Ordering::Release);
     if let Some(handle) = injector {
         handle.join().map_err(|_| anyhow::anyhow!("the injection thread panicked"))??;
     }
     let end = looper.join().map_err(|_| anyhow::anyhow!("the loop panicked"))??;
     let mut by_cause = BTreeMap::new();
-    for l in &read.late {
+    for l in &late {
         *by_cause.entry(l.attribution.cause.kind().to_owned()).or_insert(0) += 1;
     }
     let inject_pid = *inject_pid.lock().map_err(|_| anyhow::anyhow!("poisoned"))?;
@@ -239,15 +240,15 @@ pub fn run(o: &WhyOptions) -> Result<WhyReport> {
         threshold_us: o.threshold_us,
         by_cause,
         dropped: end.dropped,
-        missing_events: recorder.iter().flat_map(|r| &r.missing).map(|s| s.to_string()).collect(),
+        missing_events: recorder.iter().flat_map(|r| r.missing()).map(|s| s.to_string()).collect(),
         recorded: recorder.is_some(),
         wake_latency_us: [50.0, 99.0, 99.9, 100.0]
             .map(|q| end.wake.value_at_quantile(q / 100.0) as f64 / 1e3),
         late_wakeups: end.late_wakeups,
         bursts_ns: bursts.lock().map(|b| b.clone()).unwrap_or_default(),
-        reads: read.reads,
-        lost_events: read.lost_events,
-        late: read.late,
+        reads: recorder.as_ref().map_or(0, |r| r.reads),
+        lost_events: recorder.as_ref().map_or(0, |r| r.lost_events),
+        late,
     })
 }
 
@@ -296,97 +297,44 @@ fn spawn_loop(
     })?)
 }
 
-/// What the reader found.
-struct Read {
-    late: Vec<LateWake>,
-    reads: usize,
-    lost_events: u64,
-}
-
 /// The reader, off the loop's CPU: every [`READ_EVERY`], where late wake-ups wait, drains the
 /// recorder and classifies them from the events in their windows.
 fn read_and_classify(
     o: &WhyOptions,
-    recorder: Option<&Recorder>,
+    mut recorder: Option<&mut Flight>,
     mut consumer: heapless::spsc::Consumer<'static, (u64, Late)>,
     loop_done: &AtomicBool,
-) -> Result<Read> {
+) -> Result<Vec<LateWake>> {
     // The reader's own reads are long system calls (the kernel formats megabytes of events): on a
     // kernel without full preemption they would hold the loop's CPU. Keep it off that CPU.
-    keep_off(o.cpu);
-    let mut read = Read { late: Vec::new(), reads: 0, lost_events: 0 };
-    // The previous read's lines from the moment of its dequeue on: a wake-up dequeued now may
-    // have woken after that dequeue, before that read.
-    let mut tail = String::new();
+    realtime::options::keep_off(o.cpu);
+    let mut out = Vec::new();
     loop {
         let finished = loop_done.load(Ordering::Acquire);
         std::thread::sleep(READ_EVERY);
         let dequeued_ns = realtime::clock::monotonic_ns();
+        let mut cycles = Vec::new();
         let mut pending = Vec::new();
-        while let Some(item) = consumer.dequeue() {
-            pending.push(item);
+        while let Some((cycle, late)) = consumer.dequeue() {
+            cycles.push(cycle);
+            pending.push(late);
         }
-        if let Some(recorder) = recorder.filter(|_| !pending.is_empty()) {
-            let (text, lost) = recorder.read().context("reading the flight recorder")?;
-            (read.reads, read.lost_events) = (read.reads + 1, read.lost_events + lost);
-            if lost > 0 {
-                // What came before the loss is not whole: the classifier starts from this read.
-                tail.clear();
-            }
-            let windows = windows(&pending, tail.lines().chain(text.lines()));
-            for ((cycle, l), lines) in pending.iter().zip(&windows) {
-                if let Some(dir) = &o.keep_traces {
-                    keep(dir, *cycle, l, lines)?;
-                }
-                let events: Vec<lateness::Event> =
-                    lines.iter().filter_map(|line| lateness::event::parse_line(line)).collect();
-                let attribution = lateness::classify(l, &events);
-                read.late.push(LateWake { cycle: *cycle, due_ns: l.due_ns, attribution });
-            }
-            tail = since(&text, dequeued_ns.saturating_sub(KEEP_BEFORE_NS));
+        if let Some(flight) = recorder.as_deref_mut().filter(|_| !pending.is_empty()) {
+            let mut kept = Ok(());
+            flight
+                .classify(&pending, dequeued_ns, |k, lines, attribution| {
+                    if let (Some(dir), Ok(())) = (&o.keep_traces, &kept) {
+                        kept = keep(dir, cycles[k], &pending[k], lines);
+                    }
+                    out.push(LateWake { cycle: cycles[k], due_ns: pending[k].due_ns, attribution });
+                })
+                .context("reading the flight recorder")?;
+            kept?;
         }
         if finished {
-            return Ok(read);
+            return Ok(out);
         }
     }
-}
-
-/// Each late wake-up's lines: from [`KEEP_BEFORE_NS`] before it was due to [`KEEP_AFTER_NS`]
-/// after it woke. Only these are parsed (under loopback load a read holds a million events a
-/// second). The wake-ups and the lines are both in time order: one sweep.
-fn windows<'a>(pending: &[(u64, Late)], lines: impl Iterator<Item = &'a str>) -> Vec<Vec<&'a str>> {
-    let window = |l: &Late| (l.due_ns.saturating_sub(KEEP_BEFORE_NS), l.woke_ns + KEEP_AFTER_NS);
-    let mut out: Vec<Vec<&str>> = vec![Vec::new(); pending.len()];
-    let mut first = 0;
-    for line in lines {
-        let Some(ts) = lateness::event::timestamp_ns(line) else { continue };
-        while first < pending.len() && window(&pending[first].1).1 < ts {
-            first += 1;
-        }
-        for (k, (_, l)) in pending.iter().enumerate().skip(first) {
-            let (from, to) = window(l);
-            if from > ts {
-                break;
-            }
-            if ts <= to {
-                out[k].push(line);
-            }
-        }
-    }
-    out
-}
-
-/// How far before a late wake-up's due time a kept trace begins, and after its wake-up it ends.
-const KEEP_BEFORE_NS: u64 = 5_000_000;
-const KEEP_AFTER_NS: u64 = 500_000;
-
-/// The lines of a read from `from_ns` on.
-fn since(text: &str, from_ns: u64) -> String {
-    let start = text
-        .lines()
-        .position(|l| lateness::event::timestamp_ns(l).is_some_and(|ts| ts >= from_ns))
-        .unwrap_or(usize::MAX);
-    text.lines().skip(start).map(|l| format!("{l}\n")).collect()
 }
 
 /// Writes a late wake-up's events, on its CPU, as tracefs printed them.
@@ -399,23 +347,6 @@ fn keep(dir: &std::path::Path, cycle: u64, l: &Late, lines: &[&str]) -> Result<(
     safefile::out_dir(dir).context("the traces' folder")?;
     let path = dir.join(format!("cycle-{cycle}.trace"));
     safefile::write(&path, out).with_context(|| format!("writing {}", path.display()))
-}
-
-/// Moves the calling thread to every online CPU but `cpu` (where there is another).
-fn keep_off(cpu: usize) {
-    let Some(ids) = core_affinity::get_core_ids() else { return };
-    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes within it.
-    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    let mut any = false;
-    for id in ids.iter().filter(|id| id.id != cpu) {
-        // SAFETY: the set is valid and the CPU number is the kernel's own.
-        unsafe { libc::CPU_SET(id.id, &mut set) };
-        any = true;
-    }
-    if any {
-        // SAFETY: a valid set of the right size, for the calling thread (0).
-        unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
-    }
 }
 
 fn spawn_injection(

@@ -63,6 +63,26 @@ pub enum Cause {
         /// Which (`local_timer`, `reschedule`, `call_function_single`).
         name: String,
     },
+    /// The loop's own thread was stopped (SIGSTOP, a debugger) until `by` continued it.
+    Stopped {
+        /// The task that woke it again (the sender of SIGCONT), where the window showed it.
+        by: Option<Task>,
+    },
+    /// The loop was still running its previous cycle when this one was due, or this cycle's
+    /// own work took longer than its period: the loop's own compute overran (from the loop's
+    /// telemetry, not its CPU's events).
+    OwnCompute {
+        /// The overrunning cycle's work, from its wake-up to its publication (us).
+        compute_us: u64,
+    },
+    /// The sample the loop waited for came late, because its peer was late: `why` is the
+    /// peer's own cause.
+    Peer {
+        /// The peer (`plant`, `controller`).
+        peer: String,
+        /// Why the peer was late.
+        why: Box<Cause>,
+    },
     /// Nothing ran and no event came: the vCPU was not running (the host took it, or woke a
     /// halted vCPU late), or on bare metal an idle state's exit.
     VcpuNotRunning,
@@ -81,6 +101,9 @@ impl Cause {
             Cause::Irq { .. } => "irq",
             Cause::Softirq { .. } => "softirq",
             Cause::Vector { .. } => "vector",
+            Cause::Stopped { .. } => "stopped",
+            Cause::OwnCompute { .. } => "own_compute",
+            Cause::Peer { .. } => "peer",
             Cause::VcpuNotRunning => "vcpu_not_running",
             Cause::NotRecorded => "not_recorded",
             Cause::Unexplained => "unexplained",
@@ -135,7 +158,7 @@ pub fn classify(late: &Late, events: &[Event]) -> Attribution {
     let mut on_cpu: Vec<&Event> = events.iter().filter(|e| e.cpu == late.cpu).collect();
     on_cpu.sort_by_key(|e| e.ts_ns);
     let in_interval = |e: &&&Event| e.ts_ns >= late.due_ns && e.ts_ns <= late.woke_ns;
-    let mut shares = if unrecorded { Vec::new() } else { shares(late, &on_cpu) };
+    let mut shares = if unrecorded { Vec::new() } else { shares(late, &on_cpu, events) };
     shares.sort_by_key(|s| std::cmp::Reverse(s.1));
     let cause = match shares.first() {
         _ if unrecorded => Cause::NotRecorded,
@@ -169,7 +192,7 @@ fn seen(on_cpu: &[&Event], pid: u32) -> Option<(String, i32)> {
 }
 
 /// The late interval split among what held the CPU, summed per holder (ns).
-fn shares(late: &Late, on_cpu: &[&Event]) -> Vec<(Cause, u64)> {
+fn shares(late: &Late, on_cpu: &[&Event], all: &[Event]) -> Vec<(Cause, u64)> {
     let mut shares: Vec<(Cause, u64)> = Vec::new();
     let mut add = |cause: Cause, ns: u64| match shares.iter_mut().find(|(c, _)| *c == cause) {
         _ if ns == 0 => {}
@@ -203,6 +226,14 @@ fn shares(late: &Late, on_cpu: &[&Event]) -> Vec<(Cause, u64)> {
         })
         .map_or(late.due_ns, |e| e.ts_ns);
     let mut from = late.due_ns;
+    // A loop stopped (switched out in state `T` or `t`) is not woken by its timer or its
+    // sample: until something continues it, the time is the stop's, whoever has the CPU.
+    // (The events before `from` still tell what runs and which handlers are open.)
+    if let Some((stopped_ns, by)) = stopped(late, on_cpu, all) {
+        let until = by.as_ref().map_or(late.woke_ns, |(ts, _)| (*ts).min(late.woke_ns));
+        add(Cause::Stopped { by: by.map(|(_, t)| t) }, until.saturating_sub(stopped_ns.max(late.due_ns)));
+        from = from.max(until);
+    }
     for e in on_cpu.iter().filter(|e| e.ts_ns <= late.woke_ns) {
         if running.as_ref().is_none_or(|t| t.pid != e.task.pid) {
             running = Some(e.task.clone());
@@ -229,6 +260,30 @@ fn shares(late: &Late, on_cpu: &[&Event]) -> Vec<(Cause, u64)> {
         charge(holder(&handlers, &running), late.woke_ns - from, late.woke_ns <= woken_ns, &mut add);
     }
     shares
+}
+
+/// When the loop was stopped, if its last switch-out before it woke left it in state `T`
+/// (stopped) or `t` (traced), and who woke it again after (the waker runs the wake-up's event).
+/// The waker may run on another CPU: it is looked for among `all` the events.
+fn stopped(late: &Late, on_cpu: &[&Event], all: &[Event]) -> Option<(u64, Option<(u64, Task)>)> {
+    let last_out = on_cpu.iter().rev().find(|e| {
+        e.ts_ns <= late.woke_ns && matches!(&e.kind, Kind::Switch { prev, .. } if prev.pid == late.pid)
+    })?;
+    let Kind::Switch { prev_state, .. } = &last_out.kind else { return None };
+    // (It may come after the loop was due: a signal taken on the way to its next cycle.)
+    if !(prev_state.starts_with('T') || prev_state.starts_with('t')) {
+        return None;
+    }
+    let by = all
+        .iter()
+        .filter(|e| {
+            e.ts_ns > last_out.ts_ns
+                && e.ts_ns <= late.woke_ns
+                && matches!(&e.kind, Kind::Wakeup { task, .. } if task.pid == late.pid)
+        })
+        .min_by_key(|e| e.ts_ns)
+        .map(|e| (e.ts_ns, e.task.clone()));
+    Some((last_out.ts_ns, by))
 }
 
 /// Charges a stretch of `ns` with no event in it to what held the CPU; `before_wakeup`: the

@@ -5,13 +5,17 @@
 //! running, or unexplained, with the shares as evidence. (A loop's own overrun, or a peer's late
 //! sample, shows in the loop's telemetry, not on its CPU: the trio's recorder will tell those.)
 //!
-//! Pure: text and times in, a verdict out; the recorder around it (a tracefs instance, frozen and
-//! read around each late cycle) is I/O and lives with the process that runs it.
+//! Pure: text and times in, a verdict out. The flight recorder that feeds it (a tracefs instance
+//! read around each late cycle, [`recorder`], feature `recorder`) is the one part with I/O.
 
 #![warn(missing_docs)]
 
 pub mod classify;
 pub mod event;
+#[cfg(feature = "recorder")]
+pub mod recorder;
+pub mod trio;
+pub mod window;
 
 pub use classify::{Attribution, Cause, Late, Share, classify};
 pub use event::{Event, Kind, Task};

@@ -99,3 +99,22 @@ fn a_piece_under_a_third_of_the_lateness_leaves_the_cycle_unexplained() {
     assert_eq!(a.evidence.len(), 4);
     assert!(a.evidence.iter().all(|s| (s.us - 75.0).abs() < 1e-9), "{a:?}");
 }
+
+#[test]
+fn a_loop_stopped_by_a_signal_is_stopped_and_names_who_continued_it() {
+    // `kill -STOP` on the loop's process, `kill -CONT` 5 ms later from a shell (bash, pid 7337):
+    // the loop switched out in state T and no timer woke it until the shell did.
+    let a = classified("stopped-by-sigstop");
+    let stopped = Cause::Stopped { by: Some(lateness::Task { comm: "bash".into(), pid: 7337 }) };
+    assert_eq!(a.cause, stopped);
+    assert!(share(&a, &stopped) > 0.95 * a.late_us, "{a:?}");
+}
+
+#[test]
+fn a_loop_stopped_just_after_it_was_due_is_stopped_too() {
+    // The trio's plant (puma-plant, SCHED_FIFO 80 on CPU 0) took SIGSTOP 17 us after its tick was
+    // due, on its way to the tick; SIGCONT 5 ms later came through the idle CPU's interrupt.
+    let a = classified("stopped-just-after-it-was-due");
+    assert_eq!(a.cause.kind(), "stopped", "{a:?}");
+    assert!(a.evidence[0].us > 0.95 * a.late_us, "{a:?}");
+}

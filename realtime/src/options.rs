@@ -305,6 +305,28 @@ impl RtArgs {
     }
 }
 
+/// Moves the calling thread to every online CPU but `cpu`, where there is another: a helper
+/// thread (a reader of the kernel's trace, say) kept off a loop's CPU. Returns whether it moved.
+pub fn keep_off(cpu: usize) -> bool {
+    let others: Vec<usize> = core_affinity::get_core_ids()
+        .unwrap_or_default()
+        .into_iter()
+        .map(|c| c.id)
+        .filter(|c| *c != cpu)
+        .collect();
+    if others.is_empty() {
+        return false;
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET writes within it.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    for c in others {
+        // SAFETY: the set is valid, and the kernel's CPU numbers are below CPU_SETSIZE.
+        unsafe { libc::CPU_SET(c, &mut set) };
+    }
+    // SAFETY: a valid set of the right size, for the calling thread (0).
+    unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

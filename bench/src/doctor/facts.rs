@@ -234,8 +234,8 @@ impl Facts {
             irq.affinity = read(format!("/proc/irq/{}/smp_affinity_list", irq.irq));
         }
         let tracers =
-            std::fs::read_to_string(Path::new(crate::recorder::TRACEFS).join("available_tracers")).ok();
-        let trace_events = std::fs::read_dir(Path::new(crate::recorder::TRACEFS).join("events"))
+            std::fs::read_to_string(Path::new(lateness::recorder::TRACEFS).join("available_tracers")).ok();
+        let trace_events = std::fs::read_dir(Path::new(lateness::recorder::TRACEFS).join("events"))
             .map(|d| {
                 let mut groups: Vec<String> = d
                     .flatten()

@@ -150,6 +150,60 @@ pub fn lost(text: &str) -> u64 {
         .sum()
 }
 
+/// A recorder and its reader's memory: each read classifies the late wake-ups it is given from
+/// the events in their windows ([`crate::window`]), the stretch kept from earlier reads
+/// included (a wake-up learnt of after the read that drained its events).
+#[derive(Debug)]
+pub struct Flight {
+    recorder: Recorder,
+    tail: String,
+    keep_ns: u64,
+    /// Reads so far.
+    pub reads: usize,
+    /// Events the ring buffer overwrote before they were read (a late wake-up among them is
+    /// not recorded).
+    pub lost_events: u64,
+}
+
+impl Flight {
+    /// Starts a [`Recorder`]; each read keeps its last `keep_ns` for the next.
+    pub fn start(name: &str, cpus: &[usize], buffer_kb: u32, keep_ns: u64) -> io::Result<Self> {
+        let recorder = Recorder::start(name, cpus, buffer_kb)?;
+        Ok(Flight { recorder, tail: String::new(), keep_ns, reads: 0, lost_events: 0 })
+    }
+
+    /// Events this kernel lacks, recorded without.
+    pub fn missing(&self) -> &[&'static str] {
+        &self.recorder.missing
+    }
+
+    /// Drains the recorder (at `now_ns`) and classifies each of `late`, passing its index, the
+    /// lines of its window and its attribution to `each`.
+    pub fn classify(
+        &mut self,
+        late: &[crate::Late],
+        now_ns: u64,
+        mut each: impl FnMut(usize, &[&str], crate::Attribution),
+    ) -> io::Result<()> {
+        let (text, lost) = self.recorder.read()?;
+        self.reads += 1;
+        self.lost_events += lost;
+        if lost > 0 {
+            // What came before the loss is not whole: classify from this read on.
+            self.tail.clear();
+        }
+        self.tail.push_str(&text);
+        let windows = crate::window::windows(late, self.tail.lines());
+        for (k, (l, lines)) in late.iter().zip(&windows).enumerate() {
+            let events: Vec<crate::Event> =
+                lines.iter().filter_map(|x| crate::event::parse_line(x)).collect();
+            each(k, lines, crate::classify(l, &events));
+        }
+        self.tail = crate::window::since(&self.tail, now_ns.saturating_sub(self.keep_ns));
+        Ok(())
+    }
+}
+
 impl Drop for Recorder {
     fn drop(&mut self) {
         let _ = std::fs::write(self.dir.join("tracing_on"), "0");
