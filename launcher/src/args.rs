@@ -121,6 +121,11 @@ pub struct Args {
     /// Split run.mcap into files of about this size (run.mcap, run.1.mcap, ...).
     #[arg(long, value_name = "MB", value_parser = clap::value_parser!(u64).range(1..))]
     pub mcap_split_mb: Option<u64>,
+    /// Find why each late event was late (the monitor's flight recorder, as root): the causes
+    /// go in summary.json and the final lines. Off by default (docs/benchmark.md measures its
+    /// cost); ./bench.sh turns it on.
+    #[arg(long)]
+    pub why: bool,
     /// The name the messages carry (run.sh passes its own).
     #[arg(long = "as", hide = true, default_value = "puma-launch")]
     pub name: String,

@@ -160,6 +160,9 @@ fn monitor_args(args: &Args, stop_file: &Path) -> Vec<String> {
     if let Some(mb) = args.mcap_split_mb {
         monitor.extend(strings(&["--mcap-split-mb", &mb.to_string()]));
     }
+    if args.why && !args.lockstep {
+        monitor.push("--why".into());
+    }
     monitor
 }
 
@@ -210,6 +213,13 @@ mod tests {
         assert_eq!(p.controller, strings(&["run", "--scenario", "D", "--ns", "n1", "--out", "out/x"]));
         assert!(has(&p.monitor, "--mode", "realtime") && has(&p.monitor, "--out", "out/x"));
         assert_eq!(p.stop_file, Path::new("out/x/stop.request"));
+    }
+
+    #[test]
+    fn why_asks_the_monitor_for_the_causes_in_real_time_only() {
+        assert!(plan(&["--why"]).unwrap().monitor.contains(&"--why".to_owned()));
+        assert!(!plan(&["--why", "--lockstep"]).unwrap().monitor.contains(&"--why".to_owned()));
+        assert!(!plan(&[]).unwrap().monitor.contains(&"--why".to_owned()));
     }
 
     #[test]

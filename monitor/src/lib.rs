@@ -23,6 +23,7 @@ pub mod remote;
 pub mod session;
 pub mod summary;
 pub mod tui;
+pub mod why;
 
 pub use recorder::{GapCounter, Joined, Recorder};
 

@@ -85,6 +85,14 @@ struct Cli {
     /// each a whole MCAP file with its schemas, channels and summary section.
     #[arg(long, value_name = "MB", default_value_t = 64)]
     mcap_split_mb: u64,
+    /// Find why each late event was late: a controller cycle a whole period late (woke or
+    /// published), a cycle without a fresh state, a plant tick a whole period late. Each gets
+    /// a cause (preempted by a named task, an interrupt, the vCPU not running, the loop's own
+    /// compute, the plant's lateness and its own cause...) from the kernel's events on the
+    /// loops' CPUs (a tracefs flight recorder, as root) and the telemetry; the counts and the
+    /// worst events go in summary.json and the final lines. Real time only.
+    #[arg(long)]
+    why: bool,
 }
 
 fn main() -> ExitCode {
@@ -123,6 +131,7 @@ fn run(cli: Cli) -> Result<()> {
         telemetry_rate_hz: cli.telemetry_rate,
         record_every: cli.record_every,
         mcap_split_mb: cli.mcap_split_mb,
+        why: cli.why,
     })?;
     Ok(())
 }

@@ -49,6 +49,8 @@ pub struct Options {
     pub record_every: Option<u64>,
     /// run.mcap's split size (MB).
     pub mcap_split_mb: u64,
+    /// Find why each late event was late (the flight recorder, root only).
+    pub why: bool,
 }
 
 /// Records the run on `opts.ns` into `opts.out` until the wire ends or a termination is
@@ -76,6 +78,7 @@ pub struct Session {
     estop_sender: Option<wire::estop::Sender>,
     snapshots: SnapshotWriter,
     steal: Option<realtime::steal::StealClock>,
+    why: Option<crate::why::Why>,
     started: Instant,
     next_status: Instant,
     next_frame: Instant,
@@ -133,6 +136,8 @@ impl Session {
         // take tens of milliseconds here: long enough for a lockstep run to overflow the
         // subscribers' buffers. A thread of its own writes it.
         let snapshots = SnapshotWriter::start(opts.out.join(snapshot::FILE_NAME));
+        let why = (opts.why && !lockstep)
+            .then(|| crate::why::Why::start(&opts.ns, (period_s * 1e9).round() as u64));
         realtime::ready("puma-monitor");
         let started = Instant::now();
         let mut session = Self {
@@ -150,6 +155,7 @@ impl Session {
             snapshots,
             // The hypervisor's steal time over the run: what the machine, not the loop, cost.
             steal: realtime::steal::StealClock::start(),
+            why,
             started,
             next_status: started + Duration::from_secs(1),
             next_frame: started,
@@ -178,6 +184,9 @@ impl Session {
             match self.receiver.next(wait) {
                 Next::Batch(batch) => {
                     take_batch(&batch, &mut self.rec, &mut self.mcap, self.record_every)?;
+                    if let Some(why) = self.why.as_mut() {
+                        why.batch(&batch);
+                    }
                     wait = Duration::ZERO;
                 }
                 Next::Nothing => break,
@@ -284,7 +293,15 @@ impl Session {
         trim_heap();
         let rss_end_kb = realtime::memory::resident_kb();
         self.save_snapshot();
-        let Self { opts, scenario, receiver, rec, rows, mcap, trace_path, dashboard, snapshots, .. } = self;
+        let Self { opts, scenario, receiver, rec, rows, mcap, trace_path, dashboard, snapshots, why, .. } =
+            self;
+        let lateness = match why.and_then(crate::why::Why::finish) {
+            Some((summary, events)) => {
+                write_late_events(&opts.out, &events)?;
+                Some(summary)
+            }
+            None => None,
+        };
         snapshots.finish();
         let Rows { csv, summariser, outlet, points, .. } = rows;
         let trace_rows = csv.rows();
@@ -326,7 +343,7 @@ impl Session {
         write_histograms(&opts.out, &rec)?;
         let plant: Option<PlantReport> = read_report(&opts.out.join(record::files::PLANT_REPORT));
         let ctrl: Option<ControllerReport> = read_report(&opts.out.join(record::files::CONTROLLER_REPORT));
-        let summary = trio_summary(&rec, &end, plant.as_ref(), ctrl.as_ref());
+        let summary = TrioSummary { lateness, ..trio_summary(&rec, &end, plant.as_ref(), ctrl.as_ref()) };
         let path = opts.out.join(record::files::SUMMARY);
         summary.write(&path).with_context(|| format!("writing {}", path.display()))?;
         outlet.summary(&serde_json::to_value(&summary)?);
@@ -347,6 +364,17 @@ impl Session {
         }
         Ok(summary)
     }
+}
+
+/// `late_events.jsonl`: every late event and its cause, a line each.
+fn write_late_events(out: &Path, events: &[lateness::trio::LateEvent]) -> Result<()> {
+    let mut text = String::new();
+    for e in events {
+        text += &serde_json::to_string(e)?;
+        text.push('\n');
+    }
+    let path = out.join(record::files::LATE_EVENTS);
+    safefile::write(&path, text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The status line printed once a second.

@@ -125,6 +125,7 @@ pub fn trio_summary(
         faults: rec.faults(),
         estop: rec.estop_records().to_vec(),
         supervision: None,
+        lateness: None,
     }
 }
 
@@ -157,7 +158,7 @@ fn controller_section(
 }
 
 /// The two lines a run ends with, on the terminal and the dashboard.
-pub fn final_lines(rec: &Recorder, summary: &TrioSummary, stalls: &Stalls) -> [String; 2] {
+pub fn final_lines(rec: &Recorder, summary: &TrioSummary, stalls: &Stalls) -> Vec<String> {
     let wake = hgrm::percentiles(&rec.wake);
     let e = summary.tracking.task_error_m.as_ref();
     let woken_by_state = match hgrm::percentiles(&rec.state_wake) {
@@ -167,7 +168,7 @@ pub fn final_lines(rec: &Recorder, summary: &TrioSummary, stalls: &Stalls) -> [S
         ),
         _ => String::new(),
     };
-    [
+    let mut lines = vec![
         format!(
             "puma-monitor: final: {} cycles, task error rms {:.3} mm, last 2 s max {:.4} mm",
             rec.telemetry_gaps.received,
@@ -185,5 +186,11 @@ pub fn final_lines(rec: &Recorder, summary: &TrioSummary, stalls: &Stalls) -> [S
             woken_by_state,
             rec.faults().iter().map(|f| format!("{}x{}", f.label(), f.count)).collect::<Vec<_>>().join(" ")
         ),
-    ]
+    ];
+    if let Some(l) = &summary.lateness {
+        let recorded = if l.recorded { "" } else { " (no flight recorder: the telemetry's causes only)" };
+        lines.push(format!("puma-monitor: final: {} late events, and why{recorded}:", l.events));
+        lines.extend(l.lines().into_iter().map(|c| format!("puma-monitor: final:   {c}")));
+    }
+    lines
 }

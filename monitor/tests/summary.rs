@@ -108,7 +108,8 @@ fn a_missing_report_leaves_its_counters_null() {
         (None, None)
     );
     assert!(s.rt_options.plant.is_none() && s.memory_kb.controller.is_none());
-    let [_, second] = final_lines(&rec, &s, &end.stalls);
+    let lines = final_lines(&rec, &s, &end.stalls);
+    let second = &lines[1];
     assert!(second.contains("deadline misses null"), "{second}");
 }
 

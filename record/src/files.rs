@@ -17,6 +17,8 @@ pub const SNAPSHOT: &str = crate::snapshot::FILE_NAME;
 pub const STOP_REQUEST: &str = "stop.request";
 /// The launcher's own log.
 pub const LAUNCHER_LOG: &str = "run.sh.log";
+/// Every late event of a `--why` run and its cause, one JSON object a line, in time order.
+pub const LATE_EVENTS: &str = "late_events.jsonl";
 /// The latency benchmark's figures.
 pub const BENCH: &str = "bench.json";
 /// The machine check the benchmark ran first (`puma-bench doctor`).

@@ -42,6 +42,10 @@ pub struct TrioSummary {
     /// Added by the launcher when it supervised processes (`--respawn`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub supervision: Option<Supervision>,
+    /// Every late event and its cause (`--why`): counts per loop and cause, the worst with
+    /// their evidence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lateness: Option<lateness::trio::Lateness>,
 }
 
 /// How the trio was paced.
