@@ -16,7 +16,9 @@
 #       same over our own state channel, each busy-polling and event-woken;
 #   (c) the trio, real-time mode, scenario D (./run.sh), woken by its timer (to compare its
 #       wake-ups with cyclictest's): once holding PM QoS (its default), once with --pm-qos off;
-#       then as run.sh runs it by default.
+#       then as run.sh runs it by default, with --rt under the flight recorder (--why: every
+#       late event of the trio gets a cause, in its summary.json and bench.json's trio_why; the
+#       runs paired with cyclictest go without it, as cyclictest does).
 # Like with like: the trio holding PM QoS is paired with cyclictest's default, the trio without
 # it with cyclictest --default-system, each pair from the same repetition.
 # --repeat N alternates a, b, c, a, b, c, ... so that the machine's drift (its noise changes from
@@ -73,7 +75,7 @@ echo "bench.sh: checking the machine (puma-bench doctor)" >&2
 "$bin/puma-bench" doctor --out "$out/doctor.json" >"$out/doctor.txt" || { echo "bench.sh: the machine check failed" >&2; exit 1; }
 tail -n 1 "$out/doctor.txt" | sed 's/^/bench.sh: machine: /' >&2
 
-cyc_rt=() pattern_rt=() ping_rt=() run_rt=(--no-rt)
+cyc_rt=() pattern_rt=() ping_rt=() run_rt=(--no-rt) why_args=()
 # The PM QoS variants of each side: cyclictest's default holds it, --default-system does not;
 # the trio holds it by default, --pm-qos off does not. Without --rt only the second pair runs.
 pm_qos_variants=(off)
@@ -86,6 +88,7 @@ if [ "$rt" = 1 ]; then
     pattern_rt=(-p 80 -m -a 0,1)
     ping_rt=(--fifo 80 --mlock --cpu 0 --pong-cpu 1)
     run_rt=()
+    why_args=(--why)
     pm_qos_variants=(held off)
 fi
 
@@ -152,7 +155,7 @@ for k in $(seq "$repeat"); do
     done
     echo "bench.sh: repetition $k/$repeat: (c) the trio as run.sh runs it, ${duration} s" >&2
     start_stress
-    ./run.sh --no-build --scenario D --duration "$duration" "${run_rt[@]}" --out "$d/trio-default" 2>"$d/trio-default.log" \
+    ./run.sh --no-build --scenario D --duration "$duration" "${run_rt[@]}" "${why_args[@]}" --out "$d/trio-default" 2>"$d/trio-default.log" \
         || { stop_stress; fail "the trio failed (see $d/trio-default.log)"; }
     stop_stress
 done

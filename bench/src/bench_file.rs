@@ -176,6 +176,10 @@ pub struct Bench {
     /// Why the loop's wake-ups were late (`puma-bench why`, once a repetition, with `--rt`).
     #[serde(default)]
     pub why: Option<Causes>,
+    /// Why the trio's late events were late (the trio as run.sh runs it, with `--why`, each
+    /// repetition's summed): its counts per loop and cause, and the worst.
+    #[serde(default)]
+    pub trio_why: Option<lateness::trio::Lateness>,
 }
 
 /// The late wake-ups of `puma-bench why` over the repetitions, by cause.
@@ -467,6 +471,9 @@ pub fn check(dir: &std::path::Path) -> anyhow::Result<Vec<String>> {
     }
     if bench.settings["rt"] == true && bench.why.is_none() {
         missing.push("why (the flight recorder's causes, with --rt)".into());
+    }
+    if bench.settings["rt"] == true && bench.trio_why.as_ref().is_none_or(|w| !w.recorded) {
+        missing.push("trio_why (the trio's late events under the flight recorder, with --rt)".into());
     }
     match bench.runs.first() {
         None => missing.push("runs: none".into()),

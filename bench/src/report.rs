@@ -226,6 +226,7 @@ pub fn report(dir: &Path, settings: serde_json::Value) -> Result<Bench> {
         runs: reps.iter().enumerate().map(|(k, r)| run_of(k + 1, r)).collect(),
         doctor,
         why: causes(&reps)?,
+        trio_why: trio_causes(&reps),
     };
     safefile::write(&dir.join(record::files::BENCH), serde_json::to_string_pretty(&bench)? + "\n")?;
     plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
@@ -266,6 +267,15 @@ fn causes(reps: &[Rep]) -> Result<Option<crate::bench_file::Causes>> {
         c.named = (c.classified > 0).then(|| 1.0 - unnamed as f64 / c.classified as f64);
     }
     Ok(out)
+}
+
+/// The trio-default runs' late events summed, where any ran with `--why`.
+fn trio_causes(reps: &[Rep]) -> Option<lateness::trio::Lateness> {
+    let mut out: Option<lateness::trio::Lateness> = None;
+    for l in reps.iter().filter_map(|r| r.trio_default.as_ref()?.lateness.as_ref()) {
+        out.get_or_insert_with(Default::default).merge(l);
+    }
+    out
 }
 
 /// One repetition's figures, as bench.json keeps them.
@@ -628,6 +638,21 @@ pub fn table(bench: &Bench) -> String {
             by.join(", "),
             c.named.map_or("none".to_owned(), |n| format!("{:.1} %", 100.0 * n))
         );
+    }
+    if let Some(l) = &bench.trio_why {
+        out += &format!(
+            "\nWhy the trio was late (the trio as run.sh runs it, `--why`, every repetition): {} late events, a named cause for {}{}\n\n",
+            l.events,
+            if l.events > 0 {
+                format!("{:.1} %", 100.0 * l.named as f64 / l.events as f64)
+            } else {
+                "none".into()
+            },
+            if l.recorded { "." } else { " (no flight recorder: the telemetry's causes only)." }
+        );
+        for line in l.lines() {
+            out += &format!("- {line}\n");
+        }
     }
     if let Some(d) = &bench.doctor {
         out += &format!(

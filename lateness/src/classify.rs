@@ -94,6 +94,15 @@ pub enum Cause {
 }
 
 impl Cause {
+    /// Whether it names a cause (not unexplained, not unrecorded; a peer's, if the peer's does).
+    pub fn is_named(&self) -> bool {
+        match self {
+            Cause::Unexplained | Cause::NotRecorded => false,
+            Cause::Peer { why, .. } => why.is_named(),
+            _ => true,
+        }
+    }
+
     /// The cause's kind, for counting (`preempted`, `irq`, ...).
     pub fn kind(&self) -> &'static str {
         match self {

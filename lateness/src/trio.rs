@@ -126,6 +126,9 @@ pub struct Lateness {
     pub recorded: bool,
     /// Late events seen.
     pub events: u64,
+    /// Of them, those with a named cause ([`Cause::is_named`]).
+    #[serde(default)]
+    pub named: u64,
     /// Per loop and what was late (`controller.woke_late`), per cause kind: how many.
     pub by_cause: BTreeMap<String, BTreeMap<String, u64>>,
     /// The worst late events, latest first within the same lateness (at most [`WORST`]).
@@ -147,6 +150,7 @@ impl Lateness {
     /// Counts `e`, and keeps it if it is among the worst.
     pub fn add(&mut self, e: LateEvent) {
         self.events += 1;
+        self.named += u64::from(e.attribution.cause.is_named());
         let key = format!("{}.{}", serde_name(e.who), e.what.name());
         *self.by_cause.entry(key).or_default().entry(e.attribution.cause.kind().to_owned()).or_insert(0) += 1;
         self.worst.push(e);
@@ -164,6 +168,23 @@ impl Lateness {
     pub fn total(&self, who: Loop, what: What) -> u64 {
         let key = format!("{}.{}", serde_name(who), what.name());
         self.by_cause.get(&key).map_or(0, |m| m.values().sum())
+    }
+
+    /// Sums `other` into this (the worst of both kept).
+    pub fn merge(&mut self, other: &Lateness) {
+        self.recorded |= other.recorded;
+        self.events += other.events;
+        self.named += other.named;
+        for (k, m) in &other.by_cause {
+            for (c, n) in m {
+                *self.by_cause.entry(k.clone()).or_default().entry(c.clone()).or_insert(0) += n;
+            }
+        }
+        self.worst.extend(other.worst.iter().cloned());
+        self.worst.sort_by(|a, b| b.attribution.late_us.total_cmp(&a.attribution.late_us));
+        self.worst.truncate(WORST);
+        self.reads += other.reads;
+        self.lost_events += other.lost_events;
     }
 
     /// The counts in one line per loop and kind: `controller.deadline_miss 12: own_compute 12`.
@@ -255,6 +276,7 @@ mod tests {
             });
         }
         assert_eq!((s.events, s.total(Loop::Controller, What::DeadlineMiss)), (15, 15));
+        assert_eq!(s.named, 15);
         assert_eq!(s.count(Loop::Controller, What::DeadlineMiss, "own_compute"), 10);
         assert_eq!(s.worst.len(), WORST);
         assert_eq!(s.worst[0].cycle, 14);
