@@ -127,7 +127,7 @@ impl Recorder {
             .open(&path)
             .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
         let mut bytes = Vec::new();
-        let mut chunk = vec![0u8; 1 << 16];
+        let mut chunk = vec![0u8; READ_CHUNK];
         loop {
             match pipe.read(&mut chunk) {
                 Ok(0) => break,
@@ -142,6 +142,12 @@ impl Recorder {
         Ok((text, lost))
     }
 }
+
+/// How much one `read` of `trace_pipe` asks for. The kernel formats events into the caller's
+/// buffer until it is full, in code that does not preempt on a kernel without full preemption:
+/// 64 KB a call held the CPU it ran on for 100 to 200 us here (a loop there woke that late); a
+/// small buffer ends each call after a few lines, and the loop preempts the reader between calls.
+pub const READ_CHUNK: usize = 512;
 
 /// The events tracefs says it lost (`CPU:1 [LOST 120 EVENTS]`).
 pub fn lost(text: &str) -> u64 {

@@ -3,7 +3,8 @@
 //!
 //! - Topics `/puma/state`, `/puma/command` and `/puma/telemetry`, one channel each, and
 //!   `/puma/estop` and `/puma/estop_ack`, every e-stop request and the plant's answer to it
-//!   (these at any recording rate).
+//!   (these at any recording rate), and `/puma/lateness`, each late event and its cause
+//!   (`--why`).
 //! - Message encoding `json`, schema encoding `jsonschema`: Foxglove decodes the fields
 //!   without a plugin. Field names are those of `wire::payload`, in the same units.
 //! - Log and publish times are the sample's own stamps (the plant's sampling time, the
@@ -33,8 +34,10 @@ pub const TELEMETRY_TOPIC: &str = "/puma/telemetry";
 pub const ESTOP_TOPIC: &str = "/puma/estop";
 /// The topics.
 pub const ESTOP_ACK_TOPIC: &str = "/puma/estop_ack";
+/// The topics: each late event and its cause (`--why`), at the moment it happened.
+pub const LATENESS_TOPIC: &str = "/puma/lateness";
 
-const CHANNELS: usize = 5;
+const CHANNELS: usize = 6;
 
 #[derive(Serialize)]
 struct EstopMsg {
@@ -236,6 +239,10 @@ fn estop_ack_schema() -> Vec<u8> {
     )
 }
 
+fn lateness_schema() -> Vec<u8> {
+    serde_json::to_vec_pretty(&schemars::schema_for!(lateness::trio::LateEvent)).expect("a schema serializes")
+}
+
 fn monotonic_to_unix_ns() -> u64 {
     let unix =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
@@ -273,6 +280,7 @@ impl McapSink {
             (TELEMETRY_TOPIC, "puma.Telemetry", telemetry_schema()),
             (ESTOP_TOPIC, "puma.Estop", estop_schema()),
             (ESTOP_ACK_TOPIC, "puma.EstopAck", estop_ack_schema()),
+            (LATENESS_TOPIC, "puma.LateEvent", lateness_schema()),
         ]
         .into_iter()
         .enumerate()
@@ -399,6 +407,13 @@ impl McapSink {
             engaged: a.engaged != 0,
         });
         self.write(4, a.received_ns, a.received_ns)
+    }
+
+    /// Records a late event and its cause (`--why`), at the moment it happened (its log time
+    /// earlier than the samples around it: the reader classifies it after the fact).
+    pub fn late_event(&mut self, e: &lateness::trio::LateEvent) -> mcap::McapResult<()> {
+        self.encode(e);
+        self.write(5, e.at_ns, e.at_ns)
     }
 
     /// Writes the summary section and closes the file.

@@ -222,6 +222,13 @@ impl Session {
     }
 
     fn each_second(&mut self) {
+        if let Some(why) = &self.why {
+            for e in why.found() {
+                if let Err(err) = self.mcap.sink().late_event(&e) {
+                    eprintln!("puma-monitor: writing a late event to run.mcap: {err}");
+                }
+            }
+        }
         self.save_snapshot();
         trim_heap();
         let status = self.status(self.started.elapsed().as_secs_f64());
@@ -293,11 +300,15 @@ impl Session {
         trim_heap();
         let rss_end_kb = realtime::memory::resident_kb();
         self.save_snapshot();
-        let Self { opts, scenario, receiver, rec, rows, mcap, trace_path, dashboard, snapshots, why, .. } =
-            self;
+        let Self {
+            opts, scenario, receiver, rec, rows, mut mcap, trace_path, dashboard, snapshots, why, ..
+        } = self;
         let lateness = match why.and_then(crate::why::Why::finish) {
-            Some((summary, events)) => {
+            Some((summary, events, unsent)) => {
                 write_late_events(&opts.out, &events)?;
+                for e in &unsent {
+                    mcap.sink().late_event(e).context("writing run.mcap")?;
+                }
                 Some(summary)
             }
             None => None,

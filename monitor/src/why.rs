@@ -49,6 +49,8 @@ pub struct Why {
     period_ns: u64,
     tx: Option<mpsc::Sender<Item>>,
     reader: Option<std::thread::JoinHandle<(Lateness, Vec<LateEvent>)>>,
+    /// Each event as the reader classifies it, for run.mcap.
+    found: mpsc::Receiver<LateEvent>,
     last: Option<TelemetryV2>,
     /// The last tick's epoch and deadline.
     last_tick: Option<(u64, u64)>,
@@ -57,15 +59,18 @@ pub struct Why {
 impl Why {
     /// Starts the reader (and the recorder on the loops' CPUs, where it can) for the trio on
     /// namespace `ns`.
+    /// The recorder starts before this returns, so that it records from the trio's first
+    /// tick (the monitor is ready before the loops start).
     pub fn start(ns: &str, period_ns: u64) -> Self {
         let (tx, rx) = mpsc::channel();
-        let ns = ns.to_owned();
+        let (found_tx, found) = mpsc::channel();
+        let reader = Reader::new(ns, period_ns, found_tx);
         let reader = std::thread::Builder::new()
             .name("puma-why".into())
-            .spawn(move || Reader::new(&ns, period_ns).run(rx))
+            .spawn(move || reader.run(rx))
             .map_err(|e| eprintln!("puma-monitor: --why: no reader thread ({e}); no causes"))
             .ok();
-        Why { period_ns, tx: reader.as_ref().map(|_| tx), reader, last: None, last_tick: None }
+        Why { period_ns, tx: reader.as_ref().map(|_| tx), reader, found, last: None, last_tick: None }
     }
 
     fn send(&self, item: Item) {
@@ -167,11 +172,18 @@ impl Why {
         });
     }
 
-    /// Ends the reader and returns what it found: the summary, and every event in time order
-    /// (at most [`MAX_EVENTS`]; the summary counts them all).
-    pub fn finish(mut self) -> Option<(Lateness, Vec<LateEvent>)> {
+    /// The events classified since the last call.
+    pub fn found(&self) -> Vec<LateEvent> {
+        self.found.try_iter().collect()
+    }
+
+    /// Ends the reader and returns what it found: the summary, every event in time order (at
+    /// most [`MAX_EVENTS`]; the summary counts them all), and those not yet taken by
+    /// [`Why::found`].
+    pub fn finish(mut self) -> Option<(Lateness, Vec<LateEvent>, Vec<LateEvent>)> {
         drop(self.tx.take());
-        self.reader.take()?.join().ok()
+        let (summary, all) = self.reader.take()?.join().ok()?;
+        Some((summary, all, self.found()))
     }
 }
 
@@ -201,10 +213,11 @@ struct Reader {
     last_read: Option<Instant>,
     /// Every event so far.
     events: Vec<LateEvent>,
+    found: mpsc::Sender<LateEvent>,
 }
 
 impl Reader {
-    fn new(ns: &str, period_ns: u64) -> Self {
+    fn new(ns: &str, period_ns: u64, found: mpsc::Sender<LateEvent>) -> Self {
         lateness::recorder::remove_stale(INSTANCE);
         let cpus = loop_cpus();
         let name = format!("{INSTANCE}{}", std::process::id());
@@ -232,6 +245,7 @@ impl Reader {
             unread: Vec::new(),
             last_read: None,
             events: Vec::new(),
+            found,
         }
     }
 
@@ -262,6 +276,7 @@ impl Reader {
 
     /// Counts `e` and keeps it.
     fn add(&mut self, e: LateEvent) {
+        let _ = self.found.send(e.clone());
         if self.events.len() < MAX_EVENTS {
             self.events.push(e.clone());
         }
