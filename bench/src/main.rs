@@ -128,6 +128,18 @@ enum Command {
         #[arg(long)]
         keep_traces: Option<PathBuf>,
     },
+    /// Benchmark folders side by side, the first the baseline: the figures with their ratios,
+    /// the configurations' differences (machine, settings, the doctor's verdicts), the causes'
+    /// differences, and the percentile curves overlaid. Writes compare.md and compare.png into
+    /// --out and prints compare.md.
+    Compare {
+        /// Two or more folders bench.sh wrote (other machines, kernels or settings).
+        #[arg(required = true, num_args = 2..)]
+        dirs: Vec<PathBuf>,
+        /// Where compare.md and compare.png go.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+    },
     /// Prints bench.json's JSON Schema, generated from its type (bench/bench.schema.json).
     Schema,
     /// Checks a benchmark folder's output, not its figures: bench.json read as its type (a
@@ -214,6 +226,15 @@ fn run(command: Command) -> Result<()> {
         }
         Command::Schema => {
             print!("{}", bench::bench_file::schema());
+            Ok(())
+        }
+        Command::Compare { dirs, out } => {
+            print!("{}", bench::compare::compare(&dirs, &out)?);
+            eprintln!(
+                "puma-bench: wrote {}, {}",
+                out.join("compare.md").display(),
+                out.join("compare.png").display()
+            );
             Ok(())
         }
         Command::Check { dir } => {

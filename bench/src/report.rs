@@ -497,7 +497,7 @@ fn goals(ratios: &Ratios, side: &SideBySide, reps: &[Rep], latch_us: f64) -> Vec
 }
 
 /// Parses a `.hgrm` into (percentile, value in us) points.
-fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
+pub(crate) fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     text.lines()
         .filter(|l| !l.trim_start().starts_with('#'))
@@ -581,7 +581,7 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
 
 /// The percentile at `x = 1 / (1 - p)` with as many decimals as it needs: 1 -> "0 %",
 /// 10 -> "90 %", 1000 -> "99.9 %", 1e6 -> "99.9999 %".
-fn percentile_label(x: f64) -> String {
+pub(crate) fn percentile_label(x: f64) -> String {
     let decimals = (x.log10().round() as usize).saturating_sub(2);
     format!("{:.*} %", decimals, 100.0 * (1.0 - 1.0 / x.max(1.0)))
 }
