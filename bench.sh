@@ -30,7 +30,9 @@
 # --stress: stress-ng (installed if missing) loads both CPUs and 256 MB of memory during every run
 #       (stress-ng --cpu 2 --vm 1 --vm-bytes 256M): the "load held" case of docs/faults.md.
 # First, puma-bench doctor checks the machine (DIR/doctor.txt, DIR/doctor.json, in bench.json).
-# Writes DIR/bench.json, DIR/table.md, DIR/percentiles.png, and every run's files in DIR/rep-N.
+# Writes DIR/bench.json, DIR/table.md, DIR/percentiles.png, DIR/histograms.png (per CPU, log
+# counts), DIR/causes.png and DIR/timeline.png (the late events, with --rt), and every run's files
+# in DIR/rep-N.
 set -uo pipefail
 cd "$(dirname "$0")"
 
@@ -164,4 +166,4 @@ settings=$(printf '{"duration_s": %s, "repeat": %s, "rt": %s, "stress": %s, "per
     "$duration" "$repeat" "$([ "$rt" = 1 ] && echo true || echo false)" "$([ "$stress" = 1 ] && echo true || echo false)")
 "$bin/puma-bench" report --dir "$out" --settings "$settings" > "$out/table.md.log" || fail "the report failed"
 cat "$out/table.md" >&2
-echo "bench.sh: wrote $out/bench.json, $out/table.md, $out/percentiles.png" >&2
+echo "bench.sh: wrote $out/bench.json, $out/table.md and the plots ($out/*.png)" >&2

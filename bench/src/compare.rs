@@ -7,7 +7,7 @@
 //! machine or an older version still compares, key by key, and a figure one of them lacks is
 //! "-".
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use plotters::prelude::*;
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -195,56 +195,29 @@ pub fn text(folders: &[Folder]) -> String {
 /// The curves overlaid: per folder, its first repetition's cyclictest in the trio's pattern and
 /// the controller's wake-up (timer, PM QoS held), by percentile.
 pub fn plot(folders: &[Folder], path: &Path) -> Result<()> {
-    let names = names(folders);
     let colors = [RED, BLUE, GREEN, MAGENTA, CYAN, BLACK, RGBColor(255, 127, 14), RGBColor(140, 86, 75)];
-    let root = BitMapBackend::new(path, (1100, 700)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption("Wake-up latency by percentile, folders overlaid (first repetition)", ("sans-serif", 22))
-        .margin(15)
-        .margin_right(45)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d((1.0f64..1e6).log_scale(), (0.1f64..1e5).log_scale())
-        .map_err(|e| anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("percentile (on a log scale of 1 / (1 - p))")
-        .x_label_formatter(&|x| crate::report::percentile_label(*x))
-        .y_desc("latency (us)")
-        .y_label_formatter(&|y| if *y >= 1.0 { format!("{y:.0}") } else { format!("{y}") })
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    for (k, (f, name)) in folders.iter().zip(&names).enumerate() {
-        let color = colors[k % colors.len()];
+    let mut curves = Vec::new();
+    for (k, (f, name)) in folders.iter().zip(names(folders)).enumerate() {
         let rep = f.dir.join("rep-1");
-        for (what, file, width) in [
-            ("controller wake-up", rep.join("trio").join("controller_wake_latency.hgrm"), 3),
-            ("cyclictest, trio's pattern", rep.join("cyclictest-pattern.hgrm"), 1),
-        ] {
-            let pts: Vec<(f64, f64)> = crate::report::hgrm_points(&file)
-                .into_iter()
-                .map(|(p, v)| ((1.0 / (1.0 - p.min(0.999_999))).max(1.0), v.max(0.1)))
-                .collect();
-            if pts.is_empty() {
-                continue;
-            }
-            chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(width)))
-                .map_err(|e| anyhow!("{e}"))?
-                .label(format!("{name}: {what}"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(width)));
-        }
+        let color = colors[k % colors.len()];
+        curves.push((
+            format!("{name}: controller wake-up"),
+            rep.join("trio").join("controller_wake_latency.hgrm"),
+            color,
+            3,
+        ));
+        curves.push((
+            format!("{name}: cyclictest, trio's pattern"),
+            rep.join("cyclictest-pattern.hgrm"),
+            color,
+            1,
+        ));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow!("{e}"))?;
-    Ok(())
+    crate::report::percentile_plot(
+        path,
+        "Wake-up latency by percentile, folders overlaid (first repetition)",
+        &curves,
+    )
 }
 
 /// Compares the folders; writes `compare.md` and `compare.png` into `out`; returns the text.

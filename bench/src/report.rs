@@ -230,6 +230,7 @@ pub fn report(dir: &Path, settings: serde_json::Value) -> Result<Bench> {
     };
     safefile::write(&dir.join(record::files::BENCH), serde_json::to_string_pretty(&bench)? + "\n")?;
     plot(dir, &reps[0].dir).context("drawing the percentile plot")?;
+    crate::plots::draw(dir).context("drawing the histograms, causes and time line")?;
     safefile::write(&dir.join("table.md"), table(&bench))?;
     Ok(bench)
 }
@@ -497,7 +498,7 @@ fn goals(ratios: &Ratios, side: &SideBySide, reps: &[Rep], latch_us: f64) -> Vec
 }
 
 /// Parses a `.hgrm` into (percentile, value in us) points.
-pub(crate) fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
+fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     text.lines()
         .filter(|l| !l.trim_start().starts_with('#'))
@@ -535,11 +536,26 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
         RGBColor(255, 127, 14),
         BLACK,
     ];
-    let path = dir.join("percentiles.png");
-    let root = BitMapBackend::new(&path, (1100, 700)).into_drawing_area();
+    let curves: Vec<(String, PathBuf, RGBColor, u32)> = curves
+        .iter()
+        .zip(colors)
+        .map(|((label, file), color)| (label.to_string(), file.clone(), color, 2))
+        .collect();
+    percentile_plot(&dir.join("percentiles.png"), "Latency by percentile (first repetition)", &curves)
+}
+
+/// Curves by percentile, OSADL's and HdrHistogram's way: each `(label, .hgrm file, color,
+/// width)` on a log scale of 1 / (1 - p) against a log latency axis; a curve whose file is
+/// missing or empty is left out.
+pub(crate) fn percentile_plot(
+    path: &Path,
+    caption: &str,
+    curves: &[(String, PathBuf, RGBColor, u32)],
+) -> Result<()> {
+    let root = BitMapBackend::new(path, (1100, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Latency by percentile (first repetition)", ("sans-serif", 22))
+        .caption(caption, ("sans-serif", 22))
         .margin(15)
         .margin_right(45)
         .x_label_area_size(45)
@@ -554,7 +570,8 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
         .y_label_formatter(&|y| if *y >= 1.0 { format!("{y:.0}") } else { format!("{y}") })
         .draw()
         .map_err(|e| anyhow!("{e}"))?;
-    for ((label, file), color) in curves.iter().zip(colors) {
+    for (label, file, color, width) in curves {
+        let (color, width) = (*color, *width);
         let pts: Vec<(f64, f64)> = hgrm_points(file)
             .into_iter()
             .map(|(p, v)| ((1.0 / (1.0 - p.min(0.999_999))).max(1.0), v.max(0.1)))
@@ -563,25 +580,19 @@ fn plot(dir: &Path, rep: &Path) -> Result<()> {
             continue;
         }
         chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .draw_series(LineSeries::new(pts, color.stroke_width(width)))
             .map_err(|e| anyhow!("{e}"))?
-            .label(*label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .label(label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(width)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+    crate::plots::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
 }
 
 /// The percentile at `x = 1 / (1 - p)` with as many decimals as it needs: 1 -> "0 %",
 /// 10 -> "90 %", 1000 -> "99.9 %", 1e6 -> "99.9999 %".
-pub(crate) fn percentile_label(x: f64) -> String {
+fn percentile_label(x: f64) -> String {
     let decimals = (x.log10().round() as usize).saturating_sub(2);
     format!("{:.*} %", decimals, 100.0 * (1.0 - 1.0 / x.max(1.0)))
 }

@@ -124,6 +124,9 @@ pub fn peer_of(wake_ns: u64, period_ns: u64, plant_late: &[PlantLate]) -> Option
 pub struct Lateness {
     /// Whether the flight recorder ran (without it only the telemetry's causes are told).
     pub recorded: bool,
+    /// When the recording began (CLOCK_MONOTONIC ns): the time line's zero.
+    #[serde(default)]
+    pub started_ns: u64,
     /// Late events seen.
     pub events: u64,
     /// Of them, those with a named cause ([`Cause::is_named`]).

@@ -681,6 +681,16 @@ fn write_histograms(out: &Path, rec: &Recorder) -> Result<()> {
         safefile::write(&path, hgrm::percentile_distribution(h))
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    // The wake-ups per CPU, bin by bin, for the benchmark's histograms.
+    for (name, h) in [
+        ("controller_wake_latency", &rec.wake),
+        ("controller_state_to_wake", &rec.state_wake),
+        ("plant_tick_latency", &rec.tick),
+    ] {
+        let path = out.join(record::files::counts(name));
+        safefile::write(&path, hgrm::counts_per_us(h))
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     Ok(())
 }
 

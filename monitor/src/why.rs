@@ -221,7 +221,7 @@ impl Reader {
         lateness::recorder::remove_stale(INSTANCE);
         let cpus = loop_cpus();
         let name = format!("{INSTANCE}{}", std::process::id());
-        let mut out = Lateness::default();
+        let mut out = Lateness { started_ns: realtime::clock::monotonic_ns(), ..Lateness::default() };
         let flight = match lateness::recorder::Flight::start(&name, &cpus, 8192, 400_000_000) {
             Ok(f) => {
                 out.recorded = true;

@@ -45,6 +45,11 @@ pub fn histogram(name: &str) -> String {
     format!("{name}.hgrm")
 }
 
+/// A latency histogram's samples per 1 us bin ([`crate::hgrm::counts_per_us`]).
+pub fn counts(name: &str) -> String {
+    format!("{name}.counts")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
