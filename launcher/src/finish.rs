@@ -108,8 +108,9 @@ pub fn add_death(summary: &mut TrioSummary, p: Process, exit_status: i32, died_m
     });
 }
 
-/// The run in two lines: what the machine did, then the loop's timing and tracking (last, where
-/// a user looks); then a line per process whose death ended the run.
+/// The run in two lines: what the machine did (and, with `--why`, why the late events were
+/// late), then the loop's timing and tracking (last, where a user looks); then a line per
+/// process whose death ended the run.
 pub fn final_lines(s: &TrioSummary) -> Vec<String> {
     let c = &s.controller;
     let e = s.tracking.task_error_m.as_ref();
@@ -141,6 +142,14 @@ pub fn final_lines(s: &TrioSummary) -> Vec<String> {
         opt(s.plant.brakes_for_lost_commands, "plant"),
         opt(c.plant_lost_events, "controller"),
     )];
+    if let Some(l) = &s.lateness {
+        let recorded = if l.recorded { "" } else { " (no flight recorder: the telemetry's causes only)" };
+        let causes = if l.events == 0 { String::new() } else { format!(": {}", l.lines().join("; ")) };
+        lines.push(format!(
+            "why late: {} late events, {} with a named cause{recorded}{causes} (summary.json, late_events.jsonl)",
+            l.events, l.named
+        ));
+    }
     lines.push(headline);
     for f in s.faults.iter().filter(|f| f.kind == FaultKind::ProcessDied) {
         let how = f
@@ -163,6 +172,34 @@ mod tests {
     /// summary.json before the launcher's additions).
     fn lockstep_summary() -> TrioSummary {
         serde_json::from_str(include_str!("../tests/data/lockstep-summary.json")).expect("a summary")
+    }
+
+    #[test]
+    fn the_late_events_causes_come_before_the_headline() {
+        let mut s = lockstep_summary();
+        let mut l = lateness::trio::Lateness { recorded: true, ..Default::default() };
+        l.add(lateness::trio::LateEvent {
+            who: lateness::trio::Loop::Plant,
+            what: lateness::trio::What::WokeLate,
+            cycle: 7,
+            due_ns: 1,
+            at_ns: 2,
+            attribution: lateness::Attribution {
+                cause: lateness::Cause::VcpuNotRunning,
+                late_us: 1500.0,
+                evidence: vec![],
+                events: 0,
+                page_faults: 0,
+            },
+        });
+        s.lateness = Some(l);
+        let lines = final_lines(&s);
+        assert_eq!(lines.len(), 3);
+        assert_eq!(
+            lines[1],
+            "why late: 1 late events, 1 with a named cause: plant.woke_late 1: vcpu_not_running 1 (summary.json, late_events.jsonl)"
+        );
+        assert!(lines[2].contains("cycles"), "{lines:?}");
     }
 
     #[test]
