@@ -339,14 +339,10 @@ fn read_and_classify(
 
 /// Writes a late wake-up's events, on its CPU, as tracefs printed them.
 fn keep(dir: &std::path::Path, cycle: u64, l: &Late, lines: &[&str]) -> Result<()> {
-    let mut out = format!("# late cpu={} pid={} due_ns={} woke_ns={}\n", l.cpu, l.pid, l.due_ns, l.woke_ns);
-    for line in lines {
-        out += line;
-        out += "\n";
-    }
     safefile::out_dir(dir).context("the traces' folder")?;
     let path = dir.join(format!("cycle-{cycle}.trace"));
-    safefile::write(&path, out).with_context(|| format!("writing {}", path.display()))
+    safefile::write(&path, lateness::fixture_text(l, lines))
+        .with_context(|| format!("writing {}", path.display()))
 }
 
 fn spawn_injection(

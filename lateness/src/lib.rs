@@ -20,6 +20,18 @@ pub mod window;
 pub use classify::{Attribution, Cause, Late, Share, classify};
 pub use event::{Event, Kind, Task};
 
+/// A kept trace's text: the line naming the late wake-up, then tracefs' lines; [`fixture`]
+/// reads it back.
+pub fn fixture_text(late: &Late, lines: &[&str]) -> String {
+    let mut out =
+        format!("# late cpu={} pid={} due_ns={} woke_ns={}\n", late.cpu, late.pid, late.due_ns, late.woke_ns);
+    for line in lines {
+        out += line;
+        out += "\n";
+    }
+    out
+}
+
 /// A kept trace (`puma-bench why --keep-traces`): its first line names the late wake-up
 /// (`# late cpu=1 pid=123 due_ns=... woke_ns=...`), the rest are tracefs' lines.
 pub fn fixture(text: &str) -> Result<(Late, Vec<Event>), String> {

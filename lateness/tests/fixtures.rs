@@ -118,3 +118,12 @@ fn a_loop_stopped_just_after_it_was_due_is_stopped_too() {
     assert_eq!(a.cause.kind(), "stopped", "{a:?}");
     assert!(a.evidence[0].us > 0.95 * a.late_us, "{a:?}");
 }
+
+#[test]
+fn a_kept_trace_reads_back_as_it_was_written() {
+    let late = lateness::Late { cpu: 1, pid: 7488, due_ns: 502_175_520_191, woke_ns: 502_182_002_972 };
+    let line = "          <idle>-0       [001] dNh4.   502.170536: sched_wakeup: comm=puma-why-loop pid=7488 prio=18 target_cpu=001";
+    let (back, events) = fixture(&lateness::fixture_text(&late, &[line])).unwrap();
+    assert_eq!(back, late);
+    assert_eq!(events.len(), 1);
+}

@@ -386,11 +386,7 @@ impl Reader {
 pub const KEEP_TRACES: &str = "PUMA_WHY_TRACES";
 
 fn keep_trace(dir: &std::path::Path, e: &LateEvent, l: &Late, lines: &[&str]) {
-    let mut text = format!("# late cpu={} pid={} due_ns={} woke_ns={}\n", l.cpu, l.pid, l.due_ns, l.woke_ns);
-    for line in lines {
-        text += line;
-        text += "\n";
-    }
+    let text = lateness::fixture_text(l, lines);
     let who = match e.who {
         Loop::Controller => "controller",
         Loop::Plant => "plant",
