@@ -239,7 +239,7 @@ fn timeline(dir: &Path) -> Result<bool> {
         .flat_map(|(_, started, evs)| {
             evs.iter().map(move |e| {
                 let t = e.at_ns.saturating_sub(*started) as f64 / 1e9;
-                let what = format!("{} {}: {}", label(e.who), e.what.name(), e.attribution.cause.kind());
+                let what = format!("{} {}: {}", e.who.name(), e.what.name(), e.attribution.cause.kind());
                 (t, e.attribution.late_us.max(1.0), what)
             })
         })
@@ -285,13 +285,6 @@ fn timeline(dir: &Path) -> Result<bool> {
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(err)?;
     Ok(true)
-}
-
-fn label(who: lateness::trio::Loop) -> &'static str {
-    match who {
-        lateness::trio::Loop::Controller => "controller",
-        lateness::trio::Loop::Plant => "plant",
-    }
 }
 
 #[cfg(test)]

@@ -18,6 +18,16 @@ pub enum Loop {
     Plant,
 }
 
+impl Loop {
+    /// As the counts and files name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Loop::Controller => "controller",
+            Loop::Plant => "plant",
+        }
+    }
+}
+
 /// What was late.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
@@ -154,7 +164,7 @@ impl Lateness {
     pub fn add(&mut self, e: LateEvent) {
         self.events += 1;
         self.named += u64::from(e.attribution.cause.is_named());
-        let key = format!("{}.{}", serde_name(e.who), e.what.name());
+        let key = format!("{}.{}", e.who.name(), e.what.name());
         *self.by_cause.entry(key).or_default().entry(e.attribution.cause.kind().to_owned()).or_insert(0) += 1;
         self.worst.push(e);
         self.worst.sort_by(|a, b| b.attribution.late_us.total_cmp(&a.attribution.late_us));
@@ -163,13 +173,13 @@ impl Lateness {
 
     /// The events whose cause is of `kind`, of those of `who` and `what`.
     pub fn count(&self, who: Loop, what: What, kind: &str) -> u64 {
-        let key = format!("{}.{}", serde_name(who), what.name());
+        let key = format!("{}.{}", who.name(), what.name());
         self.by_cause.get(&key).and_then(|m| m.get(kind)).copied().unwrap_or(0)
     }
 
     /// All events of `who` and `what`.
     pub fn total(&self, who: Loop, what: What) -> u64 {
-        let key = format!("{}.{}", serde_name(who), what.name());
+        let key = format!("{}.{}", who.name(), what.name());
         self.by_cause.get(&key).map_or(0, |m| m.values().sum())
     }
 
@@ -202,13 +212,6 @@ impl Lateness {
                 format!("{k} {n}: {}", causes.join(", "))
             })
             .collect()
-    }
-}
-
-fn serde_name(who: Loop) -> &'static str {
-    match who {
-        Loop::Controller => "controller",
-        Loop::Plant => "plant",
     }
 }
 

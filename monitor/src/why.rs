@@ -317,13 +317,13 @@ impl Reader {
         }
         // Evidence nothing asked for.
         self.unread.retain(|(i, since)| !i.evidence_only || since.elapsed() < 2 * PEER_WAIT);
+        let unread_plant = self.unread.iter().any(|(i, _)| i.event.who == Loop::Plant);
         let waiting = std::mem::take(&mut self.waiting);
         for (mut item, since) in waiting {
             if item.event.what != What::StaleState {
                 self.add(item.event);
                 continue;
             }
-            let unread_plant = self.unread.iter().any(|(i, _)| i.event.who == Loop::Plant);
             match lateness::trio::peer_of(item.event.at_ns, self.period_ns, &self.plant_late) {
                 Some(cause) => {
                     item.event.attribution.cause = cause;
@@ -387,11 +387,7 @@ pub const KEEP_TRACES: &str = "PUMA_WHY_TRACES";
 
 fn keep_trace(dir: &std::path::Path, e: &LateEvent, l: &Late, lines: &[&str]) {
     let text = lateness::fixture_text(l, lines);
-    let who = match e.who {
-        Loop::Controller => "controller",
-        Loop::Plant => "plant",
-    };
-    let path = dir.join(format!("{who}-{}.trace", e.cycle));
+    let path = dir.join(format!("{}-{}.trace", e.who.name(), e.cycle));
     if let Err(err) = safefile::out_dir(dir).and_then(|_| safefile::write(&path, text)) {
         eprintln!("puma-monitor: {KEEP_TRACES}: {}: {err}", path.display());
     }
