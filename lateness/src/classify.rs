@@ -78,8 +78,8 @@ pub enum Cause {
     /// The sample the loop waited for came late, because its peer was late: `why` is the
     /// peer's own cause.
     Peer {
-        /// The peer (`plant`, `controller`).
-        peer: String,
+        /// The peer.
+        peer: crate::trio::Loop,
         /// Why the peer was late.
         why: Box<Cause>,
     },

@@ -125,7 +125,7 @@ pub fn peer_of(wake_ns: u64, period_ns: u64, plant_late: &[PlantLate]) -> Option
     plant_late
         .iter()
         .find(|p| p.due_ns <= wake_ns + period_ns && p.sampled_ns + period_ns / 2 >= wake_ns)
-        .map(|p| Cause::Peer { peer: "plant".into(), why: Box::new(p.cause.clone()) })
+        .map(|p| Cause::Peer { peer: Loop::Plant, why: Box::new(p.cause.clone()) })
 }
 
 /// The trio's late events, summed: what `summary.json` and `bench.json` keep.
@@ -251,7 +251,7 @@ mod tests {
     fn a_stale_cycle_inside_a_late_plant_tick_is_the_peers_with_its_cause() {
         let stopped = Cause::Stopped { by: None };
         let late = [PlantLate { due_ns: 10 * MS, sampled_ns: 15 * MS + 30_000, cause: stopped.clone() }];
-        let peer = Some(Cause::Peer { peer: "plant".into(), why: Box::new(stopped) });
+        let peer = Some(Cause::Peer { peer: Loop::Plant, why: Box::new(stopped) });
         // The cycles waiting through the stop, the first just before the tick was due.
         for wake in [9 * MS + 200_000, 12 * MS + 200_000, 15 * MS + 200_000] {
             assert_eq!(peer_of(wake, MS, &late), peer, "{wake}");
