@@ -47,6 +47,8 @@ pub fn remove_stale(prefix: &str) {
 #[derive(Debug)]
 pub struct Recorder {
     dir: PathBuf,
+    /// The most one read takes (bytes of text): what the ring buffers hold, as text.
+    read_limit: usize,
     /// Events this kernel lacks (the architecture's vectors off x86, say): recorded without them.
     pub missing: Vec<&'static str>,
 }
@@ -90,7 +92,8 @@ impl Recorder {
         }
         std::fs::create_dir(&dir).map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", dir.display())))?;
         // Made first, so that a configuration that fails still removes the instance (on drop).
-        let mut recorder = Recorder { dir, missing: Vec::new() };
+        let read_limit = TEXT_PER_BUFFER_BYTE * 1024 * buffer_kb as usize * cpus.len().max(1);
+        let mut recorder = Recorder { dir, read_limit, missing: Vec::new() };
         recorder.missing = recorder.configure(cpus, buffer_kb)?;
         Ok(recorder)
     }
@@ -114,9 +117,12 @@ impl Recorder {
     }
 
     /// Takes every event recorded since the last read: `trace_pipe` read without blocking until
-    /// it is empty. Recording goes on meanwhile (nothing is frozen), and a read that does not
-    /// wait arms no wake-up on the loops' CPUs. Returns the text and how many events the ring
-    /// buffer overwrote before they were read (tracefs' `[LOST n EVENTS]` lines).
+    /// it is empty, or until it gave as much text as the ring buffers hold (events that come
+    /// faster than they are read would keep it going without end: the rest waits for the next
+    /// read, or is overwritten and counted lost). Recording goes on meanwhile (nothing is
+    /// frozen), and a read that does not wait arms no wake-up on the loops' CPUs. Returns the
+    /// text and how many events the ring buffer overwrote before they were read (tracefs'
+    /// `[LOST n EVENTS]` lines).
     pub fn read(&self) -> io::Result<(String, u64)> {
         use std::io::Read;
         use std::os::unix::fs::OpenOptionsExt;
@@ -128,7 +134,7 @@ impl Recorder {
             .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
         let mut bytes = Vec::new();
         let mut chunk = vec![0u8; READ_CHUNK];
-        loop {
+        while bytes.len() < self.read_limit {
             match pipe.read(&mut chunk) {
                 Ok(0) => break,
                 Ok(n) => bytes.extend_from_slice(&chunk[..n]),
@@ -148,6 +154,10 @@ impl Recorder {
 /// 64 KB a call held the CPU it ran on for 100 to 200 us here (a loop there woke that late); a
 /// small buffer ends each call after a few lines, and the loop preempts the reader between calls.
 pub const READ_CHUNK: usize = 512;
+
+/// Text per byte of ring buffer, at most: an event's record takes some 30 to 60 bytes, its line
+/// some 100 to 130.
+const TEXT_PER_BUFFER_BYTE: usize = 4;
 
 /// The events tracefs says it lost (`CPU:1 [LOST 120 EVENTS]`).
 pub fn lost(text: &str) -> u64 {
