@@ -98,7 +98,7 @@ enum Command {
     /// A 1 kHz timer loop with the controller's CPU and priority under the flight recorder
     /// (a tracefs instance on its CPU): every wake-up later than --threshold-us is classified
     /// by what held the CPU (a task by name and pid, an interrupt, a softirq, the vCPU not
-    /// running), with the evidence. --hog and --loopback inject a known cause. Needs root.
+    /// running), with the evidence. --hog, --loopback and --softirq inject a known cause. Needs root.
     Why {
         /// Seconds to run, at most 600.
         #[arg(long, default_value_t = 10.0, value_parser = realtime::parse::positive_at_most(600.0))]
@@ -113,6 +113,10 @@ enum Command {
         /// network softirqs).
         #[arg(long, conflicts_with = "hog")]
         loopback: bool,
+        /// Inject loopback UDP from another CPU, its receive path steered to the loop's CPU
+        /// (Receive Packet Steering, restored after): NET_RX softirqs in softirq context.
+        #[arg(long, conflicts_with_all = ["hog", "loopback"])]
+        softirq: bool,
         /// Print the JSON report instead of the text.
         #[arg(long)]
         json: bool,
@@ -202,11 +206,22 @@ fn run(command: Command) -> Result<()> {
             print!("{}", if json { text } else { report.text() });
             Ok(())
         }
-        Command::Why { duration, threshold_us, hog, loopback, json, out, no_recorder, keep_traces } => {
-            let inject = match (hog, loopback) {
-                (Some(burst_ms), _) => Some(bench::why::Inject::Hog { fifo: 90, burst_ms, every_ms: 500.0 }),
-                (None, true) => Some(bench::why::Inject::Loopback),
-                (None, false) => None,
+        Command::Why {
+            duration,
+            threshold_us,
+            hog,
+            loopback,
+            softirq,
+            json,
+            out,
+            no_recorder,
+            keep_traces,
+        } => {
+            let inject = match (hog, loopback, softirq) {
+                (Some(burst_ms), ..) => Some(bench::why::Inject::Hog { fifo: 90, burst_ms, every_ms: 500.0 }),
+                (None, true, _) => Some(bench::why::Inject::Loopback),
+                (None, false, true) => Some(bench::why::Inject::Softirq),
+                (None, false, false) => None,
             };
             let options = bench::why::WhyOptions {
                 duration_s: duration,

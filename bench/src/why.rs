@@ -1,7 +1,8 @@
 //! `puma-bench why`: a 1 kHz timer loop with the controller's real-time settings, under the
 //! flight recorder, and every late wake-up classified (`lateness::classify`) with its evidence.
 //! It answers "why is this machine late" for the loop's own pattern, and, with an injection (a
-//! SCHED_FIFO hog above the loop, loopback network load pinned to its CPU), it proves the
+//! SCHED_FIFO hog above the loop, loopback network load pinned to its CPU, network receive
+//! softirqs steered to it), it proves the
 //! attribution: the tests assert that the injected cause is the one named.
 //!
 //! The loop records each late wake-up in a fixed queue (no allocation on its path); the
@@ -35,6 +36,11 @@ pub enum Inject {
     /// Two threads on the loop's CPU (not real time) streaming TCP to each other over loopback
     /// without pause: the network's receive softirq runs on that CPU.
     Loopback,
+    /// UDP sent over loopback without pause from a thread off the loop's CPU, its receive path
+    /// steered to the loop's CPU (Receive Packet Steering, `rps_cpus` of `lo`, restored after):
+    /// the loop's CPU runs the packets' NET_RX softirq in softirq context, after the IPI that
+    /// hands them over, and in `ksoftirqd` when they come faster than it keeps up.
+    Softirq,
 }
 
 /// What to run.
@@ -103,7 +109,7 @@ pub struct WhyReport {
     pub wake_latency_us: [f64; 4],
     /// Wake-ups at or above the threshold (classified where the recorder ran).
     pub late_wakeups: u64,
-    /// The injected hog's bursts (CLOCK_MONOTONIC ns, from and to).
+    /// The injection's bursts, the hog's or the softirq's (CLOCK_MONOTONIC ns, from and to).
     pub bursts_ns: Vec<(u64, u64)>,
     /// The threshold (us).
     pub threshold_us: f64,
@@ -345,6 +351,37 @@ fn keep(dir: &std::path::Path, cycle: u64, l: &Late, lines: &[&str]) -> Result<(
         .with_context(|| format!("writing {}", path.display()))
 }
 
+/// How long each burst of the softirq injection sends, and how often one starts (ns).
+const SOFTIRQ_BURST_NS: u64 = 10_000_000;
+const SOFTIRQ_EVERY_NS: u64 = 50_000_000;
+
+/// Receive Packet Steering of loopback's receive queue to one CPU, for as long as it lives: the
+/// mask it found is written back when it drops (also when the run ends on Ctrl-C).
+struct Steering {
+    old: String,
+}
+
+impl Steering {
+    const RPS_CPUS: &'static str = "/sys/class/net/lo/queues/rx-0/rps_cpus";
+
+    fn to(cpu: usize) -> Result<Steering> {
+        anyhow::ensure!(cpu < 32, "CPU {cpu}: steering takes CPUs 0 to 31");
+        let old = std::fs::read_to_string(Self::RPS_CPUS)
+            .with_context(|| format!("reading {} (a kernel without CONFIG_RPS has none)", Self::RPS_CPUS))?;
+        std::fs::write(Self::RPS_CPUS, format!("{:x}", 1u32 << cpu))
+            .with_context(|| format!("writing {} (needs root)", Self::RPS_CPUS))?;
+        Ok(Steering { old: old.trim().to_owned() })
+    }
+}
+
+impl Drop for Steering {
+    fn drop(&mut self) {
+        if let Err(e) = std::fs::write(Self::RPS_CPUS, &self.old) {
+            eprintln!("puma-bench why: could not restore {} to {}: {e}", Self::RPS_CPUS, self.old);
+        }
+    }
+}
+
 fn spawn_injection(
     inject: Inject,
     cpu: usize,
@@ -374,6 +411,35 @@ fn spawn_injection(
                     let until = from + burst;
                     while realtime::clock::monotonic_ns() < until {
                         std::hint::spin_loop();
+                    }
+                    if let Ok(mut b) = bursts.lock() {
+                        b.push((from, until));
+                    }
+                    next += every;
+                }
+            }
+            Inject::Softirq => {
+                let _steered = Steering::to(cpu).context("steering loopback's receive path")?;
+                realtime::options::keep_off(cpu);
+                // To a port nothing listens on (one bound a moment, then closed): the softirq
+                // answers each packet with an ICMP port unreachable, itself received there (the
+                // kernel does not rate-limit ICMP on loopback). Bursts, so that the late wake-ups
+                // they cause are known (and the ring buffer keeps up between them).
+                let closed = std::net::UdpSocket::bind("127.0.0.1:0")
+                    .context("a loopback UDP socket")?
+                    .local_addr()?;
+                let sender = std::net::UdpSocket::bind("127.0.0.1:0").context("a loopback UDP socket")?;
+                let payload = [0u8; 64];
+                let (burst, every) = (SOFTIRQ_BURST_NS, SOFTIRQ_EVERY_NS);
+                let mut next = realtime::clock::monotonic_ns() + every;
+                while !stop.load(Ordering::Acquire) {
+                    realtime::clock::sleep_until(next);
+                    let from = realtime::clock::monotonic_ns();
+                    let until = from + burst;
+                    while realtime::clock::monotonic_ns() < until {
+                        // Unconnected: the ICMP answers are not reported to it, and UDP refuses
+                        // nothing; an error here is the socket's own.
+                        sender.send_to(&payload, closed).context("sending over loopback")?;
                     }
                     if let Ok(mut b) = bursts.lock() {
                         b.push((from, until));

@@ -86,6 +86,32 @@ fn loopback_traffic_on_the_loop_cpu_is_named_not_unexplained() {
 }
 
 #[test]
+fn the_late_wake_ups_network_softirqs_cause_name_net_rx() {
+    let r = why(&["--duration", "3", "--softirq"]);
+    let bursts: Vec<(u64, u64)> = serde_json::from_value(r["bursts_ns"].clone()).unwrap();
+    assert!(bursts.len() >= 50, "a 10 ms burst every 50 ms over 3 s: {}", bursts.len());
+    // A late wake-up the bursts caused: due while one sent, or in the 2 ms after (the packets
+    // it sent are still being received).
+    let caused: Vec<&Value> = causes(&r)
+        .iter()
+        .filter(|l| {
+            let due = l["due_ns"].as_u64().unwrap();
+            bursts.iter().any(|&(from, to)| due >= from && due < to + 2_000_000)
+        })
+        .collect();
+    let net_rx = caused.iter().filter(|l| l["cause"] == "softirq" && l["action"] == "NET_RX").count();
+    eprintln!(
+        "{} late wake-ups in {} bursts, {net_rx} named NET_RX; by cause {}",
+        caused.len(),
+        bursts.len(),
+        r["by_cause"]
+    );
+    // Each burst holds the loop's CPU in NET_RX for milliseconds here: several late wake-ups.
+    assert!(caused.len() * 2 >= bursts.len(), "{} late wake-ups in {} bursts", caused.len(), bursts.len());
+    assert!(net_rx * 100 >= caused.len() * 95, "{net_rx} of {} named NET_RX: {caused:#?}", caused.len());
+}
+
+#[test]
 fn without_the_recorder_the_loop_runs_alike_and_classifies_nothing() {
     let r = why(&["--duration", "1", "--no-recorder", "--threshold-us", "1"]);
     assert_eq!((r["recorded"].as_bool(), causes(&r).len()), (Some(false), 0));
