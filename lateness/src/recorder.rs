@@ -27,8 +27,11 @@ pub const EVENTS: [&str; 14] = [
     "irq_vectors/call_function_single_entry",
     "irq_vectors/call_function_single_exit",
     "ipi/ipi_send_cpu",
-    "exceptions/page_fault_user",
+    PAGE_FAULTS,
 ];
+
+/// The page-fault event, filtered to the loops' threads ([`Recorder::page_faults_of`]).
+const PAGE_FAULTS: &str = "exceptions/page_fault_user";
 
 /// Removes the instances `PREFIX<pid>` whose process is gone (a recorder killed before it could
 /// remove its own).
@@ -104,6 +107,8 @@ impl Recorder {
         write(&self.dir.join("tracing_cpumask"), &cpumask(cpus))?;
         write(&self.dir.join("buffer_size_kb"), &buffer_kb.to_string())?;
         let mut missing = Vec::new();
+        // No thread's page faults until the loops are named.
+        self.page_faults_of(&[])?;
         for event in EVENTS {
             let enable = self.dir.join("events").join(event).join("enable");
             if !enable.exists() {
@@ -116,6 +121,18 @@ impl Recorder {
         Ok(missing)
     }
 
+    /// Records page faults of these threads only (none: of no thread). The faults of every
+    /// task on a loop CPU are too many to keep (a memory load takes some 100 000 a second, and
+    /// the ring buffer overflows between reads); the loop's own are the ones that delay it.
+    pub fn page_faults_of(&self, pids: &[u32]) -> io::Result<()> {
+        let filter = match pids {
+            [] => "common_pid == 0".to_owned(),
+            _ => pids.iter().map(|p| format!("common_pid == {p}")).collect::<Vec<_>>().join(" || "),
+        };
+        let path = self.dir.join("events").join(PAGE_FAULTS).join("filter");
+        if path.exists() { write(&path, &filter) } else { Ok(()) }
+    }
+
     /// Takes every event recorded since the last read: `trace_pipe` read without blocking until
     /// it is empty, or until it gave as much text as the ring buffers hold (events that come
     /// faster than they are read would keep it going without end: the rest waits for the next
@@ -123,7 +140,9 @@ impl Recorder {
     /// frozen), and a read that does not wait arms no wake-up on the loops' CPUs. Returns the
     /// text and how many events the ring buffer overwrote before they were read (tracefs'
     /// `[LOST n EVENTS]` lines).
-    pub fn read(&self) -> io::Result<(String, u64)> {
+    /// A read also ends once it has the events up to `until_ns`: under a load that slows the
+    /// reader down, the pipe is never empty, and the later events wait for the next read.
+    pub fn read(&self, until_ns: u64) -> io::Result<(String, u64)> {
         use std::io::Read;
         use std::os::unix::fs::OpenOptionsExt;
         let path = self.dir.join("trace_pipe");
@@ -134,10 +153,19 @@ impl Recorder {
             .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
         let mut bytes = Vec::new();
         let mut chunk = vec![0u8; READ_CHUNK];
+        let mut checked = 0;
         while bytes.len() < self.read_limit {
             match pipe.read(&mut chunk) {
                 Ok(0) => break,
-                Ok(n) => bytes.extend_from_slice(&chunk[..n]),
+                Ok(n) => {
+                    bytes.extend_from_slice(&chunk[..n]);
+                    if bytes.len() - checked >= CHECK_EVERY {
+                        checked = bytes.len();
+                        if last_timestamp_ns(&bytes).is_some_and(|ts| ts > until_ns) {
+                            break;
+                        }
+                    }
+                }
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
                 Err(e) => return Err(io::Error::new(e.kind(), format!("{}: {e}", path.display()))),
@@ -154,6 +182,16 @@ impl Recorder {
 /// 64 KB a call held the CPU it ran on for 100 to 200 us here (a loop there woke that late); a
 /// small buffer ends each call after a few lines, and the loop preempts the reader between calls.
 pub const READ_CHUNK: usize = 512;
+
+/// How often a read looks at the time its text has reached (bytes).
+const CHECK_EVERY: usize = 8192;
+
+/// The time stamp of the last whole line of `bytes`.
+fn last_timestamp_ns(bytes: &[u8]) -> Option<u64> {
+    let end = bytes.iter().rposition(|b| *b == b'\n')?;
+    let start = bytes[..end].iter().rposition(|b| *b == b'\n').map_or(0, |p| p + 1);
+    crate::event::timestamp_ns(std::str::from_utf8(&bytes[start..end]).ok()?)
+}
 
 /// Text per byte of ring buffer, at most: an event's record takes some 30 to 60 bytes, its line
 /// some 100 to 130.
@@ -193,6 +231,11 @@ impl Flight {
         &self.recorder.missing
     }
 
+    /// Records the page faults of these threads only ([`Recorder::page_faults_of`]).
+    pub fn page_faults_of(&self, pids: &[u32]) -> io::Result<()> {
+        self.recorder.page_faults_of(pids)
+    }
+
     /// Drains the recorder (at `now_ns`) and classifies each of `late`, passing its index, the
     /// lines of its window and its attribution to `each`.
     pub fn classify(
@@ -201,7 +244,7 @@ impl Flight {
         now_ns: u64,
         mut each: impl FnMut(usize, &[&str], crate::Attribution),
     ) -> io::Result<()> {
-        let (text, lost) = self.recorder.read()?;
+        let (text, lost) = self.recorder.read(now_ns)?;
         self.reads += 1;
         self.lost_events += lost;
         if lost > 0 {
@@ -239,6 +282,13 @@ mod tests {
             ),
             123
         );
+    }
+
+    #[test]
+    fn a_read_knows_the_time_its_text_has_reached() {
+        let text = b"  a-1 [001] d.... 1.000001: page_fault_user: a=1\n  a-1 [001] d.... 2.500000: page_fault_user: a=1\n  a-1 [001] d.";
+        assert_eq!(last_timestamp_ns(text), Some(2_500_000_000));
+        assert_eq!(last_timestamp_ns(b"  a-1 [001] d."), None);
     }
 
     #[test]

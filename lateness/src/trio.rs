@@ -74,8 +74,9 @@ pub struct LateEvent {
 /// A controller cycle's times, from its telemetry (CLOCK_MONOTONIC ns).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CycleTimes {
-    /// Its deadline.
-    pub deadline_ns: u64,
+    /// When its wake-up was due: its deadline, or, woken by its state before the deadline, the
+    /// moment that state was sampled.
+    pub due_ns: u64,
     /// When it woke.
     pub wake_ns: u64,
     /// When it published its command.
@@ -99,8 +100,8 @@ pub fn own_compute(
         }
         What::WokeLate => {
             let prev = prev?;
-            let late = this.wake_ns.saturating_sub(this.deadline_ns);
-            let busy = prev.published_ns.min(this.wake_ns).saturating_sub(this.deadline_ns);
+            let late = this.wake_ns.saturating_sub(this.due_ns);
+            let busy = prev.published_ns.min(this.wake_ns).saturating_sub(this.due_ns);
             (late > 0 && busy * 3 >= late).then(|| Cause::OwnCompute { compute_us: ran(prev) / 1000 })
         }
         _ => None,
@@ -223,22 +224,20 @@ mod tests {
 
     #[test]
     fn a_cycle_that_ran_longer_than_its_period_missed_by_its_own_compute() {
-        let c =
-            CycleTimes { deadline_ns: 10 * MS, wake_ns: 10 * MS + 20_000, published_ns: 11 * MS + 250_000 };
+        let c = CycleTimes { due_ns: 10 * MS, wake_ns: 10 * MS + 20_000, published_ns: 11 * MS + 250_000 };
         assert_eq!(
             own_compute(What::DeadlineMiss, None, &c, MS),
             Some(Cause::OwnCompute { compute_us: 1230 })
         );
         // Woke 1.1 ms late and ran 0.2 ms: the wake-up, not the compute.
-        let c =
-            CycleTimes { deadline_ns: 10 * MS, wake_ns: 11 * MS + 100_000, published_ns: 11 * MS + 300_000 };
+        let c = CycleTimes { due_ns: 10 * MS, wake_ns: 11 * MS + 100_000, published_ns: 11 * MS + 300_000 };
         assert_eq!(own_compute(What::DeadlineMiss, None, &c, MS), None);
     }
 
     #[test]
     fn a_late_wake_up_behind_a_previous_cycle_still_running_is_its_own_compute() {
-        let prev = CycleTimes { deadline_ns: 9 * MS, wake_ns: 9 * MS, published_ns: 11 * MS + 200_000 };
-        let this = CycleTimes { deadline_ns: 10 * MS, wake_ns: 11 * MS + 210_000, published_ns: 12 * MS };
+        let prev = CycleTimes { due_ns: 9 * MS, wake_ns: 9 * MS, published_ns: 11 * MS + 200_000 };
+        let this = CycleTimes { due_ns: 10 * MS, wake_ns: 11 * MS + 210_000, published_ns: 12 * MS };
         assert_eq!(
             own_compute(What::WokeLate, Some(&prev), &this, MS),
             Some(Cause::OwnCompute { compute_us: 2200 })

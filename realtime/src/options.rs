@@ -327,6 +327,14 @@ pub fn keep_off(cpu: usize) -> bool {
     unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0 }
 }
 
+/// Sets the calling thread's nice value (root may go below 0): a thread that measures the loops
+/// keeps up under a load at normal priority, without a real-time priority that would hold a
+/// loop's CPU. Returns whether it took.
+pub fn nice(value: i32) -> bool {
+    // SAFETY: gettid has no preconditions; setpriority on one thread of this process.
+    unsafe { libc::setpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t, value) == 0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
