@@ -225,8 +225,9 @@ pub fn run(o: &WhyOptions) -> Result<WhyReport> {
     let queue: &'static mut LateQueue = Box::leak(Box::new(heapless::spsc::Queue::new()));
     let (producer, consumer) = queue.split();
     let loop_done = Arc::new(AtomicBool::new(false));
-    let looper = spawn_loop(o, producer, loop_done.clone())?;
-    let late = read_and_classify(o, recorder.as_mut(), consumer, &loop_done)?;
+    let loop_pid = Arc::new(std::sync::atomic::AtomicU32::new(0));
+    let looper = spawn_loop(o, producer, loop_done.clone(), loop_pid.clone())?;
+    let late = read_and_classify(o, recorder.as_mut(), consumer, &loop_done, &loop_pid)?;
     stop.store(true, Ordering::Release);
     if let Some(handle) = injector {
         handle.join().map_err(|_| anyhow::anyhow!("the injection thread panicked"))??;
@@ -264,6 +265,7 @@ fn spawn_loop(
     o: &WhyOptions,
     mut producer: heapless::spsc::Producer<'static, (u64, Late)>,
     done: Arc<AtomicBool>,
+    loop_pid: Arc<std::sync::atomic::AtomicU32>,
 ) -> Result<std::thread::JoinHandle<Result<LoopEnd>>> {
     let (cpu, fifo, threshold_ns) = (o.cpu, o.fifo, (o.threshold_us * 1e3) as u64);
     let cycles = (o.duration_s * 1000.0).round() as u64;
@@ -277,6 +279,7 @@ fn spawn_loop(
         };
         let (_report, _hold) = rt.apply().context("the loop's real-time settings")?;
         let pid = gettid();
+        loop_pid.store(pid, Ordering::Release);
         let (mut dropped, mut late_wakeups) = (0, 0);
         let mut wake = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1_000_000_000, 3)?;
         let period = 1_000_000;
@@ -310,13 +313,22 @@ fn read_and_classify(
     mut recorder: Option<&mut Flight>,
     mut consumer: heapless::spsc::Consumer<'static, (u64, Late)>,
     loop_done: &AtomicBool,
+    loop_pid: &std::sync::atomic::AtomicU32,
 ) -> Result<Vec<LateWake>> {
     // The reader's own reads are long system calls (the kernel formats megabytes of events): on a
     // kernel without full preemption they would hold the loop's CPU. Keep it off that CPU.
     realtime::options::keep_off(o.cpu);
+    // Ahead of a load at normal priority, so that its reads keep up; never above the loop.
+    realtime::options::nice(-10);
     let mut out = Vec::new();
+    let mut faults_of = 0;
     loop {
         let finished = loop_done.load(Ordering::Acquire);
+        let pid = loop_pid.load(Ordering::Acquire);
+        if let Some(flight) = recorder.as_deref().filter(|_| pid != faults_of) {
+            flight.page_faults_of(&[pid]).context("recording the loop's page faults")?;
+            faults_of = pid;
+        }
         std::thread::sleep(READ_EVERY);
         let dequeued_ns = realtime::clock::monotonic_ns();
         let mut cycles = Vec::new();

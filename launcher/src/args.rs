@@ -126,6 +126,10 @@ pub struct Args {
     /// cost); ./bench.sh turns it on.
     #[arg(long)]
     pub why: bool,
+    /// With --why: a wake-up this late or later is a late event (us; the monitor's default is
+    /// 100).
+    #[arg(long, value_name = "US", requires = "why", value_parser = realtime::parse::positive_at_most(100_000.0))]
+    pub why_threshold_us: Option<f64>,
     /// The name the messages carry (run.sh passes its own).
     #[arg(long = "as", hide = true, default_value = "puma-launch")]
     pub name: String,

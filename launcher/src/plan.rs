@@ -162,6 +162,9 @@ fn monitor_args(args: &Args, stop_file: &Path) -> Vec<String> {
     }
     if args.why && !args.lockstep {
         monitor.push("--why".into());
+        if let Some(us) = args.why_threshold_us {
+            monitor.extend(strings(&["--why-threshold-us", &us.to_string()]));
+        }
     }
     monitor
 }
@@ -220,6 +223,9 @@ mod tests {
         assert!(plan(&["--why"]).unwrap().monitor.contains(&"--why".to_owned()));
         assert!(!plan(&["--why", "--lockstep"]).unwrap().monitor.contains(&"--why".to_owned()));
         assert!(!plan(&[]).unwrap().monitor.contains(&"--why".to_owned()));
+        let m = plan(&["--why", "--why-threshold-us", "250"]).unwrap().monitor;
+        assert!(has(&m, "--why-threshold-us", "250"), "{m:?}");
+        assert!(Args::try_parse_from(["run.sh", "--why-threshold-us", "250"]).is_err(), "only with --why");
     }
 
     #[test]

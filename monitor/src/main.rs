@@ -85,14 +85,19 @@ struct Cli {
     /// each a whole MCAP file with its schemas, channels and summary section.
     #[arg(long, value_name = "MB", default_value_t = 64)]
     mcap_split_mb: u64,
-    /// Find why each late event was late: a controller cycle a whole period late (woke or
-    /// published), a cycle without a fresh state, a plant tick a whole period late. Each gets
+    /// Find why each late event was late: a controller cycle that woke --why-threshold-us late
+    /// or published a whole period late, a cycle without a fresh state, a plant tick
+    /// --why-threshold-us late. Each gets
     /// a cause (preempted by a named task, an interrupt, the vCPU not running, the loop's own
     /// compute, the plant's lateness and its own cause...) from the kernel's events on the
     /// loops' CPUs (a tracefs flight recorder, as root) and the telemetry; the counts and the
     /// worst events go in summary.json and the final lines. Real time only.
     #[arg(long)]
     why: bool,
+    /// With --why: a wake-up this late or later is a late event (us).
+    #[arg(long, value_name = "US", default_value_t = monitor::why::THRESHOLD_NS as f64 / 1e3,
+          requires = "why", value_parser = realtime::parse::positive_at_most(100_000.0))]
+    why_threshold_us: f64,
 }
 
 fn main() -> ExitCode {
@@ -131,7 +136,7 @@ fn run(cli: Cli) -> Result<()> {
         telemetry_rate_hz: cli.telemetry_rate,
         record_every: cli.record_every,
         mcap_split_mb: cli.mcap_split_mb,
-        why: cli.why,
+        why: cli.why.then_some((cli.why_threshold_us * 1e3).round() as u64),
     })?;
     Ok(())
 }

@@ -49,8 +49,9 @@ pub struct Options {
     pub record_every: Option<u64>,
     /// run.mcap's split size (MB).
     pub mcap_split_mb: u64,
-    /// Find why each late event was late (the flight recorder, root only).
-    pub why: bool,
+    /// Find why each late event was late (the flight recorder, root only), counting wake-ups
+    /// this late or later (ns).
+    pub why: Option<u64>,
 }
 
 /// Records the run on `opts.ns` into `opts.out` until the wire ends or a termination is
@@ -136,8 +137,9 @@ impl Session {
         // take tens of milliseconds here: long enough for a lockstep run to overflow the
         // subscribers' buffers. A thread of its own writes it.
         let snapshots = SnapshotWriter::start(opts.out.join(snapshot::FILE_NAME));
-        let why = (opts.why && !lockstep)
-            .then(|| crate::why::Why::start(&opts.ns, (period_s * 1e9).round() as u64));
+        let why = opts.why.filter(|_| !lockstep).map(|threshold_ns| {
+            crate::why::Why::start(&opts.ns, (period_s * 1e9).round() as u64, threshold_ns)
+        });
         realtime::ready("puma-monitor");
         let started = Instant::now();
         let mut session = Self {

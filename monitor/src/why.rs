@@ -1,11 +1,15 @@
 //! Why the trio was late (`puma-monitor --why`): each late event the wire shows gets a cause.
 //!
-//! - A controller cycle that woke a whole period late, or published its command a whole period
-//!   after its deadline: its own compute where its telemetry says so
-//!   ([`lateness::trio::own_compute`]), else classified from the controller CPU's events.
+//! - A controller cycle that woke late (the threshold after its deadline, or, woken by its
+//!   state, after the state was sampled), or published its command a whole period after its
+//!   deadline: its own compute where its telemetry says so ([`lateness::trio::own_compute`]),
+//!   else classified from the controller CPU's events.
 //! - A controller cycle without a fresh state: the plant's, with the plant's own cause, where a
 //!   late plant tick explains it ([`lateness::trio::peer_of`]).
-//! - A plant tick that woke a whole period late: classified from the plant CPU's events.
+//! - A plant tick that woke the threshold late: classified from the plant CPU's events.
+//!
+//! The threshold is 100 us by default ([`THRESHOLD_NS`]), as `puma-bench why`'s: lateness
+//! well inside a period, which a loaded machine shows long before it misses a deadline.
 //!
 //! The kernel's events come from the flight recorder ([`lateness::recorder::Flight`], root
 //! only), read by a thread of its own off the controller's CPU, and only when a late event
@@ -18,10 +22,16 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use wire::{StateV1, TelemetryV2};
 
+/// A wake-up this late or later is a late event, by default.
+pub const THRESHOLD_NS: u64 = 100_000;
 /// A plant tick this late or later is kept as the peer's evidence for a stale controller cycle
-/// (the controller waits 200 us after the tick by default): classified, but counted only from a
-/// whole period.
+/// (the controller waits 200 us after the tick by default): classified, but counted only from
+/// the threshold.
 const PEER_EVIDENCE_NS: u64 = 100_000;
+/// The reader's nice value.
+const READER_NICE: i32 = -10;
+/// How often the reader looks for loop threads it does not know.
+const LOOK_EVERY: Duration = Duration::from_millis(200);
 /// How often the reader looks for late events.
 const READ_EVERY: Duration = Duration::from_millis(20);
 /// The most events kept for `late_events.jsonl` (some 50 MB).
@@ -47,6 +57,7 @@ struct Item {
 /// The wire side: turns samples into late events and hands them to the reader thread.
 pub struct Why {
     period_ns: u64,
+    threshold_ns: u64,
     tx: Option<mpsc::Sender<Item>>,
     reader: Option<std::thread::JoinHandle<(Lateness, Vec<LateEvent>)>>,
     /// Each event as the reader classifies it, for run.mcap.
@@ -58,10 +69,10 @@ pub struct Why {
 
 impl Why {
     /// Starts the reader (and the recorder on the loops' CPUs, where it can) for the trio on
-    /// namespace `ns`.
+    /// namespace `ns`, counting wake-ups `threshold_ns` late or later.
     /// The recorder starts before this returns, so that it records from the trio's first
     /// tick (the monitor is ready before the loops start).
-    pub fn start(ns: &str, period_ns: u64) -> Self {
+    pub fn start(ns: &str, period_ns: u64, threshold_ns: u64) -> Self {
         let (tx, rx) = mpsc::channel();
         let (found_tx, found) = mpsc::channel();
         let reader = Reader::new(ns, period_ns, found_tx);
@@ -70,7 +81,15 @@ impl Why {
             .spawn(move || reader.run(rx))
             .map_err(|e| eprintln!("puma-monitor: --why: no reader thread ({e}); no causes"))
             .ok();
-        Why { period_ns, tx: reader.as_ref().map(|_| tx), reader, found, last: None, last_tick: None }
+        Why {
+            period_ns,
+            threshold_ns,
+            tx: reader.as_ref().map(|_| tx),
+            reader,
+            found,
+            last: None,
+            last_tick: None,
+        }
     }
 
     fn send(&self, item: Item) {
@@ -96,13 +115,17 @@ impl Why {
         if t.flags & wire::faults::SHUTDOWN != 0 {
             return;
         }
-        let times = |t: &TelemetryV2| CycleTimes {
-            deadline_ns: t.deadline_ns,
-            wake_ns: t.wake_ns,
-            published_ns: t.published_ns,
+        // When the wake-up was due: the deadline (a timer's wake-up, or a state that did not
+        // come), else the moment its state was sampled (woken by the state, before the deadline).
+        let due = |t: &TelemetryV2| match t.wake_ns < t.deadline_ns && t.state_seq != u64::MAX {
+            true => t.state_sampled_ns.min(t.wake_ns),
+            false => t.deadline_ns,
         };
+        let times =
+            |t: &TelemetryV2| CycleTimes { due_ns: due(t), wake_ns: t.wake_ns, published_ns: t.published_ns };
         let this = times(t);
-        let woke_late = t.wake_ns >= t.deadline_ns + self.period_ns;
+        let due_ns = this.due_ns;
+        let woke_late = t.wake_ns >= due_ns + self.threshold_ns;
         let missed = t.published_ns > t.deadline_ns + self.period_ns;
         let stale = prev.is_some_and(|p| t.stale_state_cycles > p.stale_state_cycles);
         let (what, at_ns) = match (woke_late, missed, stale) {
@@ -115,11 +138,11 @@ impl Why {
             lateness::trio::own_compute(what, prev.as_ref().map(times).as_ref(), &this, self.period_ns);
         let late_ns = match what {
             What::DeadlineMiss => t.published_ns - t.deadline_ns - self.period_ns,
-            _ => t.wake_ns.saturating_sub(t.deadline_ns),
+            _ => t.wake_ns.saturating_sub(due_ns),
         };
         let late = match (&known, what) {
             (Some(_), _) | (None, What::StaleState) => None,
-            (None, What::WokeLate) => Some((t.deadline_ns, t.wake_ns)),
+            (None, What::WokeLate) => Some((due_ns, t.wake_ns)),
             // A miss that its own compute does not explain: the wake-up was late, or the loop
             // was held while it ran; its CPU's events from the deadline to the publication.
             (None, What::DeadlineMiss) => Some((t.deadline_ns, t.published_ns)),
@@ -130,7 +153,7 @@ impl Why {
                 who: Loop::Controller,
                 what,
                 cycle: t.cycle,
-                due_ns: t.deadline_ns,
+                due_ns: if what == What::DeadlineMiss { t.deadline_ns } else { due_ns },
                 at_ns,
                 attribution: attribution(cause, late_ns),
             },
@@ -139,8 +162,9 @@ impl Why {
         });
     }
 
-    /// A plant tick: late, if it woke [`PEER_EVIDENCE_NS`] or more after it was due: its
-    /// deadline, or, where the plant skipped the periods it missed, the first of them.
+    /// A plant tick: late, if it woke the threshold or more after it was due (its deadline, or,
+    /// where the plant skipped the periods it missed, the first of them); kept as a peer's
+    /// evidence only from [`PEER_EVIDENCE_NS`].
     pub fn state(&mut self, s: &StateV1) {
         if s.faults & wire::faults::SHUTDOWN != 0 || s.deadline_ns == 0 {
             return;
@@ -155,7 +179,7 @@ impl Why {
             _ => s.deadline_ns,
         };
         let late_ns = s.sampled_ns.saturating_sub(due_ns);
-        if late_ns < PEER_EVIDENCE_NS {
+        if late_ns < PEER_EVIDENCE_NS.min(self.threshold_ns) {
             return;
         }
         self.send(Item {
@@ -168,7 +192,7 @@ impl Why {
                 attribution: attribution(Cause::NotRecorded, late_ns),
             },
             late: Some((due_ns, s.sampled_ns)),
-            evidence_only: late_ns < self.period_ns,
+            evidence_only: late_ns < self.threshold_ns,
         });
     }
 
@@ -211,6 +235,8 @@ struct Reader {
     /// Late events waiting for a read of the recorder, and since when.
     unread: Vec<(Item, Instant)>,
     last_read: Option<Instant>,
+    /// When the loop threads were last looked for.
+    looked: Option<Instant>,
     /// Every event so far.
     events: Vec<LateEvent>,
     found: mpsc::Sender<LateEvent>,
@@ -244,6 +270,7 @@ impl Reader {
             waiting: Vec::new(),
             unread: Vec::new(),
             last_read: None,
+            looked: None,
             events: Vec::new(),
             found,
         }
@@ -254,6 +281,9 @@ impl Reader {
         if let Some(c) = realtime::RtOptions::CONTROLLER.cpu {
             realtime::options::keep_off(c);
         }
+        // Ahead of a load at normal priority (stress-ng), so that its reads keep up with the
+        // events; never above the loops.
+        realtime::options::nice(READER_NICE);
         let mut ended = false;
         while !ended {
             std::thread::sleep(READ_EVERY);
@@ -268,10 +298,34 @@ impl Reader {
                     }
                 }
             }
+            self.find_loops();
             self.take(batch, ended);
         }
         self.events.sort_by_key(|e| e.at_ns);
         (self.out, self.events)
+    }
+
+    /// Looks for the loop threads that are not known or have gone (at most every
+    /// [`LOOK_EVERY`]), and records the page faults of those found.
+    fn find_loops(&mut self) {
+        let alive_now = |t: &Option<Thread>| t.is_some_and(|t| alive(t.pid));
+        if self.threads.iter().all(alive_now) || self.looked.is_some_and(|t| t.elapsed() < LOOK_EVERY) {
+            return;
+        }
+        self.looked = Some(Instant::now());
+        let before = self.threads;
+        for who in [Loop::Controller, Loop::Plant] {
+            if !alive_now(&self.threads[who as usize]) {
+                self.threads[who as usize] = find_loop(&self.ns, who);
+            }
+        }
+        let pid = |t: &Option<Thread>| t.map(|t| t.pid);
+        if before.iter().map(pid).ne(self.threads.iter().map(pid)) {
+            let pids: Vec<u32> = self.threads.iter().flatten().map(|t| t.pid).collect();
+            if let Some(Err(e)) = self.flight.as_ref().map(|f| f.page_faults_of(&pids)) {
+                eprintln!("puma-monitor: --why: the loops' page faults are not recorded ({e})");
+            }
+        }
     }
 
     /// Counts `e` and keeps it.
@@ -348,14 +402,7 @@ impl Reader {
         let mut lates = Vec::with_capacity(items.len());
         let mut which = Vec::with_capacity(items.len());
         for (k, item) in items.iter().enumerate() {
-            let slot = item.event.who as usize;
-            let thread = match self.threads[slot].filter(|t| alive(t.pid)) {
-                Some(t) => Some(t),
-                None => {
-                    self.threads[slot] = find_loop(&self.ns, item.event.who);
-                    self.threads[slot]
-                }
-            };
+            let thread = self.threads[item.event.who as usize].filter(|t| alive(t.pid));
             if let (Some(t), Some((due_ns, woke_ns))) = (thread, item.late) {
                 lates.push(Late { cpu: t.cpu, pid: t.pid, due_ns, woke_ns });
                 which.push(k);
