@@ -39,6 +39,9 @@ pub enum What {
     DeadlineMiss,
     /// The controller's cycle had no fresh state (the state came late, or not at all).
     StaleState,
+    /// The plant's latch found no command answering its state: the command came after it
+    /// (the drive's `LATE_COMMAND`).
+    LateCommand,
 }
 
 impl What {
@@ -48,6 +51,7 @@ impl What {
             What::WokeLate => "woke_late",
             What::DeadlineMiss => "deadline_miss",
             What::StaleState => "stale_state",
+            What::LateCommand => "late_command",
         }
     }
 }
@@ -75,7 +79,7 @@ pub struct LateEvent {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CycleTimes {
     /// When its wake-up was due: its deadline, or, woken by its state before the deadline, the
-    /// moment that state was sampled.
+    /// moment that state was published.
     pub due_ns: u64,
     /// When it woke.
     pub wake_ns: u64,
@@ -127,6 +131,27 @@ pub fn peer_of(wake_ns: u64, period_ns: u64, plant_late: &[PlantLate]) -> Option
         .iter()
         .find(|p| p.due_ns <= wake_ns + period_ns && p.sampled_ns + period_ns / 2 >= wake_ns)
         .map(|p| Cause::Peer { peer: Loop::Plant, why: Box::new(p.cause.clone()) })
+}
+
+/// A late controller cycle (it woke late, or missed its deadline): when it was due, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerLate {
+    /// Due (ns): its state's publication (woken by the state) or its deadline (by its timer).
+    pub due_ns: u64,
+    /// Its cause.
+    pub cause: Cause,
+}
+
+/// A late command, flagged in the plant's state sampled at `sampled_ns`: the controller's, with
+/// the controller's own cause, where a late cycle explains it. The latch that found it came a
+/// period before that state; the command it missed answered the state before, so the cycle
+/// that sent it was due from some two periods before the flagged state (a state-woken cycle,
+/// at that state's sampling) to one before (a timer's, its deadline inside that period).
+pub fn commander_of(sampled_ns: u64, period_ns: u64, controller_late: &[ControllerLate]) -> Option<Cause> {
+    controller_late
+        .iter()
+        .find(|c| c.due_ns + 2 * period_ns + period_ns / 2 >= sampled_ns && c.due_ns + period_ns < sampled_ns)
+        .map(|c| Cause::Peer { peer: Loop::Controller, why: Box::new(c.cause.clone()) })
 }
 
 /// The trio's late events, summed: what `summary.json` and `bench.json` keep.
@@ -257,6 +282,23 @@ mod tests {
         }
         assert_eq!(peer_of(17 * MS + 200_000, MS, &late), None);
         assert_eq!(peer_of(8 * MS, MS, &late), None);
+    }
+
+    #[test]
+    fn a_late_command_is_the_late_controller_cycle_that_sent_it() {
+        let preempted =
+            Cause::Preempted { comm: "kworker".into(), pid: 7, prio: Some(120), below_the_loop: true };
+        // The cycle woken by state 10 (sampled at 10 ms) published after latch 10; latch 11
+        // found it late, and state 12 (at 12 ms) carries the flag.
+        let late = [ControllerLate { due_ns: 10 * MS, cause: preempted.clone() }];
+        let peer = Some(Cause::Peer { peer: Loop::Controller, why: Box::new(preempted) });
+        assert_eq!(commander_of(12 * MS, MS, &late), peer);
+        // A timer-woken cycle, due at its deadline 200 us into the period.
+        let timer = [ControllerLate { due_ns: 10 * MS + 200_000, ..late[0].clone() }];
+        assert_eq!(commander_of(12 * MS, MS, &timer), peer);
+        // A late cycle of another period explains nothing.
+        assert_eq!(commander_of(14 * MS, MS, &late), None);
+        assert_eq!(commander_of(11 * MS, MS, &late), None);
     }
 
     #[test]

@@ -7,6 +7,9 @@
 //! - A controller cycle without a fresh state: the plant's, with the plant's own cause, where a
 //!   late plant tick explains it ([`lateness::trio::peer_of`]).
 //! - A plant tick that woke the threshold late: classified from the plant CPU's events.
+//! - A command the plant's latch found late (`LATE_COMMAND`): the controller's, with the
+//!   controller's own cause, where a late controller cycle explains it
+//!   ([`lateness::trio::commander_of`]).
 //!
 //! The threshold is 100 us by default ([`THRESHOLD_NS`]), as `puma-bench why`'s: lateness
 //! well inside a period, which a loaded machine shows long before it misses a deadline.
@@ -16,7 +19,7 @@
 //! waits: the loops' path does not change. Without the recorder (not root, no tracefs) the
 //! telemetry's causes are still told, and the rest is `not_recorded`, said in the summary.
 
-use lateness::trio::{CycleTimes, LateEvent, Lateness, Loop, PlantLate, What};
+use lateness::trio::{ControllerLate, CycleTimes, LateEvent, Lateness, Loop, PlantLate, What};
 use lateness::{Attribution, Cause, Late};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -65,7 +68,13 @@ pub struct Why {
     last: Option<TelemetryV2>,
     /// The last tick's epoch and deadline.
     last_tick: Option<(u64, u64)>,
+    /// The latest states' sequence numbers and publication times, by sequence number modulo
+    /// its length: when a state-woken cycle's wake-up was due.
+    published: [(u64, u64); PUBLISHED],
 }
+
+/// How many states' publication times are kept.
+const PUBLISHED: usize = 64;
 
 impl Why {
     /// Starts the reader (and the recorder on the loops' CPUs, where it can) for the trio on
@@ -89,6 +98,7 @@ impl Why {
             found,
             last: None,
             last_tick: None,
+            published: [(u64::MAX, 0); PUBLISHED],
         }
     }
 
@@ -116,9 +126,15 @@ impl Why {
             return;
         }
         // When the wake-up was due: the deadline (a timer's wake-up, or a state that did not
-        // come), else the moment its state was sampled (woken by the state, before the deadline).
+        // come), else the moment its state was published (woken by the state, before the
+        // deadline; its sampling where the state was not seen).
+        let published = self.published;
         let due = |t: &TelemetryV2| match t.wake_ns < t.deadline_ns && t.state_seq != u64::MAX {
-            true => t.state_sampled_ns.min(t.wake_ns),
+            true => match published[(t.state_seq % PUBLISHED as u64) as usize] {
+                (seq, publish_ns) if seq == t.state_seq => publish_ns,
+                _ => t.state_sampled_ns,
+            }
+            .min(t.wake_ns),
             false => t.deadline_ns,
         };
         let times =
@@ -141,7 +157,7 @@ impl Why {
             _ => t.wake_ns.saturating_sub(due_ns),
         };
         let late = match (&known, what) {
-            (Some(_), _) | (None, What::StaleState) => None,
+            (Some(_), _) | (None, What::StaleState | What::LateCommand) => None,
             (None, What::WokeLate) => Some((due_ns, t.wake_ns)),
             // A miss that its own compute does not explain: the wake-up was late, or the loop
             // was held while it ran; its CPU's events from the deadline to the publication.
@@ -166,8 +182,24 @@ impl Why {
     /// where the plant skipped the periods it missed, the first of them); kept as a peer's
     /// evidence only from [`PEER_EVIDENCE_NS`].
     pub fn state(&mut self, s: &StateV1) {
+        self.published[(s.seq % PUBLISHED as u64) as usize] = (s.seq, s.publish_ns);
         if s.faults & wire::faults::SHUTDOWN != 0 || s.deadline_ns == 0 {
             return;
+        }
+        if s.faults & wire::faults::LATE_COMMAND != 0 {
+            self.send(Item {
+                event: LateEvent {
+                    who: Loop::Plant,
+                    what: What::LateCommand,
+                    cycle: s.seq,
+                    // The latch that found it, a period before this state.
+                    due_ns: s.deadline_ns.saturating_sub(self.period_ns),
+                    at_ns: s.sampled_ns,
+                    attribution: attribution(Cause::NotRecorded, 0),
+                },
+                late: None,
+                evidence_only: false,
+            });
         }
         let last = self.last_tick.replace((s.tick_epoch_ns, s.deadline_ns));
         let due_ns = match last {
@@ -230,7 +262,9 @@ struct Reader {
     out: Lateness,
     threads: [Option<Thread>; 2],
     plant_late: Vec<PlantLate>,
-    /// Stale cycles waiting for their explanation, and since when.
+    /// The controller's late cycles (woke late, missed), for the late commands.
+    controller_late: Vec<ControllerLate>,
+    /// Stale cycles and late commands waiting for their explanation, and since when.
     waiting: Vec<(Item, Instant)>,
     /// Late events waiting for a read of the recorder, and since when.
     unread: Vec<(Item, Instant)>,
@@ -267,6 +301,7 @@ impl Reader {
             out,
             threads: [None; 2],
             plant_late: Vec::new(),
+            controller_late: Vec::new(),
             waiting: Vec::new(),
             unread: Vec::new(),
             last_read: None,
@@ -330,6 +365,10 @@ impl Reader {
 
     /// Counts `e` and keeps it.
     fn add(&mut self, e: LateEvent) {
+        if e.who == Loop::Controller && matches!(e.what, What::WokeLate | What::DeadlineMiss) {
+            self.controller_late
+                .push(ControllerLate { due_ns: e.due_ns, cause: e.attribution.cause.clone() });
+        }
         let _ = self.found.send(e.clone());
         if self.events.len() < MAX_EVENTS {
             self.events.push(e.clone());
@@ -350,7 +389,7 @@ impl Reader {
             }
         }
         let wanted = self.unread.iter().any(|(i, _)| !i.evidence_only)
-            || self.waiting.iter().any(|(i, _)| i.event.what == What::StaleState);
+            || self.waiting.iter().any(|(i, _)| matches!(i.event.what, What::StaleState | What::LateCommand));
         let may = ended || self.last_read.is_none_or(|t| t.elapsed() >= MIN_READ_GAP);
         if wanted && may && !self.unread.is_empty() {
             let mut items: Vec<Item> = std::mem::take(&mut self.unread).into_iter().map(|(i, _)| i).collect();
@@ -371,20 +410,34 @@ impl Reader {
         }
         // Evidence nothing asked for.
         self.unread.retain(|(i, since)| !i.evidence_only || since.elapsed() < 2 * PEER_WAIT);
-        let unread_plant = self.unread.iter().any(|(i, _)| i.event.who == Loop::Plant);
+        let unread = |who: Loop| self.unread.iter().any(|(i, _)| i.event.who == who);
+        let (unread_plant, unread_controller) = (unread(Loop::Plant), unread(Loop::Controller));
         let waiting = std::mem::take(&mut self.waiting);
         for (mut item, since) in waiting {
-            if item.event.what != What::StaleState {
-                self.add(item.event);
-                continue;
-            }
-            match lateness::trio::peer_of(item.event.at_ns, self.period_ns, &self.plant_late) {
+            let (explained, unread_peer) = match item.event.what {
+                What::StaleState => (
+                    lateness::trio::peer_of(item.event.at_ns, self.period_ns, &self.plant_late),
+                    unread_plant,
+                ),
+                What::LateCommand => (
+                    lateness::trio::commander_of(item.event.at_ns, self.period_ns, &self.controller_late),
+                    unread_controller,
+                ),
+                _ => {
+                    self.add(item.event);
+                    continue;
+                }
+            };
+            match explained {
                 Some(cause) => {
                     item.event.attribution.cause = cause;
                     self.add(item.event);
                 }
-                None if ended && !unread_plant || since.elapsed() >= PEER_WAIT => {
-                    // No late tick explains it: the state was lost, or came late on the way.
+                None if !unread_peer && (ended || since.elapsed() >= PEER_WAIT)
+                    || since.elapsed() >= 4 * PEER_WAIT =>
+                {
+                    // No late peer explains it: the sample was lost, or late on the way (or,
+                    // for a command, the cycle was late by less than the threshold).
                     item.event.attribution.cause = Cause::Unexplained;
                     self.add(item.event);
                 }
@@ -394,6 +447,7 @@ impl Reader {
         // The plant's ticks older than any stale cycle can still wait for.
         let horizon = realtime::clock::monotonic_ns().saturating_sub(2_000_000_000);
         self.plant_late.retain(|p| p.sampled_ns >= horizon);
+        self.controller_late.retain(|c| c.due_ns >= horizon);
     }
 
     fn classify(&mut self, items: &mut [Item]) {
