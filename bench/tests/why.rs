@@ -42,7 +42,15 @@ fn the_late_wake_ups_a_fifo_hog_causes_are_attributed_to_it_by_name_and_pid() {
             bursts.iter().any(|&(from, to)| due >= from && due < to)
         })
         .collect();
-    assert!(caused.len() >= bursts.len() - 1, "{} late wake-ups in {} bursts", caused.len(), bursts.len());
+    assert!(
+        caused.len() >= bursts.len() - 1,
+        "{} late wake-ups in {} bursts ({} late in all, by cause {}; bursts {bursts:?}; late {:?})",
+        caused.len(),
+        bursts.len(),
+        r["late_wakeups"],
+        r["by_cause"],
+        causes(&r).iter().map(|l| l["due_ns"].clone()).collect::<Vec<_>>()
+    );
     let named = caused
         .iter()
         .filter(|l| {
