@@ -1,7 +1,8 @@
 //! A late wake-up classified by what held its CPU between the moment the loop was due and the
 //! moment it woke. The events on the CPU split that interval into pieces; each piece goes to
 //! the innermost interrupt handler running, else to the task running (the one each event line
-//! names), except that a stretch with no event longer than [`GAP_NS`] on an idle CPU, under the
+//! names; the loop's own time to its page faults, where it took some in the interval), except
+//! that a stretch with no event longer than [`GAP_NS`] on an idle CPU, under the
 //! loop itself, or under any task before the loop's wake-up came (its timer's interrupt did
 //! not), goes to the vCPU not running. The cause is the largest share, when it
 //! holds at least a third of the lateness; else the cycle is unexplained, with the shares as
@@ -83,6 +84,12 @@ pub enum Cause {
         /// Why the peer was late.
         why: Box<Cause>,
     },
+    /// The loop itself held its CPU in the interval and took page faults there (its memory is
+    /// not locked, or it touched memory new to it): the faults' handling is the time it ran.
+    PageFaults {
+        /// The loop's page faults in the interval.
+        count: usize,
+    },
     /// Nothing ran and no event came: the vCPU was not running (the host took it, or woke a
     /// halted vCPU late), or on bare metal an idle state's exit.
     VcpuNotRunning,
@@ -113,6 +120,7 @@ impl Cause {
             Cause::Stopped { .. } => "stopped",
             Cause::OwnCompute { .. } => "own_compute",
             Cause::Peer { .. } => "peer",
+            Cause::PageFaults { .. } => "page_faults",
             Cause::VcpuNotRunning => "vcpu_not_running",
             Cause::NotRecorded => "not_recorded",
             Cause::Unexplained => "unexplained",
@@ -167,7 +175,12 @@ pub fn classify(late: &Late, events: &[Event]) -> Attribution {
     let mut on_cpu: Vec<&Event> = events.iter().filter(|e| e.cpu == late.cpu).collect();
     on_cpu.sort_by_key(|e| e.ts_ns);
     let in_interval = |e: &&&Event| e.ts_ns >= late.due_ns && e.ts_ns <= late.woke_ns;
-    let mut shares = if unrecorded { Vec::new() } else { shares(late, &on_cpu, events) };
+    let loop_faults = on_cpu
+        .iter()
+        .filter(in_interval)
+        .filter(|e| e.kind == Kind::PageFault && e.task.pid == late.pid)
+        .count();
+    let mut shares = if unrecorded { Vec::new() } else { shares(late, &on_cpu, events, loop_faults) };
     shares.sort_by_key(|s| std::cmp::Reverse(s.1));
     let cause = match shares.first() {
         _ if unrecorded => Cause::NotRecorded,
@@ -201,7 +214,7 @@ fn seen(on_cpu: &[&Event], pid: u32) -> Option<(String, i32)> {
 }
 
 /// The late interval split among what held the CPU, summed per holder (ns).
-fn shares(late: &Late, on_cpu: &[&Event], all: &[Event]) -> Vec<(Cause, u64)> {
+fn shares(late: &Late, on_cpu: &[&Event], all: &[Event], loop_faults: usize) -> Vec<(Cause, u64)> {
     let mut shares: Vec<(Cause, u64)> = Vec::new();
     let mut add = |cause: Cause, ns: u64| match shares.iter_mut().find(|(c, _)| *c == cause) {
         _ if ns == 0 => {}
@@ -248,7 +261,7 @@ fn shares(late: &Late, on_cpu: &[&Event], all: &[Event]) -> Vec<(Cause, u64)> {
             running = Some(e.task.clone());
         }
         if e.ts_ns > from {
-            charge(holder(&handlers, &running), e.ts_ns - from, e.ts_ns <= woken_ns, &mut add);
+            charge(holder(&handlers, &running), e.ts_ns - from, e.ts_ns <= woken_ns, loop_faults, &mut add);
             from = e.ts_ns;
         }
         match &e.kind {
@@ -266,7 +279,13 @@ fn shares(late: &Late, on_cpu: &[&Event], all: &[Event]) -> Vec<(Cause, u64)> {
         }
     }
     if late.woke_ns > from {
-        charge(holder(&handlers, &running), late.woke_ns - from, late.woke_ns <= woken_ns, &mut add);
+        charge(
+            holder(&handlers, &running),
+            late.woke_ns - from,
+            late.woke_ns <= woken_ns,
+            loop_faults,
+            &mut add,
+        );
     }
     shares
 }
@@ -296,9 +315,18 @@ fn stopped(late: &Late, on_cpu: &[&Event], all: &[Event]) -> Option<(u64, Option
 }
 
 /// Charges a stretch of `ns` with no event in it to what held the CPU; `before_wakeup`: the
-/// loop's wake-up had not come yet.
-fn charge(holder: Holder, ns: u64, before_wakeup: bool, add: &mut impl FnMut(Cause, u64)) {
+/// loop's wake-up had not come yet; `loop_faults`: the loop's page faults in the interval.
+fn charge(
+    holder: Holder,
+    ns: u64,
+    before_wakeup: bool,
+    loop_faults: usize,
+    add: &mut impl FnMut(Cause, u64),
+) {
     match holder {
+        // The loop ran in the interval (its previous cycle, or its work before a publication
+        // that came late) and faulted: its time is the faults'.
+        Holder::Loop if loop_faults > 0 => add(Cause::PageFaults { count: loop_faults }, ns),
         // A running task or softirq takes the timer's interrupt at once: a quiet stretch under
         // either before the loop's wake-up is the vCPU not running (or interrupts off, which the
         // events cannot tell apart).

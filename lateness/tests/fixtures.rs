@@ -120,6 +120,14 @@ fn a_loop_stopped_just_after_it_was_due_is_stopped_too() {
 }
 
 #[test]
+fn a_loop_held_past_its_deadline_by_its_own_page_faults_names_them() {
+    // puma-bench why --page-faults 1: the loop touched 1 MB new to it after a wake-up.
+    let a = classified("page-faults");
+    assert_eq!(a.cause, Cause::PageFaults { count: 53 });
+    assert_eq!(a.page_faults, 53);
+}
+
+#[test]
 fn a_kept_trace_reads_back_as_it_was_written() {
     let late = lateness::Late { cpu: 1, pid: 7488, due_ns: 502_175_520_191, woke_ns: 502_182_002_972 };
     let line = "          <idle>-0       [001] dNh4.   502.170536: sched_wakeup: comm=puma-why-loop pid=7488 prio=18 target_cpu=001";
