@@ -98,7 +98,7 @@ enum Command {
     /// A 1 kHz timer loop with the controller's CPU and priority under the flight recorder
     /// (a tracefs instance on its CPU): every wake-up later than --threshold-us is classified
     /// by what held the CPU (a task by name and pid, an interrupt, a softirq, the vCPU not
-    /// running), with the evidence. --hog, --loopback and --softirq inject a known cause. Needs root.
+    /// running), with the evidence. --hog, --loopback, --softirq and --page-faults inject a known cause. Needs root.
     Why {
         /// Seconds to run, at most 600.
         #[arg(long, default_value_t = 10.0, value_parser = realtime::parse::positive_at_most(600.0))]
@@ -117,6 +117,11 @@ enum Command {
         /// (Receive Packet Steering, restored after): NET_RX softirqs in softirq context.
         #[arg(long, conflicts_with_all = ["hog", "loopback"])]
         softirq: bool,
+        /// Inject the loop's own page faults: every 500 ms, after its wake-up, it touches MB of
+        /// memory new to it (unlocked, and given back before each touch).
+        #[arg(long, value_name = "MB", conflicts_with_all = ["hog", "loopback", "softirq"],
+              value_parser = clap::value_parser!(u64).range(1..=1024))]
+        page_faults: Option<u64>,
         /// Print the JSON report instead of the text.
         #[arg(long)]
         json: bool,
@@ -212,16 +217,18 @@ fn run(command: Command) -> Result<()> {
             hog,
             loopback,
             softirq,
+            page_faults,
             json,
             out,
             no_recorder,
             keep_traces,
         } => {
-            let inject = match (hog, loopback, softirq) {
+            let inject = match (hog, loopback, softirq, page_faults) {
                 (Some(burst_ms), ..) => Some(bench::why::Inject::Hog { fifo: 90, burst_ms, every_ms: 500.0 }),
-                (None, true, _) => Some(bench::why::Inject::Loopback),
-                (None, false, true) => Some(bench::why::Inject::Softirq),
-                (None, false, false) => None,
+                (None, true, ..) => Some(bench::why::Inject::Loopback),
+                (None, false, true, _) => Some(bench::why::Inject::Softirq),
+                (None, false, false, Some(mb)) => Some(bench::why::Inject::PageFaults { mb: mb as usize }),
+                (None, false, false, None) => None,
             };
             let options = bench::why::WhyOptions {
                 duration_s: duration,

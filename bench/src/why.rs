@@ -41,6 +41,13 @@ pub enum Inject {
     /// the loop's CPU runs the packets' NET_RX softirq in softirq context, after the IPI that
     /// hands them over, and in `ksoftirqd` when they come faster than it keeps up.
     Softirq,
+    /// The loop itself touches `mb` of memory new to it every 500 ms, after its wake-up (the
+    /// memory unlocked, and given back before each touch): the page faults hold it past its
+    /// next deadline.
+    PageFaults {
+        /// How much memory each touch faults in (MB).
+        mb: usize,
+    },
 }
 
 /// What to run.
@@ -202,6 +209,62 @@ struct LoopEnd {
     dropped: u64,
     late_wakeups: u64,
     wake: hdrhistogram::Histogram<u64>,
+    /// The page-fault injection's touches (from, to; ns).
+    touched: Vec<(u64, u64)>,
+}
+
+/// How often the page-fault injection touches its memory (ns).
+const FAULTS_EVERY_NS: u64 = 500_000_000;
+
+/// Anonymous memory the loop's locking leaves out, given back to the kernel before each touch,
+/// so that each touch takes a page fault a page.
+struct Untouched {
+    at: *mut u8,
+    len: usize,
+}
+
+impl Untouched {
+    fn new(mb: usize) -> Result<Self> {
+        let len = mb << 20;
+        // SAFETY: a new private anonymous mapping; no address given.
+        let at = unsafe {
+            libc::mmap(
+                std::ptr::null_mut(),
+                len,
+                libc::PROT_READ | libc::PROT_WRITE,
+                libc::MAP_PRIVATE | libc::MAP_ANONYMOUS,
+                -1,
+                0,
+            )
+        };
+        anyhow::ensure!(at != libc::MAP_FAILED, "mapping {mb} MB: {}", std::io::Error::last_os_error());
+        let region = Untouched { at: at.cast(), len };
+        // SAFETY: the mapping just made. mlockall(MCL_FUTURE) locked it, faulting it in:
+        // unlocked, its pages can be given back.
+        anyhow::ensure!(
+            unsafe { libc::munlock(at, len) } == 0,
+            "unlocking {mb} MB: {}",
+            std::io::Error::last_os_error()
+        );
+        Ok(region)
+    }
+
+    /// Gives the pages back, then writes a byte a page: a page fault each.
+    fn touch(&mut self) {
+        // SAFETY: the mapping is ours, unlocked, and nothing holds a reference into it.
+        unsafe { libc::madvise(self.at.cast(), self.len, libc::MADV_DONTNEED) };
+        for off in (0..self.len).step_by(4096) {
+            // SAFETY: within the mapping, which is readable and writable.
+            unsafe { self.at.add(off).write_volatile(1) };
+        }
+    }
+}
+
+impl Drop for Untouched {
+    fn drop(&mut self) {
+        // SAFETY: the mapping made in `new`, unmapped once.
+        unsafe { libc::munmap(self.at.cast(), self.len) };
+    }
 }
 
 /// Runs the loop, the injection and the recorder; classifies every late wake-up.
@@ -220,6 +283,7 @@ pub fn run(o: &WhyOptions) -> Result<WhyReport> {
     let inject_pid = Arc::new(Mutex::new(None));
     let injector = o
         .inject
+        .filter(|i| !matches!(i, Inject::PageFaults { .. }))
         .map(|i| spawn_injection(i, o.cpu, stop.clone(), inject_pid.clone(), bursts.clone()))
         .transpose()?;
     let queue: &'static mut LateQueue = Box::leak(Box::new(heapless::spsc::Queue::new()));
@@ -233,6 +297,9 @@ pub fn run(o: &WhyOptions) -> Result<WhyReport> {
         handle.join().map_err(|_| anyhow::anyhow!("the injection thread panicked"))??;
     }
     let end = looper.join().map_err(|_| anyhow::anyhow!("the loop panicked"))??;
+    if let Ok(mut b) = bursts.lock() {
+        b.extend_from_slice(&end.touched);
+    }
     let mut by_cause = BTreeMap::new();
     for l in &late {
         *by_cause.entry(l.attribution.cause.kind().to_owned()).or_insert(0) += 1;
@@ -269,6 +336,10 @@ fn spawn_loop(
 ) -> Result<std::thread::JoinHandle<Result<LoopEnd>>> {
     let (cpu, fifo, threshold_ns) = (o.cpu, o.fifo, (o.threshold_us * 1e3) as u64);
     let cycles = (o.duration_s * 1000.0).round() as u64;
+    let fault_mb = match o.inject {
+        Some(Inject::PageFaults { mb }) => Some(mb),
+        _ => None,
+    };
     Ok(std::thread::Builder::new().name("puma-why-loop".into()).spawn(move || -> Result<LoopEnd> {
         let rt = RtOptions {
             fifo: Some(fifo),
@@ -278,6 +349,10 @@ fn spawn_loop(
             ..RtOptions::CONTROLLER
         };
         let (_report, _hold) = rt.apply().context("the loop's real-time settings")?;
+        let mut faults = fault_mb.map(Untouched::new).transpose()?;
+        let every = (FAULTS_EVERY_NS / 1_000_000).max(1);
+        // Made before the loop, as long as it needs (no allocation on its path).
+        let mut touched = Vec::with_capacity((cycles / every + 1) as usize);
         let pid = gettid();
         loop_pid.store(pid, Ordering::Release);
         let (mut dropped, mut late_wakeups) = (0, 0);
@@ -300,9 +375,16 @@ fn spawn_loop(
             while due <= woke {
                 due += period;
             }
+            if let Some(f) = faults.as_mut().filter(|_| cycle % every == every - 1) {
+                let from = realtime::clock::monotonic_ns();
+                f.touch();
+                if touched.len() < touched.capacity() {
+                    touched.push((from, realtime::clock::monotonic_ns()));
+                }
+            }
         }
         done.store(true, Ordering::Release);
-        Ok(LoopEnd { cycles: wake.len(), pid, dropped, late_wakeups, wake })
+        Ok(LoopEnd { cycles: wake.len(), pid, dropped, late_wakeups, wake, touched })
     })?)
 }
 
@@ -459,6 +541,8 @@ fn spawn_injection(
                     next += every;
                 }
             }
+            // The loop takes its own page faults: no thread of its own.
+            Inject::PageFaults { .. } => {}
             Inject::Loopback => {
                 let rt = RtOptions { cpu: Some(cpu), strict: true, ..RtOptions::default() };
                 let (_report, _hold) = rt.apply().context("pinning the loopback sender")?;

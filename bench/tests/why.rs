@@ -120,6 +120,36 @@ fn the_late_wake_ups_network_softirqs_cause_name_net_rx() {
 }
 
 #[test]
+fn the_late_wake_ups_the_loops_own_page_faults_cause_name_them() {
+    let r = why(&["--duration", "3", "--page-faults", "16"]);
+    let touches: Vec<(u64, u64)> = serde_json::from_value(r["bursts_ns"].clone()).unwrap();
+    assert!(touches.len() >= 5, "a touch every 500 ms over 3 s: {}", touches.len());
+    // The wake-ups due while the loop was touching its memory.
+    let caused: Vec<&Value> = causes(&r)
+        .iter()
+        .filter(|l| {
+            let due = l["due_ns"].as_u64().unwrap();
+            touches.iter().any(|&(from, to)| due >= from && due < to)
+        })
+        .collect();
+    let named =
+        caused.iter().filter(|l| l["cause"] == "page_faults" && l["count"].as_u64() > Some(0)).count();
+    eprintln!(
+        "{} late wake-ups in {} touches, {named} named page_faults; by cause {}",
+        caused.len(),
+        touches.len(),
+        r["by_cause"]
+    );
+    assert!(
+        caused.len() + 1 >= touches.len(),
+        "{} late wake-ups in {} touches: {r}",
+        caused.len(),
+        touches.len()
+    );
+    assert!(named * 100 >= caused.len() * 95, "{named} of {} named page_faults: {caused:#?}", caused.len());
+}
+
+#[test]
 fn without_the_recorder_the_loop_runs_alike_and_classifies_nothing() {
     let r = why(&["--duration", "1", "--no-recorder", "--threshold-us", "1"]);
     assert_eq!((r["recorded"].as_bool(), causes(&r).len()), (Some(false), 0));
