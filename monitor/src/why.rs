@@ -1,7 +1,7 @@
 //! Why the trio was late (`puma-monitor --why`): each late event the wire shows gets a cause.
 //!
 //! - A controller cycle that woke late (the threshold after its deadline, or, woken by its
-//!   state, after the state was sampled), or published its command a whole period after its
+//!   state, after the state was published), or published its command a whole period after its
 //!   deadline: its own compute where its telemetry says so ([`lateness::trio::own_compute`]),
 //!   else classified from the controller CPU's events.
 //! - A controller cycle without a fresh state: the plant's, with the plant's own cause, where a
@@ -128,7 +128,7 @@ impl Why {
         // When the wake-up was due: the deadline (a timer's wake-up, or a state that did not
         // come), else the moment its state was published (woken by the state, before the
         // deadline; its sampling where the state was not seen).
-        let published = self.published;
+        let published = &self.published;
         let due = |t: &TelemetryV2| match t.wake_ns < t.deadline_ns && t.state_seq != u64::MAX {
             true => match published[(t.state_seq % PUBLISHED as u64) as usize] {
                 (seq, publish_ns) if seq == t.state_seq => publish_ns,
