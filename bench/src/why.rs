@@ -476,6 +476,31 @@ impl Drop for Steering {
     }
 }
 
+/// Runs `work` over and over for `burst_ns` every `every_ns` until `stop`, each burst's span
+/// kept in `bursts`.
+fn in_bursts(
+    stop: &AtomicBool,
+    every_ns: u64,
+    burst_ns: u64,
+    bursts: &Mutex<Vec<(u64, u64)>>,
+    mut work: impl FnMut() -> Result<()>,
+) -> Result<()> {
+    let mut next = realtime::clock::monotonic_ns() + every_ns;
+    while !stop.load(Ordering::Acquire) {
+        realtime::clock::sleep_until(next);
+        let from = realtime::clock::monotonic_ns();
+        let until = from + burst_ns;
+        while realtime::clock::monotonic_ns() < until {
+            work()?;
+        }
+        if let Ok(mut b) = bursts.lock() {
+            b.push((from, until));
+        }
+        next += every_ns;
+    }
+    Ok(())
+}
+
 fn spawn_injection(
     inject: Inject,
     cpu: usize,
@@ -498,19 +523,10 @@ fn spawn_injection(
                 };
                 let (_report, _hold) = rt.apply().context("the hog's real-time settings")?;
                 let (burst, every) = ((burst_ms * 1e6) as u64, (every_ms * 1e6) as u64);
-                let mut next = realtime::clock::monotonic_ns() + every;
-                while !stop.load(Ordering::Acquire) {
-                    realtime::clock::sleep_until(next);
-                    let from = realtime::clock::monotonic_ns();
-                    let until = from + burst;
-                    while realtime::clock::monotonic_ns() < until {
-                        std::hint::spin_loop();
-                    }
-                    if let Ok(mut b) = bursts.lock() {
-                        b.push((from, until));
-                    }
-                    next += every;
-                }
+                in_bursts(&stop, every, burst, &bursts, || {
+                    std::hint::spin_loop();
+                    Ok(())
+                })?;
             }
             Inject::Softirq => {
                 let _steered = Steering::to(cpu).context("steering loopback's receive path")?;
@@ -524,22 +540,11 @@ fn spawn_injection(
                     .local_addr()?;
                 let sender = std::net::UdpSocket::bind("127.0.0.1:0").context("a loopback UDP socket")?;
                 let payload = [0u8; 64];
-                let (burst, every) = (SOFTIRQ_BURST_NS, SOFTIRQ_EVERY_NS);
-                let mut next = realtime::clock::monotonic_ns() + every;
-                while !stop.load(Ordering::Acquire) {
-                    realtime::clock::sleep_until(next);
-                    let from = realtime::clock::monotonic_ns();
-                    let until = from + burst;
-                    while realtime::clock::monotonic_ns() < until {
-                        // Unconnected: the ICMP answers are not reported to it, and UDP refuses
-                        // nothing; an error here is the socket's own.
-                        sender.send_to(&payload, closed).context("sending over loopback")?;
-                    }
-                    if let Ok(mut b) = bursts.lock() {
-                        b.push((from, until));
-                    }
-                    next += every;
-                }
+                // Unconnected: the ICMP answers are not reported to it, and UDP refuses nothing;
+                // an error here is the socket's own.
+                in_bursts(&stop, SOFTIRQ_EVERY_NS, SOFTIRQ_BURST_NS, &bursts, || {
+                    sender.send_to(&payload, closed).context("sending over loopback").map(|_| ())
+                })?;
             }
             // The loop takes its own page faults: no thread of its own.
             Inject::PageFaults { .. } => {}

@@ -28,6 +28,17 @@ fn causes(report: &Value) -> &Vec<Value> {
     report["late"].as_array().unwrap()
 }
 
+/// The late wake-ups due inside one of the injection's spans (from, to + `after_ns`).
+fn due_in<'a>(report: &'a Value, spans: &[(u64, u64)], after_ns: u64) -> Vec<&'a Value> {
+    causes(report)
+        .iter()
+        .filter(|l| {
+            let due = l["due_ns"].as_u64().unwrap();
+            spans.iter().any(|&(from, to)| due >= from && due < to + after_ns)
+        })
+        .collect()
+}
+
 #[test]
 fn the_late_wake_ups_a_fifo_hog_causes_are_attributed_to_it_by_name_and_pid() {
     let r = why(&["--duration", "5", "--hog", "3"]);
@@ -35,13 +46,7 @@ fn the_late_wake_ups_a_fifo_hog_causes_are_attributed_to_it_by_name_and_pid() {
     let bursts: Vec<(u64, u64)> = serde_json::from_value(r["bursts_ns"].clone()).unwrap();
     assert!(bursts.len() >= 9, "a burst every 500 ms over 5 s: {}", bursts.len());
     // A late wake-up the hog caused: the loop was due while a burst ran.
-    let caused: Vec<&Value> = causes(&r)
-        .iter()
-        .filter(|l| {
-            let due = l["due_ns"].as_u64().unwrap();
-            bursts.iter().any(|&(from, to)| due >= from && due < to)
-        })
-        .collect();
+    let caused = due_in(&r, &bursts, 0);
     assert!(
         caused.len() >= bursts.len() - 1,
         "{} late wake-ups in {} bursts ({} late in all, by cause {}; bursts {bursts:?}; late {:?})",
@@ -100,13 +105,7 @@ fn the_late_wake_ups_network_softirqs_cause_name_net_rx() {
     assert!(bursts.len() >= 50, "a 10 ms burst every 50 ms over 3 s: {}", bursts.len());
     // A late wake-up the bursts caused: due while one sent, or in the 2 ms after (the packets
     // it sent are still being received).
-    let caused: Vec<&Value> = causes(&r)
-        .iter()
-        .filter(|l| {
-            let due = l["due_ns"].as_u64().unwrap();
-            bursts.iter().any(|&(from, to)| due >= from && due < to + 2_000_000)
-        })
-        .collect();
+    let caused = due_in(&r, &bursts, 2_000_000);
     let net_rx = caused.iter().filter(|l| l["cause"] == "softirq" && l["action"] == "NET_RX").count();
     eprintln!(
         "{} late wake-ups in {} bursts, {net_rx} named NET_RX; by cause {}",
@@ -125,13 +124,7 @@ fn the_late_wake_ups_the_loops_own_page_faults_cause_name_them() {
     let touches: Vec<(u64, u64)> = serde_json::from_value(r["bursts_ns"].clone()).unwrap();
     assert!(touches.len() >= 5, "a touch every 500 ms over 3 s: {}", touches.len());
     // The wake-ups due while the loop was touching its memory.
-    let caused: Vec<&Value> = causes(&r)
-        .iter()
-        .filter(|l| {
-            let due = l["due_ns"].as_u64().unwrap();
-            touches.iter().any(|&(from, to)| due >= from && due < to)
-        })
-        .collect();
+    let caused = due_in(&r, &touches, 0);
     let named =
         caused.iter().filter(|l| l["cause"] == "page_faults" && l["count"].as_u64() > Some(0)).count();
     eprintln!(
