@@ -16,18 +16,9 @@ use wire::{Channels, Role};
 /// Options of `puma-controller run`.
 #[derive(Args)]
 pub struct RunArgs {
-    /// Scenario: A, B, C, D, E, D-torque, or a TOML file.
-    #[arg(long, default_value = "D")]
-    pub scenario: String,
-    /// iceoryx2 namespace.
-    #[arg(long, default_value = "puma")]
-    pub ns: String,
-    /// Lockstep with the plant instead of real time.
-    #[arg(long)]
-    pub lockstep: bool,
-    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
-    #[arg(long, value_parser = realtime::parse::positive)]
-    pub duration: Option<f64>,
+    /// The scenario, the namespace, lockstep, the duration.
+    #[command(flatten)]
+    pub run: realtime::options::LoopArgs,
     /// What starts a cycle: state (the default: as soon as the plant's state for the tick
     /// arrives, its <ns>/state_ready notification; at the latest at the tick plus --offset-us)
     /// or timer (at each plant tick plus --offset-us). Measured in interleaved pairs on the
@@ -107,7 +98,7 @@ fn settings(args: &RunArgs, offset_us: u64, period_s: f64, actuation: Actuation)
         wake: args.wake,
         offset_ns: offset_us * 1000,
         state_timeout_ns: (args.state_timeout_ms * 1e6).round() as u64,
-        max_cycles: args.duration.map(|d| (d / period_s).round() as u64),
+        max_cycles: args.run.duration.map(|d| (d / period_s).round() as u64),
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
         kind: match actuation {
             Actuation::Voltage => EffortKindWire::Voltage,
@@ -136,7 +127,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         overrides.push(format!("controller.reading={}", r.name()));
     }
     // The controller reads its own sections; of the plant's, only the unit of its commands.
-    let scenario = Scenario::<DriveView>::load(&args.scenario, &overrides)?;
+    let scenario = Scenario::<DriveView>::load(&args.run.scenario, &overrides)?;
     let period_s = scenario.controller.period_s;
     if offset_us * 1000 >= (period_s * 1e9) as u64 {
         bail!("--offset-us {offset_us}: must be shorter than the period ({} us)", (period_s * 1e6) as u64);
@@ -147,16 +138,16 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let restored = args.restore.as_deref().map(|path| restore(&mut controller, path, limits));
     // Real time by default (RtOptions::CONTROLLER, above the plant); a lockstep run needs none
     // of it.
-    let defaults = (!args.lockstep).then_some(RtOptions::CONTROLLER);
+    let defaults = (!args.run.lockstep).then_some(RtOptions::CONTROLLER);
     let (rt, _rt_hold) = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
-    let channels = Channels::open(&args.ns, Role::Controller)?;
+    let channels = Channels::open(&args.run.ns, Role::Controller)?;
     let settings = settings(&args, offset_us, period_s, scenario.plant.actuation);
     let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
     if restored.as_ref().is_some_and(|r| r.ok) {
         // A restarted controller: the arm is wherever the last one left it.
         node.rephase_at_entry();
     }
-    let lockstep_ports = match args.lockstep {
+    let lockstep_ports = match args.run.lockstep {
         true => Some((channels.state_ready_listener()?, channels.command_ready_notifier()?)),
         false => None,
     };
@@ -164,8 +155,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     eprintln!(
         "puma-controller: scenario {} on namespace `{}`, {}",
         scenario.name,
-        args.ns,
-        if args.lockstep {
+        args.run.ns,
+        if args.run.lockstep {
             "lockstep".to_owned()
         } else {
             format!("real time, woken by the {:?}, deadline {offset_us} us after the tick", args.wake)

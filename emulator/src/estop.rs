@@ -16,9 +16,9 @@
 
 use crate::node::EmulatorError;
 use heapless::spsc::{Consumer, Producer, Queue};
+use realtime::worker::{Worker, WorkerError};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::thread::JoinHandle;
+use std::sync::atomic::{AtomicU64, Ordering};
 use wire::payload::{EstopAckV1, EstopV1};
 use wire::{Channels, Role};
 
@@ -33,9 +33,9 @@ const QUEUE: usize = 17;
 pub struct EstopPort {
     requests: Consumer<'static, EstopV1>,
     acks: Producer<'static, EstopAckV1>,
-    stop: Arc<AtomicBool>,
     dropped: Arc<AtomicU64>,
-    thread: Option<JoinHandle<()>>,
+    /// Stopped after one more round when the port drops: the answers queued so far still go out.
+    _thread: Worker,
 }
 
 impl EstopPort {
@@ -48,35 +48,22 @@ impl EstopPort {
         let acks: &'static mut Queue<EstopAckV1, QUEUE> = Box::leak(Box::new(Queue::new()));
         let (mut request_in, requests) = requests.split();
         let (acks, mut ack_out) = acks.split();
-        let stop = Arc::new(AtomicBool::new(false));
         let dropped = Arc::new(AtomicU64::new(0));
-        let (ready_tx, ready) = std::sync::mpsc::sync_channel::<Result<(), wire::WireError>>(1);
-        let (s, d, ns) = (stop.clone(), dropped.clone(), ns.to_owned());
-        let thread = std::thread::Builder::new()
-            .name("estop".into())
-            .spawn(move || {
-                below_the_loop();
-                let open = || -> Result<_, wire::WireError> {
-                    let channels = Channels::open(&ns, Role::PlantEstop)?;
-                    let subscriber = channels.estop_subscriber(16)?;
-                    let publisher = channels.estop_ack_publisher()?;
-                    let listener = channels.estop_ready_listener()?;
-                    Ok((channels, subscriber, publisher, listener))
-                };
-                let (_channels, subscriber, publisher, listener) = match open() {
-                    Ok(ports) => {
-                        let _ = ready_tx.send(Ok(()));
-                        ports
-                    }
-                    Err(e) => {
-                        let _ = ready_tx.send(Err(e));
-                        return;
-                    }
-                };
+        let (d, ns) = (dropped.clone(), ns.to_owned());
+        let open = move || -> Result<_, wire::WireError> {
+            below_the_loop();
+            let channels = Channels::open(&ns, Role::PlantEstop)?;
+            let subscriber = channels.estop_subscriber(16)?;
+            let publisher = channels.estop_ack_publisher()?;
+            let listener = channels.estop_ready_listener()?;
+            Ok((channels, subscriber, publisher, listener))
+        };
+        let spawned =
+            Worker::spawn("estop", open, move |(_channels, subscriber, publisher, listener), stop| {
                 // Requests handed to the loop and not answered yet.
                 let mut pending = 0usize;
                 loop {
-                    let last = s.load(Ordering::Acquire);
+                    let last = stop.load(Ordering::Acquire);
                     while let Ok(Some(r)) = subscriber.receive() {
                         if request_in.enqueue(*r).is_err() {
                             d.fetch_add(1, Ordering::Relaxed);
@@ -102,21 +89,14 @@ impl EstopPort {
                         let _ = listener.timed_wait_all(|_| {}, idle);
                     }
                 }
-            })
-            .map_err(EmulatorError::EstopThread)?;
-        let opened = ready.recv();
-        match opened {
-            Ok(Ok(())) => Ok(Self { requests, acks, stop, dropped, thread: Some(thread) }),
-            Ok(Err(e)) => {
-                let _ = thread.join();
-                Err(e.into())
-            }
-            Err(_) => {
-                let _ = thread.join();
-                Err(EmulatorError::EstopThread(std::io::Error::other(
-                    "the e-stop thread ended before opening its channels",
-                )))
-            }
+            });
+        match spawned {
+            Ok(thread) => Ok(Self { requests, acks, dropped, _thread: thread }),
+            Err(WorkerError::Open(e)) => Err(e.into()),
+            Err(WorkerError::Thread(e)) => Err(EmulatorError::EstopThread(e)),
+            Err(WorkerError::Ended) => Err(EmulatorError::EstopThread(std::io::Error::other(
+                "the e-stop thread ended before opening its channels",
+            ))),
         }
     }
 
@@ -140,16 +120,6 @@ impl EstopPort {
     /// Requests or answers dropped because their queue was full.
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
-    }
-}
-
-impl Drop for EstopPort {
-    fn drop(&mut self) {
-        // Stopped after one more round: the answers queued so far still go out.
-        self.stop.store(true, Ordering::Release);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 

@@ -15,18 +15,9 @@ use wire::{Channels, Role};
 /// Options of `puma-plant run`.
 #[derive(Args)]
 pub struct RunArgs {
-    /// Scenario: A, B, C, D, E, D-torque, or a TOML file.
-    #[arg(long, default_value = "D")]
-    pub scenario: String,
-    /// iceoryx2 namespace: services are <ns>/state, <ns>/command, ...
-    #[arg(long, default_value = "puma")]
-    pub ns: String,
-    /// Lockstep with the controller instead of real time.
-    #[arg(long)]
-    pub lockstep: bool,
-    /// Stop after this many seconds of plant time (default: until SIGINT/SIGTERM).
-    #[arg(long, value_parser = realtime::parse::positive)]
-    pub duration: Option<f64>,
+    /// The scenario, the namespace, lockstep, the duration.
+    #[command(flatten)]
+    pub run: realtime::options::LoopArgs,
     /// The grace window (ms): hold the command in force while the plant runs this long of
     /// periods in a row without a fresh command, then brake. Counted in periods the plant ran,
     /// so its own late wake-ups never count. A drive rides out short gaps the same way (an
@@ -61,30 +52,30 @@ pub struct RunArgs {
 /// `puma-plant run`: the emulator on the scenario, until its duration or a signal.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     signals::install();
-    let scenario = scenario::Scenario::<PlantConfig>::load(&args.scenario, &args.set)?;
+    let scenario = scenario::Scenario::<PlantConfig>::load(&args.run.scenario, &args.set)?;
     let config = scenario.plant.clone();
     let period_ns = (config.period_s * 1e9).round() as u64;
     // Real time by default (RtOptions::PLANT); a lockstep run needs none of it.
-    let defaults = (!args.lockstep).then_some(RtOptions::PLANT);
+    let defaults = (!args.run.lockstep).then_some(RtOptions::PLANT);
     let (rt, _rt_hold) = args.rt.apply("puma-plant", defaults).map_err(anyhow::Error::msg)?;
-    let channels = Channels::open(&args.ns, Role::Plant)?;
+    let channels = Channels::open(&args.run.ns, Role::Plant)?;
     let settings = EmulatorSettings {
         period_ns,
         command_timeout_ns: (args.command_timeout_ms * 1e6) as u64,
-        lockstep: args.lockstep,
-        max_ticks: args.duration.map(|d| (d / config.period_s).round() as u64 + 1),
+        lockstep: args.run.lockstep,
+        max_ticks: args.run.duration.map(|d| (d / config.period_s).round() as u64 + 1),
         lockstep_timeout_ns: 10_000_000_000,
     };
     let mut emulator = Emulator::new(&channels, config, settings)?;
     let checkpoint = match &args.checkpoint {
         Some(path) => path.clone(),
-        None => wire::root::runtime_dir()?.join(format!("{}.checkpoint", args.ns)),
+        None => wire::root::runtime_dir()?.join(format!("{}.checkpoint", args.run.ns)),
     };
     let resumed = take_over(&mut emulator, &checkpoint, args.resume)?;
     let file = CheckpointFile::create(&checkpoint)
         .with_context(|| format!("creating the checkpoint {}", checkpoint.display()))?;
     emulator.keep_checkpoint(file);
-    let lockstep_ports = match args.lockstep {
+    let lockstep_ports = match args.run.lockstep {
         true => Some(channels.command_ready_listener()?),
         false => None,
     };
@@ -92,8 +83,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     eprintln!(
         "puma-plant: scenario {} on namespace `{}`, {}, period {} us",
         scenario.name,
-        args.ns,
-        if args.lockstep { "lockstep" } else { "real time" },
+        args.run.ns,
+        if args.run.lockstep { "lockstep" } else { "real time" },
         period_ns / 1000
     );
     let rss_start = realtime::memory::resident_kb();

@@ -11,9 +11,8 @@
 //! holds a few samples.
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 use wire::payload::{CommandV1, EstopAckV1, EstopV1, StateV1, TelemetryV2};
 use wire::{Channels, Role};
@@ -48,8 +47,7 @@ pub enum Next {
 pub struct Receiver {
     batches: mpsc::Receiver<Vec<Sample>>,
     queued: Arc<AtomicUsize>,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    thread: realtime::worker::Worker,
     /// Most samples queued at once.
     pub peak_queued: usize,
 }
@@ -59,34 +57,24 @@ impl Receiver {
     /// Returns once they are open, or with the error that kept them closed.
     pub fn spawn(ns: &str, max_queued: usize) -> anyhow::Result<Self> {
         let (tx, batches) = mpsc::channel::<Vec<Sample>>();
-        let (ready_tx, ready) = mpsc::sync_channel::<Result<(), wire::WireError>>(1);
         let queued = Arc::new(AtomicUsize::new(0));
-        let stop = Arc::new(AtomicBool::new(false));
-        let (q, s, ns) = (queued.clone(), stop.clone(), ns.to_owned());
-        let thread = std::thread::Builder::new().name("receive".into()).spawn(move || {
-            let open = || -> Result<_, wire::WireError> {
-                let channels = Channels::open(&ns, Role::Monitor)?;
-                let buffer = wire::channels::MAX_BUFFER;
-                let states = channels.state_subscriber(buffer)?;
-                let commands = channels.command_subscriber(buffer)?;
-                let telemetry = channels.telemetry_subscriber(buffer)?;
-                let estops = channels.estop_subscriber(64)?;
-                let acks = channels.estop_ack_subscriber(64)?;
-                Ok((channels, states, commands, telemetry, estops, acks))
-            };
-            let (_channels, states, commands, telemetry, estops, acks) = match open() {
-                Ok(ports) => {
-                    let _ = ready_tx.send(Ok(()));
-                    ports
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e));
-                    return;
-                }
-            };
-            loop {
+        let (q, ns) = (queued.clone(), ns.to_owned());
+        let open = move || -> Result<_, wire::WireError> {
+            let channels = Channels::open(&ns, Role::Monitor)?;
+            let buffer = wire::channels::MAX_BUFFER;
+            let states = channels.state_subscriber(buffer)?;
+            let commands = channels.command_subscriber(buffer)?;
+            let telemetry = channels.telemetry_subscriber(buffer)?;
+            let estops = channels.estop_subscriber(64)?;
+            let acks = channels.estop_ack_subscriber(64)?;
+            Ok((channels, states, commands, telemetry, estops, acks))
+        };
+        let thread = realtime::worker::Worker::spawn(
+            "receive",
+            open,
+            move |(_channels, states, commands, telemetry, estops, acks), stop| loop {
                 // Read the flag first: what was published before the stop is still drained.
-                let last = s.load(Ordering::SeqCst);
+                let last = stop.load(Ordering::SeqCst);
                 if q.load(Ordering::SeqCst) < max_queued {
                     let mut batch = Vec::new();
                     while let Ok(Some(x)) = states.receive() {
@@ -115,19 +103,10 @@ impl Receiver {
                     return;
                 }
                 std::thread::sleep(Duration::from_millis(1));
-            }
-        })?;
-        match ready.recv() {
-            Ok(Ok(())) => Ok(Self { batches, queued, stop, thread: Some(thread), peak_queued: 0 }),
-            Ok(Err(e)) => {
-                let _ = thread.join();
-                Err(e.into())
-            }
-            Err(_) => {
-                let _ = thread.join();
-                Err(anyhow::anyhow!("the receiving thread ended before opening the subscribers"))
-            }
-        }
+            },
+        )
+        .map_err(|e| anyhow::anyhow!("the receiving thread: {e}"))?;
+        Ok(Self { batches, queued, thread, peak_queued: 0 })
     }
 
     /// The next batch, waiting up to `timeout`.
@@ -146,20 +125,11 @@ impl Receiver {
 
     /// Asks the thread to drain once more and stop; the batches already queued stay to be taken.
     pub fn stop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
+        self.thread.stop();
     }
 
     /// Samples waiting.
     pub fn queued(&self) -> usize {
         self.queued.load(Ordering::SeqCst)
-    }
-}
-
-impl Drop for Receiver {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }

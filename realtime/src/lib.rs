@@ -5,6 +5,7 @@
 //!   counts every missed period and skips to the next deadline without drifting;
 //! - [`signals`], SIGINT/SIGTERM as a flag the loops poll;
 //! - [`steal`], the hypervisor's steal time from `/proc/stat`, to tell its stalls from the loop's;
+//! - [`worker`], a thread beside a loop that opens its ports, works, and is stopped and joined;
 //! - [`options`], SCHED_FIFO, CPU pinning, mlockall, timer slack and a PM QoS request
 //!   ([`pm_qos`]), each reported as in force or refused (and why), never silently ignored.
 
@@ -20,6 +21,7 @@ pub mod pm_qos;
 pub mod schedule;
 pub mod signals;
 pub mod steal;
+pub mod worker;
 
 pub use clock::monotonic_ns;
 #[cfg(feature = "cli")]

@@ -238,6 +238,26 @@ impl RtOptions {
     }
 }
 
+/// What every loop process of the trio (`puma-controller run`, `puma-plant run`) is told: the
+/// scenario, the namespace, lockstep or real time, and for how long.
+#[cfg(feature = "cli")]
+#[derive(Debug, Clone, clap::Args)]
+pub struct LoopArgs {
+    /// Scenario: A, B, C, D, E, D-torque, or a TOML file.
+    #[arg(long, default_value = "D")]
+    pub scenario: String,
+    /// iceoryx2 namespace: the trio's services are <ns>/state, <ns>/command, ...
+    #[arg(long, default_value = "puma")]
+    pub ns: String,
+    /// Lockstep with the peer (the plant, or the controller) instead of real time.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Stop after this many seconds of the loop's own time, its periods run (default: until
+    /// SIGINT/SIGTERM).
+    #[arg(long, value_parser = crate::parse::positive)]
+    pub duration: Option<f64>,
+}
+
 /// The real-time options as command-line arguments, shared by the loop processes.
 ///
 /// Real-time scheduling is the default of a real-time loop, as `ros2_control_node` does: each
