@@ -250,21 +250,6 @@ fn timeline(dir: &Path) -> Result<bool> {
         k.dedup();
         k
     };
-    // A colour each (after twelve, the colours again with a triangle): no two kinds alike.
-    let palette = [
-        BLUE,
-        RED,
-        GREEN,
-        MAGENTA,
-        CYAN,
-        BLACK,
-        RGBColor(255, 127, 14),
-        RGBColor(140, 86, 75),
-        RGBColor(188, 189, 34),
-        RGBColor(127, 127, 127),
-        RGBColor(148, 103, 189),
-        RGBColor(0, 100, 0),
-    ];
     let t_max = points.iter().map(|p| p.0).fold(1.0f64, f64::max) * 1.02;
     let path = dir.join("timeline.png");
     let root = BitMapBackend::new(&path, (1100, 600)).into_drawing_area();
@@ -287,20 +272,15 @@ fn timeline(dir: &Path) -> Result<bool> {
         .draw()
         .map_err(err)?;
     for (k, kind) in kinds.iter().enumerate() {
-        let color = palette[k % palette.len()];
-        let of_kind = points.iter().filter(|p| p.2 == *kind);
-        let series = if k < palette.len() {
-            chart.draw_series(of_kind.map(|p| Circle::new((p.0, p.1), 4, color.filled())))
-        } else {
-            chart.draw_series(of_kind.map(|p| TriangleMarker::new((p.0, p.1), 5, color.filled())))
-        };
-        let legend = move |(x, y): (i32, i32)| -> DynElement<'static, BitMapBackend, (i32, i32)> {
-            match k < palette.len() {
-                true => Circle::new((x + 8, y), 4, color.filled()).into_dyn(),
-                false => TriangleMarker::new((x + 8, y), 5, color.filled()).into_dyn(),
-            }
-        };
-        series.map_err(err)?.label(kind.clone()).legend(legend);
+        // A colour each: plotters' palette of 99 distinct ones.
+        let color = Palette99::pick(k).to_rgba();
+        chart
+            .draw_series(
+                points.iter().filter(|p| p.2 == *kind).map(|p| Circle::new((p.0, p.1), 4, color.filled())),
+            )
+            .map_err(err)?
+            .label(kind.clone())
+            .legend(move |(x, y)| Circle::new((x + 8, y), 4, color.filled()));
     }
     legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     root.present().map_err(err)?;
