@@ -1,6 +1,7 @@
 //! Each cause on traces recorded on the project machine (a 2-vCPU KVM guest, Linux 6.18
 //! `preempt=none`) by `puma-bench why --keep-traces`: a 1 kHz SCHED_FIFO 81 loop on CPU 1, with
-//! a SCHED_FIFO 90 hog (`--hog 3`), loopback TCP (`--loopback`), or a build beside it. One
+//! a SCHED_FIFO 90 hog (`--hog 3`), loopback TCP (`--loopback`), its own page faults
+//! (`--page-faults 1`), a build beside it, or nothing (the local timer's handler). One
 //! fixture, the device interrupt, is constructed (its second line says from what): no interrupt
 //! long enough to make a cycle late came while recording.
 
@@ -117,6 +118,14 @@ fn a_loop_stopped_just_after_it_was_due_is_stopped_too() {
     let a = classified("stopped-just-after-it-was-due");
     assert_eq!(a.cause.kind(), "stopped", "{a:?}");
     assert!(a.evidence[0].us > 0.95 * a.late_us, "{a:?}");
+}
+
+#[test]
+fn a_timer_interrupt_that_held_the_cpu_is_named_as_its_vector() {
+    // puma-bench why --duration 60, idle: the local timer's handler ran 74 us of the 100.
+    let a = classified("vector-local-timer");
+    assert_eq!(a.cause, Cause::Vector { name: "local_timer".into() });
+    assert!(share(&a, &a.cause) / a.late_us > 0.5, "{a:?}");
 }
 
 #[test]
