@@ -33,7 +33,7 @@ pub const THRESHOLD_NS: u64 = 100_000;
 const PEER_EVIDENCE_NS: u64 = 100_000;
 /// The reader's nice value.
 const READER_NICE: i32 = -10;
-/// How often the reader looks for loop threads it does not know.
+/// How often the reader looks for loop threads it does not know, at most.
 const LOOK_EVERY: Duration = Duration::from_millis(200);
 /// How often the reader looks for late events.
 const READ_EVERY: Duration = Duration::from_millis(20);
@@ -333,7 +333,6 @@ impl Reader {
                     }
                 }
             }
-            self.find_loops();
             self.take(batch, ended);
         }
         self.events.sort_by_key(|e| e.at_ns);
@@ -341,7 +340,9 @@ impl Reader {
     }
 
     /// Looks for the loop threads that are not known or have gone (at most every
-    /// [`LOOK_EVERY`]), and records the page faults of those found.
+    /// [`LOOK_EVERY`]), and records the page faults of those found. Called when a late event
+    /// is to be classified, not before: a process looked at while it starts has not yet
+    /// pinned its loop to its CPU, or raised it to its real-time priority.
     fn find_loops(&mut self) {
         let alive_now = |t: &Option<Thread>| t.is_some_and(|t| alive(t.pid));
         if self.threads.iter().all(alive_now) || self.looked.is_some_and(|t| t.elapsed() < LOOK_EVERY) {
@@ -451,6 +452,7 @@ impl Reader {
     }
 
     fn classify(&mut self, items: &mut [Item]) {
+        self.find_loops();
         let Some(flight) = self.flight.as_mut() else { return };
         let now_ns = realtime::clock::monotonic_ns();
         let mut lates = Vec::with_capacity(items.len());

@@ -86,7 +86,14 @@ fn the_controllers_own_overrun_is_its_own_compute() {
     eprintln!("own compute: {own} of {all}");
     assert!(all >= 100, "the overload makes late cycles: {all} ({})", f.out);
     assert!(own as f64 >= 0.95 * all as f64, "{own} of {all} late cycles are its own compute ({})", f.out);
-    assert_eq!(f.summary.worst[0].attribution.cause.kind(), "own_compute");
+    // The worst of the controller's own late cycles is its compute (the plant's late ticks,
+    // counted from 100 us, may be worse: the host's stalls).
+    let worst = f
+        .summary
+        .worst
+        .iter()
+        .find(|e| e.who == Loop::Controller && matches!(e.what, What::DeadlineMiss | What::WokeLate));
+    assert_eq!(worst.map(|e| e.attribution.cause.kind()), Some("own_compute"), "{:?}", f.summary.worst);
 }
 
 #[test]
