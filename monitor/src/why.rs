@@ -33,8 +33,6 @@ pub const THRESHOLD_NS: u64 = 100_000;
 const PEER_EVIDENCE_NS: u64 = 100_000;
 /// The reader's nice value.
 const READER_NICE: i32 = -10;
-/// How often the reader looks for loop threads it does not know, at most.
-const LOOK_EVERY: Duration = Duration::from_millis(200);
 /// How often the reader looks for late events.
 const READ_EVERY: Duration = Duration::from_millis(20);
 /// The most events kept for `late_events.jsonl` (some 50 MB).
@@ -269,8 +267,6 @@ struct Reader {
     /// Late events waiting for a read of the recorder, and since when.
     unread: Vec<(Item, Instant)>,
     last_read: Option<Instant>,
-    /// When the loop threads were last looked for.
-    looked: Option<Instant>,
     /// Every event so far.
     events: Vec<LateEvent>,
     found: mpsc::Sender<LateEvent>,
@@ -305,7 +301,6 @@ impl Reader {
             waiting: Vec::new(),
             unread: Vec::new(),
             last_read: None,
-            looked: None,
             events: Vec::new(),
             found,
         }
@@ -339,16 +334,16 @@ impl Reader {
         (self.out, self.events)
     }
 
-    /// Looks for the loop threads that are not known or have gone (at most every
-    /// [`LOOK_EVERY`]), and records the page faults of those found. Called when a late event
-    /// is to be classified, not before: a process looked at while it starts has not yet
-    /// pinned its loop to its CPU, or raised it to its real-time priority.
+    /// Looks for the loop threads that are not known or have gone, and records the page faults
+    /// of those found. Called when a late event is to be classified (reads are at least
+    /// [`MIN_READ_GAP`] apart, which bounds the scans of `/proc`), not before: a process looked
+    /// at while it starts has not yet pinned its loop to its CPU, or raised it to its real-time
+    /// priority.
     fn find_loops(&mut self) {
         let alive_now = |t: &Option<Thread>| t.is_some_and(|t| alive(t.pid));
-        if self.threads.iter().all(alive_now) || self.looked.is_some_and(|t| t.elapsed() < LOOK_EVERY) {
+        if self.threads.iter().all(alive_now) {
             return;
         }
-        self.looked = Some(Instant::now());
         let before = self.threads;
         for who in [Loop::Controller, Loop::Plant] {
             if !alive_now(&self.threads[who as usize]) {
