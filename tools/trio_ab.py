@@ -10,7 +10,7 @@ Each variant is a string of extra run.sh options ("" is the default); a variant 
 @DIR runs DIR's run.sh instead (another checkout, built there: an earlier commit as the baseline),
 and @FILE.sh that script.
 The figures come from each
-run's summary.json: the last-2-s max true error, the brakes for lost commands, plant-lost events,
+run's summary.json: the last-2-s max and rms true error, the brakes for lost commands, plant-lost events,
 the controller's wake-up p99 (timer wake-ups), sensor to actuator p99, late commands per 10 000
 ticks, deadline misses, the steal time and the late wake-ups.
 """
@@ -24,6 +24,7 @@ import sys
 
 FIGURES = [
     ("last 2 s max error (mm)", lambda s: 1e3 * s["tracking"]["task_error_m"]["steady_max"]),
+    ("rms error (mm)", lambda s: 1e3 * s["tracking"]["task_error_m"]["rms"]),
     ("brakes for lost commands", lambda s: s["plant"]["brakes_for_lost_commands"]),
     ("plant lost events", lambda s: s["controller"]["plant_lost_events"]),
     ("controller wake-up p99 (us)", lambda s: s["controller"]["wake_latency_us"]["p99"]),

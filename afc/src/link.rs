@@ -38,6 +38,16 @@
 //! [`REPHASE_WINDOW_S`] at which the reference passes nearest the arm. Before the arm first
 //! follows (the start of every run) nothing of this applies, so an undisturbed run is the same
 //! to the bit. A host's own reference ([`Link::cycle_with`]) is the host's to re-time.
+//!
+//! **Start.** The reference starts from where the arm stands at the controller's first sample:
+//! at the latest time of the last [`REPHASE_WINDOW_S`] (not before 0) at which it passes
+//! nearest the arm, and runs on at full speed from there. A real-time plant ticks, its arm
+//! standing at the reference's start, until the controller's first command reaches it (some
+//! 100 ms as the trio starts, varying from run to run): its reference starts at 0 then, not
+//! 100 ms along. A controller started on an arm another one drove (braked where that one was
+//! lost) takes up the reference where the arm stands. A plant that starts with the controller
+//! (the simulator, lockstep) has its first sample at 0, and the reference is plant time to the
+//! bit.
 
 use crate::config::Reading;
 use crate::controller::{Controller, Output, SampleClock};
@@ -273,6 +283,8 @@ pub struct Link {
 /// The reference's own clock (see "Re-entry" in the module doc).
 #[derive(Debug, Clone, Copy, Default)]
 struct ReferenceClock {
+    /// The reference has started (see "Start" in the module doc).
+    started: bool,
     /// The arm has followed: pauses count from then.
     engaged: bool,
     /// Outside pauses and ramps, reference time = plant time - `offset_s`.
@@ -306,14 +318,18 @@ impl ReferenceClock {
         following: bool,
         here: impl FnOnce() -> Vector3,
     ) -> RefPoint {
-        if core::mem::take(&mut self.rephase) {
+        let rephase = core::mem::take(&mut self.rephase);
+        if rephase || !self.started {
+            // The reference's time where the arm stands: 0 at a run's start.
             let tr = nearest_time(reference, here(), t);
-            self.engaged = true;
-            self.ramp = None;
-            if following {
-                self.offset_s = t - tr;
-            } else {
-                self.paused_at = Some(tr);
+            self.started = true;
+            self.offset_s = t - tr;
+            if rephase {
+                self.engaged = true;
+                self.ramp = None;
+                if !following {
+                    self.paused_at = Some(tr);
+                }
             }
         }
         if !self.engaged {
@@ -356,7 +372,7 @@ impl ReferenceClock {
 
 /// The latest time in `[t - REPHASE_WINDOW_S, t]` (not before 0) at which `reference` passes
 /// nearest `here`: a grid of 10 ms, then two refinements (0.5 ms, 20 us). Bounded: 490
-/// evaluations of the reference, some 25 us, once per re-entry.
+/// evaluations of the reference, some 25 us, once at the start and once per re-entry.
 fn nearest_time(reference: &Reference, here: Vector3, t: f64) -> f64 {
     let distance = |tr: f64| (reference.at(tr).pos - here).norm();
     let from = (t - REPHASE_WINDOW_S).max(0.0);
@@ -442,7 +458,8 @@ impl Link {
     }
 
     /// One cycle: steps the controller on the newest sample offered, or holds; the reference is
-    /// `reference` at the sample's plant time.
+    /// `reference` on the link's own clock (plant time since the first sample, outside pauses:
+    /// see the module doc).
     pub fn cycle(&mut self, controller: &mut Controller, reference: &Reference, timing: Timing) -> Cycle {
         // The sample the cycle will step on, if any: the reference on the link's own clock.
         let point = self.pending.filter(|s| !s.shutting_down).map(|s| {

@@ -326,6 +326,47 @@ fn an_undisturbed_run_gets_the_reference_at_plant_time_to_the_bit() {
     }
 }
 
+/// Tick `seq`, the arm standing braked at the circle's point of `at_s` (plant time runs on).
+fn standing(seq: u64, at_s: f64) -> PlantSample {
+    let here = CIRCLE.at(at_s).pos;
+    let q = ArmGeometry::PUMA560.inverse(&here, IkBranch::default()).unwrap();
+    PlantSample { q: q.into(), x: here.into(), not_following: true, ..sample(seq, EPOCH) }
+}
+
+#[test]
+fn the_reference_starts_where_the_arm_stands_not_when_the_plant_started_ticking() {
+    let (mut link, mut c) = setup();
+    // A real-time plant ticked 126 ms, its arm standing at the circle's start, before the
+    // controller's first cycle; its first command reaches the plant two ticks later.
+    let mut refs = Vec::new();
+    for k in 126..3000 {
+        let s = if k < 128 { standing(k, 0.0) } else { sample(k, EPOCH) };
+        link.offer(&s);
+        refs.push((s.time_s, link.cycle(&mut c, &CIRCLE, on_time(k)).reference));
+    }
+    let t0 = refs[0].0;
+    for (t, r) in refs {
+        assert_eq!(r, CIRCLE.at(t - t0), "t = {t}");
+    }
+    assert!((CIRCLE.at(t0).pos - CIRCLE.at(0.0).pos).norm() > 0.05, "the head start would matter");
+}
+
+#[test]
+fn a_controller_started_on_an_arm_another_drove_takes_up_the_reference_where_it_stands() {
+    let (mut link, mut c) = setup();
+    // The first controller was lost at 1.0 s; the arm stands braked there, at plant time 2.0 s.
+    let s = standing(2000, 1.0);
+    link.offer(&s);
+    let r = link.cycle(&mut c, &CIRCLE, on_time(0)).reference;
+    let gap = (r.pos - CIRCLE.at(1.0).pos).norm();
+    assert!(gap < 1e-5, "the reference starts {gap} m from the arm");
+    // Taken up at full speed once the arm follows: the circle's point a second later.
+    let s = PlantSample { not_following: false, ..standing(3000, 1.0) };
+    link.offer(&s);
+    let r = link.cycle(&mut c, &CIRCLE, on_time(1000)).reference;
+    assert!((r.pos - CIRCLE.at(2.0).pos).norm() < 1e-5);
+}
+
 #[test]
 fn after_a_brake_the_reference_waits_where_the_arm_stopped_and_comes_back_to_speed() {
     let (mut link, mut c) = setup();

@@ -1452,7 +1452,8 @@ afc_status afc_link_offer(struct afc_link *link,
                           afc_offer *result);
 
 // One cycle of the link: steps the controller on the newest sample offered, with the
-// controller's scenario reference at the sample's time, or holds. The controller must come
+// controller's scenario reference on the link's clock (plant time since where the arm stood
+// at the first sample, outside pauses), or holds. The controller must come
 // from a scenario (else `AFC_STATUS_NO_REFERENCE`; a host with its own reference calls
 // [`afc_link_cycle_at`]). Allocation-free.
 //
