@@ -168,9 +168,11 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         Some((listener, notifier)) => node.run_lockstep(listener, notifier),
         None => node.run_realtime(),
     }));
-    // Stopped by a signal, an error or a panic (not by the end of its --duration): the drives
-    // are told to hold before the process goes.
-    let stopped = signals::termination_requested() || !matches!(result, Ok(Ok(())));
+    // However it stops in real time, the drives are told to hold before the process goes: an
+    // orderly end, not a lost command (the plant runs on until the launcher stops it). A
+    // lockstep run that ends by its --duration stops with the plant, which waits for no more.
+    let stopped =
+        lockstep_ports.is_none() || signals::termination_requested() || !matches!(result, Ok(Ok(())));
     if stopped && let Err(e) = node.publish_hold() {
         eprintln!("puma-controller: {e}");
     }
