@@ -1,4 +1,4 @@
-//! The live dashboard (ratatui): task error, effort against the limits, the 27 rule centres,
+//! The live dashboard (ratatui): task error (on a log axis), effort against the limits, the 27 rule centres,
 //! the controller's wake-up latency and the faults, redrawn about 15 times a second from a
 //! [`LiveView`]. Keys: `q` stops, `p` freezes the view.
 //!
@@ -101,27 +101,64 @@ fn draw_header(frame: &mut Frame, area: Rect, view: &LiveView, header: &Header) 
     frame.render_widget(Paragraph::new(line), area);
 }
 
+/// The lowest decade the error axis goes down to (display units: 1 nm, or 1 nrad).
+const ERROR_FLOOR_DECADE: i32 = -6;
+
+/// The error on a log axis, so that the steady error (0.03 mm in D) reads beside an 85 mm
+/// start-up transient: a label per decade, from the last second's smallest error to the
+/// largest shown.
 fn draw_error(frame: &mut Frame, area: Rect, view: &LiveView) {
     let small = unit(view);
     let series = view.error_series();
     let latest = series.last().map_or(f64::NAN, |p| p.1);
     let (t1, ymax) = series.iter().fold((0.0f64, 0.0f64), |(t, y), p| (t.max(p.0), y.max(p.1)));
     let t0 = (t1 - CHART_WINDOW_S).max(series.first().map_or(0.0, |p| p.0));
-    let ymax = if ymax > 0.0 { ymax * 1.1 } else { 1.0 };
-    let title = format!("task error ({small}): now {latest:.4}, max shown {:.4}", ymax / 1.1);
+    // The axis goes down to the last second's smallest error: what a user watches for. Older,
+    // smaller errors (the start, at rest on the path) sit on the axis's floor.
+    let recent_min =
+        series.iter().filter(|p| p.0 >= t1 - 1.0 && p.1 > 0.0).map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let (lo, hi) = decades(recent_min, ymax);
+    let floor = 10f64.powi(lo);
+    let logged: Vec<(f64, f64)> = series.iter().map(|&(t, e)| (t, e.max(floor).log10())).collect();
+    let title = format!("task error ({small}, log): now {}, max shown {}", figure(latest), figure(ymax));
     let chart = Chart::new(vec![
         Dataset::default()
             .marker(Marker::Braille)
             .graph_type(GraphType::Line)
             .style(Style::new().fg(Color::Yellow))
-            .data(&series),
+            .data(&logged),
     ])
     .block(Block::bordered().title(title))
     .x_axis(
         Axis::default().bounds([t0, t1.max(t0 + 1e-3)]).labels([format!("{t0:.1} s"), format!("{t1:.1} s")]),
     )
-    .y_axis(Axis::default().bounds([0.0, ymax]).labels(["0".to_owned(), format!("{ymax:.3}")]));
+    .y_axis(Axis::default().bounds([f64::from(lo), f64::from(hi)]).labels((lo..=hi).map(decade_label)));
     frame.render_widget(chart, area);
+}
+
+/// The decades the axis spans: from below `min` (not under [`ERROR_FLOOR_DECADE`]) to above
+/// `max`, at least one.
+fn decades(min: f64, max: f64) -> (i32, i32) {
+    if !(max > 0.0 && min.is_finite()) {
+        return (-2, 0);
+    }
+    let lo = (min.log10().floor() as i32).max(ERROR_FLOOR_DECADE);
+    let hi = (max.log10().ceil() as i32).max(lo + 1);
+    (lo, hi)
+}
+
+/// `10^d` as a label: `1e-4`, `0.001`, `1`, `100`.
+fn decade_label(d: i32) -> String {
+    match d {
+        ..-3 => format!("1e{d}"),
+        -3..0 => format!("{:.*}", (-d) as usize, 10f64.powi(d)),
+        _ => format!("{:.0}", 10f64.powi(d)),
+    }
+}
+
+/// An error for the title: four decimals, or three significant digits below 0.001.
+fn figure(v: f64) -> String {
+    if v.abs() < 1e-3 && v != 0.0 { format!("{v:.2e}") } else { format!("{v:.4}") }
 }
 
 fn draw_effort(frame: &mut Frame, area: Rect, view: &LiveView) {
@@ -319,5 +356,21 @@ impl Dashboard {
 impl Drop for Dashboard {
     fn drop(&mut self) {
         self.restore();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_axis_spans_whole_decades_around_the_errors() {
+        assert_eq!(decades(0.02, 85.0), (-2, 2));
+        assert_eq!(decades(0.1, 0.1), (-1, 0), "at least one decade");
+        assert_eq!(decades(1e-9, 1e-6), (ERROR_FLOOR_DECADE, ERROR_FLOOR_DECADE + 1), "floored");
+        assert_eq!(decades(f64::INFINITY, 0.0), (-2, 0), "no error yet");
+        let labels: Vec<String> = (-5..=2).map(decade_label).collect();
+        assert_eq!(labels, ["1e-5", "1e-4", "0.001", "0.01", "0.1", "1", "10", "100"]);
+        assert_eq!([figure(0.0341), figure(3.2e-5), figure(0.0)], ["0.0341", "3.20e-5", "0.0000"]);
     }
 }

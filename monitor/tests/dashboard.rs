@@ -10,8 +10,13 @@ use record::hgrm::Percentiles;
 
 /// Points at 100 Hz from 3 s of scenario D.
 fn recorded() -> Vec<TelemetryPoint> {
+    recorded_for(3.0)
+}
+
+/// Points at 100 Hz from `seconds` of scenario D.
+fn recorded_for(seconds: f64) -> Vec<TelemetryPoint> {
     let scenario = sim::Scenario::load("D", &[]).unwrap();
-    let run = sim::run(&scenario, Some(3.0), |_| {}).unwrap();
+    let run = sim::run(&scenario, Some(seconds), |_| {}).unwrap();
     run.trace
         .iter()
         .enumerate()
@@ -146,4 +151,50 @@ fn an_empty_view_says_so_instead_of_failing() {
         assert!(text.contains(pane), "pane {pane} missing:\n{text}");
     }
     assert!(text.contains("no status yet"));
+}
+
+#[test]
+fn the_steady_error_reads_beside_the_start_up_transient_on_a_log_axis() {
+    // 10 s of D: a 44 mm transient, then a steady error of some 0.01 mm.
+    let points = recorded_for(10.0);
+    let mut view = LiveView::default();
+    for p in &points {
+        view.point(*p);
+    }
+    view.status(status());
+    let screen = render(&view);
+    let text = screen.join("\n");
+    let title = screen.iter().position(|l| l.contains("task error (mm, log)")).expect("the log-axis title");
+    // The chart's rows: `│label│plot││effort…`, down to the x axis.
+    let rows: Vec<(String, Vec<char>)> = screen[title + 1..]
+        .iter()
+        .take_while(|l| !l.contains('└'))
+        .map(|l| {
+            let mut cells = l.split('│');
+            let label = cells.nth(1).unwrap_or("").trim().to_owned();
+            (label, cells.next().unwrap_or("").chars().collect())
+        })
+        .collect();
+    let row_of =
+        |label: &str| rows.iter().position(|r| r.0 == label).unwrap_or_else(|| panic!("no {label}:\n{text}"));
+    let decades: Vec<usize> = ["100", "10", "1", "0.1", "0.01"].iter().map(|l| row_of(l)).collect();
+    assert!(
+        decades.windows(2).all(|w| w[0] < w[1]),
+        "a label per decade, largest on top: {decades:?}\n{text}"
+    );
+    // Where the line is drawn in a column: its lowest and highest rows.
+    let drawn = |column: usize| -> Vec<usize> {
+        rows.iter()
+            .enumerate()
+            .filter(|(_, r)| r.1.get(column).is_some_and(|c| *c != ' '))
+            .map(|(k, _)| k)
+            .collect()
+    };
+    let last_column = rows.iter().map(|r| r.1.iter().rposition(|c| *c != ' ').unwrap_or(0)).max().unwrap();
+    let now = *drawn(last_column).last().unwrap();
+    let last = points.last().unwrap().error * 1e3;
+    assert!(last < 0.1, "D's steady error: {last} mm");
+    assert!(now > row_of("0.1"), "the steady error ({last:.4} mm) sits below the 0.1 mm line:\n{text}");
+    let peak = (1..last_column).flat_map(drawn).min().unwrap();
+    assert!(peak < row_of("10"), "the transient's peak reads above 10 mm:\n{text}");
 }

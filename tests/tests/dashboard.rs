@@ -62,6 +62,7 @@ fn the_dashboard_runs_in_a_terminal_stops_on_q_and_agrees_with_the_summary() {
         monitor::tui::PANES.iter().all(|p| s.contains(p)) && s.contains("LIVE") && s.contains("plant t 1.")
     });
     assert!(live.contains("effort (V, limit 40)") && live.contains("scenario D"), "{live}");
+    assert!(live.contains("task error (mm, log)"), "the error on a log axis: {live}");
     // Let it run 3 s of plant time, freeze and unfreeze, then stop it from the keyboard.
     let t = plant_t(&live);
     wait_for(&session.0, Duration::from_secs(60), |s| plant_t(s) >= t + 3.0);
