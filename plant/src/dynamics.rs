@@ -135,6 +135,20 @@ impl Dynamics {
         }
     }
 
+    /// The PUMA 560 carrying a point mass `mass_kg` at `offset_m` from the wrist centre (link
+    /// 3's frame, in which the wrist centre is `[0, 0, d4]`): link 3's mass properties with
+    /// the payload's, in both models. A mass of 0 is [`Dynamics::puma560`], to the bit.
+    pub fn puma560_with_payload(mass_kg: f64, offset_m: [f64; 3]) -> Self {
+        let wrist = [offset_m[0], offset_m[1], ArmGeometry::PUMA560.d4_m + offset_m[2]];
+        let mut links = LINKS;
+        links[2] = LINKS[2].with_point_mass(mass_kg, wrist);
+        Self::new(
+            ArmGeometry::PUMA560.dh_links(),
+            &links,
+            Friction::from_drives(&DRIVES, DEFAULT_SMOOTHING_RAD_S),
+        )
+    }
+
     /// This arm with another friction model (`Friction::none()` for conservation checks).
     pub fn with_friction(mut self, friction: Friction) -> Self {
         self.friction = friction;

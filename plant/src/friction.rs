@@ -47,6 +47,17 @@ impl Friction {
         }
     }
 
+    /// This friction with each joint's viscous and Coulomb terms together times `factor`
+    /// (`plant.friction_scale`); a factor of 1 changes nothing, to the bit.
+    pub fn scaled(mut self, factor: [f64; 3]) -> Self {
+        for (j, f) in factor.into_iter().enumerate() {
+            self.viscous[j] *= f;
+            self.coulomb_mean[j] *= f;
+            self.coulomb_skew[j] *= f;
+        }
+        self
+    }
+
     /// No friction at all (for conservation checks).
     pub fn none() -> Self {
         Self {

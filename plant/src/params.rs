@@ -18,6 +18,37 @@ pub struct LinkInertia {
     pub inertia_kgm2: [[f64; 3]; 3],
 }
 
+impl LinkInertia {
+    /// This link carrying a point mass `mass_kg` at `at_m` (link frame): the mass, centre of
+    /// mass and inertia about it of the two together (the parallel-axis theorem). A mass of 0
+    /// leaves the link as it is, to the bit.
+    pub fn with_point_mass(&self, mass_kg: f64, at_m: [f64; 3]) -> Self {
+        if mass_kg == 0.0 {
+            return *self;
+        }
+        let total = self.mass_kg + mass_kg;
+        let com: [f64; 3] =
+            core::array::from_fn(|k| (self.mass_kg * self.com_m[k] + mass_kg * at_m[k]) / total);
+        // m (|d|^2 E - d d^T) of a mass m at d from the new centre of mass.
+        let shift = |m: f64, p: [f64; 3]| {
+            let d: [f64; 3] = core::array::from_fn(|k| p[k] - com[k]);
+            let dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            move |r: usize, c: usize| m * (if r == c { dd } else { 0.0 } - d[r] * d[c])
+        };
+        let (link, point) = (shift(self.mass_kg, self.com_m), shift(mass_kg, at_m));
+        Self {
+            mass_kg: total,
+            com_m: com,
+            inertia_kgm2: core::array::from_fn(|r| {
+                core::array::from_fn(|c| self.inertia_kgm2[r][c] + link(r, c) + point(r, c))
+            }),
+        }
+    }
+}
+
+/// The PUMA 560's rated payload at the wrist (kg).
+pub const RATED_PAYLOAD_KG: f64 = 2.5;
+
 /// Gear and motor-side friction of one joint's drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DriveTrain {

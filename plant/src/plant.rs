@@ -22,7 +22,7 @@ use crate::motor::{
     Actuator, DEFAULT_MOTOR_TORQUE_LIMIT_NM, EffortKind, MotorConstants, inductance_voltage, joint_torque,
 };
 use crate::noise::SensorNoise;
-use crate::params::{DRIVES, JOINT_LIMITS_RAD};
+use crate::params::{DRIVES, JOINT_LIMITS_RAD, RATED_PAYLOAD_KG};
 use kinematics::{ArmGeometry, Vector3};
 use nalgebra::SVector;
 
@@ -78,6 +78,22 @@ pub struct PlantConfig {
     /// The limits the drive enforces (`[plant.limits]`); the arm's by default.
     #[serde(default)]
     pub limits: LimitsConfig,
+    /// A payload picked up at the wrist (kg), a point mass; none by default. Beyond the rated
+    /// [`RATED_PAYLOAD_KG`] the plant says so ([`PlantConfig::beyond_rated_payload`]); one
+    /// the drives cannot hold against gravity is refused.
+    #[serde(default)]
+    pub payload_kg: f64,
+    /// Where the payload sits: from the wrist centre, in link 3's frame (m).
+    #[serde(default)]
+    pub payload_offset_m: [f64; 3],
+    /// When the payload is picked up (plant time, s): at the first tick that starts at or
+    /// after it; 0 carries it from the start.
+    #[serde(default)]
+    pub payload_at_s: f64,
+    /// Viscous and Coulomb friction together times this: one factor for all joints, or one
+    /// per joint (default 1).
+    #[serde(default)]
+    pub friction_scale: FrictionScale,
     /// Control period: the length of one tick (s).
     #[serde(skip, default = "default_period_s")]
     pub period_s: f64,
@@ -88,6 +104,35 @@ pub struct PlantConfig {
     #[serde(skip)]
     pub qd0: Vector3,
 }
+
+/// `plant.friction_scale`: one factor for every joint, or one per joint.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(untagged)]
+pub enum FrictionScale {
+    /// The same factor on every joint.
+    All(f64),
+    /// A factor per joint.
+    PerJoint([f64; 3]),
+}
+
+impl Default for FrictionScale {
+    fn default() -> Self {
+        Self::All(1.0)
+    }
+}
+
+impl FrictionScale {
+    /// The factor of each joint.
+    pub fn factors(self) -> [f64; 3] {
+        match self {
+            Self::All(f) => [f; 3],
+            Self::PerJoint(f) => f,
+        }
+    }
+}
+
+/// The largest payload a scenario may give (kg): four times the rated one.
+pub const MAX_PAYLOAD_KG: f64 = 4.0 * RATED_PAYLOAD_KG;
 
 /// The soft position limits by default: this far inside each end stop (1 degree), so that
 /// the drive stops a joint before it reaches the stop. Not more: a controller that takes
@@ -203,6 +248,10 @@ impl PlantConfig {
             disturbances: heapless::Vec::new(),
             noise: SensorNoise::OFF,
             limits: LimitsConfig::default(),
+            payload_kg: 0.0,
+            payload_offset_m: [0.0; 3],
+            payload_at_s: 0.0,
+            friction_scale: FrictionScale::default(),
             period_s: default_period_s(),
             q0,
             qd0: Vector3::zeros(),
@@ -305,6 +354,70 @@ impl PlantConfig {
         Ok(())
     }
 
+    /// Whether the payload is beyond the PUMA 560's rated [`RATED_PAYLOAD_KG`]: allowed (up to
+    /// what the drives hold), and said by the tools that run it.
+    pub fn beyond_rated_payload(&self) -> bool {
+        self.payload_kg > RATED_PAYLOAD_KG
+    }
+
+    /// The largest share of a drive's holding torque that gravity takes with the payload, over
+    /// the joint ranges of joints 2 and 3 (a 1-degree grid): above 1, the drives cannot hold
+    /// the arm where gravity pulls hardest. The holding torque is the stall torque at `v_max`
+    /// for a voltage drive, the limit for a torque drive.
+    pub fn gravity_share(&self) -> f64 {
+        let loaded = Dynamics::puma560_with_payload(self.payload_kg, self.payload_offset_m);
+        let hold: [f64; 3] = core::array::from_fn(|j| match self.actuators()[j] {
+            Actuator::Voltage(m) => {
+                crate::motor::joint_torque(&m, DRIVES[j].gear_ratio.abs(), m.v_max_volts / m.resistance_ohm)
+            }
+            Actuator::Torque { limit_nm, .. } => limit_nm,
+        });
+        let steps = |[lo, hi]: [f64; 2]| {
+            let n = ((hi - lo).to_degrees().ceil() as usize).max(1);
+            (0..=n).map(move |k| lo + (hi - lo) * k as f64 / n as f64)
+        };
+        let mut share = 0.0f64;
+        for q2 in steps(JOINT_LIMITS_RAD[1]) {
+            for q3 in steps(JOINT_LIMITS_RAD[2]) {
+                let Ok(g) = loaded.gravity_torque(&Vector3::new(0.0, q2, q3)) else { return f64::INFINITY };
+                share = share.max((g[1] / hold[1]).abs()).max((g[2] / hold[2]).abs());
+            }
+        }
+        share
+    }
+
+    fn validate_payload(&self) -> Result<(), PlantError> {
+        let range = |key, value: f64, ok: bool, expected| {
+            if ok { Ok(()) } else { Err(PlantError::Config { key, value, expected }) }
+        };
+        let m = self.payload_kg;
+        range("payload_kg", m, m.is_finite() && (0.0..=MAX_PAYLOAD_KG).contains(&m), "0 to 10 kg")?;
+        let t = self.payload_at_s;
+        range("payload_at_s", t, t.is_finite() && t >= 0.0, "finite and >= 0")?;
+        if let Some(o) = self.payload_offset_m.iter().find(|o| !(o.is_finite() && o.abs() <= 0.5)) {
+            return Err(PlantError::Config {
+                key: "payload_offset_m",
+                value: *o,
+                expected: "finite, within 0.5 m",
+            });
+        }
+        if let Some(f) =
+            self.friction_scale.factors().iter().find(|f| !(f.is_finite() && (0.0..=10.0).contains(*f)))
+        {
+            return Err(PlantError::Config { key: "friction_scale", value: *f, expected: "0 to 10" });
+        }
+        if m > 0.0 {
+            let share = self.gravity_share();
+            range(
+                "payload_kg",
+                m,
+                share <= 1.0,
+                "a payload the drives can hold against gravity everywhere in the joint ranges",
+            )?;
+        }
+        Ok(())
+    }
+
     /// Every range check of the plant, in one place; [`Plant::new`] calls it.
     pub fn validate(&self) -> Result<(), PlantError> {
         let range = |key, value: f64, ok: bool, expected| {
@@ -352,6 +465,7 @@ impl PlantConfig {
             n.angle_rad.is_finite() && (0.0..=0.1).contains(&n.angle_rad),
             "0 to 0.1 rad",
         )?;
+        self.validate_payload()?;
         for d in &self.disturbances {
             range(
                 "disturbance.start_s",
@@ -391,6 +505,10 @@ impl scenario::PlantSection for PlantConfig {
     fn joint_limits(&self) -> Option<scenario::PathLimits> {
         let l = self.enforced_limits()?;
         Some(scenario::PathLimits { q_rad: l.q_rad, qd_rad_s: l.qd_rad_s })
+    }
+    fn pick_up(&self) -> Option<scenario::PickUp> {
+        (self.payload_kg > 0.0)
+            .then_some(scenario::PickUp { mass_kg: self.payload_kg, at_s: self.payload_at_s })
     }
     fn actuation(&self) -> scenario::Actuation {
         match self.actuation {
@@ -473,6 +591,20 @@ pub struct Plant {
     at_end_stop: [bool; 3],
     /// [`Integrator::Tsit5`]: where the tick before ended its step, at this tick's latch.
     ahead: Option<Ahead>,
+    /// The scenario's payload, if any.
+    payload: Option<Payload>,
+    /// The arm carries it.
+    carrying: bool,
+}
+
+/// A payload picked up during the run (`plant.payload_*`): the arm's dynamics without and with
+/// it, both made once, so that the pick-up in the loop is a copy.
+#[derive(Debug, Clone, Copy)]
+struct Payload {
+    /// The first tick that carries it.
+    tick: u64,
+    loaded: Dynamics,
+    empty: Dynamics,
 }
 
 /// The end of a latch-to-latch step ([`Integrator::Tsit5`]), the next tick's start.
@@ -489,9 +621,19 @@ impl Plant {
     /// A plant from a checked configuration.
     pub fn new(config: PlantConfig) -> Result<Self, PlantError> {
         config.validate()?;
-        let dynamics = Dynamics::puma560()
-            .with_friction(Friction::from_drives(&DRIVES, config.coulomb_smoothing_rad_s))
-            .with_method(config.dynamics)?;
+        let friction = Friction::from_drives(&DRIVES, config.coulomb_smoothing_rad_s)
+            .scaled(config.friction_scale.factors());
+        let dynamics = Dynamics::puma560().with_friction(friction).with_method(config.dynamics)?;
+        let payload = if config.payload_kg > 0.0 {
+            let loaded = Dynamics::puma560_with_payload(config.payload_kg, config.payload_offset_m)
+                .with_friction(friction)
+                .with_method(config.dynamics)?;
+            // The first tick that starts at or after the pick-up (to a part in 1e9 of a period).
+            let tick = (config.payload_at_s / config.period_s - 1e-9).ceil().max(0.0) as u64;
+            Some(Payload { tick, loaded, empty: dynamics })
+        } else {
+            None
+        };
         let actuators = config.actuators();
         let mut x = State::zeros();
         x.fixed_rows_mut::<3>(0).copy_from(&config.q0);
@@ -515,8 +657,31 @@ impl Plant {
             saturated: [false; 3],
             at_end_stop: [false; 3],
             ahead: None,
+            payload,
+            carrying: false,
             config,
         })
+        .map(|mut plant| {
+            plant.pick_up_when_due();
+            plant
+        })
+    }
+
+    /// The arm with or without the payload, as the tick count says (see [`Payload`]).
+    fn pick_up_when_due(&mut self) {
+        let Some(p) = self.payload else { return };
+        let carrying = self.ticks >= p.tick;
+        if carrying != self.carrying {
+            self.carrying = carrying;
+            self.dynamics = if carrying { p.loaded } else { p.empty };
+            // The step carried over was computed for the other arm.
+            self.ahead = None;
+        }
+    }
+
+    /// Whether the arm carries the scenario's payload now.
+    pub fn carrying(&self) -> bool {
+        self.carrying
     }
 
     /// The configuration this plant was built from.
@@ -611,6 +776,7 @@ impl Plant {
         self.x.fixed_rows_mut::<3>(0).copy_from(&q);
         self.time_s = time_s;
         self.ticks = ticks;
+        self.pick_up_when_due();
         self.applied = Vector3::zeros();
         self.set_brake([true; 3]);
         Ok(())
@@ -624,6 +790,7 @@ impl Plant {
         if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
             return Err(PlantError::NonFinite { what: "effort", joint: j + 1, value: effort[j] });
         }
+        self.pick_up_when_due();
         let held = (self.applied, self.saturated);
         let mut latched = (Vector3::zeros(), [false; 3]);
         for j in 0..3 {

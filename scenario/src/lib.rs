@@ -174,6 +174,19 @@ pub trait PlantSection: DeserializeOwned + Clone + std::fmt::Debug {
     fn joint_limits(&self) -> Option<PathLimits> {
         None
     }
+    /// A payload the plant picks up during the run, where this section knows it.
+    fn pick_up(&self) -> Option<PickUp> {
+        None
+    }
+}
+
+/// A payload picked up during a run (`plant.payload_kg`, `plant.payload_at_s`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PickUp {
+    /// Its mass (kg).
+    pub mass_kg: f64,
+    /// When it is picked up (plant time, s).
+    pub at_s: f64,
 }
 
 /// The joint limits a reference must keep to over its whole path.
@@ -286,6 +299,12 @@ pub struct DriveView {
     /// `[plant.motor]`, as far as the view goes.
     #[serde(default)]
     pub motor: Option<MotorView>,
+    /// `plant.payload_kg`: the monitor summarises what its pick-up cost (the plant checks it).
+    #[serde(default)]
+    pub payload_kg: f64,
+    /// `plant.payload_at_s`.
+    #[serde(default)]
+    pub payload_at_s: f64,
 }
 
 /// The voltage limit of `[plant.motor]`.
@@ -315,6 +334,9 @@ impl PlantSection for DriveView {
     }
     fn actuation(&self) -> Actuation {
         self.actuation
+    }
+    fn pick_up(&self) -> Option<PickUp> {
+        (self.payload_kg > 0.0).then_some(PickUp { mass_kg: self.payload_kg, at_s: self.payload_at_s })
     }
 }
 
