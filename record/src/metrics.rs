@@ -117,6 +117,60 @@ pub struct Summary {
     /// What the kinematic estimator learned; null without one.
     #[serde(default)]
     pub estimation: Option<Estimation>,
+    /// What a payload picked up during the run cost; null without one (or in joint space).
+    #[serde(default)]
+    pub pick_up: Option<PickUpError>,
+}
+
+/// The error a payload picked up during the run caused (`plant.payload_*`).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct PickUpError {
+    /// The payload (kg).
+    pub payload_kg: f64,
+    /// When it was picked up (s).
+    pub at_s: f64,
+    /// The largest task error from the pick-up on (m).
+    pub peak_error_m: f64,
+    /// How long after the pick-up the task error was back under 0.1 mm for good (s): 0 if it
+    /// never left; null if it was not back at the end.
+    pub recovered_after_s: Option<f64>,
+}
+
+/// The task error a pick-up may cause and still count as recovered (m).
+pub const RECOVERED_BELOW_M: f64 = 1e-4;
+
+/// Follows the task error from a pick-up on.
+#[derive(Debug, Clone, Copy)]
+struct PickUpTracker {
+    payload_kg: f64,
+    at_s: f64,
+    peak_error_m: f64,
+    /// The last time at or after the pick-up the error was 0.1 mm or more (a NaN counts).
+    last_above: Option<f64>,
+    rows: u64,
+}
+
+impl PickUpTracker {
+    fn push(&mut self, t: f64, task_error: f64) {
+        if t < self.at_s {
+            return;
+        }
+        self.peak_error_m = self.peak_error_m.max(task_error);
+        if task_error.is_nan() || task_error >= RECOVERED_BELOW_M {
+            self.last_above = Some(t);
+        }
+        self.rows += 1;
+    }
+
+    fn result(&self, period_s: f64, end_s: f64) -> Option<PickUpError> {
+        (self.rows > 0).then(|| PickUpError {
+            payload_kg: self.payload_kg,
+            at_s: self.at_s,
+            peak_error_m: self.peak_error_m,
+            recovered_after_s: EstimationTracker::held_from(self.last_above, period_s, end_s)
+                .map(|t| (t - self.at_s).max(0.0)),
+        })
+    }
 }
 
 /// What a run's kinematic estimator learned ([`afc::estimator`]).
@@ -231,6 +285,7 @@ pub struct Summariser {
     window: VecDeque<SteadyEntry>,
     window_capacity: usize,
     estimation: Option<EstimationTracker>,
+    pick_up: Option<PickUpTracker>,
 }
 
 impl Summariser {
@@ -269,6 +324,13 @@ impl Summariser {
                     fit_last_off: None,
                     rows: 0,
                 }),
+            pick_up: scenario.plant.pick_up().filter(|_| config.law.is_task_space()).map(|p| PickUpTracker {
+                payload_kg: p.mass_kg,
+                at_s: p.at_s,
+                peak_error_m: 0.0,
+                last_above: None,
+                rows: 0,
+            }),
         }
     }
 
@@ -285,6 +347,9 @@ impl Summariser {
         let task_space = self.config.law.is_task_space();
         let task = r.task_error().norm();
         let task_model = r.task_error_model().norm();
+        if let Some(p) = self.pick_up.as_mut() {
+            p.push(r.t, task);
+        }
         if task_space {
             self.task.push(task);
             self.task_model.push(task_model);
@@ -395,6 +460,7 @@ impl Summariser {
                 fit_within_0p1mm_s: EstimationTracker::held_from(e.fit_last_off, cfg.period_s, simulated_s),
                 fit_error_final_m: e.fit_error_m,
             }),
+            pick_up: self.pick_up.and_then(|p| p.result(cfg.period_s, simulated_s)),
         }
     }
 }

@@ -40,6 +40,13 @@ pub fn run(o: &RunOptions) -> Result<()> {
     let scenario = load(&o.scenario, o.reading, &o.set)?;
     let total = o.duration.unwrap_or(scenario.duration_s);
     eprintln!("puma-sim: {} ({}), {total} s simulated", scenario.name, scenario.description);
+    if scenario.plant.beyond_rated_payload() {
+        eprintln!(
+            "puma-sim: note: plant.payload_kg = {} is beyond the PUMA 560's rated {} kg (the drives still hold it)",
+            scenario.plant.payload_kg,
+            plant::params::RATED_PAYLOAD_KG
+        );
+    }
     let result = crate::run(&scenario, o.duration, |t| {
         eprint!("\r  t = {t:5.1} / {total} s");
         std::io::stderr().flush().ok();
@@ -54,6 +61,9 @@ pub fn run(o: &RunOptions) -> Result<()> {
         let unit = if scenario.plant.actuation == EffortKind::Voltage { "V" } else { "N m" };
         let model = scenario.controller.reading == afc::Reading::Model;
         figures::draw_all(&o.out, &result.trace, task_space, model, unit).context("drawing the figures")?;
+        if let Some(p) = result.summary.pick_up {
+            figures::pick_up_figure(&o.out, &result.trace, p.at_s).context("drawing the pick-up")?;
+        }
     }
     let figures_took = o.figures.then(|| drawing.elapsed().as_secs_f64());
     report_run(&scenario, &result.summary, writing_s, figures_took);
@@ -74,6 +84,19 @@ fn report_run(scenario: &Scenario, s: &record::Summary, writing_s: f64, drawing_
     }
     if let Some(e) = s.task_error_model_m {
         eprintln!("  task error (model coordinates): last 2 s max {:.5} mm", e.steady_max * 1e3);
+    }
+    if let Some(p) = s.pick_up {
+        let back = match p.recovered_after_s {
+            Some(0.0) => "never above 0.1 mm".to_owned(),
+            Some(t) => format!("back under 0.1 mm {t:.3} s after"),
+            None => "not back under 0.1 mm at the end".to_owned(),
+        };
+        eprintln!(
+            "  pick-up: {} kg at {} s: peak task error {:.4} mm after it, {back}",
+            p.payload_kg,
+            p.at_s,
+            p.peak_error_m * 1e3
+        );
     }
     eprintln!(
         "  max |voltage| {:?} V, max |torque| {:?} N m, stable: {} {:?}",

@@ -310,6 +310,25 @@ pub fn draw_all(
     Ok(files)
 }
 
+/// The task error through a payload's pick-up at `at_s`, as `pick_up.png`: log10 of its norm
+/// (mm) from a second before to four seconds after, beside the 0.1 mm line.
+pub fn pick_up_figure(dir: &Path, trace: &[TraceRow], at_s: f64) -> Result<PathBuf> {
+    let window: Vec<TraceRow> =
+        trace.iter().filter(|r| r.t >= at_s - 1.0 && r.t <= at_s + 4.0).copied().collect();
+    let error = series(&window, "|E| (true)", |r| (1e3 * r.task_error().norm()).max(1e-9).log10());
+    let (t0, t1) = (window.first().map_or(at_s, |r| r.t), window.last().map_or(at_s, |r| r.t));
+    let line = Series { label: "0.1 mm".into(), points: vec![(t0, -1.0), (t1, -1.0)] };
+    let path = dir.join("pick_up.png");
+    line_chart(
+        &path,
+        &format!("Task error through the pick-up at {at_s} s"),
+        "t (s)",
+        "log10 of the error (mm)",
+        &[error, line],
+    )?;
+    Ok(path)
+}
+
 /// The CDF of the steady error and the success rate against each DH factor and against the
 /// steering margin, as `<prefix>sweep_cdf.png`, `<prefix>sweep_factors.png` and
 /// `<prefix>sweep_margin.png`.

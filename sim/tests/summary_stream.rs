@@ -125,6 +125,21 @@ pub fn summarise(
                 fit_error_final_m: fit(last),
             }
         }),
+        pick_up: {
+            let (kg, at) = (scenario.plant.payload_kg, scenario.plant.payload_at_s);
+            let after: Vec<f64> = trace.iter().filter(|r| r.t >= at).map(|r| r.task_error().norm()).collect();
+            let times: Vec<f64> = trace.iter().filter(|r| r.t >= at).map(|r| r.t).collect();
+            (kg > 0.0 && task_space && !after.is_empty()).then(|| PickUpError {
+                payload_kg: kg,
+                at_s: at,
+                peak_error_m: after.iter().fold(0.0, |m: f64, e| m.max(*e)),
+                recovered_after_s: match after.iter().rposition(|e| e.is_nan() || *e >= 1e-4) {
+                    None => Some(0.0),
+                    Some(i) if i + 1 < after.len() => Some(times[i] + cfg.period_s - at),
+                    Some(_) => None,
+                },
+            })
+        },
     }
 }
 
@@ -147,6 +162,18 @@ fn streaming_summary_equals_the_batch_one_on_every_scenario() {
     // With the kinematic estimator: what it learned, and from when.
     check("D", &["controller.estimator.kind=rls"], 3.0);
     check("E", &["controller.estimator.kind=rls"], 3.0);
+    // A payload picked up mid-run: the error it caused, and when it was back under 0.1 mm.
+    check("D", &["plant.payload_kg=2.5", "plant.payload_at_s=1.5"], 3.0);
+    check(
+        "D",
+        &[
+            "controller.estimator.kind=rls",
+            "plant.payload_kg=2",
+            "plant.payload_at_s=1.5",
+            "plant.friction_scale=1.3",
+        ],
+        3.0,
+    );
 }
 
 #[test]

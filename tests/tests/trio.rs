@@ -56,6 +56,23 @@ fn the_lockstep_trio_with_the_kinematic_estimator_equals_the_offline_simulator()
 }
 
 #[test]
+fn the_lockstep_trio_with_a_payload_picked_up_mid_run_equals_the_offline_simulator() {
+    // The emulator picks the payload up at the tick the simulator does; friction off by half.
+    lockstep_equals_the_simulator(
+        PlantSide::Rust,
+        "lockstep-payload",
+        &[
+            "--set",
+            "plant.payload_kg=2.5",
+            "--set",
+            "plant.payload_at_s=1.5",
+            "--set",
+            "plant.friction_scale=0.5",
+        ],
+    );
+}
+
+#[test]
 fn the_lockstep_trio_with_the_c_drive_bridge_equals_the_offline_simulator() {
     lockstep_equals_the_simulator(PlantSide::CBridge, "c-lockstep", &[]);
 }
@@ -99,6 +116,21 @@ fn lockstep_equals_the_simulator(side: PlantSide, name: &str, set: &[&str]) {
     let summary = read_json(&out.join("summary.json"));
     assert_eq!(summary["mode"], "lockstep");
     assert_eq!(summary["monitor"]["lost_samples"], 0);
+    // What a pick-up cost (null without one), as the simulator summarised it.
+    let offline_summary = read_json(&sim_out.join("summary.json"));
+    assert_eq!(summary["tracking"]["pick_up"], offline_summary["pick_up"]);
+    if !set.is_empty() {
+        // The overrides reached both: without them the run is another one.
+        let plain_out = out.join("sim-plain");
+        let status = std::process::Command::new(bin("puma-sim"))
+            .args(["run", "D", "--duration", "3", "--no-figures", "--out"])
+            .arg(&plain_out)
+            .output()
+            .unwrap();
+        assert!(status.status.success());
+        let plain = std::fs::read_to_string(plain_out.join("trace.csv")).unwrap();
+        assert_ne!(plain.lines().last(), offline.last().copied(), "{set:?} changed nothing");
+    }
 }
 
 #[test]
