@@ -124,6 +124,10 @@ pub struct SweepOptions {
     pub scenario: String,
     /// The range every DH factor is drawn from.
     pub factor_range: [f64; 2],
+    /// The range each trial's payload is drawn from (kg), picked up in the run's second half.
+    pub payload_range: Option<[f64; 2]>,
+    /// The range each trial's friction scale is drawn from.
+    pub friction_range: Option<[f64; 2]>,
     /// Number of trials (at least 1).
     pub trials: usize,
     /// Seed of the draws.
@@ -146,11 +150,27 @@ pub fn sweep(o: &SweepOptions) -> Result<()> {
     if let Some(shard) = o.shard {
         ensure!(shard.count <= o.trials, "--shard {shard}: more shards than the {} trials", o.trials);
     }
+    for (flag, range) in [("--payload-range", o.payload_range), ("--friction-range", o.friction_range)] {
+        if let Some([lo, hi]) = range {
+            ensure!(lo < hi, "{flag} {lo} {hi}: expected LOW < HIGH");
+        }
+    }
     let scenario = load(&o.scenario, o.reading, &o.set)?;
-    let id = sweep::SweepId::new(&scenario, o.trials, o.seed, o.factor_range);
+    let id = sweep::SweepId::new(&scenario, o.trials, o.seed, o.factor_range).with_plant(
+        o.payload_range,
+        o.friction_range,
+        scenario.duration_s,
+    );
     let slice = o.shard.map_or(0..o.trials, |s| s.trials(o.trials));
+    let mut plant = String::new();
+    if let Some([lo, hi]) = o.payload_range {
+        plant += &format!(", a payload in [{lo}, {hi}] kg picked up in the second half");
+    }
+    if let Some([lo, hi]) = o.friction_range {
+        plant += &format!(", friction x[{lo}, {hi}]");
+    }
     eprintln!(
-        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}], seed {}{}",
+        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}]{plant}, seed {}{}",
         scenario.name,
         o.trials,
         o.seed,
@@ -198,6 +218,9 @@ fn write_sweep(summary: &sweep::SweepSummary, out: &Path, figures: bool) -> Resu
     safefile::write(&path, serde_json::to_string_pretty(summary)? + "\n")?;
     if figures {
         figures::sweep_figures(out, &summary.trial, summary.id.factor_range, "")?;
+        if summary.trial.iter().any(|t| t.plant.is_some()) {
+            figures::sweep_plant_figure(out, &summary.trial)?;
+        }
     }
     report_sweep(summary, &path);
     Ok(())
@@ -216,6 +239,17 @@ fn report_sweep(summary: &sweep::SweepSummary, path: &Path) {
         summary.trials_per_second_per_thread,
         path.display()
     );
+    if let Some(p) = &summary.pick_up {
+        eprintln!(
+            "  pick-up ({} trials): back under 0.1 mm in {:.1} %, after p50/p90/max {} s; peak error p50/p90/max {:.4}/{:.4}/{:.4} mm",
+            p.trials,
+            p.recovered_rate * 100.0,
+            p.recovery_s.map_or("-".to_owned(), |[a, b, c]| format!("{a:.3}/{b:.3}/{c:.3}")),
+            p.peak_error_m[0] * 1e3,
+            p.peak_error_m[1] * 1e3,
+            p.peak_error_m[2] * 1e3
+        );
+    }
     if let Some(e) = &summary.estimation {
         eprintln!(
             "  estimator: every factor within 1 % at the end in {:.1} % of the trials (median from {} s), the model's wrist centre within 0.1 mm in {:.1} % (median from {} s); steering margin of the learned models: min {:.3}, median {:.3}, negative in {:.1} %",
@@ -329,6 +363,22 @@ pub fn factor(s: &str) -> Result<f64, &'static str> {
     match s.parse::<f64>() {
         Ok(f) if f.is_finite() && f > 0.0 && f <= 10.0 => Ok(f),
         _ => Err("expected a factor in (0, 10]"),
+    }
+}
+
+/// A payload (kg) for `--payload-range`: 0 to 10.
+pub fn payload(s: &str) -> Result<f64, &'static str> {
+    match s.parse::<f64>() {
+        Ok(m) if m.is_finite() && (0.0..=10.0).contains(&m) => Ok(m),
+        _ => Err("expected a payload from 0 to 10 kg"),
+    }
+}
+
+/// A friction scale for `--friction-range`: 0 to 10.
+pub fn friction(s: &str) -> Result<f64, &'static str> {
+    match s.parse::<f64>() {
+        Ok(f) if f.is_finite() && (0.0..=10.0).contains(&f) => Ok(f),
+        _ => Err("expected a friction scale from 0 to 10"),
     }
 }
 

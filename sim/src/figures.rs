@@ -383,6 +383,72 @@ pub fn sweep_figures(
     Ok(())
 }
 
+/// Success over the plant the trials drew, as `sweep_plant.png`: a cell per payload and
+/// friction bin (6 x 6 over the ranges drawn), coloured from red (none succeed) to green (all),
+/// with the cell's success rate and count.
+pub fn sweep_plant_figure(out: &Path, trials: &[crate::sweep::Trial]) -> Result<PathBuf> {
+    const BINS: usize = 6;
+    let drawn: Vec<(f64, f64, bool)> = trials
+        .iter()
+        .filter_map(|t| t.plant.map(|p| (p.payload_kg, p.friction_scale, t.outcome.success)))
+        .collect();
+    let span = |f: &dyn Fn(&(f64, f64, bool)) -> f64| {
+        let (lo, hi) =
+            drawn.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        if lo < hi { (lo, hi) } else { (lo - 0.5, lo + 0.5) }
+    };
+    let ((x0, x1), (y0, y1)) = (span(&|d| d.0), span(&|d| d.1));
+    let bin = |v: f64, lo: f64, hi: f64| (((v - lo) / (hi - lo) * BINS as f64) as usize).min(BINS - 1);
+    let mut cells = [[(0usize, 0usize); BINS]; BINS];
+    for &(m, f, ok) in &drawn {
+        let c = &mut cells[bin(m, x0, x1)][bin(f, y0, y1)];
+        c.0 += usize::from(ok);
+        c.1 += 1;
+    }
+    let path = out.join("sweep_plant.png");
+    let root = BitMapBackend::new(&path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Success (stable, < 0.1 mm over the last 2 s) over the plant drawn", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(|e| anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("payload picked up (kg)")
+        .y_desc("friction scale")
+        .draw()
+        .map_err(|e| anyhow!("{e}"))?;
+    let (w, h) = ((x1 - x0) / BINS as f64, (y1 - y0) / BINS as f64);
+    for (i, row) in cells.iter().enumerate() {
+        for (j, &(ok, n)) in row.iter().enumerate() {
+            if n == 0 {
+                continue;
+            }
+            let rate = ok as f64 / n as f64;
+            let colour = RGBColor((255.0 * (1.0 - rate)) as u8, (200.0 * rate) as u8, 60);
+            let (cx, cy) = (x0 + w * i as f64, y0 + h * j as f64);
+            chart
+                .draw_series([Rectangle::new([(cx, cy), (cx + w, cy + h)], colour.mix(0.8).filled())])
+                .map_err(|e| anyhow!("{e}"))?;
+            chart
+                .draw_series([Text::new(
+                    format!("{:.0} % of {n}", rate * 100.0),
+                    (cx + 0.2 * w, cy + 0.55 * h),
+                    ("sans-serif", 15),
+                )])
+                .map_err(|e| anyhow!("{e}"))?;
+        }
+    }
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    drop(chart);
+    drop(root);
+    Ok(path)
+}
+
 /// The success rate of the trials in `bins` equal bins of `value` over `[lo, hi]` (the last bin
 /// closed; values outside clamped into the end bins, NaN left out), as (bin centre, rate) for
 /// every bin that holds a trial.

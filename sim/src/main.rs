@@ -40,6 +40,14 @@ enum Command {
         #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::factor,
               default_values_t = sweep::DEFAULT_FACTOR_RANGE)]
         factor_range: Vec<f64>,
+        /// Also draw each trial's payload (kg, at the wrist centre), picked up at a random time
+        /// in the run's second half: LOW HIGH, from 0 to 10.
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::payload)]
+        payload_range: Option<Vec<f64>>,
+        /// Also draw each trial's friction scale (viscous and Coulomb together, every joint):
+        /// LOW HIGH, from 0 to 10.
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::friction)]
+        friction_range: Option<Vec<f64>>,
         /// Number of trials.
         #[arg(long, default_value_t = 100, value_parser = commands::at_least_one)]
         trials: usize,
@@ -112,11 +120,24 @@ fn main() -> ExitCode {
                 figures: !no_figures,
             })
         }
-        Command::Sweep { scenario, factor_range, trials, seed, out, reading, set, shard } => {
-            let factor_range = [factor_range[0], factor_range[1]];
+        Command::Sweep {
+            scenario,
+            factor_range,
+            payload_range,
+            friction_range,
+            trials,
+            seed,
+            out,
+            reading,
+            set,
+            shard,
+        } => {
+            let pair = |v: Vec<f64>| [v[0], v[1]];
             commands::sweep(&commands::SweepOptions {
                 scenario,
-                factor_range,
+                factor_range: pair(factor_range),
+                payload_range: payload_range.map(pair),
+                friction_range: friction_range.map(pair),
                 trials,
                 seed,
                 out,

@@ -35,6 +35,33 @@ pub struct Outcome {
     pub success: bool,
     /// What the kinematic estimator learned, when the scenario has one.
     pub estimation: Option<EstimationOutcome>,
+    /// What the payload's pick-up cost, when the trial drew one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick_up: Option<record::metrics::PickUpError>,
+}
+
+/// The plant a trial drew (`--payload-range`, `--friction-range`): the controller knows none
+/// of it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlantDraw {
+    /// The payload picked up at the wrist centre (kg; 0: none).
+    pub payload_kg: f64,
+    /// When it is picked up (s).
+    pub pick_up_s: f64,
+    /// Viscous and Coulomb friction together, every joint, times this.
+    pub friction_scale: f64,
+}
+
+impl PlantDraw {
+    /// `scenario` with this plant.
+    pub fn apply(&self, scenario: &Scenario) -> Scenario {
+        let mut s = scenario.clone();
+        s.plant.payload_kg = self.payload_kg;
+        s.plant.payload_offset_m = [0.0; 3];
+        s.plant.payload_at_s = self.pick_up_s;
+        s.plant.friction_scale = plant::plant::FrictionScale::All(self.friction_scale);
+        s
+    }
 }
 
 /// What a trial's kinematic estimator learned.
@@ -129,6 +156,7 @@ pub fn judge(scenario: &Scenario, path: Option<&ReferencePath>) -> Result<Outcom
         late_saturation_fraction,
         success: summary.stable && steady_max_m < SUCCESS_ERROR_M && late_saturated == 0,
         estimation,
+        pick_up: summary.pick_up,
     })
 }
 
@@ -151,11 +179,23 @@ pub fn run_trials_on(
     first: usize,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<Trial>, SimError> {
-    let indexed: Vec<(usize, [f64; 4])> =
-        factors.iter().enumerate().map(|(i, f)| (first + i, f.to_array())).collect();
-    // Every trial follows the same reference: computed once.
+    let draws: Vec<(LengthFactors, Option<PlantDraw>)> = factors.iter().map(|f| (*f, None)).collect();
+    run_draws_on(threads, scenario, &draws, first, progress)
+}
+
+/// [`run_trials_on`] with a plant drawn per trial (`None`: the scenario's).
+pub fn run_draws_on(
+    threads: usize,
+    scenario: &Scenario,
+    draws: &[(LengthFactors, Option<PlantDraw>)],
+    first: usize,
+    progress: impl Fn(usize) + Sync,
+) -> Result<Vec<Trial>, SimError> {
+    let indexed: Vec<(usize, [f64; 4], Option<PlantDraw>)> =
+        draws.iter().enumerate().map(|(i, (f, p))| (first + i, f.to_array(), *p)).collect();
+    // Every trial follows the same reference: computed once (the plant does not change it).
     let path = ReferencePath::new(scenario, None);
-    par_map_on(threads, &indexed, |(i, f)| Trial::run(scenario, *i, *f, Some(&path)), progress)
+    par_map_on(threads, &indexed, |(i, f, p)| Trial::run_with(scenario, *i, *f, *p, Some(&path)), progress)
 }
 
 /// `f` of every item, on every core (each worker takes the next item), in the items' order;
@@ -228,6 +268,9 @@ pub struct Trial {
     pub outcome: Outcome,
     /// How well the model steers along the reference.
     pub steering: Steering,
+    /// The plant it drew; none where the sweep draws none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<PlantDraw>,
 }
 
 impl Trial {
@@ -239,8 +282,20 @@ impl Trial {
         dh_factors: [f64; 4],
         path: Option<&ReferencePath>,
     ) -> Result<Self, SimError> {
+        Self::run_with(scenario, index, dh_factors, None, path)
+    }
+
+    /// [`Trial::run`] on the plant `plant` (`None`: the scenario's).
+    pub fn run_with(
+        scenario: &Scenario,
+        index: usize,
+        dh_factors: [f64; 4],
+        plant: Option<PlantDraw>,
+        path: Option<&ReferencePath>,
+    ) -> Result<Self, SimError> {
         let s = scenario.with_dh_factors(dh_factors);
-        Ok(Self { index, dh_factors, outcome: judge(&s, path)?, steering: steering(&s) })
+        let s = plant.map_or(s.clone(), |p| p.apply(&s));
+        Ok(Self { index, dh_factors, outcome: judge(&s, path)?, steering: steering(&s), plant })
     }
 }
 
@@ -272,6 +327,9 @@ pub struct SweepSummary {
     pub late_saturation_rate: f64,
     /// The kinematic estimator over the trials, when the scenario has one.
     pub estimation: Option<EstimationRates>,
+    /// What the trials' pick-ups cost, when the sweep draws a payload.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick_up: Option<PickUpRates>,
     /// Worker threads used (one per core; merged: the most any shard used).
     pub threads: usize,
     /// Wall time (s; merged: the shards' added, the work whether they ran at once or not).
@@ -293,6 +351,49 @@ pub struct ShardRun {
     pub threads: usize,
     /// Its wall time (s).
     pub wall_time_s: f64,
+}
+
+/// The payloads' pick-ups over a sweep's trials.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PickUpRates {
+    /// Trials that picked one up (the others drew none, or ended before the pick-up).
+    pub trials: usize,
+    /// Fraction of those whose task error was back under 0.1 mm for good by the end.
+    pub recovered_rate: f64,
+    /// How long after the pick-up that took (s): p50, p90 and the largest, over the recovered
+    /// (0: it never left 0.1 mm); null where none recovered.
+    pub recovery_s: Option<[f64; 3]>,
+    /// The peak task error from the pick-up on (m): p50, p90 and the largest.
+    #[serde(deserialize_with = "nan_as_null::array")]
+    pub peak_error_m: [f64; 3],
+}
+
+impl PickUpRates {
+    fn of(trials: &[Trial]) -> Option<Self> {
+        let p: Vec<&record::metrics::PickUpError> =
+            trials.iter().filter_map(|t| t.outcome.pick_up.as_ref()).collect();
+        if p.is_empty() {
+            return None;
+        }
+        let spread = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            let at = |q: f64| {
+                v.get(((v.len().max(1) - 1) as f64 * q).round() as usize).copied().unwrap_or(f64::NAN)
+            };
+            [at(0.5), at(0.9), at(1.0)]
+        };
+        let recovered: Vec<f64> = p.iter().filter_map(|p| p.recovered_after_s).collect();
+        Some(Self {
+            trials: p.len(),
+            recovered_rate: recovered.len() as f64 / p.len() as f64,
+            recovery_s: (!recovered.is_empty()).then(|| spread(recovered)),
+            peak_error_m: spread(
+                p.iter()
+                    .map(|p| if p.peak_error_m.is_nan() { f64::INFINITY } else { p.peak_error_m })
+                    .collect(),
+            ),
+        })
+    }
 }
 
 /// The kinematic estimator over a sweep's trials.
@@ -373,7 +474,20 @@ pub struct SweepId {
     pub seed: u64,
     /// The range every factor is drawn from.
     pub factor_range: [f64; 2],
+    /// The range each trial's payload is drawn from (kg), if the sweep draws one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub payload_range: Option<[f64; 2]>,
+    /// When the payload is picked up: uniformly in this window (s), the run's second half.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick_up_window_s: Option<[f64; 2]>,
+    /// The range each trial's friction scale is drawn from, if the sweep draws one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction_range: Option<[f64; 2]>,
 }
+
+/// The seed of the plant's draws is the sweep's, mixed with this: the DH factors of a seed stay
+/// the same whether a sweep draws the plant too or not.
+const PLANT_STREAM: u64 = 0x9e37_79b9_7f4a_7c15;
 
 impl SweepId {
     /// The sweep of `trials` trials of `scenario`, drawn from `seed` in `factor_range`.
@@ -385,7 +499,45 @@ impl SweepId {
             trials,
             seed,
             factor_range,
+            payload_range: None,
+            pick_up_window_s: None,
+            friction_range: None,
         }
+    }
+
+    /// This sweep drawing each trial's plant too: a payload in `payload_range` (kg) picked up
+    /// in the second half of a run of `duration_s`, a friction scale in `friction_range`.
+    pub fn with_plant(
+        mut self,
+        payload_range: Option<[f64; 2]>,
+        friction_range: Option<[f64; 2]>,
+        duration_s: f64,
+    ) -> Self {
+        self.payload_range = payload_range;
+        self.pick_up_window_s = payload_range.map(|_| [0.5 * duration_s, duration_s]);
+        self.friction_range = friction_range;
+        self
+    }
+
+    /// Every trial's plant, in order from the seed's own stream; `None` each where the sweep
+    /// draws none.
+    pub fn plant_draws(&self) -> Vec<Option<PlantDraw>> {
+        if self.payload_range.is_none() && self.friction_range.is_none() {
+            return vec![None; self.trials];
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.seed ^ PLANT_STREAM);
+        let mut uniform = |r: Option<[f64; 2]>, otherwise: f64| {
+            let u: f64 = rng.random_range(0.0..1.0);
+            r.map_or(otherwise, |[lo, hi]| lo + (hi - lo) * u)
+        };
+        (0..self.trials)
+            .map(|_| {
+                let payload_kg = uniform(self.payload_range, 0.0);
+                let pick_up_s = uniform(self.pick_up_window_s, 0.0);
+                let friction_scale = uniform(self.friction_range, 1.0);
+                Some(PlantDraw { payload_kg, pick_up_s, friction_scale })
+            })
+            .collect()
     }
 
     /// What differs from `other`, if anything.
@@ -397,6 +549,9 @@ impl SweepId {
             (self.trials != other.trials, "the number of trials"),
             (self.seed != other.seed, "the seed"),
             (self.factor_range != other.factor_range, "the factor range"),
+            (self.payload_range != other.payload_range, "the payload range"),
+            (self.pick_up_window_s != other.pick_up_window_s, "the pick-up window"),
+            (self.friction_range != other.friction_range, "the friction range"),
         ]
         .into_iter()
         .find_map(|(d, what)| d.then_some(what))
@@ -437,11 +592,12 @@ pub fn sweep_range(
         return Err(SimError::TrialsOutOfRange { start: indices.start, end: indices.end, trials: id.trials });
     }
     let started = std::time::Instant::now();
-    let factors = id.draws();
+    let draws: Vec<(LengthFactors, Option<PlantDraw>)> =
+        id.draws().into_iter().zip(id.plant_draws()).collect();
     let n = indices.len();
     let threads = threads.unwrap_or_else(|| threads_for(n)).clamp(1, n.max(1));
     let trial =
-        run_trials_on(threads, scenario, &factors[indices.clone()], indices.start, |done| progress(done, n))?;
+        run_draws_on(threads, scenario, &draws[indices.clone()], indices.start, |done| progress(done, n))?;
     Ok(SweepSummary::of(id, trial, threads, started.elapsed().as_secs_f64()))
 }
 
@@ -470,6 +626,7 @@ impl SweepSummary {
             steady_error_percentiles_m: [pct(0.0), pct(0.1), pct(0.5), pct(0.9), pct(1.0)],
             late_saturation_rate: rate(&|t| t.outcome.late_saturation_fraction > 0.0),
             estimation: EstimationRates::of(&trial),
+            pick_up: PickUpRates::of(&trial),
             threads,
             wall_time_s,
             trials_per_second: per_second,
@@ -587,11 +744,11 @@ pub fn gather(
     wall_time_s: f64,
 ) -> Result<SweepSummary, MergeError> {
     trial.sort_by_key(|t| t.index);
-    let draws = id.draws();
+    let (draws, plants) = (id.draws(), id.plant_draws());
     let mut expected = 0..id.trials;
     for t in &trial {
         match expected.next() {
-            Some(i) if t.index == i && t.dh_factors == draws[i].to_array() => {}
+            Some(i) if t.index == i && t.dh_factors == draws[i].to_array() && t.plant == plants[i] => {}
             Some(i) if t.index == i => return Err(MergeError::ForeignTrial(i)),
             Some(i) if t.index > i => return Err(MergeError::TrialMissing(i)),
             _ => return Err(MergeError::TrialTwice(t.index)),
@@ -610,7 +767,7 @@ pub fn gather(
 pub fn merge(shards: Vec<(String, SweepSummary)>) -> Result<SweepSummary, MergeError> {
     let (first_file, first) = shards.first().ok_or(MergeError::Empty)?.clone();
     let id = first.id;
-    let draws = id.draws();
+    let (draws, plants) = (id.draws(), id.plant_draws());
     let count = first.shard.ok_or_else(|| MergeError::NotAShard(first_file.clone()))?.count;
     let mut by_index: Vec<Option<(Shard, SweepSummary)>> = vec![None; count];
     for (file, s) in shards {
@@ -624,7 +781,7 @@ pub fn merge(shards: Vec<(String, SweepSummary)>) -> Result<SweepSummary, MergeE
             && s.trial
                 .iter()
                 .zip(expected.clone())
-                .all(|(t, i)| t.index == i && t.dh_factors == draws[i].to_array());
+                .all(|(t, i)| t.index == i && t.dh_factors == draws[i].to_array() && t.plant == plants[i]);
         if !right {
             return Err(MergeError::WrongTrials { file, shard, from: expected.start, to: expected.end - 1 });
         }
