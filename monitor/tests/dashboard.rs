@@ -80,15 +80,20 @@ fn render(view: &LiveView) -> Vec<String> {
         .collect()
 }
 
-#[test]
-fn the_dashboard_shows_every_pane_with_the_recorded_numbers() {
-    let points = recorded();
+/// The view after `points` and [`status`].
+fn view_of(points: &[TelemetryPoint]) -> LiveView {
     let mut view = LiveView::default();
-    for p in &points {
+    for p in points {
         view.point(*p);
     }
     view.status(status());
-    let screen = render(&view);
+    view
+}
+
+#[test]
+fn the_dashboard_shows_every_pane_with_the_recorded_numbers() {
+    let points = recorded();
+    let screen = render(&view_of(&points));
     let text = screen.join("\n");
     for pane in PANES {
         assert!(text.contains(pane), "pane {pane} missing:\n{text}");
@@ -157,12 +162,7 @@ fn an_empty_view_says_so_instead_of_failing() {
 fn the_steady_error_reads_beside_the_start_up_transient_on_a_log_axis() {
     // 10 s of D: a 44 mm transient, then a steady error of some 0.01 mm.
     let points = recorded_for(10.0);
-    let mut view = LiveView::default();
-    for p in &points {
-        view.point(*p);
-    }
-    view.status(status());
-    let screen = render(&view);
+    let screen = render(&view_of(&points));
     let text = screen.join("\n");
     let title = screen.iter().position(|l| l.contains("task error (mm, log)")).expect("the log-axis title");
     // The chart's rows: `│label│plot││effort…`, down to the x axis.
