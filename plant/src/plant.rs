@@ -361,9 +361,11 @@ impl PlantConfig {
     }
 
     /// The largest share of a drive's holding torque that gravity takes with the payload, over
-    /// the joint ranges of joints 2 and 3 (a 1-degree grid): above 1, the drives cannot hold
-    /// the arm where gravity pulls hardest. The holding torque is the stall torque at `v_max`
-    /// for a voltage drive, the limit for a torque drive.
+    /// the joint ranges of joints 2 and 3: above 1, the drives cannot hold the arm where
+    /// gravity pulls hardest. The holding torque is the stall torque at `v_max` for a voltage
+    /// drive, the limit for a torque drive. A 3-degree grid (4 600 poses, about 1 ms): gravity
+    /// is a sum of sines of the angles, so its maximum is at most 1 - cos(1.5 deg) = 0.03 %
+    /// above the grid's.
     pub fn gravity_share(&self) -> f64 {
         let loaded = Dynamics::puma560_with_payload(self.payload_kg, self.payload_offset_m);
         let hold: [f64; 3] = core::array::from_fn(|j| match self.actuators()[j] {
@@ -373,7 +375,7 @@ impl PlantConfig {
             Actuator::Torque { limit_nm, .. } => limit_nm,
         });
         let steps = |[lo, hi]: [f64; 2]| {
-            let n = ((hi - lo).to_degrees().ceil() as usize).max(1);
+            let n = (((hi - lo).to_degrees() / 3.0).ceil() as usize).max(1);
             (0..=n).map(move |k| lo + (hi - lo) * k as f64 / n as f64)
         };
         let mut share = 0.0f64;
