@@ -84,8 +84,9 @@ fn lockstep_equals_the_simulator(side: PlantSide, name: &str, set: &[&str]) {
     let out = out_dir(name);
     let loops: Vec<&str> =
         ["--lockstep", "--duration", "3"].iter().copied().chain(set.iter().copied()).collect();
-    let (mut monitor, mut plant, mut controller) =
-        start_trio_with(side, &ns, &out, &["--mode", "lockstep"], &loops);
+    // The monitor reads the same scenario, overrides included (what a pick-up cost).
+    let monitor_args: Vec<&str> = ["--mode", "lockstep"].iter().copied().chain(set.iter().copied()).collect();
+    let (mut monitor, mut plant, mut controller) = start_trio_with(side, &ns, &out, &monitor_args, &loops);
     assert!(
         plant.wait(Duration::from_secs(60)).success(),
         "plant failed: see {}",
