@@ -45,8 +45,13 @@ fn the_late_wake_ups_a_fifo_hog_causes_are_attributed_to_it_by_name_and_pid() {
     let hog = r["inject_pid"].as_u64().unwrap();
     let bursts: Vec<(u64, u64)> = serde_json::from_value(r["bursts_ns"].clone()).unwrap();
     assert!(bursts.len() >= 9, "a burst every 500 ms over 5 s: {}", bursts.len());
-    // A late wake-up the hog caused: the loop was due while a burst ran.
-    let caused = due_in(&r, &bursts, 0);
+    // A late wake-up the hog caused: the loop was due while a burst ran. The hog stamps its
+    // burst's start once it runs, some 30 us after its timer; a wake-up due on the same
+    // millisecond, just before the stamp, is held by the hog too (the CI of 8c4b615: 0 of 11
+    // counted, every late one due 29 us before its burst's stamp).
+    let from_its_timer: Vec<(u64, u64)> =
+        bursts.iter().map(|&(from, to)| (from.saturating_sub(200_000), to)).collect();
+    let caused = due_in(&r, &from_its_timer, 0);
     assert!(
         caused.len() >= bursts.len() - 1,
         "{} late wake-ups in {} bursts ({} late in all, by cause {}; bursts {bursts:?}; late {:?})",
