@@ -54,8 +54,7 @@ pub struct PlantDraw {
 
 impl PlantDraw {
     /// `scenario` with this plant.
-    pub fn apply(&self, scenario: &Scenario) -> Scenario {
-        let mut s = scenario.clone();
+    pub fn apply(&self, mut s: Scenario) -> Scenario {
         s.plant.payload_kg = self.payload_kg;
         s.plant.payload_offset_m = [0.0; 3];
         s.plant.payload_at_s = self.pick_up_s;
@@ -294,7 +293,10 @@ impl Trial {
         path: Option<&ReferencePath>,
     ) -> Result<Self, SimError> {
         let s = scenario.with_dh_factors(dh_factors);
-        let s = plant.map_or(s.clone(), |p| p.apply(&s));
+        let s = match plant {
+            Some(p) => p.apply(s),
+            None => s,
+        };
         Ok(Self { index, dh_factors, outcome: judge(&s, path)?, steering: steering(&s), plant })
     }
 }

@@ -49,7 +49,7 @@ fn each_trial_runs_on_its_plant_and_shards_merge_to_the_whole() {
     for t in &whole.trial {
         let plant = t.plant.expect("a plant per trial");
         // The same run by hand: the scenario with the trial's factors and plant.
-        let s = plant.apply(&scenario.with_dh_factors(t.dh_factors));
+        let s = plant.apply(scenario.with_dh_factors(t.dh_factors));
         let again = sweep::judge(&s, None).unwrap();
         assert_eq!(again, t.outcome, "trial {}", t.index);
         if let Some(p) = t.outcome.pick_up {
