@@ -111,11 +111,14 @@ impl Actuator {
         }
     }
 
-    /// `command` clamped to the limit, and whether it was clamped.
+    /// `command` clamped to the limit, and whether the drive is at its limit: the command was
+    /// clamped, or it asked for the limit itself. The second case is the controller's own clamp
+    /// to the same limit (`controller.effort_limit`), under which the drive never clamps but is
+    /// saturated all the same.
     pub fn saturate(&self, command: f64) -> (f64, bool) {
         let limit = self.limit();
         let applied = command.clamp(-limit, limit);
-        (applied, applied != command)
+        (applied, applied.abs() >= limit)
     }
 
     /// Checks that every constant is finite and positive; `key` names the joint in errors.
@@ -188,6 +191,9 @@ mod tests {
         let a = Actuator::Voltage(MotorConstants::ASSUMED);
         assert_eq!(a.saturate(55.0), (40.0, true));
         assert_eq!(a.saturate(-12.5), (-12.5, false));
+        // A command at the limit (the controller's own clamp) is a saturated drive too.
+        assert_eq!(a.saturate(-40.0), (-40.0, true));
+        assert_eq!(a.saturate(39.999), (39.999, false));
         let t = Actuator::torque(DEFAULT_MOTOR_TORQUE_LIMIT_NM, -62.6111, MotorConstants::ASSUMED);
         assert_eq!(t.limit(), 0.9 * 62.6111);
         assert_eq!(t.kind(), EffortKind::Torque);

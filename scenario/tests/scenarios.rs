@@ -28,15 +28,12 @@ fn every_built_in_scenario_loads_in_both_views() {
             scenario::Actuation::Torque
         };
         assert_eq!(c.plant.actuation, unit);
-        // The controller clamps its effort at exactly the drives' limit.
+        // The controller clamps its effort at exactly the drives' limit, to the bit: a drive at
+        // the controller's clamp then reports itself saturated (plant::Actuator::saturate).
         let drives = s.plant.actuators().map(|a| a.limit());
         let clamp = s.controller.effort_limit.unwrap_or_else(|| panic!("{name}: no effort limit"));
         for j in 0..3 {
-            assert!(
-                (clamp[j] - drives[j]).abs() <= 1e-12 * drives[j],
-                "{name}: joint {} {clamp:?} {drives:?}",
-                j + 1
-            );
+            assert_eq!(clamp[j], drives[j], "{name}: joint {} {clamp:?} {drives:?}", j + 1);
         }
     }
 }
