@@ -150,11 +150,7 @@ pub fn sweep(o: &SweepOptions) -> Result<()> {
     if let Some(shard) = o.shard {
         ensure!(shard.count <= o.trials, "--shard {shard}: more shards than the {} trials", o.trials);
     }
-    for (flag, range) in [("--payload-range", o.payload_range), ("--friction-range", o.friction_range)] {
-        if let Some([lo, hi]) = range {
-            ensure!(lo < hi, "{flag} {lo} {hi}: expected LOW < HIGH");
-        }
-    }
+    check_plant_ranges(o.payload_range, o.friction_range)?;
     let scenario = load(&o.scenario, o.reading, &o.set)?;
     let id = sweep::SweepId::new(&scenario, o.trials, o.seed, o.factor_range).with_plant(
         o.payload_range,
@@ -162,17 +158,11 @@ pub fn sweep(o: &SweepOptions) -> Result<()> {
         scenario.duration_s,
     );
     let slice = o.shard.map_or(0..o.trials, |s| s.trials(o.trials));
-    let mut plant = String::new();
-    if let Some([lo, hi]) = o.payload_range {
-        plant += &format!(", a payload in [{lo}, {hi}] kg picked up in the second half");
-    }
-    if let Some([lo, hi]) = o.friction_range {
-        plant += &format!(", friction x[{lo}, {hi}]");
-    }
     eprintln!(
-        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}]{plant}, seed {}{}",
+        "puma-sim: sweep of {} over {} random DH factor sets in [{low}, {high}]{}, seed {}{}",
         scenario.name,
         o.trials,
+        id.plant_phrase(),
         o.seed,
         o.shard.map_or(String::new(), |s| format!(
             ", shard {s}: trials {} to {}",
@@ -184,6 +174,16 @@ pub fn sweep(o: &SweepOptions) -> Result<()> {
     let summary = sweep::sweep(&scenario, id, o.shard, |done, _| progress.set(done as u64))?;
     progress.finish();
     write_sweep(&summary, &o.out, o.shard.is_none())
+}
+
+/// `--payload-range` and `--friction-range`, each LOW < HIGH (their bounds are the parsers').
+fn check_plant_ranges(payload: Option<[f64; 2]>, friction: Option<[f64; 2]>) -> Result<()> {
+    for (flag, range) in [("--payload-range", payload), ("--friction-range", friction)] {
+        if let Some([lo, hi]) = range {
+            ensure!(lo < hi, "{flag} {lo} {hi}: expected LOW < HIGH");
+        }
+    }
+    Ok(())
 }
 
 /// `puma-sim merge`: the shards' sweep.json files (a folder each), joined into one sweep.
@@ -219,7 +219,7 @@ fn write_sweep(summary: &sweep::SweepSummary, out: &Path, figures: bool) -> Resu
     if figures {
         figures::sweep_figures(out, &summary.trial, summary.id.factor_range, "")?;
         if summary.trial.iter().any(|t| t.plant.is_some()) {
-            figures::sweep_plant_figure(out, &summary.trial)?;
+            figures::sweep_plant_figure(out, &summary.trial, "")?;
         }
     }
     report_sweep(summary, &path);
@@ -271,11 +271,14 @@ pub fn tune(name: &str, out: &Path, options: tune::Options) -> Result<()> {
         Some((_, _, text)) => (*text).to_owned(),
         None => safefile::read_to_string(Path::new(name), scenario::MAX_SCENARIO_BYTES)?,
     };
-    let tune::Options { train, seed, random, refine, holdout, holdout_seed } = options;
+    let tune::Options { train, seed, random, refine, holdout, holdout_seed, payload_range, friction_range } =
+        options;
+    check_plant_ranges(payload_range, friction_range)?;
     let evaluations = 1 + random + refine;
     eprintln!(
-        "puma-sim: tuning {} on {train} training draws (seed {seed}): up to {evaluations} candidates, then {holdout} held-out draws (seed {holdout_seed}), on {} threads",
+        "puma-sim: tuning {} on {train} training draws{} (seed {seed}): up to {evaluations} candidates, then {holdout} held-out draws (seed {holdout_seed}), on {} threads",
         scenario.name,
+        sweep::plant_phrase(payload_range, friction_range),
         sweep::threads_for(train)
     );
     // A line per candidate, with the time left for the candidates (the held-out runs after
@@ -293,9 +296,14 @@ pub fn tune(name: &str, out: &Path, options: tune::Options) -> Result<()> {
         }
     })?;
     safefile::out_dir(out).context("the output folder")?;
-    let command = format!(
+    let mut command = format!(
         "puma-sim tune {name} --train {train} --seed {seed} --random {random} --refine {refine} --holdout {holdout} --holdout-seed {holdout_seed}"
     );
+    for (flag, range) in [("--payload-range", payload_range), ("--friction-range", friction_range)] {
+        if let Some([lo, hi]) = range {
+            command += &format!(" {flag} {lo} {hi}");
+        }
+    }
     let file = tune::tuned_file(&text, &result, scenario.controller.gamma, scenario.duration_s, &command)?;
     let scenario_path = out.join(format!("{}-tuned.toml", scenario.name));
     safefile::write(&scenario_path, &file)?;
@@ -322,7 +330,11 @@ fn tune_figures(out: &Path, result: &tune::TuneResult) -> Result<()> {
         "cost (failure fraction + 0.1 x error score)",
         &[curve("candidate", &|e| e.score.cost), curve("best so far", &|e| e.best_cost)],
     )?;
-    figures::sweep_figures(out, &result.holdout_trials, sweep::DEFAULT_FACTOR_RANGE, "holdout_")
+    figures::sweep_figures(out, &result.holdout_trials, sweep::DEFAULT_FACTOR_RANGE, "holdout_")?;
+    if result.holdout_trials.iter().any(|t| t.plant.is_some()) {
+        figures::sweep_plant_figure(out, &result.holdout_trials, "holdout_")?;
+    }
+    Ok(())
 }
 
 /// The chosen gains, against the scenario's own, in training and on the held-out draws.

@@ -383,10 +383,10 @@ pub fn sweep_figures(
     Ok(())
 }
 
-/// Success over the plant the trials drew, as `sweep_plant.png`: a cell per payload and
+/// Success over the plant the trials drew, as `<prefix>sweep_plant.png`: a cell per payload and
 /// friction bin (6 x 6 over the ranges drawn), coloured from red (none succeed) to green (all),
 /// with the cell's success rate and count.
-pub fn sweep_plant_figure(out: &Path, trials: &[crate::sweep::Trial]) -> Result<PathBuf> {
+pub fn sweep_plant_figure(out: &Path, trials: &[crate::sweep::Trial], prefix: &str) -> Result<PathBuf> {
     const BINS: usize = 6;
     let drawn: Vec<(f64, f64, bool)> = trials
         .iter()
@@ -405,7 +405,7 @@ pub fn sweep_plant_figure(out: &Path, trials: &[crate::sweep::Trial]) -> Result<
         c.0 += usize::from(ok);
         c.1 += 1;
     }
-    let path = out.join("sweep_plant.png");
+    let path = out.join(format!("{prefix}sweep_plant.png"));
     let root = BitMapBackend::new(&path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
     let mut chart = ChartBuilder::on(&root)

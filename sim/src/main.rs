@@ -78,8 +78,9 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Search the adaptation gains (gamma*Q, Q22/Q11, a, b) for success over random DH errors:
-    /// random search then a compass search on training draws, validated on held-out draws.
+    /// Search the adaptation gains (gamma*Q, Q22/Q11, a, b) for success over random DH errors
+    /// (and random payloads and friction, with --payload-range, --friction-range): random
+    /// search then a compass search on training draws, validated on held-out draws.
     /// Writes <out>/<name>-tuned.toml, tune.json and the figures.
     Tune {
         /// A, B, C, D, E, D-torque, or a path to a scenario TOML file (its own gains are the start).
@@ -105,7 +106,18 @@ enum Command {
         /// Seed of the held-out draws (must differ from --seed).
         #[arg(long, default_value_t = 1000)]
         holdout_seed: u64,
+        /// Train and hold out on draws of the payload too, as `sweep --payload-range` draws them.
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::payload)]
+        payload_range: Option<Vec<f64>>,
+        /// Train and hold out on draws of the friction scale too, as `sweep --friction-range`.
+        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::friction)]
+        friction_range: Option<Vec<f64>>,
     },
+}
+
+/// `[LOW, HIGH]` of a two-valued flag (clap gives exactly two).
+fn pair(v: Vec<f64>) -> [f64; 2] {
+    [v[0], v[1]]
 }
 
 fn main() -> ExitCode {
@@ -131,29 +143,44 @@ fn main() -> ExitCode {
             reading,
             set,
             shard,
-        } => {
-            let pair = |v: Vec<f64>| [v[0], v[1]];
-            commands::sweep(&commands::SweepOptions {
-                scenario,
-                factor_range: pair(factor_range),
+        } => commands::sweep(&commands::SweepOptions {
+            scenario,
+            factor_range: pair(factor_range),
+            payload_range: payload_range.map(pair),
+            friction_range: friction_range.map(pair),
+            trials,
+            seed,
+            out,
+            reading,
+            set,
+            shard,
+        }),
+        Command::Merge { shards, out } => commands::merge(&shards, &out),
+        Command::Tune {
+            scenario,
+            out,
+            train,
+            seed,
+            random,
+            refine,
+            holdout,
+            holdout_seed,
+            payload_range,
+            friction_range,
+        } => commands::tune(
+            &scenario,
+            &out,
+            tune::Options {
+                train,
+                seed,
+                random,
+                refine,
+                holdout,
+                holdout_seed,
                 payload_range: payload_range.map(pair),
                 friction_range: friction_range.map(pair),
-                trials,
-                seed,
-                out,
-                reading,
-                set,
-                shard,
-            })
-        }
-        Command::Merge { shards, out } => commands::merge(&shards, &out),
-        Command::Tune { scenario, out, train, seed, random, refine, holdout, holdout_seed } => {
-            commands::tune(
-                &scenario,
-                &out,
-                tune::Options { train, seed, random, refine, holdout, holdout_seed },
-            )
-        }
+            },
+        ),
     };
     match done {
         Ok(()) => ExitCode::SUCCESS,

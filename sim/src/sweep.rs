@@ -63,6 +63,9 @@ impl PlantDraw {
     }
 }
 
+/// A trial's draw: the model's DH factors, and the plant where the sweep draws one.
+pub type Draw = (LengthFactors, Option<PlantDraw>);
+
 /// What a trial's kinematic estimator learned.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EstimationOutcome {
@@ -178,7 +181,7 @@ pub fn run_trials_on(
     first: usize,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<Trial>, SimError> {
-    let draws: Vec<(LengthFactors, Option<PlantDraw>)> = factors.iter().map(|f| (*f, None)).collect();
+    let draws: Vec<Draw> = factors.iter().map(|f| (*f, None)).collect();
     run_draws_on(threads, scenario, &draws, first, progress)
 }
 
@@ -186,7 +189,7 @@ pub fn run_trials_on(
 pub fn run_draws_on(
     threads: usize,
     scenario: &Scenario,
-    draws: &[(LengthFactors, Option<PlantDraw>)],
+    draws: &[Draw],
     first: usize,
     progress: impl Fn(usize) + Sync,
 ) -> Result<Vec<Trial>, SimError> {
@@ -458,6 +461,19 @@ pub fn draw_factors(trials: usize, seed: u64, range: [f64; 2]) -> Vec<LengthFact
         .collect()
 }
 
+/// Draws of the plant from these ranges in words, to follow "over N random DH factor sets":
+/// empty where there are none.
+pub fn plant_phrase(payload_range: Option<[f64; 2]>, friction_range: Option<[f64; 2]>) -> String {
+    let mut plant = String::new();
+    if let Some([lo, hi]) = payload_range {
+        plant += &format!(", a payload in [{lo}, {hi}] kg picked up in the second half");
+    }
+    if let Some([lo, hi]) = friction_range {
+        plant += &format!(", friction x[{lo}, {hi}]");
+    }
+    plant
+}
+
 /// Which sweep: the scenario, how many trials, and how they are drawn. Two shards of one
 /// sweep have the same.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -542,6 +558,16 @@ impl SweepId {
             .collect()
     }
 
+    /// Every trial's draw, in order: its DH factors and its plant.
+    pub fn trial_draws(&self) -> Vec<Draw> {
+        self.draws().into_iter().zip(self.plant_draws()).collect()
+    }
+
+    /// The plant's draws in words ([`plant_phrase`]).
+    pub fn plant_phrase(&self) -> String {
+        plant_phrase(self.payload_range, self.friction_range)
+    }
+
     /// What differs from `other`, if anything.
     fn differs_from(&self, other: &Self) -> Option<&'static str> {
         [
@@ -594,8 +620,7 @@ pub fn sweep_range(
         return Err(SimError::TrialsOutOfRange { start: indices.start, end: indices.end, trials: id.trials });
     }
     let started = std::time::Instant::now();
-    let draws: Vec<(LengthFactors, Option<PlantDraw>)> =
-        id.draws().into_iter().zip(id.plant_draws()).collect();
+    let draws = id.trial_draws();
     let n = indices.len();
     let threads = threads.unwrap_or_else(|| threads_for(n)).clamp(1, n.max(1));
     let trial =

@@ -18,12 +18,15 @@
 //!
 //! The chosen gains are then run on a held-out set drawn from another seed, never seen by the
 //! search: that rate is the one to quote.
+//!
+//! The draws can include the plant's (`payload_range`, `friction_range`): a payload picked up
+//! in the run's second half and a friction scale per draw, drawn as `puma-sim sweep` draws
+//! them, so that the gains are chosen for an arm whose dynamics are unknown too.
 
 use crate::SimError;
 use crate::run::ReferencePath;
 use crate::setup::Scenario;
-use crate::sweep::{self, Outcome, SUCCESS_ERROR_M};
-use kinematics::LengthFactors;
+use crate::sweep::{self, Draw, Outcome, SUCCESS_ERROR_M};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
@@ -119,15 +122,15 @@ fn score(outcomes: &[Outcome]) -> Score {
 }
 
 /// Every draw's outcome under `gains`, on every core.
-pub fn outcomes(
-    scenario: &Scenario,
-    gains: &Gains,
-    draws: &[LengthFactors],
-) -> Result<Vec<Outcome>, SimError> {
+pub fn outcomes(scenario: &Scenario, gains: &Gains, draws: &[Draw]) -> Result<Vec<Outcome>, SimError> {
     let tuned = gains.apply(scenario);
-    // The gains and the draws change the controller only: one reference for all.
+    // Neither the gains nor the draws change the reference: one for all.
     let path = ReferencePath::new(&tuned, None);
-    sweep::par_map(draws, |f| sweep::judge(&tuned.with_dh_factors(f.to_array()), Some(&path)), |_| {})
+    let judge = |(f, plant): &Draw| {
+        let s = tuned.with_dh_factors(f.to_array());
+        sweep::judge(&plant.map_or_else(|| s.clone(), |p| p.apply(s.clone())), Some(&path))
+    };
+    sweep::par_map(draws, judge, |_| {})
 }
 
 /// The search's budget and data.
@@ -145,6 +148,27 @@ pub struct Options {
     pub holdout: usize,
     /// Seed of the held-out draws (must differ from `seed`).
     pub holdout_seed: u64,
+    /// Each draw's payload too (kg, picked up in the run's second half), from this range.
+    pub payload_range: Option<[f64; 2]>,
+    /// Each draw's friction scale too, from this range.
+    pub friction_range: Option<[f64; 2]>,
+}
+
+impl Options {
+    /// `n` draws from `seed`: the DH factors, and the plant where these options draw it, as
+    /// `puma-sim sweep` draws them (the same seed gives the same draws).
+    pub fn draws(&self, scenario: &Scenario, n: usize, seed: u64) -> Vec<Draw> {
+        self.sweep(scenario, n, seed).trial_draws()
+    }
+
+    /// The sweep of `n` draws from `seed` that these options train or hold out on.
+    pub fn sweep(&self, scenario: &Scenario, n: usize, seed: u64) -> sweep::SweepId {
+        sweep::SweepId::new(scenario, n, seed, sweep::DEFAULT_FACTOR_RANGE).with_plant(
+            self.payload_range,
+            self.friction_range,
+            scenario.duration_s,
+        )
+    }
 }
 
 /// One evaluation of the search.
@@ -247,7 +271,7 @@ fn check(scenario: &Scenario, options: &Options) -> Result<(), SimError> {
 pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> Result<TuneResult, SimError> {
     check(scenario, &options)?;
     let started = std::time::Instant::now();
-    let train = sweep::draw_factors(options.train, options.seed, sweep::DEFAULT_FACTOR_RANGE);
+    let train = options.draws(scenario, options.train, options.seed);
     let mut trials = 0usize;
     let mut evaluations: Vec<Evaluation> = Vec::new();
     let mut evaluate = |gains: Gains, phase: &'static str| -> Result<Evaluation, SimError> {
@@ -284,9 +308,10 @@ pub fn tune(scenario: &Scenario, options: Options, progress: impl Fn(&str)) -> R
     let best = compass(best, options.refine, &mut evaluate)?;
 
     progress(&format!("  held-out: {} draws, seed {}", options.holdout, options.holdout_seed));
-    let holdout_draws =
-        sweep::draw_factors(options.holdout, options.holdout_seed, sweep::DEFAULT_FACTOR_RANGE);
-    let holdout_trials = sweep::run_trials(&best.gains.apply(scenario), &holdout_draws, 0, |_| {})?;
+    let holdout_draws = options.draws(scenario, options.holdout, options.holdout_seed);
+    let threads = sweep::threads_for(holdout_draws.len());
+    let holdout_trials =
+        sweep::run_draws_on(threads, &best.gains.apply(scenario), &holdout_draws, 0, |_| {})?;
     let held: Vec<Outcome> = holdout_trials.iter().map(|t| t.outcome).collect();
     let held_start = outcomes(scenario, &start.gains, &holdout_draws)?;
     trials += 2 * holdout_draws.len();
@@ -344,9 +369,10 @@ pub fn tuned_file(
         result.holdout.success_rate * 100.0
     );
     doc["description"] = toml_edit::value(description);
+    let plant = sweep::plant_phrase(result.options.payload_range, result.options.friction_range);
     let header = format!(
         "# Written by `{command}`.\n\
-         # Gains tuned on {} training draws of the DH factors (seed {}): success {:.1} % (the scenario's own gains: {:.1} %).\n\
+         # Gains tuned on {} training draws of the DH factors{plant} (seed {}): success {:.1} % (the scenario's own gains: {:.1} %).\n\
          # Held out, {} draws (seed {}), never seen by the search: success {:.1} %, stable {:.1} %, drives saturated after {} s in {:.1} % (own gains: {:.1} % success).\n\
          # Success: stable, steady true task error < 0.1 mm over the last 2 s of {} s, no drive saturated after {} s.\n\
          # gamma * Q = diag({:.6e}, {:.6e}), a = {:.6}, b = {:.6}.\n\n",

@@ -100,6 +100,42 @@ fn tune_writes_a_scenario_whose_held_out_rate_a_sweep_reproduces() {
 }
 
 #[test]
+fn tune_trains_and_holds_out_on_the_plants_a_sweep_draws() {
+    let out_dir = dir("tune-plant");
+    let plant = ["--payload-range", "0", "2.5", "--friction-range", "0.5", "1.5"];
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/D-estimator.toml");
+    let mut args = vec!["tune", scenario, "--train", "3", "--random", "1", "--refine", "1"];
+    args.extend(["--holdout", "4", "--holdout-seed", "12"]);
+    args.extend(plant);
+    let out = puma_sim(&args, &out_dir);
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{log}");
+    assert!(log.contains("3 training draws, a payload in [0, 2.5] kg"), "{log}");
+    let result = json(out_dir.join("tune.json"));
+    assert_eq!(result["options"]["payload_range"], serde_json::json!([0.0, 2.5]));
+    assert_eq!(result["options"]["friction_range"], serde_json::json!([0.5, 1.5]));
+    let held = result["holdout_trials"].as_array().unwrap();
+    assert!(held.iter().all(|t| t["plant"]["payload_kg"].as_f64().is_some_and(|m| (0.0..=2.5).contains(&m))));
+    assert_eq!(&std::fs::read(out_dir.join("holdout_sweep_plant.png")).unwrap()[1..4], b"PNG");
+
+    // The file says what it was tuned on, and a sweep of it over the held-out seed and the same
+    // ranges runs the held-out trials again, plants and outcomes, to the bit.
+    let file = out_dir.join("D-estimator-tuned.toml");
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("--payload-range 0 2.5 --friction-range 0.5 1.5`"), "{text}");
+    assert!(text.contains("draws of the DH factors, a payload in [0, 2.5] kg"), "{text}");
+    let sweep_dir = dir("tune-plant-check");
+    let mut args = vec!["sweep", file.to_str().unwrap(), "--trials", "4", "--seed", "12"];
+    args.extend(plant);
+    let out = puma_sim(&args, &sweep_dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let sweep = json(sweep_dir.join("sweep.json"));
+    assert_eq!(sweep["trial"], result["holdout_trials"]);
+    std::fs::remove_dir_all(out_dir).ok();
+    std::fs::remove_dir_all(sweep_dir).ok();
+}
+
+#[test]
 fn tune_refuses_a_held_out_set_drawn_from_the_training_seed() {
     let out_dir = dir("tune-refused");
     let out = puma_sim(&["tune", "D", "--seed", "5", "--holdout-seed", "5"], &out_dir);
