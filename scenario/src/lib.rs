@@ -565,7 +565,6 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         ));
     }
     f.reference.validate().map_err(|e| component("reference", e))?;
-    f.controller.validate().map_err(|e| component("controller", e))?;
     if f.reference.is_task_space() != f.controller.law.is_task_space() {
         return Err(out_of_range(
             "controller.law".into(),
@@ -577,11 +576,11 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
     let (branch, q0) = start(source, &f.reference, f.start_branch)?;
     let mut plant = f.plant;
     plant.check(q0).map_err(|e| out_of_range(format!("plant.{}", e.key), e.value, e.expected))?;
+    // The controller is checked once, with the effort limit it runs with: its own, or the
+    // drives' (which `anti_windup` needs).
     let mut controller = f.controller;
-    if controller.effort_limit.is_none() {
-        controller.effort_limit = plant.effort_limit();
-        controller.validate().map_err(|e| component("controller", e))?;
-    }
+    controller.effort_limit = controller.effort_limit.or_else(|| plant.effort_limit());
+    controller.validate().map_err(|e| component("controller", e))?;
     if let Some(limits) = plant.joint_limits() {
         check_path(&f.reference, branch, f.duration_s, f.controller.period_s, &limits)
             .map_err(|(time_s, why)| ScenarioError::Path { file: source.to_owned(), time_s, why })?;
