@@ -87,6 +87,14 @@ pub struct Config {
     /// scenario sets it to its drives' limit unless it gives one.
     #[cfg_attr(feature = "serde", serde(default))]
     pub effort_limit: Option<[f64; 3]>,
+    /// Beyond the paper: anti-windup by conditional integration. A joint's rule centres hold
+    /// while its effort is at `effort_limit` and the adaptation would push it further out
+    /// (the sign of `w_i` is the sign of the adaptation's change of the effort); off by
+    /// default. A drive held at its limit cannot remove the error the law integrates, and the
+    /// centres it winds up keep the drive there after the error has turned. Needs
+    /// `effort_limit`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub anti_windup: bool,
     /// Nominal control period (s): the `dt` a host passes normally.
     #[cfg_attr(feature = "serde", serde(default = "default_period_s"))]
     pub period_s: f64,
@@ -143,6 +151,7 @@ impl Config {
             sigma: 0.0,
             dead_zone: 0.0,
             effort_limit: Some([PAPER_VOLTAGE_LIMIT_V; 3]),
+            anti_windup: false,
             period_s: DEFAULT_PERIOD_S,
             max_dt_s: DEFAULT_MAX_DT_S,
             estimator: EstimatorConfig::OFF,
@@ -238,6 +247,13 @@ impl Config {
         }
         for &l in self.effort_limit.iter().flatten() {
             check("effort_limit", l, l > 0.0, "finite numbers > 0")?;
+        }
+        if self.anti_windup && self.effort_limit.is_none() {
+            return Err(crate::ConfigError::Incompatible {
+                key: "anti_windup",
+                value: "true",
+                why: "it holds the adaptation while the effort is at effort_limit, and there is none: give one",
+            });
         }
         check("sigma", self.sigma, self.sigma >= 0.0, "a finite number >= 0")?;
         check("dead_zone", self.dead_zone, self.dead_zone >= 0.0, "a finite number >= 0")?;

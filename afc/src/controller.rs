@@ -104,6 +104,9 @@ impl Flags {
     pub const ESTIMATE_UPDATED: u32 = 1 << 5;
     /// The effort was clamped to the drives' limit (`effort_limit`) on some joint.
     pub const EFFORT_CLAMPED: u32 = 1 << 6;
+    /// Anti-windup (`anti_windup`) held the adaptation of a joint or more: its effort was at
+    /// the limit and the adaptation would have pushed it further out.
+    pub const WINDUP_HELD: u32 = 1 << 7;
     /// The flags that mean the effort is the previous one.
     pub const HELD: u32 = Self::NON_FINITE_INPUT | Self::SINGULAR_JACOBIAN | Self::STALE_INPUT;
 
@@ -413,7 +416,15 @@ impl Controller {
         for i in 0..3 {
             let eps = fuzzy::firing(out.e[i], out.edot[i], self.config.a_rad, self.config.b_rad_s);
             out.effort[i] = fuzzy::output(&self.theta[i], &eps);
-            if self.config.adapt[i] && adapting && !input.hold_adaptation[i] {
+            // The effort is a convex combination of the centres, and each moves by `gamma w_i
+            // eps_k`: the adaptation moves the effort the way `w_i` points.
+            let winding_up = self.config.anti_windup
+                && self.config.effort_limit.is_some_and(|l| out.effort[i].abs() >= l[i])
+                && out.effort[i] * w[i] > 0.0;
+            if winding_up {
+                out.flags.0 |= Flags::WINDUP_HELD;
+            }
+            if self.config.adapt[i] && adapting && !input.hold_adaptation[i] && !winding_up {
                 adaptation::update(
                     &mut self.theta[i],
                     &self.theta0,

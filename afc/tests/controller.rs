@@ -258,6 +258,8 @@ fn bad_configuration_is_named() {
     assert_eq!(err(Config { max_dt_s: 1e-4, ..config(Law::Joint) }).key(), Some("max_dt_s"));
     assert_eq!(err(config(Law::Improved).with_dh_factors([0.0; 4])).key(), Some("dh_factors"));
     assert!(err(Config { sigma: -1.0, ..config(Law::Joint) }).to_string().contains("`sigma` = -1"));
+    let no_limit = Config { anti_windup: true, effort_limit: None, ..config(Law::Joint) };
+    assert_eq!(err(no_limit).key(), Some("anti_windup"));
 }
 
 #[test]
@@ -270,6 +272,39 @@ fn hold_adaptation_freezes_the_rule_centres_but_not_the_output() {
     assert!(held.effort.norm() > 0.0, "the controller still computes its command");
     c.step(&input([false; 3]));
     assert_ne!(c.theta()[0], fuzzy::theta0(), "and adapts again once it is");
+}
+
+#[test]
+fn anti_windup_holds_a_joint_at_its_limit_whose_adaptation_pushes_outward() {
+    // Joint 1's limit well below its effort, joint 3's far above it.
+    let clamped = Config { effort_limit: Some([0.5, 100.0, 100.0]), ..config(Law::Joint) };
+    let guarded = Config { anti_windup: true, ..clamped };
+    // Joint 1 pushed outward (its effort and w1 = p12 e1 + p22 edot1 agree in sign) and
+    // pulled inward (they do not: e1 = 0.05 rad and the joint moving towards the reference).
+    let mut outward = Vec::new();
+    for (q1, qd1) in [(-0.01, 0.2), (-0.05, 0.5)] {
+        let input =
+            Input { q: Vector3::new(q1, 0.52, -1.03), qd: Vector3::new(qd1, -0.1, 0.5), ..joint_input(1e-3) };
+        let (mut plain, mut held) = (Controller::new(clamped).unwrap(), Controller::new(guarded).unwrap());
+        let before = *plain.theta();
+        let (a, b) = (plain.step(&input), held.step(&input));
+        let w1 = 20.0 * a.e[0] + 1.25 * a.edot[0];
+        assert_eq!(a.effort, b.effort, "the effort is computed as before");
+        assert_eq!(a.effort[0].abs(), 0.5, "joint 1 at its limit: {:?}", a.effort);
+        assert!(a.effort[2].abs() < 100.0, "joint 3 inside its limit: {:?}", a.effort);
+        assert_ne!(plain.theta()[0], before[0], "without anti-windup joint 1 adapts");
+        assert!(!a.flags.contains(Flags::WINDUP_HELD));
+        assert_eq!(held.theta()[2], plain.theta()[2], "joint 3, inside its limit, adapts as before");
+        outward.push(a.effort[0] * w1 > 0.0);
+        if a.effort[0] * w1 > 0.0 {
+            assert!(b.flags.contains(Flags::WINDUP_HELD), "q1 {q1}: {:?}", b.flags);
+            assert_eq!(held.theta()[0], before[0], "pushed outward: joint 1 holds its centres");
+        } else {
+            assert!(!b.flags.contains(Flags::WINDUP_HELD), "q1 {q1}: {:?}", b.flags);
+            assert_eq!(held.theta()[0], plain.theta()[0], "pulled inward: joint 1 adapts");
+        }
+    }
+    assert_eq!(outward, [true, false], "both cases are exercised");
 }
 
 #[test]

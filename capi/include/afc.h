@@ -26,7 +26,7 @@
 #define AFC_VERSION_MAJOR 0
 
 // The library's minor version.
-#define AFC_VERSION_MINOR 2
+#define AFC_VERSION_MINOR 3
 
 // The library's patch version.
 #define AFC_VERSION_PATCH 0
@@ -66,6 +66,9 @@
 
 // The effort was clamped to `afc_config.effort_limit` on some joint.
 #define AFC_FLAG_EFFORT_CLAMPED (1 << 6)
+
+// `afc_config.anti_windup` held the adaptation of a joint or more (its effort at the limit).
+#define AFC_FLAG_WINDUP_HELD (1 << 7)
 
 // `afc_input.hold_adaptation`: hold every joint's adaptation.
 #define AFC_HOLD_ALL 7
@@ -775,6 +778,9 @@ typedef struct afc_config {
   // The drives' limit per joint (V or N m): the effort is clamped to it. All three 0: none
   // (the paper's law as written).
   double effort_limit[3];
+  // Non-zero: anti-windup, a joint's adaptation held while its effort is at `effort_limit`
+  // and the adaptation would push it further out; 0 in every preset. Needs `effort_limit`.
+  uint8_t anti_windup;
 } afc_config;
 
 // One step's input (`afc::Input`).
@@ -1157,7 +1163,7 @@ extern "C" {
 
 // The library's version, `MAJOR * 10000 + MINOR * 100 + PATCH` of the build that is running
 // (compare with `AFC_VERSION_*` of the header a host was compiled with); `text`, if not null,
-// receives the version and the parts built, e.g. "0.2.0 controller scenario emulator".
+// receives the version and the parts built, e.g. "0.3.0 controller scenario emulator".
 //
 // # Safety
 // `text` is null or writable for one pointer; the string it receives is static.

@@ -112,6 +112,9 @@ pub struct afc_config {
     /// The drives' limit per joint (V or N m): the effort is clamped to it. All three 0: none
     /// (the paper's law as written).
     pub effort_limit: [f64; 3],
+    /// Non-zero: anti-windup, a joint's adaptation held while its effort is at `effort_limit`
+    /// and the adaptation would push it further out; 0 in every preset. Needs `effort_limit`.
+    pub anti_windup: u8,
 }
 
 /// One step's input (`afc::Input`).
@@ -176,6 +179,8 @@ pub const AFC_FLAG_ADAPTATION_HELD: u32 = 1 << 4;
 pub const AFC_FLAG_ESTIMATE_UPDATED: u32 = 1 << 5;
 /// The effort was clamped to `afc_config.effort_limit` on some joint.
 pub const AFC_FLAG_EFFORT_CLAMPED: u32 = 1 << 6;
+/// `afc_config.anti_windup` held the adaptation of a joint or more (its effort at the limit).
+pub const AFC_FLAG_WINDUP_HELD: u32 = 1 << 7;
 /// `afc_input.hold_adaptation`: hold every joint's adaptation.
 pub const AFC_HOLD_ALL: u32 = 0b111;
 /// The flags that mean the effort is the previous one.
@@ -249,6 +254,7 @@ fn to_c(c: &Config) -> afc_config {
         estimator_factor_box: c.estimator.factor_box,
         estimator_min_speed_rad_s: c.estimator.min_speed_rad_s,
         effort_limit: c.effort_limit.unwrap_or([0.0; 3]),
+        anti_windup: u8::from(c.anti_windup),
     }
 }
 
@@ -279,6 +285,7 @@ fn from_c(c: &afc_config) -> Result<Config, afc_status> {
         dead_zone: c.dead_zone,
         // Any other value than all zeros is a limit, and checked as one (0 or NaN refused).
         effort_limit: (c.effort_limit != [0.0; 3]).then_some(c.effort_limit),
+        anti_windup: c.anti_windup != 0,
         period_s: c.period_s,
         max_dt_s: c.max_dt_s,
         estimator: EstimatorConfig {

@@ -33,6 +33,7 @@ fn the_flag_bits_are_the_core_s() {
     assert_eq!(AFC_FLAG_ADAPTATION_HELD, afc_core::Flags::ADAPTATION_HELD);
     assert_eq!(AFC_FLAG_ESTIMATE_UPDATED, afc_core::Flags::ESTIMATE_UPDATED);
     assert_eq!(AFC_FLAG_EFFORT_CLAMPED, afc_core::Flags::EFFORT_CLAMPED);
+    assert_eq!(AFC_FLAG_WINDUP_HELD, afc_core::Flags::WINDUP_HELD);
     assert_eq!(AFC_FLAG_HELD, afc_core::Flags::HELD);
     assert_eq!(AFC_LINK_PLANT_LOST, afc_core::link::LinkFlags::PLANT_LOST);
     assert_eq!(AFC_LINK_STATE_REJECTED, afc_core::link::LinkFlags::STATE_REJECTED);
