@@ -219,7 +219,11 @@ fn write_sweep(summary: &sweep::SweepSummary, out: &Path, figures: bool) -> Resu
     if figures {
         figures::sweep_figures(out, &summary.trial, summary.id.factor_range, "")?;
         if summary.trial.iter().any(|t| t.plant.is_some()) {
-            figures::sweep_plant_figure(out, &summary.trial, "")?;
+            let mut what = summary.id.scenario.clone();
+            for o in &summary.id.overrides {
+                what += &format!(", {o}");
+            }
+            figures::sweep_plant_figure(out, &summary.trial, "", &what)?;
         }
     }
     report_sweep(summary, &path);
@@ -332,7 +336,8 @@ fn tune_figures(out: &Path, result: &tune::TuneResult) -> Result<()> {
     )?;
     figures::sweep_figures(out, &result.holdout_trials, sweep::DEFAULT_FACTOR_RANGE, "holdout_")?;
     if result.holdout_trials.iter().any(|t| t.plant.is_some()) {
-        figures::sweep_plant_figure(out, &result.holdout_trials, "holdout_")?;
+        let what = format!("{}, tuned gains, held-out draws", result.scenario);
+        figures::sweep_plant_figure(out, &result.holdout_trials, "holdout_", &what)?;
     }
     Ok(())
 }

@@ -385,8 +385,13 @@ pub fn sweep_figures(
 
 /// Success over the plant the trials drew, as `<prefix>sweep_plant.png`: a cell per payload and
 /// friction bin (6 x 6 over the ranges drawn), coloured from red (none succeed) to green (all),
-/// with the cell's success rate and count.
-pub fn sweep_plant_figure(out: &Path, trials: &[crate::sweep::Trial], prefix: &str) -> Result<PathBuf> {
+/// with the cell's success rate and count; `what` (the scenario and its overrides) heads it.
+pub fn sweep_plant_figure(
+    out: &Path,
+    trials: &[crate::sweep::Trial],
+    prefix: &str,
+    what: &str,
+) -> Result<PathBuf> {
     const BINS: usize = 6;
     let drawn: Vec<(f64, f64, bool)> = trials
         .iter()
@@ -409,7 +414,13 @@ pub fn sweep_plant_figure(out: &Path, trials: &[crate::sweep::Trial], prefix: &s
     let root = BitMapBackend::new(&path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Success (stable, < 0.1 mm over the last 2 s) over the plant drawn", ("sans-serif", 22))
+        .caption(
+            format!(
+                "{what}: success (stable, < 0.1 mm over the last 2 s, no drive saturated after {} s)",
+                crate::sweep::TRANSIENT_S
+            ),
+            ("sans-serif", 20),
+        )
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(75)
