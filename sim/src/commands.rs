@@ -1,6 +1,7 @@
 //! `puma-sim`'s subcommands as functions: `run`, `sweep` and `tune`, each loading its scenario,
 //! running, writing its files and figures, and saying what it found. `main.rs` parses the
-//! command line (with the range checks in its value parsers) and calls these.
+//! command line and calls these; `sweep`'s options and the plant's ranges are clap arguments
+//! here, whole (with the range checks in their value parsers).
 
 use crate::progress::Progress;
 use crate::{Scenario, figures, output, sweep, tune};
@@ -117,44 +118,99 @@ fn report_run(scenario: &Scenario, s: &record::Summary, writing_s: f64, drawing_
     );
 }
 
-/// `puma-sim sweep`.
-#[derive(Debug, Clone)]
+/// `puma-sim sweep`, as its command line gives it.
+#[derive(Debug, Clone, clap::Args)]
 pub struct SweepOptions {
-    /// A built-in scenario or a file.
+    /// A, B, C, D, E, D-torque, or a path to a scenario TOML file.
     pub scenario: String,
-    /// The range every DH factor is drawn from.
-    pub factor_range: [f64; 2],
-    /// The range each trial's payload is drawn from (kg), picked up in the run's second half.
-    pub payload_range: Option<[f64; 2]>,
-    /// The range each trial's friction scale is drawn from.
-    pub friction_range: Option<[f64; 2]>,
-    /// Number of trials (at least 1).
+    /// The range every factor is drawn from: LOW HIGH, with 0 < LOW < HIGH <= 10.
+    #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = factor,
+          default_values_t = sweep::DEFAULT_FACTOR_RANGE)]
+    factor_range: Vec<f64>,
+    /// The plant's draws, if any.
+    #[command(flatten)]
+    pub plant: PlantRanges,
+    /// Number of trials.
+    #[arg(long, default_value_t = 100, value_parser = at_least_one)]
     pub trials: usize,
-    /// Seed of the draws.
+    /// Seed of the DH-factor draws.
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The output folder.
+    /// Output folder.
+    #[arg(long)]
     pub out: PathBuf,
-    /// Where X comes from, instead of the scenario's.
+    /// Where X comes from, sensor or model (overrides controller.reading).
+    #[arg(long)]
     pub reading: Option<afc::Reading>,
-    /// `KEY=VALUE` overrides.
+    /// Override a scenario key (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Only this slice of the trials, for `puma-sim merge` to join.
+    /// Run only shard I of N (1-based: a contiguous slice of the trials, the same trials
+    /// whatever N is), for `puma-sim merge` to join; writes sweep.json without figures.
+    #[arg(long, value_name = "I/N")]
     pub shard: Option<sweep::Shard>,
+}
+
+impl SweepOptions {
+    /// The range every DH factor is drawn from.
+    pub fn factor_range(&self) -> [f64; 2] {
+        pair(&self.factor_range)
+    }
+}
+
+/// The plant's draws of `sweep` and `tune`: `--payload-range`, `--friction-range`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct PlantRanges {
+    /// Also draw each trial's payload (kg, at the wrist centre), picked up at a random time
+    /// in the run's second half: LOW HIGH, from 0 to 10.
+    #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = payload)]
+    payload_range: Option<Vec<f64>>,
+    /// Also draw each trial's friction scale (viscous and Coulomb together, every joint):
+    /// LOW HIGH, from 0 to 10.
+    #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = friction)]
+    friction_range: Option<Vec<f64>>,
+}
+
+impl PlantRanges {
+    /// The payload's range (kg), if drawn.
+    pub fn payload(&self) -> Option<[f64; 2]> {
+        self.payload_range.as_deref().map(pair)
+    }
+
+    /// The friction scale's range, if drawn.
+    pub fn friction(&self) -> Option<[f64; 2]> {
+        self.friction_range.as_deref().map(pair)
+    }
+}
+
+/// `--payload-range` and `--friction-range`, each LOW < HIGH (their bounds are the parsers').
+fn check_plant_ranges(payload: Option<[f64; 2]>, friction: Option<[f64; 2]>) -> Result<()> {
+    for (flag, range) in [("--payload-range", payload), ("--friction-range", friction)] {
+        if let Some([lo, hi]) = range {
+            ensure!(lo < hi, "{flag} {lo} {hi}: expected LOW < HIGH");
+        }
+    }
+    Ok(())
+}
+
+/// `[LOW, HIGH]` of a two-valued flag (clap gives exactly two).
+fn pair(v: &[f64]) -> [f64; 2] {
+    [v[0], v[1]]
 }
 
 /// Monte Carlo over random DH factors, on every core; writes sweep.json and the figures (a
 /// shard's: its sweep.json only, the figures come with the merge).
 pub fn sweep(o: &SweepOptions) -> Result<()> {
-    let [low, high] = o.factor_range;
+    let [low, high] = o.factor_range();
     ensure!(low < high, "--factor-range {low} {high}: expected LOW < HIGH");
     if let Some(shard) = o.shard {
         ensure!(shard.count <= o.trials, "--shard {shard}: more shards than the {} trials", o.trials);
     }
-    check_plant_ranges(o.payload_range, o.friction_range)?;
+    check_plant_ranges(o.plant.payload(), o.plant.friction())?;
     let scenario = load(&o.scenario, o.reading, &o.set)?;
-    let id = sweep::SweepId::new(&scenario, o.trials, o.seed, o.factor_range).with_plant(
-        o.payload_range,
-        o.friction_range,
+    let id = sweep::SweepId::new(&scenario, o.trials, o.seed, [low, high]).with_plant(
+        o.plant.payload(),
+        o.plant.friction(),
         scenario.duration_s,
     );
     let slice = o.shard.map_or(0..o.trials, |s| s.trials(o.trials));
@@ -174,16 +230,6 @@ pub fn sweep(o: &SweepOptions) -> Result<()> {
     let summary = sweep::sweep(&scenario, id, o.shard, |done, _| progress.set(done as u64))?;
     progress.finish();
     write_sweep(&summary, &o.out, o.shard.is_none())
-}
-
-/// `--payload-range` and `--friction-range`, each LOW < HIGH (their bounds are the parsers').
-fn check_plant_ranges(payload: Option<[f64; 2]>, friction: Option<[f64; 2]>) -> Result<()> {
-    for (flag, range) in [("--payload-range", payload), ("--friction-range", friction)] {
-        if let Some([lo, hi]) = range {
-            ensure!(lo < hi, "{flag} {lo} {hi}: expected LOW < HIGH");
-        }
-    }
-    Ok(())
 }
 
 /// `puma-sim merge`: the shards' sweep.json files (a folder each), joined into one sweep.

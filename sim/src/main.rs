@@ -2,7 +2,7 @@
 //! command line; [`sim::commands`] runs each subcommand.
 
 use clap::Parser;
-use sim::{commands, sweep, tune};
+use sim::{commands, tune};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -33,41 +33,7 @@ enum Command {
     },
     /// Monte Carlo over random DH factors in [0.5, 1.5] (or --factor-range), on every core;
     /// writes sweep.json and figures.
-    Sweep {
-        /// A, B, C, D, E, D-torque, or a path to a scenario TOML file.
-        scenario: String,
-        /// The range every factor is drawn from: LOW HIGH, with 0 < LOW < HIGH <= 10.
-        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::factor,
-              default_values_t = sweep::DEFAULT_FACTOR_RANGE)]
-        factor_range: Vec<f64>,
-        /// Also draw each trial's payload (kg, at the wrist centre), picked up at a random time
-        /// in the run's second half: LOW HIGH, from 0 to 10.
-        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::payload)]
-        payload_range: Option<Vec<f64>>,
-        /// Also draw each trial's friction scale (viscous and Coulomb together, every joint):
-        /// LOW HIGH, from 0 to 10.
-        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::friction)]
-        friction_range: Option<Vec<f64>>,
-        /// Number of trials.
-        #[arg(long, default_value_t = 100, value_parser = commands::at_least_one)]
-        trials: usize,
-        /// Seed of the DH-factor draws.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Output folder.
-        #[arg(long)]
-        out: PathBuf,
-        /// Where X comes from, sensor or model (overrides controller.reading).
-        #[arg(long)]
-        reading: Option<afc::Reading>,
-        /// Override a scenario key (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// Run only shard I of N (1-based: a contiguous slice of the trials, the same trials
-        /// whatever N is), for `puma-sim merge` to join; writes sweep.json without figures.
-        #[arg(long, value_name = "I/N")]
-        shard: Option<sim::sweep::Shard>,
-    },
+    Sweep(commands::SweepOptions),
     /// Join the shards of a sweep (`sweep --shard I/N`, a folder each, in any order) into the
     /// sweep it would have been unsharded: the same trials to the bit; writes sweep.json and figures.
     Merge {
@@ -106,18 +72,10 @@ enum Command {
         /// Seed of the held-out draws (must differ from --seed).
         #[arg(long, default_value_t = 1000)]
         holdout_seed: u64,
-        /// Train and hold out on draws of the payload too, as `sweep --payload-range` draws them.
-        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::payload)]
-        payload_range: Option<Vec<f64>>,
-        /// Train and hold out on draws of the friction scale too, as `sweep --friction-range`.
-        #[arg(long, num_args = 2, value_names = ["LOW", "HIGH"], value_parser = commands::friction)]
-        friction_range: Option<Vec<f64>>,
+        /// Train and hold out on draws of the plant too, as `sweep` draws them.
+        #[command(flatten)]
+        plant: commands::PlantRanges,
     },
-}
-
-/// `[LOW, HIGH]` of a two-valued flag (clap gives exactly two).
-fn pair(v: Vec<f64>) -> [f64; 2] {
-    [v[0], v[1]]
 }
 
 fn main() -> ExitCode {
@@ -132,55 +90,24 @@ fn main() -> ExitCode {
                 figures: !no_figures,
             })
         }
-        Command::Sweep {
-            scenario,
-            factor_range,
-            payload_range,
-            friction_range,
-            trials,
-            seed,
-            out,
-            reading,
-            set,
-            shard,
-        } => commands::sweep(&commands::SweepOptions {
-            scenario,
-            factor_range: pair(factor_range),
-            payload_range: payload_range.map(pair),
-            friction_range: friction_range.map(pair),
-            trials,
-            seed,
-            out,
-            reading,
-            set,
-            shard,
-        }),
+        Command::Sweep(options) => commands::sweep(&options),
         Command::Merge { shards, out } => commands::merge(&shards, &out),
-        Command::Tune {
-            scenario,
-            out,
-            train,
-            seed,
-            random,
-            refine,
-            holdout,
-            holdout_seed,
-            payload_range,
-            friction_range,
-        } => commands::tune(
-            &scenario,
-            &out,
-            tune::Options {
-                train,
-                seed,
-                random,
-                refine,
-                holdout,
-                holdout_seed,
-                payload_range: payload_range.map(pair),
-                friction_range: friction_range.map(pair),
-            },
-        ),
+        Command::Tune { scenario, out, train, seed, random, refine, holdout, holdout_seed, plant } => {
+            commands::tune(
+                &scenario,
+                &out,
+                tune::Options {
+                    train,
+                    seed,
+                    random,
+                    refine,
+                    holdout,
+                    holdout_seed,
+                    payload_range: plant.payload(),
+                    friction_range: plant.friction(),
+                },
+            )
+        }
     };
     match done {
         Ok(()) => ExitCode::SUCCESS,
