@@ -88,15 +88,22 @@ fn tune_writes_a_scenario_whose_held_out_rate_a_sweep_reproduces() {
     let file = out_dir.join("D-tuned.toml");
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.starts_with("# Written by `puma-sim tune D"), "{text}");
-    let sweep_dir = dir("tune-check");
-    let out = puma_sim(&["sweep", file.to_str().unwrap(), "--trials", "6", "--seed", "11"], &sweep_dir);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let sweep = json(sweep_dir.join("sweep.json"));
+    let sweep = sweep_of(&file, &["--trials", "6", "--seed", "11"], &result);
     assert_eq!(sweep["scenario"], "D-tuned");
     assert_eq!(sweep["success_rate"], result["holdout"]["success_rate"]);
-    assert_eq!(sweep["trial"], result["holdout_trials"]);
     std::fs::remove_dir_all(out_dir).ok();
+}
+
+/// `puma-sim sweep FILE ARGS`, which must run tune's held-out trials (`result`) again, to the
+/// bit; its sweep.json.
+fn sweep_of(file: &Path, args: &[&str], result: &serde_json::Value) -> serde_json::Value {
+    let sweep_dir = dir(&format!("tune-check-{}", file.file_stem().unwrap().to_string_lossy()));
+    let out = puma_sim(&[&["sweep", file.to_str().unwrap()], args].concat(), &sweep_dir);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let sweep = json(sweep_dir.join("sweep.json"));
+    assert_eq!(sweep["trial"], result["holdout_trials"]);
     std::fs::remove_dir_all(sweep_dir).ok();
+    sweep
 }
 
 #[test]
@@ -124,15 +131,8 @@ fn tune_trains_and_holds_out_on_the_plants_a_sweep_draws() {
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.contains("--payload-range 0 2.5 --friction-range 0.5 1.5`"), "{text}");
     assert!(text.contains("draws of the DH factors, a payload in [0, 2.5] kg"), "{text}");
-    let sweep_dir = dir("tune-plant-check");
-    let mut args = vec!["sweep", file.to_str().unwrap(), "--trials", "4", "--seed", "12"];
-    args.extend(plant);
-    let out = puma_sim(&args, &sweep_dir);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let sweep = json(sweep_dir.join("sweep.json"));
-    assert_eq!(sweep["trial"], result["holdout_trials"]);
+    sweep_of(&file, &[&["--trials", "4", "--seed", "12"][..], &plant].concat(), &result);
     std::fs::remove_dir_all(out_dir).ok();
-    std::fs::remove_dir_all(sweep_dir).ok();
 }
 
 #[test]
