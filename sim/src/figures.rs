@@ -50,11 +50,13 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     ((x0, x1.max(x0 + 1e-9)), (y0 - pad, y1 + pad))
 }
 
-/// A tick label with as many decimals as the axis's span needs, and no "-0.0": plotters'
-/// default prints the float noise of a tick at zero as "-0.0".
+/// A tick label with as many decimals as the ticks' step needs, and no "-0.0": plotters'
+/// default prints the float noise of a tick at zero as "-0.0". Plotters puts up to ten labels
+/// on an axis, so the step is a tenth of the span or more (0.5 s over 5 s: one decimal, or
+/// two ticks read "4" and "4").
 fn tick_label(v: f64, span: f64) -> String {
     let span = if span.is_finite() && span > 0.0 { span } else { 1.0 };
-    let decimals = (-(span / 5.0).log10().floor()).clamp(0.0, 6.0) as usize;
+    let decimals = (-(span / 10.0).log10().floor()).clamp(0.0, 6.0) as usize;
     let text = format!("{v:.decimals$}");
     if text.starts_with('-') && text[1..].chars().all(|c| c == '0' || c == '.') {
         text[1..].to_owned()
@@ -310,22 +312,44 @@ pub fn draw_all(
     Ok(files)
 }
 
-/// The task error through a payload's pick-up at `at_s`, as `pick_up.png`: log10 of its norm
-/// (mm) from a second before to four seconds after, beside the 0.1 mm line.
+/// Through a payload's pick-up at `at_s`, as `pick_up.png`, from 1 s before to 4 s after: above,
+/// log10 of the task error's norm (mm, floored at 1e-9) against the 0.1 mm line; below, how far
+/// each joint's "zero" rule centre (the one the effort at rest comes from) has moved since the
+/// pick-up, as the law takes up the new load.
 pub fn pick_up_figure(dir: &Path, trace: &[TraceRow], at_s: f64) -> Result<PathBuf> {
     let window: Vec<TraceRow> =
         trace.iter().filter(|r| r.t >= at_s - 1.0 && r.t <= at_s + 4.0).copied().collect();
     let error = series(&window, "|E| (true)", |r| (1e3 * r.task_error().norm()).max(1e-9).log10());
     let (t0, t1) = (window.first().map_or(at_s, |r| r.t), window.last().map_or(at_s, |r| r.t));
     let line = Series { label: "0.1 mm".into(), points: vec![(t0, -1.0), (t1, -1.0)] };
+    // The centres at the pick-up: the last row before it.
+    let zero = afc::fuzzy::ZERO_RULE;
+    let at =
+        window.iter().rfind(|r| r.t < at_s).or(window.first()).map_or([0.0; 3], |r| r.theta.map(|t| t[zero]));
+    let moved: Vec<Series> = (0..3)
+        .map(|j| series(&window, format!("joint {}", j + 1), move |r| r.theta[j][zero] - at[j]))
+        .collect();
     let path = dir.join("pick_up.png");
-    line_chart(
-        &path,
-        &format!("Task error through the pick-up at {at_s} s"),
-        "t (s)",
-        "log10 of the error (mm)",
-        &[error, line],
-    )?;
+    {
+        let root = BitMapBackend::new(&path, (SIZE.0, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        let (top, bottom) = root.split_vertically(500);
+        draw_lines(
+            &top,
+            &format!("Task error through the pick-up at {at_s} s"),
+            "t (s)",
+            "log10 of the error (mm)",
+            &[error, line],
+        )?;
+        draw_lines(
+            &bottom,
+            "The law re-adapting: the zero rule's centre since the pick-up",
+            "t (s)",
+            "theta_Z - theta_Z(pick-up) (V or N m)",
+            &moved,
+        )?;
+        root.present().with_context(|| format!("writing {}", path.display()))?;
+    }
     Ok(path)
 }
 
@@ -486,4 +510,22 @@ fn success_in_bins(
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn ticks_a_tenth_of_the_span_apart_read_differently() {
+        for span in [0.3, 1.0, 2.0, 5.0, 7.0, 10.0, 37.0, 5000.0] {
+            let step = span / 10.0;
+            let labels: Vec<String> = (0..=10).map(|k| tick_label(4.0 + k as f64 * step, span)).collect();
+            for pair in labels.windows(2) {
+                assert_ne!(pair[0], pair[1], "span {span}: {labels:?}");
+            }
+        }
+        assert_eq!(tick_label(-1e-17, 1.0), "0.0");
+        assert_eq!(tick_label(4.5, 5.0), "4.5");
+    }
 }
