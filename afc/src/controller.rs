@@ -330,6 +330,19 @@ impl Controller {
         Ok(())
     }
 
+    /// Changes live settings ([`crate::live`]) between two steps: the configuration it makes
+    /// is checked as [`Self::new`] checks one and `P` solved again, then taken whole; refused,
+    /// nothing changes. The learned state (rule centres, model, steps) is kept. Never
+    /// allocates: a real-time loop may call it between cycles.
+    pub fn change(&mut self, change: &crate::live::Change) -> Result<(), ConfigError> {
+        let config = change.applied_to(&self.config);
+        config.validate()?;
+        let lyapunov = Lyapunov::solve(config.k1, config.k2, config.q)?;
+        self.config = config;
+        self.lyapunov = lyapunov;
+        Ok(())
+    }
+
     /// The task-space law's errors: `E` and `Edot` in task space, taken to the joints through
     /// `Jhat^-1` into `out`, and the scalar each joint's adaptation follows (`Jhat^T (E p12 +
     /// Edot p22)` for the improved law, `e p12 + edot p22` otherwise); `None`, flagged, for a

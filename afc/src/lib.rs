@@ -9,7 +9,8 @@
 //! - [`config`], the one configuration, validated once, with the paper's presets;
 //! - [`controller`], the lifecycle: [`Controller::new`] (configure, may fail), then
 //!   [`Controller::step`] every period (never fails, never allocates), with
-//!   [`Controller::reset`], [`Controller::snapshot`] and [`Controller::restore`];
+//!   [`Controller::reset`], [`Controller::snapshot`] and [`Controller::restore`], and
+//!   [`Controller::change`] of the [`live`] settings between steps;
 //! - [`estimator`], beyond the paper: the arm's lengths learned online (a gradient law with
 //!   projection on the wrist centre, linear in the lengths);
 //! - [`link`], the pure logic of a controller's link to its plant (acquire, lock, stale, lost,
@@ -30,6 +31,7 @@ mod error;
 pub mod estimator;
 pub mod fuzzy;
 pub mod link;
+pub mod live;
 pub mod lyapunov;
 mod math;
 pub mod reference;
@@ -40,5 +42,6 @@ pub use controller::{Controller, Flags, Input, Output, SampleClock, Snapshot};
 pub use error::{ConfigError, RestoreError};
 pub use estimator::{EstimatorConfig, EstimatorKind};
 pub use kinematics::{Matrix3, Vector3};
+pub use live::Change;
 pub use lyapunov::Lyapunov;
 pub use reference::{CirclePhase, RefPoint, Reference};

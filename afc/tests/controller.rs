@@ -372,3 +372,79 @@ fn the_presets_are_the_paper_s_scenario_files() {
     );
     assert_eq!(scenario::Scenario::<scenario::DriveView>::load("D", &[]).unwrap().reference, CIRCLE);
 }
+
+#[test]
+fn a_live_change_before_the_first_step_is_the_configuration_from_the_start() {
+    let changed = Config {
+        gamma: 40.0,
+        q: [[3000.0, 0.0], [0.0, 20.0]],
+        adapt: [true, false, true],
+        ..Config::paper_d()
+    };
+    let mut a = Controller::new(changed).unwrap();
+    let mut b = Controller::new(Config::paper_d()).unwrap();
+    b.change(&afc::Change { gamma: Some(40.0), q: Some(changed.q), adapt: Some(changed.adapt) }).unwrap();
+    assert_eq!((b.config(), b.lyapunov()), (a.config(), a.lyapunov()));
+    let mut input = on_circle(Vector3::new(-0.01, 0.005, 0.002));
+    for k in 0..200 {
+        input.reference = CIRCLE.at(k as f64 * 1e-3);
+        assert_eq!(a.step(&input), b.step(&input), "step {k}");
+    }
+    assert_eq!(a.theta(), b.theta());
+}
+
+#[test]
+fn a_live_change_keeps_the_learned_state_and_takes_effect_at_the_next_step() {
+    let mut a = Controller::new(Config::paper_d()).unwrap();
+    let mut input = on_circle(Vector3::new(-0.01, 0.005, 0.0));
+    for k in 0..50 {
+        input.reference = CIRCLE.at(k as f64 * 1e-3);
+        a.step(&input);
+    }
+    let learned = *a.theta();
+    // A doubled gamma doubles the next step's adaptation (to the rounding of the centres), the
+    // effort being from the centres before it.
+    let mut b = a.clone();
+    b.change(&afc::Change { gamma: Some(2.0 * a.config().gamma), ..Default::default() }).unwrap();
+    assert_eq!((b.theta(), b.cycles()), (&learned, 50));
+    input.reference = CIRCLE.at(0.05);
+    let (out_a, out_b) = (a.step(&input), b.step(&input));
+    assert_eq!(out_a.effort, out_b.effort);
+    for j in 0..3 {
+        for r in 0..RULES {
+            let (da, db) = (a.theta()[j][r] - learned[j][r], b.theta()[j][r] - learned[j][r]);
+            assert!(
+                (db - 2.0 * da).abs() <= 1e-14 * learned[j][r].abs().max(1.0),
+                "joint {j} rule {r}: {da} then {db}"
+            );
+        }
+    }
+    // Switching a joint's adaptation off freezes its centres, and only its.
+    b.change(&afc::Change { adapt: Some([true, false, true]), ..Default::default() }).unwrap();
+    let before = *b.theta();
+    input.reference = CIRCLE.at(0.051);
+    b.step(&input);
+    assert_eq!(b.theta()[1], before[1]);
+    assert_ne!(b.theta()[0], before[0]);
+}
+
+#[test]
+fn a_refused_live_change_names_the_setting_and_changes_nothing() {
+    let mut c = Controller::new(Config::paper_d()).unwrap();
+    let (config, lyapunov) = (*c.config(), *c.lyapunov());
+    let not_pd = afc::Change { gamma: Some(40.0), q: Some([[1.0, 2.0], [2.0, 1.0]]), ..Default::default() };
+    assert_eq!(c.change(&not_pd).unwrap_err().key(), Some("q"));
+    let negative = afc::Change { gamma: Some(-1.0), ..Default::default() };
+    assert_eq!(c.change(&negative).unwrap_err().key(), Some("gamma"));
+    let nan = afc::Change { gamma: Some(f64::NAN), ..Default::default() };
+    assert_eq!(c.change(&nan).unwrap_err().key(), Some("gamma"));
+    // The gamma of the refused change with a bad Q was not taken either.
+    assert_eq!((*c.config(), *c.lyapunov()), (config, lyapunov));
+    // The settings that give the learned state its meaning are named, with why.
+    for key in ["a_rad", "b_rad_s", "law", "k1", "dh_factors", "effort_limit", "period_s"] {
+        assert!(afc::live::fixed_while_running(key).is_some_and(|why| why.len() > 20), "{key}");
+    }
+    for key in afc::live::LIVE_KEYS {
+        assert_eq!(afc::live::fixed_while_running(key), None, "{key}");
+    }
+}

@@ -1,9 +1,9 @@
-//! `Controller::step` and `Link::cycle` never touch the heap, for every law and both readings,
-//! the kinematic estimator on and off, bad inputs included: counted by a global allocator over
-//! 30 000 steps.
+//! `Controller::step`, `Controller::change` and `Link::cycle` never touch the heap, for every
+//! law and both readings, the kinematic estimator on and off, bad inputs and live changes (taken
+//! and refused) included: counted by a global allocator over 30 000 steps.
 
 use afc::link::{Link, LinkSettings, PlantSample, Timing};
-use afc::{Config, Controller, Input, Law, Reading, Reference};
+use afc::{Change, Config, Controller, Input, Law, Reading, Reference};
 use kinematics::{ArmGeometry, IkBranch, Vector3};
 use realtime::alloc_counter::{CountingAllocator, allocations};
 
@@ -53,6 +53,14 @@ fn step_and_link_cycle_do_not_allocate() {
             if k % 100 == 0 {
                 c.step(&Input { q: Vector3::repeat(f64::NAN), ..input });
                 c.step(&Input { dt_s: 0.0, ..input });
+                // A live change between steps, and a refused one (Q not positive definite).
+                let gamma = if k % 200 == 0 { 30.0 } else { 20.0 };
+                let _ = c.change(&Change {
+                    gamma: Some(gamma),
+                    adapt: Some([true, k % 300 != 0, true]),
+                    ..Change::default()
+                });
+                let _ = c.change(&Change { q: Some([[1.0, 2.0], [2.0, 1.0]]), ..Change::default() });
             }
         }
         // The link: a fresh sample most cycles, none every 10th, a bad one every 13th.
