@@ -51,6 +51,26 @@ impl Change {
     }
 }
 
+/// `gamma = 40, q = [[1000, 0], [0, 5]], adapt = [true, false, true]`: the keys it sets, as a
+/// scenario's `set` writes them.
+impl core::fmt::Display for Change {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let mut sep = "";
+        if let Some(gamma) = self.gamma {
+            write!(f, "gamma = {gamma}")?;
+            sep = ", ";
+        }
+        if let Some([[a, b], [c, d]]) = self.q {
+            write!(f, "{sep}q = [[{a}, {b}], [{c}, {d}]]")?;
+            sep = ", ";
+        }
+        if let Some([x, y, z]) = self.adapt {
+            write!(f, "{sep}adapt = [{x}, {y}, {z}]")?;
+        }
+        Ok(())
+    }
+}
+
 /// Why the controller setting `key` (a `[controller]` key, e.g. `a_rad`) cannot change while it
 /// runs; `None` for a live key ([`LIVE_KEYS`]) and for a key the configuration does not have.
 pub fn fixed_while_running(key: &str) -> Option<&'static str> {

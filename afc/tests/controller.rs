@@ -444,6 +444,8 @@ fn a_refused_live_change_names_the_setting_and_changes_nothing() {
     for key in ["a_rad", "b_rad_s", "law", "k1", "dh_factors", "effort_limit", "period_s"] {
         assert!(afc::live::fixed_while_running(key).is_some_and(|why| why.len() > 20), "{key}");
     }
+    let shown = afc::Change { gamma: Some(40.0), adapt: Some([true, false, true]), ..Default::default() };
+    assert_eq!(shown.to_string(), "gamma = 40, adapt = [true, false, true]");
     for key in afc::live::LIVE_KEYS {
         assert_eq!(afc::live::fixed_while_running(key), None, "{key}");
     }

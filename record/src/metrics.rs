@@ -120,6 +120,21 @@ pub struct Summary {
     /// What a payload picked up during the run cost; null without one (or in joint space).
     #[serde(default)]
     pub pick_up: Option<PickUpError>,
+    /// The live changes made during the run, in order (`gamma`, `q` and `p_n` above are the
+    /// values it started with); absent from a run without any.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub parameter_changes: Vec<ParameterChange>,
+}
+
+/// A change of the controller's live settings, as it took effect.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct ParameterChange {
+    /// The period it took effect in, from 0: the first step with the new values.
+    pub cycle: u64,
+    /// That period's sample time (plant time, s).
+    pub t_s: f64,
+    /// What changed.
+    pub set: afc::Change,
 }
 
 /// The error a payload picked up during the run caused (`plant.payload_*`).
@@ -286,6 +301,7 @@ pub struct Summariser {
     window_capacity: usize,
     estimation: Option<EstimationTracker>,
     pick_up: Option<PickUpTracker>,
+    changes: Vec<ParameterChange>,
 }
 
 impl Summariser {
@@ -331,7 +347,13 @@ impl Summariser {
                 last_above: None,
                 rows: 0,
             }),
+            changes: Vec::new(),
         }
+    }
+
+    /// Notes a live change that took effect at `cycle`, whose sample is at `t_s`.
+    pub fn changed(&mut self, cycle: u64, t_s: f64, set: afc::Change) {
+        self.changes.push(ParameterChange { cycle, t_s, set });
     }
 
     /// Rows seen.
@@ -461,6 +483,7 @@ impl Summariser {
                 fit_error_final_m: e.fit_error_m,
             }),
             pick_up: self.pick_up.and_then(|p| p.result(cfg.period_s, simulated_s)),
+            parameter_changes: self.changes.clone(),
         }
     }
 }

@@ -375,6 +375,28 @@ struct ScenarioFile<P> {
     reference: Reference,
     controller: Config,
     plant: P,
+    #[serde(default)]
+    events: Vec<EventFile>,
+}
+
+/// `[[events]]`: `at_s = 5.0`, `set = { gamma = 40 }`. `set` is read as a table first, so that
+/// a key that cannot change while running is refused naming why, not as merely unknown.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EventFile {
+    at_s: f64,
+    set: toml::Table,
+}
+
+/// A change of the controller's live settings scheduled in the scenario (`[[events]]`): made
+/// before the first period whose sample is at or after `at_s` (plant time), in the simulator
+/// and in the trio alike.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduledChange {
+    /// When (plant time, s).
+    pub at_s: f64,
+    /// What changes.
+    pub change: afc::Change,
 }
 
 /// A checked scenario, ready to run.
@@ -400,6 +422,9 @@ pub struct Scenario<P> {
     pub q0: Vector3,
     /// The overrides that were applied, as given.
     pub overrides: Vec<String>,
+    /// The live changes scheduled, in time order; each one checked on the configuration the
+    /// ones before it make.
+    pub events: Vec<ScheduledChange>,
 }
 
 /// The largest scenario file read (1 MiB; the built-in ones are about 3 kB): a larger file,
@@ -581,6 +606,7 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
     let mut controller = f.controller;
     controller.effort_limit = controller.effort_limit.or_else(|| plant.effort_limit());
     controller.validate().map_err(|e| component("controller", e))?;
+    let events = events(source, &f.events, f.duration_s, controller)?;
     if let Some(limits) = plant.joint_limits() {
         check_path(&f.reference, branch, f.duration_s, f.controller.period_s, &limits)
             .map_err(|(time_s, why)| ScenarioError::Path { file: source.to_owned(), time_s, why })?;
@@ -596,5 +622,81 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         branch,
         q0,
         overrides: Vec::new(),
+        events,
     })
+}
+
+/// Checks `[[events]]`: each in `[0, duration)`, in time order, setting only live keys, and
+/// each change valid on the configuration the ones before it make (as `Controller::change`
+/// checks it).
+fn events(
+    source: &str,
+    files: &[EventFile],
+    duration_s: f64,
+    mut config: Config,
+) -> Result<Vec<ScheduledChange>, ScenarioError> {
+    let mut events = Vec::with_capacity(files.len());
+    let mut last_s = 0.0;
+    for (i, e) in files.iter().enumerate() {
+        let key = |k: &str| format!("events[{i}].{k}");
+        if !(e.at_s.is_finite() && e.at_s >= last_s && e.at_s < duration_s) {
+            return Err(ScenarioError::OutOfRange {
+                file: source.to_owned(),
+                line: None,
+                key: key("at_s"),
+                value: format!("{}", e.at_s),
+                expected: format!("in time order, from {last_s} s to before duration_s = {duration_s} s"),
+            });
+        }
+        last_s = e.at_s;
+        for name in e.set.keys() {
+            if let Some(why) = afc::live::fixed_while_running(name) {
+                return Err(ScenarioError::Incompatible {
+                    file: source.to_owned(),
+                    line: None,
+                    key: key(&format!("set.{name}")),
+                    value: e.set[name].to_string(),
+                    why: format!("cannot change while the controller runs: {why}"),
+                });
+            }
+        }
+        let change: afc::Change =
+            toml::Value::Table(e.set.clone()).try_into().map_err(|err: toml::de::Error| {
+                ScenarioError::Parse {
+                    file: source.to_owned(),
+                    message: format!(
+                        "`{}`: {} (live settings: {})",
+                        key("set"),
+                        err.message(),
+                        afc::live::LIVE_KEYS.join(", ")
+                    ),
+                }
+            })?;
+        if change.is_empty() {
+            return Err(ScenarioError::Parse {
+                file: source.to_owned(),
+                message: format!(
+                    "`{}` sets nothing (live settings: {})",
+                    key("set"),
+                    afc::live::LIVE_KEYS.join(", ")
+                ),
+            });
+        }
+        config = change.applied_to(&config);
+        config.validate().map_err(|e| match e {
+            afc::ConfigError::OutOfRange { key: k, value, expected } => ScenarioError::OutOfRange {
+                file: source.to_owned(),
+                line: None,
+                key: key(&format!("set.{k}")),
+                value: format!("{value}"),
+                expected: expected.to_owned(),
+            },
+            other => ScenarioError::Parse {
+                file: source.to_owned(),
+                message: format!("`{}`: {other}", key("set")),
+            },
+        })?;
+        events.push(ScheduledChange { at_s: e.at_s, change });
+    }
+    Ok(events)
 }

@@ -185,3 +185,44 @@ fn an_unknown_scenario_is_named() {
     let e = Scenario::load("Z", &[]).unwrap_err().to_string();
     assert!(e.contains("unknown scenario `Z`"), "{e}");
 }
+
+#[test]
+fn scheduled_changes_are_read_in_order_and_checked_on_the_configuration_before_them() {
+    let with = |events: &str| format!("{GOOD}\n{events}");
+    let text = with(
+        "[[events]]\nat_s = 2.0\nset = { gamma = 40.0 }\n\n[[events]]\nat_s = 5.0\nset = { q = [[1000.0, 0.0], [0.0, 5.0]], adapt = [true, false, true] }\n",
+    );
+    let s = Scenario::parse("d.toml", &text, &[]).unwrap();
+    assert_eq!(s.events.len(), 2);
+    assert_eq!((s.events[0].at_s, s.events[0].change.gamma, s.events[0].change.q), (2.0, Some(40.0), None));
+    assert_eq!(s.events[1].change.adapt, Some([true, false, true]));
+    // The controller's view reads the same events.
+    assert_eq!(ControllerView::parse("d.toml", &text, &[]).unwrap().events, s.events);
+    assert!(Scenario::parse("d.toml", GOOD, &[]).unwrap().events.is_empty());
+
+    let refused = |events: &str| Scenario::parse("bad.toml", &with(events), &[]).unwrap_err().to_string();
+    // A setting that gives the learned state its meaning is refused, naming why.
+    let e = refused("[[events]]\nat_s = 1.0\nset = { a_rad = 0.5 }");
+    assert!(
+        e.contains("events[0].set.a_rad") && e.contains("cannot change while the controller runs"),
+        "{e}"
+    );
+    assert!(e.contains("partition"), "{e}");
+    for (events, key) in [
+        ("[[events]]\nat_s = 1.0\nset = { gama = 40.0 }", "gama"),
+        ("[[events]]\nat_s = 1.0\nset = { gamma = -1.0 }", "events[0].set.gamma"),
+        ("[[events]]\nat_s = 1.0\nset = { q = [[1.0, 2.0], [2.0, 1.0]] }", "events[0].set.q"),
+        ("[[events]]\nat_s = 1.0\nset = {}", "sets nothing"),
+        ("[[events]]\nat_s = 11.0\nset = { gamma = 1.0 }", "events[0].at_s"),
+        ("[[events]]\nat_s = nan\nset = { gamma = 1.0 }", "events[0].at_s"),
+        (
+            "[[events]]\nat_s = 3.0\nset = { gamma = 1.0 }\n[[events]]\nat_s = 2.0\nset = { gamma = 2.0 }",
+            "events[1].at_s",
+        ),
+        ("[[events]]\nset = { gamma = 1.0 }", "at_s"),
+        ("[[events]]\nat_s = 1.0\nset = { gamma = 1.0 }\nwhen = 2", "when"),
+    ] {
+        let e = refused(events);
+        assert!(e.contains(key) && e.starts_with("bad.toml"), "expected `{key}` in: {e}");
+    }
+}

@@ -99,6 +99,9 @@ fn report_run(scenario: &Scenario, s: &record::Summary, writing_s: f64, drawing_
             p.peak_error_m * 1e3
         );
     }
+    for c in &s.parameter_changes {
+        eprintln!("  live change at cycle {} (t = {:.3} s): {}", c.cycle, c.t_s, c.set);
+    }
     eprintln!(
         "  max |voltage| {:?} V, max |torque| {:?} N m, stable: {} {:?}",
         s.voltage_v.max_abs.map(|v| (v * 10.0).round() / 10.0),

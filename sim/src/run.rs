@@ -170,6 +170,8 @@ pub struct Stepper<'p> {
     sample: plant::PlantSample,
     clock: afc::SampleClock,
     k: usize,
+    /// The next of the scenario's scheduled changes.
+    next_event: usize,
     periods: usize,
     duration_s: f64,
     failure: Option<String>,
@@ -198,6 +200,7 @@ impl<'p> Stepper<'p> {
             limits: scenario.plant.enforced_limits(),
             clock: afc::SampleClock::new(),
             k: 0,
+            next_event: 0,
             periods: periods(scenario, Some(duration_s)),
             duration_s,
             failure: None,
@@ -249,6 +252,10 @@ impl<'p> Stepper<'p> {
         if self.k >= self.periods || self.failure.is_some() {
             return None;
         }
+        self.make_scheduled_changes();
+        if self.failure.is_some() {
+            return None;
+        }
         let sample = &self.sample;
         let dt_s = self.clock.dt(sample.time_s, self.scenario.controller.period_s);
         let PathPoint { reference, q_ref, .. } = self.point();
@@ -296,6 +303,21 @@ impl<'p> Stepper<'p> {
         }
         self.summariser.push(&row);
         Some(row)
+    }
+
+    /// Makes the scenario's changes that are due at the current sample, before its step, as
+    /// the trio's controller does; one the controller refuses (a sweep's trial may make a
+    /// change that the file's own configuration allowed invalid) stops the run, naming it.
+    fn make_scheduled_changes(&mut self) {
+        let t = self.sample.time_s;
+        while let Some(event) = self.scenario.events.get(self.next_event).filter(|e| e.at_s <= t) {
+            if let Err(e) = self.controller.change(&event.change) {
+                self.failure = Some(format!("the change scheduled at t = {} s was refused: {e}", event.at_s));
+                return;
+            }
+            self.summariser.changed(self.k as u64, t, event.change);
+            self.next_event += 1;
+        }
     }
 
     /// The run's summary, as `puma-sim run` writes it (over the periods run).

@@ -140,6 +140,8 @@ pub fn summarise(
                 },
             })
         },
+        // The runs compared here schedule no live change.
+        parameter_changes: Vec::new(),
     }
 }
 
