@@ -457,6 +457,12 @@ impl Link {
         self.pending.filter(|s| !s.shutting_down).map(|s| (s.tick_epoch_ns, s.period_ns))
     }
 
+    /// The plant time of the sample the next cycle steps on, if there is one (a host makes its
+    /// changes due at that time before the cycle).
+    pub fn pending_time_s(&self) -> Option<f64> {
+        self.pending.filter(|s| !s.shutting_down).map(|s| s.time_s)
+    }
+
     /// One cycle: steps the controller on the newest sample offered, or holds; the reference is
     /// `reference` on the link's own clock (plant time since the first sample, outside pauses:
     /// see the module doc).

@@ -47,6 +47,9 @@ pub struct NodeSettings {
     pub kind: EffortKindWire,
     /// Artificial compute load per cycle (ns of busy work), for overload tests.
     pub extra_load_ns: u64,
+    /// The scenario's scheduled live changes (`[[events]]`), in time order: each made before
+    /// the first step on a sample at or after its time, as `puma-sim` makes it.
+    pub events: Vec<scenario::ScheduledChange>,
 }
 
 /// What can stop the node.
@@ -104,6 +107,8 @@ pub struct Node {
     newest_tick_ns: u64,
     settings: NodeSettings,
     receive_errors: u64,
+    /// The next of `settings.events`.
+    next_event: usize,
 }
 
 /// The core's view of a state sample.
@@ -152,6 +157,7 @@ impl Node {
             newest_tick_ns: 0,
             settings,
             receive_errors: 0,
+            next_event: 0,
         })
     }
 
@@ -189,6 +195,18 @@ impl Node {
         }
     }
 
+    /// Makes the scheduled changes due at the sample the cycle will step on, before the step.
+    /// They were checked at load on the configuration the ones before them make, so the
+    /// controller takes them; one it refused would be skipped, the running values kept.
+    /// Allocation-free.
+    fn make_due_changes(&mut self) {
+        let Some(t) = self.link.pending_time_s() else { return };
+        while let Some(event) = self.settings.events.get(self.next_event).filter(|e| e.at_s <= t) {
+            let _ = self.controller.change(&event.change);
+            self.next_event += 1;
+        }
+    }
+
     fn receive_error(&mut self, e: ReceiveError) {
         self.receive_errors += 1;
         if self.receive_errors < 5 {
@@ -199,6 +217,7 @@ impl Node {
     /// One cycle: drain, the link's cycle, publish command and telemetry.
     pub fn cycle(&mut self, deadline_ns: u64, wake_ns: u64, skipped: u64) -> Result<(), NodeError> {
         self.drain();
+        self.make_due_changes();
         let drained_ns = monotonic_ns();
         let timing = Timing { deadline_ns, wake_ns, skipped };
         let cycle = self.link.cycle(&mut self.controller, &self.reference, timing);

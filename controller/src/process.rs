@@ -93,18 +93,20 @@ fn restore(controller: &mut Controller, path: &std::path::Path, limits: Option<[
 }
 
 /// The node's settings from the options.
-fn settings(args: &RunArgs, offset_us: u64, period_s: f64, actuation: Actuation) -> NodeSettings {
+fn settings(args: &RunArgs, offset_us: u64, scenario: &Scenario<DriveView>) -> NodeSettings {
+    let period_s = scenario.controller.period_s;
     NodeSettings {
         wake: args.wake,
         offset_ns: offset_us * 1000,
         state_timeout_ns: (args.state_timeout_ms * 1e6).round() as u64,
         max_cycles: args.run.duration.map(|d| (d / period_s).round() as u64),
         startup_timeout_ns: (args.startup_timeout * 1e9) as u64,
-        kind: match actuation {
+        kind: match scenario.plant.actuation {
             Actuation::Voltage => EffortKindWire::Voltage,
             Actuation::Torque => EffortKindWire::Torque,
         },
         extra_load_ns: args.extra_load_us * 1000,
+        events: scenario.events.clone(),
     }
 }
 
@@ -141,7 +143,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let defaults = (!args.run.lockstep).then_some(RtOptions::CONTROLLER);
     let (rt, _rt_hold) = args.rt.apply("puma-controller", defaults).map_err(anyhow::Error::msg)?;
     let channels = Channels::open(&args.run.ns, Role::Controller)?;
-    let settings = settings(&args, offset_us, period_s, scenario.plant.actuation);
+    let settings = settings(&args, offset_us, &scenario);
     let mut node = Node::new(&channels, controller, scenario.reference, settings)?;
     if restored.as_ref().is_some_and(|r| r.ok) {
         // A restarted controller: the arm is wherever the last one left it.

@@ -301,6 +301,7 @@ pub struct Summariser {
     window_capacity: usize,
     estimation: Option<EstimationTracker>,
     pick_up: Option<PickUpTracker>,
+    events: Vec<scenario::ScheduledChange>,
     changes: Vec<ParameterChange>,
 }
 
@@ -347,13 +348,9 @@ impl Summariser {
                 last_above: None,
                 rows: 0,
             }),
-            changes: Vec::new(),
+            events: scenario.events.clone(),
+            changes: Vec::with_capacity(scenario.events.len()),
         }
-    }
-
-    /// Notes a live change that took effect at `cycle`, whose sample is at `t_s`.
-    pub fn changed(&mut self, cycle: u64, t_s: f64, set: afc::Change) {
-        self.changes.push(ParameterChange { cycle, t_s, set });
     }
 
     /// Rows seen.
@@ -361,8 +358,13 @@ impl Summariser {
         self.rows
     }
 
-    /// Adds a row.
+    /// Adds a row. The scenario's scheduled changes due at its time are noted at it: the
+    /// controller makes them before the step of the first sample at or after their time, in
+    /// the simulator and in the trio alike.
     pub fn push(&mut self, r: &TraceRow) {
+        while let Some(e) = self.events.get(self.changes.len()).filter(|e| e.at_s <= r.t) {
+            self.changes.push(ParameterChange { cycle: self.rows, t_s: r.t, set: e.change });
+        }
         if let Some(e) = self.estimation.as_mut() {
             e.push(r);
         }

@@ -306,7 +306,8 @@ impl<'p> Stepper<'p> {
     }
 
     /// Makes the scenario's changes that are due at the current sample, before its step, as
-    /// the trio's controller does; one the controller refuses (a sweep's trial may make a
+    /// the trio's controller does (the summariser notes them at the row); one the controller
+    /// refuses (a sweep's trial may make a
     /// change that the file's own configuration allowed invalid) stops the run, naming it.
     fn make_scheduled_changes(&mut self) {
         let t = self.sample.time_s;
@@ -315,7 +316,6 @@ impl<'p> Stepper<'p> {
                 self.failure = Some(format!("the change scheduled at t = {} s was refused: {e}", event.at_s));
                 return;
             }
-            self.summariser.changed(self.k as u64, t, event.change);
             self.next_event += 1;
         }
     }

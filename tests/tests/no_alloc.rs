@@ -1,9 +1,9 @@
 //! The real loop bodies do not allocate: plant tick (physics, e-stop and command drain, the
 //! drive link, state loan and send, the state_ready notification) and controller cycle (the
-//! wait for the state on its notification, state drain, step, command and telemetry send), over
-//! iceoryx2 0.9.3, for thousands of cycles after warm-up, counted by a global allocator on the
-//! loop's thread; e-stops are engaged and released by another process's worth of ports on
-//! another thread meanwhile.
+//! wait for the state on its notification, state drain, scheduled live changes, step, command
+//! and telemetry send), over iceoryx2 0.9.3, for thousands of cycles after warm-up, counted by a
+//! global allocator on the loop's thread; e-stops are engaged and released by another process's
+//! worth of ports on another thread meanwhile.
 
 use afc::Controller;
 use controller::{Node, NodeSettings, WakeOn};
@@ -47,6 +47,13 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
         startup_timeout_ns: 1_000_000_000,
         kind: EffortKindWire::Voltage,
         extra_load_ns: 0,
+        // Live changes inside the counted ticks (from about 0.4 s to 5.4 s).
+        events: (0..20)
+            .map(|k| scenario::ScheduledChange {
+                at_s: 0.5 + k as f64 * 0.2,
+                change: afc::Change { gamma: Some(20.0 + k as f64), ..Default::default() },
+            })
+            .collect(),
     };
     let mut runner = Node::new(&controller_channels, controller, scenario.reference, node_settings).unwrap();
     emulator.set_epoch(realtime::monotonic_ns());
@@ -120,6 +127,7 @@ fn plant_and_controller_loop_bodies_do_not_allocate() {
     assert_eq!(after - before, 0, "{} allocations in 5000 plant ticks and controller cycles", after - before);
     assert!(runner.report().link.cycles >= 5400 && emulator.report().ticks >= 5400);
     assert_eq!(runner.report().link.stale_state_cycles, 0, "every cycle had a fresh state");
+    assert_eq!(runner.controller().config().gamma, 39.0, "the last scheduled change was made");
     let kept = emulator::checkpoint::CheckpointFile::read(&checkpoint).unwrap().expect("a checkpoint");
     assert!(kept.ticks >= 5400, "the checkpoint followed the ticks: {}", kept.ticks);
     let _ = std::fs::remove_file(&checkpoint);

@@ -73,6 +73,19 @@ fn the_lockstep_trio_with_a_payload_picked_up_mid_run_equals_the_offline_simulat
 }
 
 #[test]
+fn the_lockstep_trio_with_live_changes_scheduled_mid_run_equals_the_offline_simulator() {
+    // The controller makes them before the step of the sample the simulator makes them at.
+    lockstep_equals_the_simulator(
+        PlantSide::Rust,
+        "lockstep-events",
+        &[
+            "--set",
+            "events=[{ at_s = 1.0, set = { gamma = 40.0 } }, { at_s = 2.0, set = { q = [[100000.0, 0.0], [0.0, 80.0]], adapt = [true, false, true] } }]",
+        ],
+    );
+}
+
+#[test]
 fn the_lockstep_trio_with_the_c_drive_bridge_equals_the_offline_simulator() {
     lockstep_equals_the_simulator(PlantSide::CBridge, "c-lockstep", &[]);
 }
@@ -120,6 +133,8 @@ fn lockstep_equals_the_simulator(side: PlantSide, name: &str, set: &[&str]) {
     // What a pick-up cost (null without one), as the simulator summarised it.
     let offline_summary = read_json(&sim_out.join("summary.json"));
     assert_eq!(summary["tracking"]["pick_up"], offline_summary["pick_up"]);
+    // The scheduled live changes (absent without any), at the same cycles.
+    assert_eq!(summary["tracking"]["parameter_changes"], offline_summary["parameter_changes"]);
     if !set.is_empty() {
         // The overrides reached both: without them the run is another one.
         let plain_out = out.join("sim-plain");
