@@ -44,7 +44,7 @@ fn main() {
     println!("cargo:rerun-if-changed=build.rs");
 }
 
-/// The version file `find_package(afc 0.3)` reads: compatible when the major versions are equal
+/// The version file `find_package(afc 0.4)` reads: compatible when the major versions are equal
 /// and (for a major version of 0, where every minor may break the ABI) the minor ones too, and
 /// the installed version is not older than the one asked for.
 fn cmake_version_file(version: &str) -> String {

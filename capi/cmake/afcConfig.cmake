@@ -1,7 +1,7 @@
 # The CMake package of libafc, the afc controller's C library (crate afc-capi).
 #
-#   find_package(afc 0.3 REQUIRED)                        # the controller
-#   find_package(afc 0.3 REQUIRED COMPONENTS emulator)    # and the parts a build may hold:
+#   find_package(afc 0.4 REQUIRED)                        # the controller
+#   find_package(afc 0.4 REQUIRED COMPONENTS emulator)    # and the parts a build may hold:
 #                                                         # scenario, emulator, wire
 #   target_link_libraries(my_controller PRIVATE afc::afc)         # libafc.so
 #   target_link_libraries(my_controller PRIVATE afc::afc_static)  # libafc.a

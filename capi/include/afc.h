@@ -26,7 +26,7 @@
 #define AFC_VERSION_MAJOR 0
 
 // The library's minor version.
-#define AFC_VERSION_MINOR 3
+#define AFC_VERSION_MINOR 4
 
 // The library's patch version.
 #define AFC_VERSION_PATCH 0
@@ -1163,7 +1163,7 @@ extern "C" {
 
 // The library's version, `MAJOR * 10000 + MINOR * 100 + PATCH` of the build that is running
 // (compare with `AFC_VERSION_*` of the header a host was compiled with); `text`, if not null,
-// receives the version and the parts built, e.g. "0.3.0 controller scenario emulator".
+// receives the version and the parts built, e.g. "0.4.0 controller scenario emulator".
 //
 // # Safety
 // `text` is null or writable for one pointer; the string it receives is static.
@@ -1250,6 +1250,31 @@ afc_status afc_step(struct afc_controller *controller,
 afc_status afc_reference_at(const struct afc_controller *controller,
                             double t_s,
                             struct afc_reference_point *out);
+
+// Sets the adaptation gain `gamma` of a running controller, from its next step on; the rule
+// centres are kept. `AFC_STATUS_CONFIG` (and nothing changes) unless finite and >= 0.
+// Allocation-free when accepted.
+//
+// # Safety
+// `controller` is null or a live handle, not stepped meanwhile by another thread.
+afc_status afc_controller_set_gamma(struct afc_controller *controller, double gamma);
+
+// Sets `Q` (row-major, 4 doubles) of a running controller and solves `P` again, from its next
+// step on; the rule centres are kept. `AFC_STATUS_CONFIG` (and nothing changes) unless
+// finite, symmetric and positive definite. Allocation-free when accepted.
+//
+// # Safety
+// `controller` is null or a live handle, not stepped meanwhile by another thread; `q` is null
+// or points to 4 doubles.
+afc_status afc_controller_set_q(struct afc_controller *controller, const double *q);
+
+// Sets which joints of a running controller adapt (3 bytes, non-zero: adapts), from its next
+// step on; a joint switched off keeps its rule centres where they are. Allocation-free.
+//
+// # Safety
+// `controller` is null or a live handle, not stepped meanwhile by another thread; `adapt` is
+// null or points to 3 bytes.
+afc_status afc_controller_set_adapt(struct afc_controller *controller, const uint8_t *adapt);
 
 // Back to the configured start: `theta0`, no steps, zero effort.
 //

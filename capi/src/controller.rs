@@ -12,6 +12,7 @@ use afc_core::{
     Vector3,
 };
 use afc_status::*;
+use std::ffi::CStr;
 #[cfg(feature = "scenario")]
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -515,6 +516,81 @@ pub unsafe extern "C" fn afc_reference_at(
     let p = reference.at(t_s);
     *out = afc_reference_point { pos: p.pos.into(), vel: p.vel.into(), acc: p.acc.into() };
     AFC_STATUS_OK
+}
+
+/// Makes a live change ([`afc_core::live`]) between steps: checked as
+/// [`afc_controller_new`] checks a configuration, then taken whole, the learned state kept; a
+/// refused one (`AFC_STATUS_CONFIG`, naming the key) changes nothing. Accepted, it does not
+/// allocate (a refusal formats its message for [`crate::afc_last_error`]).
+fn change(controller: *mut afc_controller, change: afc_core::Change, what: &'static CStr) -> afc_status {
+    // SAFETY: the caller's contract.
+    match unsafe { controller.as_mut() } {
+        Some(c) => match c.controller.change(&change) {
+            Ok(()) => AFC_STATUS_OK,
+            Err(e) => fail(AFC_STATUS_CONFIG, e),
+        },
+        None => fail_static(AFC_STATUS_NULL_POINTER, what),
+    }
+}
+
+/// Sets the adaptation gain `gamma` of a running controller, from its next step on; the rule
+/// centres are kept. `AFC_STATUS_CONFIG` (and nothing changes) unless finite and >= 0.
+/// Allocation-free when accepted.
+///
+/// # Safety
+/// `controller` is null or a live handle, not stepped meanwhile by another thread.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_controller_set_gamma(controller: *mut afc_controller, gamma: f64) -> afc_status {
+    change(
+        controller,
+        afc_core::Change { gamma: Some(gamma), ..Default::default() },
+        c"afc_controller_set_gamma: controller is null",
+    )
+}
+
+/// Sets `Q` (row-major, 4 doubles) of a running controller and solves `P` again, from its next
+/// step on; the rule centres are kept. `AFC_STATUS_CONFIG` (and nothing changes) unless
+/// finite, symmetric and positive definite. Allocation-free when accepted.
+///
+/// # Safety
+/// `controller` is null or a live handle, not stepped meanwhile by another thread; `q` is null
+/// or points to 4 doubles.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_controller_set_q(controller: *mut afc_controller, q: *const f64) -> afc_status {
+    if q.is_null() {
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_controller_set_q: q is null");
+    }
+    // SAFETY: 4 doubles, by the caller's contract.
+    let q = unsafe { core::slice::from_raw_parts(q, 4) };
+    let q = [[q[0], q[1]], [q[2], q[3]]];
+    change(
+        controller,
+        afc_core::Change { q: Some(q), ..Default::default() },
+        c"afc_controller_set_q: controller is null",
+    )
+}
+
+/// Sets which joints of a running controller adapt (3 bytes, non-zero: adapts), from its next
+/// step on; a joint switched off keeps its rule centres where they are. Allocation-free.
+///
+/// # Safety
+/// `controller` is null or a live handle, not stepped meanwhile by another thread; `adapt` is
+/// null or points to 3 bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn afc_controller_set_adapt(
+    controller: *mut afc_controller,
+    adapt: *const u8,
+) -> afc_status {
+    if adapt.is_null() {
+        return fail_static(AFC_STATUS_NULL_POINTER, c"afc_controller_set_adapt: adapt is null");
+    }
+    // SAFETY: 3 bytes, by the caller's contract.
+    let a = unsafe { core::slice::from_raw_parts(adapt, 3) };
+    change(
+        controller,
+        afc_core::Change { adapt: Some([a[0] != 0, a[1] != 0, a[2] != 0]), ..Default::default() },
+        c"afc_controller_set_adapt: controller is null",
+    )
 }
 
 /// Back to the configured start: `theta0`, no steps, zero effort.

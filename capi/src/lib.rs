@@ -66,7 +66,7 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 /// The library's major version (`afc_version`). 0: every minor version may break the ABI.
 pub const AFC_VERSION_MAJOR: u32 = 0;
 /// The library's minor version.
-pub const AFC_VERSION_MINOR: u32 = 3;
+pub const AFC_VERSION_MINOR: u32 = 4;
 /// The library's patch version.
 pub const AFC_VERSION_PATCH: u32 = 0;
 /// Format version of `afc_snapshot`: a snapshot of another format is refused by `afc_restore`.
@@ -108,7 +108,7 @@ macro_rules! features {
     };
 }
 
-/// The version and the parts of this build, e.g. "0.3.0 controller scenario emulator".
+/// The version and the parts of this build, e.g. "0.4.0 controller scenario emulator".
 const DESCRIPTION: &str =
     match (cfg!(feature = "scenario"), cfg!(feature = "emulator"), cfg!(feature = "wire")) {
         (true, true, true) => features!("scenario", "emulator", "wire"),
@@ -121,7 +121,7 @@ const DESCRIPTION: &str =
 
 /// The library's version, `MAJOR * 10000 + MINOR * 100 + PATCH` of the build that is running
 /// (compare with `AFC_VERSION_*` of the header a host was compiled with); `text`, if not null,
-/// receives the version and the parts built, e.g. "0.3.0 controller scenario emulator".
+/// receives the version and the parts built, e.g. "0.4.0 controller scenario emulator".
 ///
 /// # Safety
 /// `text` is null or writable for one pointer; the string it receives is static.

@@ -261,3 +261,55 @@ fn the_real_time_calls_do_not_allocate() {
         afc_controller_free(linked);
     }
 }
+
+#[test]
+fn live_changes_through_the_abi_are_the_configuration_from_the_start_or_refused_naming_the_key() {
+    let (a, b) = (scenario_d(), scenario_d());
+    let mut r = afc_reference_point::default();
+    // SAFETY: live handles and valid pointers throughout; null pointers are part of the contract.
+    unsafe {
+        let mut config = std::mem::zeroed::<afc_config>();
+        afc_controller_config(a, &mut config);
+        config.gamma = 40.0;
+        config.q = [[100000.0, 0.0], [0.0, 80.0]];
+        config.adapt = [1, 0, 1];
+        let mut c = null_mut();
+        assert_eq!(afc_controller_new(&config, &mut c), AFC_STATUS_OK);
+        assert_eq!(afc_controller_set_gamma(b, 40.0), AFC_STATUS_OK);
+        assert_eq!(afc_controller_set_q(b, [100000.0, 0.0, 0.0, 80.0].as_ptr()), AFC_STATUS_OK);
+        assert_eq!(afc_controller_set_adapt(b, [1u8, 0, 1].as_ptr()), AFC_STATUS_OK);
+        afc_reference_at(a, 0.0, &mut r);
+        let input = afc_input {
+            dt_s: 1e-3,
+            ref_pos: r.pos,
+            ref_vel: r.vel,
+            q: [-2.4, 0.84, 0.59],
+            x: [0.01, 0.2, 0.4],
+            ..Default::default()
+        };
+        let (mut oc, mut ob) = (afc_output::default(), afc_output::default());
+        for k in 0..20 {
+            afc_step(c, &input, &mut oc);
+            afc_step(b, &input, &mut ob);
+            assert_eq!(oc, ob, "step {k}: the changed controller is the one configured so");
+        }
+        // Refused, naming the key, and nothing changes.
+        let before = {
+            let mut s = std::mem::zeroed::<afc_config>();
+            afc_controller_config(b, &mut s);
+            s
+        };
+        assert_eq!(afc_controller_set_gamma(b, f64::NAN), AFC_STATUS_CONFIG);
+        assert!(last_error().contains("gamma"), "{}", last_error());
+        assert_eq!(afc_controller_set_q(b, [1.0, 2.0, 2.0, 1.0].as_ptr()), AFC_STATUS_CONFIG);
+        assert!(last_error().contains("`q`"), "{}", last_error());
+        assert_eq!(afc_controller_set_q(b, null()), AFC_STATUS_NULL_POINTER);
+        assert_eq!(afc_controller_set_adapt(null_mut(), [1u8; 3].as_ptr()), AFC_STATUS_NULL_POINTER);
+        let mut after = std::mem::zeroed::<afc_config>();
+        afc_controller_config(b, &mut after);
+        assert_eq!((after.gamma, after.q, after.adapt), (before.gamma, before.q, before.adapt));
+        for h in [a, b, c] {
+            afc_controller_free(h);
+        }
+    }
+}

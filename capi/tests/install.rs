@@ -184,7 +184,7 @@ fn the_installed_library_builds_the_c_and_cpp_examples_and_they_equal_the_simula
         .arg("-o")
         .arg(bin.join("plant_bridge")));
 
-    // C++, through CMake's find_package(afc 0.3 REQUIRED COMPONENTS emulator).
+    // C++, through CMake's find_package(afc 0.4 REQUIRED COMPONENTS emulator).
     let build = prefix.0.join("cmake-build");
     run(Command::new("cmake")
         .arg("-S")

@@ -16,7 +16,7 @@ endif()
 option(AFC_STATIC "link libafc.a instead of libafc.so" OFF)
 
 # The controller alone is the default build of libafc; this harness also drives the emulator.
-find_package(afc 0.3 REQUIRED COMPONENTS emulator)
+find_package(afc 0.4 REQUIRED COMPONENTS emulator)
 
 add_executable(afc_ros2_control_example main.cpp afc_controller.cpp)
 target_compile_options(afc_ros2_control_example PRIVATE -Wall -Wextra -Wpedantic -Werror)
