@@ -129,7 +129,8 @@ pub struct Summary {
 /// A change of the controller's live settings, as it took effect.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct ParameterChange {
-    /// The period it took effect in, from 0: the first step with the new values.
+    /// The period it took effect in: the plant's tick (from 0) of the first sample stepped on
+    /// with the new values.
     pub cycle: u64,
     /// That period's sample time (plant time, s).
     pub t_s: f64,
@@ -363,7 +364,8 @@ impl Summariser {
     /// the simulator and in the trio alike.
     pub fn push(&mut self, r: &TraceRow) {
         while let Some(e) = self.events.get(self.changes.len()).filter(|e| e.at_s <= r.t) {
-            self.changes.push(ParameterChange { cycle: self.rows, t_s: r.t, set: e.change });
+            let cycle = (r.t / self.config.period_s).round() as u64;
+            self.changes.push(ParameterChange { cycle, t_s: r.t, set: e.change });
         }
         if let Some(e) = self.estimation.as_mut() {
             e.push(r);

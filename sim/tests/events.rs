@@ -80,3 +80,15 @@ fn a_change_the_controller_refuses_stops_the_run_naming_it() {
     assert!((r.summary.simulated_s - 1.0).abs() < 1e-9, "stopped at {} s", r.summary.simulated_s);
     assert!(r.summary.parameter_changes.is_empty());
 }
+
+#[test]
+fn the_shipped_gamma_step_scenario_makes_its_change_at_5_s() {
+    let s =
+        Scenario::load(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/D-gamma-step.toml"), &[]).unwrap();
+    let d = Scenario::load("D", &[]).unwrap();
+    // D itself but for the name, the description and the event.
+    assert_eq!((s.controller, s.plant.clone(), s.reference), (d.controller, d.plant.clone(), d.reference));
+    let r = run(&s, Some(6.0), |_| {}).unwrap();
+    let c = &r.summary.parameter_changes;
+    assert_eq!((c.len(), c[0].cycle, c[0].t_s, c[0].set.gamma), (1, 5000, 5.0, Some(80.0)));
+}
