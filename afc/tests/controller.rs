@@ -318,14 +318,20 @@ fn the_adaptation_is_held_per_joint() {
     assert_ne!(c.theta()[2], before[2], "the free one learns");
 }
 
-#[test]
-fn snapshot_and_restore_resume_bit_for_bit_and_reset_starts_over() {
-    let mut a = Controller::new(Config::paper_d()).unwrap();
+/// D's controller after 50 steps on the circle with the wrist off it, and the input it took.
+fn fifty_steps_of_d() -> (Controller, Input) {
+    let mut c = Controller::new(Config::paper_d()).unwrap();
     let mut input = on_circle(Vector3::new(-0.01, 0.005, 0.0));
     for k in 0..50 {
         input.reference = CIRCLE.at(k as f64 * 1e-3);
-        a.step(&input);
+        c.step(&input);
     }
+    (c, input)
+}
+
+#[test]
+fn snapshot_and_restore_resume_bit_for_bit_and_reset_starts_over() {
+    let (mut a, mut input) = fifty_steps_of_d();
     let snapshot = a.snapshot();
     assert_eq!(snapshot.cycles, 50);
     let mut b = Controller::new(Config::paper_d()).unwrap();
@@ -395,12 +401,7 @@ fn a_live_change_before_the_first_step_is_the_configuration_from_the_start() {
 
 #[test]
 fn a_live_change_keeps_the_learned_state_and_takes_effect_at_the_next_step() {
-    let mut a = Controller::new(Config::paper_d()).unwrap();
-    let mut input = on_circle(Vector3::new(-0.01, 0.005, 0.0));
-    for k in 0..50 {
-        input.reference = CIRCLE.at(k as f64 * 1e-3);
-        a.step(&input);
-    }
+    let (mut a, mut input) = fifty_steps_of_d();
     let learned = *a.theta();
     // A doubled gamma doubles the next step's adaptation (to the rounding of the centres), the
     // effort being from the centres before it.

@@ -24,6 +24,21 @@ fn scenario_d() -> *mut afc_controller {
     h
 }
 
+/// The arm near the start of `controller`'s circle, 1 ms into the run.
+fn near_the_start(controller: *mut afc_controller) -> afc_input {
+    let mut r = afc_reference_point::default();
+    // SAFETY: a live handle and a valid out pointer.
+    assert_eq!(unsafe { afc_reference_at(controller, 0.0, &mut r) }, AFC_STATUS_OK);
+    afc_input {
+        dt_s: 1e-3,
+        ref_pos: r.pos,
+        ref_vel: r.vel,
+        q: [-2.4, 0.84, 0.59],
+        x: [0.01, 0.2, 0.4],
+        ..Default::default()
+    }
+}
+
 #[test]
 fn the_flag_bits_are_the_core_s() {
     assert_eq!(AFC_FLAG_NON_FINITE_INPUT, afc_core::Flags::NON_FINITE_INPUT);
@@ -132,18 +147,9 @@ fn null_pointers_are_refused_not_dereferenced() {
 #[test]
 fn snapshot_restore_and_reset_through_the_abi() {
     let (a, b) = (scenario_d(), scenario_d());
-    let mut r = afc_reference_point::default();
+    let input = near_the_start(a);
     // SAFETY: live handles and valid pointers throughout.
     unsafe {
-        afc_reference_at(a, 0.0, &mut r);
-        let input = afc_input {
-            dt_s: 1e-3,
-            ref_pos: r.pos,
-            ref_vel: r.vel,
-            q: [-2.4, 0.84, 0.59],
-            x: [0.01, 0.2, 0.4],
-            ..Default::default()
-        };
         let mut out = afc_output::default();
         for _ in 0..20 {
             assert_eq!(afc_step(a, &input, &mut out), AFC_STATUS_OK);
@@ -265,7 +271,6 @@ fn the_real_time_calls_do_not_allocate() {
 #[test]
 fn live_changes_through_the_abi_are_the_configuration_from_the_start_or_refused_naming_the_key() {
     let (a, b) = (scenario_d(), scenario_d());
-    let mut r = afc_reference_point::default();
     // SAFETY: live handles and valid pointers throughout; null pointers are part of the contract.
     unsafe {
         let mut config = std::mem::zeroed::<afc_config>();
@@ -278,15 +283,7 @@ fn live_changes_through_the_abi_are_the_configuration_from_the_start_or_refused_
         assert_eq!(afc_controller_set_gamma(b, 40.0), AFC_STATUS_OK);
         assert_eq!(afc_controller_set_q(b, [100000.0, 0.0, 0.0, 80.0].as_ptr()), AFC_STATUS_OK);
         assert_eq!(afc_controller_set_adapt(b, [1u8, 0, 1].as_ptr()), AFC_STATUS_OK);
-        afc_reference_at(a, 0.0, &mut r);
-        let input = afc_input {
-            dt_s: 1e-3,
-            ref_pos: r.pos,
-            ref_vel: r.vel,
-            q: [-2.4, 0.84, 0.59],
-            x: [0.01, 0.2, 0.4],
-            ..Default::default()
-        };
+        let input = near_the_start(a);
         let (mut oc, mut ob) = (afc_output::default(), afc_output::default());
         for k in 0..20 {
             afc_step(c, &input, &mut oc);
