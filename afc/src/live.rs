@@ -75,7 +75,7 @@ impl core::fmt::Display for Change {
 /// runs; `None` for a live key ([`LIVE_KEYS`]) and for a key the configuration does not have.
 pub fn fixed_while_running(key: &str) -> Option<&'static str> {
     Some(match key {
-        "gamma" | "q" | "adapt" => return None,
+        live if LIVE_KEYS.contains(&live) => return None,
         "a_rad" | "b_rad_s" => {
             "the partition's half-widths give the learned rule centres their meaning (each centre is the effort for one region of the error plane)"
         }

@@ -559,7 +559,9 @@ fn start(
     }
 }
 
-fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P>, ScenarioError> {
+/// A component's configuration error as the scenario's, its key under `section` (`controller`,
+/// `events[0].set`).
+fn component_error(source: &str, section: &str, e: afc::ConfigError) -> ScenarioError {
     let out_of_range = |key: String, value: String, expected: String| ScenarioError::OutOfRange {
         file: source.to_owned(),
         line: None,
@@ -567,7 +569,7 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
         value,
         expected,
     };
-    let component = |section: &str, e: afc::ConfigError| match e {
+    match e {
         afc::ConfigError::OutOfRange { key, value, expected } => {
             out_of_range(format!("{section}.{key}"), format!("{value}"), expected.to_owned())
         }
@@ -581,7 +583,18 @@ fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P
             value: value.to_owned(),
             why: why.to_owned(),
         },
+    }
+}
+
+fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P>, ScenarioError> {
+    let out_of_range = |key: String, value: String, expected: String| ScenarioError::OutOfRange {
+        file: source.to_owned(),
+        line: None,
+        key,
+        value,
+        expected,
     };
+    let component = |section: &str, e| component_error(source, section, e);
     if !(f.duration_s.is_finite() && f.duration_s > 0.0 && f.duration_s <= 3600.0) {
         return Err(out_of_range(
             "duration_s".into(),
@@ -683,19 +696,7 @@ fn events(
             });
         }
         config = change.applied_to(&config);
-        config.validate().map_err(|e| match e {
-            afc::ConfigError::OutOfRange { key: k, value, expected } => ScenarioError::OutOfRange {
-                file: source.to_owned(),
-                line: None,
-                key: key(&format!("set.{k}")),
-                value: format!("{value}"),
-                expected: expected.to_owned(),
-            },
-            other => ScenarioError::Parse {
-                file: source.to_owned(),
-                message: format!("`{}`: {other}", key("set")),
-            },
-        })?;
+        config.validate().map_err(|err| component_error(source, &key("set"), err))?;
         events.push(ScheduledChange { at_s: e.at_s, change });
     }
     Ok(events)
