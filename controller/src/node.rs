@@ -107,8 +107,8 @@ pub struct Node {
     newest_tick_ns: u64,
     settings: NodeSettings,
     receive_errors: u64,
-    /// The next of `settings.events`.
-    next_event: usize,
+    /// `settings.events` not yet made.
+    change_schedule: scenario::ChangeSchedule,
 }
 
 /// The core's view of a state sample.
@@ -135,8 +135,9 @@ impl Node {
         channels: &Channels,
         controller: Controller,
         reference: Reference,
-        settings: NodeSettings,
+        mut settings: NodeSettings,
     ) -> Result<Self, NodeError> {
+        let change_schedule = scenario::ChangeSchedule::new(std::mem::take(&mut settings.events));
         let commands = channels.command_publisher()?;
         let telemetry = channels.telemetry_publisher()?;
         let states = channels.state_subscriber(8)?;
@@ -157,7 +158,7 @@ impl Node {
             newest_tick_ns: 0,
             settings,
             receive_errors: 0,
-            next_event: 0,
+            change_schedule,
         })
     }
 
@@ -201,9 +202,8 @@ impl Node {
     /// Allocation-free.
     fn make_due_changes(&mut self) {
         let Some(t) = self.link.pending_time_s() else { return };
-        while let Some(event) = self.settings.events.get(self.next_event).filter(|e| e.at_s <= t) {
+        while let Some(event) = self.change_schedule.next_due(t) {
             let _ = self.controller.change(&event.change);
-            self.next_event += 1;
         }
     }
 

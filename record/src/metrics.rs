@@ -302,7 +302,7 @@ pub struct Summariser {
     window_capacity: usize,
     estimation: Option<EstimationTracker>,
     pick_up: Option<PickUpTracker>,
-    events: Vec<scenario::ScheduledChange>,
+    change_schedule: scenario::ChangeSchedule,
     changes: Vec<ParameterChange>,
 }
 
@@ -349,7 +349,7 @@ impl Summariser {
                 last_above: None,
                 rows: 0,
             }),
-            events: scenario.events.clone(),
+            change_schedule: scenario::ChangeSchedule::new(scenario.events.clone()),
             changes: Vec::with_capacity(scenario.events.len()),
         }
     }
@@ -363,7 +363,7 @@ impl Summariser {
     /// controller makes them before the step of the first sample at or after their time, in
     /// the simulator and in the trio alike.
     pub fn push(&mut self, r: &TraceRow) {
-        while let Some(e) = self.events.get(self.changes.len()).filter(|e| e.at_s <= r.t) {
+        while let Some(e) = self.change_schedule.next_due(r.t) {
             let cycle = (r.t / self.config.period_s).round() as u64;
             self.changes.push(ParameterChange { cycle, t_s: r.t, set: e.change });
         }

@@ -399,6 +399,30 @@ pub struct ScheduledChange {
     pub change: afc::Change,
 }
 
+/// A run's scheduled changes and how far it has got: the one place that says when a change is
+/// due, for the simulator, the trio's controller and the summary alike.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ChangeSchedule {
+    events: Vec<ScheduledChange>,
+    next: usize,
+}
+
+impl ChangeSchedule {
+    /// The changes (in time order, as a [`Scenario`] holds them), none made yet.
+    pub fn new(events: Vec<ScheduledChange>) -> Self {
+        Self { events, next: 0 }
+    }
+
+    /// The next change due at the sample at `t_s` (its `at_s` reached), taken off the
+    /// schedule; `None` once no other is due. Call it until `None` before the step on that
+    /// sample. Allocation-free.
+    pub fn next_due(&mut self, t_s: f64) -> Option<ScheduledChange> {
+        let due = *self.events.get(self.next).filter(|e| e.at_s <= t_s)?;
+        self.next += 1;
+        Some(due)
+    }
+}
+
 /// A checked scenario, ready to run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario<P> {

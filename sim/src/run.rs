@@ -170,8 +170,8 @@ pub struct Stepper<'p> {
     sample: plant::PlantSample,
     clock: afc::SampleClock,
     k: usize,
-    /// The next of the scenario's scheduled changes.
-    next_event: usize,
+    /// The scenario's scheduled changes not yet made.
+    change_schedule: scenario::ChangeSchedule,
     periods: usize,
     duration_s: f64,
     failure: Option<String>,
@@ -200,7 +200,7 @@ impl<'p> Stepper<'p> {
             limits: scenario.plant.enforced_limits(),
             clock: afc::SampleClock::new(),
             k: 0,
-            next_event: 0,
+            change_schedule: scenario::ChangeSchedule::new(scenario.events.clone()),
             periods: periods(scenario, Some(duration_s)),
             duration_s,
             failure: None,
@@ -306,17 +306,15 @@ impl<'p> Stepper<'p> {
     }
 
     /// Makes the scenario's changes that are due at the current sample, before its step, as
-    /// the trio's controller does (the summariser notes them at the row); one the controller
-    /// refuses (a sweep's trial may make a
-    /// change that the file's own configuration allowed invalid) stops the run, naming it.
+    /// the trio's controller does (the summariser notes them at the row). One the controller
+    /// refuses (a host that built the events itself skipped the file's checks) stops the run,
+    /// naming it.
     fn make_scheduled_changes(&mut self) {
-        let t = self.sample.time_s;
-        while let Some(event) = self.scenario.events.get(self.next_event).filter(|e| e.at_s <= t) {
+        while let Some(event) = self.change_schedule.next_due(self.sample.time_s) {
             if let Err(e) = self.controller.change(&event.change) {
                 self.failure = Some(format!("the change scheduled at t = {} s was refused: {e}", event.at_s));
                 return;
             }
-            self.next_event += 1;
         }
     }
 
