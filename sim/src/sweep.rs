@@ -63,6 +63,16 @@ impl PlantDraw {
     }
 }
 
+/// The scenario a trial runs: `scenario` with the model's DH factors `dh_factors`, on the plant
+/// `plant` where one is drawn (`None`: the scenario's).
+pub fn trial_scenario(scenario: &Scenario, dh_factors: [f64; 4], plant: Option<PlantDraw>) -> Scenario {
+    let s = scenario.with_dh_factors(dh_factors);
+    match plant {
+        Some(p) => p.apply(s),
+        None => s,
+    }
+}
+
 /// A trial's draw: the model's DH factors, and the plant where the sweep draws one.
 pub type Draw = (LengthFactors, Option<PlantDraw>);
 
@@ -295,11 +305,7 @@ impl Trial {
         plant: Option<PlantDraw>,
         path: Option<&ReferencePath>,
     ) -> Result<Self, SimError> {
-        let s = scenario.with_dh_factors(dh_factors);
-        let s = match plant {
-            Some(p) => p.apply(s),
-            None => s,
-        };
+        let s = trial_scenario(scenario, dh_factors, plant);
         Ok(Self { index, dh_factors, outcome: judge(&s, path)?, steering: steering(&s), plant })
     }
 }

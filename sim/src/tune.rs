@@ -126,10 +126,8 @@ pub fn outcomes(scenario: &Scenario, gains: &Gains, draws: &[Draw]) -> Result<Ve
     let tuned = gains.apply(scenario);
     // Neither the gains nor the draws change the reference: one for all.
     let path = ReferencePath::new(&tuned, None);
-    let judge = |(f, plant): &Draw| {
-        let s = tuned.with_dh_factors(f.to_array());
-        sweep::judge(&plant.map_or_else(|| s.clone(), |p| p.apply(s.clone())), Some(&path))
-    };
+    let judge =
+        |(f, plant): &Draw| sweep::judge(&sweep::trial_scenario(&tuned, f.to_array(), *plant), Some(&path));
     sweep::par_map(draws, judge, |_| {})
 }
 
