@@ -541,13 +541,7 @@ fn start(
     reference: &Reference,
     start_branch: Option<BranchFile>,
 ) -> Result<(IkBranch, Vector3), ScenarioError> {
-    let out_of_range = |key: &str, value: String, expected: String| ScenarioError::OutOfRange {
-        file: source.to_owned(),
-        line: None,
-        key: key.to_owned(),
-        value,
-        expected,
-    };
+    let out_of_range = |key: &str, value, expected| range_error(source, key.to_owned(), value, expected);
     match *reference {
         Reference::JointCosine { q0_rad, .. } => {
             if start_branch.is_some() {
@@ -583,16 +577,15 @@ fn start(
     }
 }
 
+/// `key` = `value` of the file `source` out of range (its line filled in later).
+fn range_error(source: &str, key: String, value: String, expected: String) -> ScenarioError {
+    ScenarioError::OutOfRange { file: source.to_owned(), line: None, key, value, expected }
+}
+
 /// A component's configuration error as the scenario's, its key under `section` (`controller`,
 /// `events[0].set`).
 fn component_error(source: &str, section: &str, e: afc::ConfigError) -> ScenarioError {
-    let out_of_range = |key: String, value: String, expected: String| ScenarioError::OutOfRange {
-        file: source.to_owned(),
-        line: None,
-        key,
-        value,
-        expected,
-    };
+    let out_of_range = |key, value, expected| range_error(source, key, value, expected);
     match e {
         afc::ConfigError::OutOfRange { key, value, expected } => {
             out_of_range(format!("{section}.{key}"), format!("{value}"), expected.to_owned())
@@ -611,13 +604,7 @@ fn component_error(source: &str, section: &str, e: afc::ConfigError) -> Scenario
 }
 
 fn build<P: PlantSection>(source: &str, f: ScenarioFile<P>) -> Result<Scenario<P>, ScenarioError> {
-    let out_of_range = |key: String, value: String, expected: String| ScenarioError::OutOfRange {
-        file: source.to_owned(),
-        line: None,
-        key,
-        value,
-        expected,
-    };
+    let out_of_range = |key, value, expected| range_error(source, key, value, expected);
     let component = |section: &str, e| component_error(source, section, e);
     if !(f.duration_s.is_finite() && f.duration_s > 0.0 && f.duration_s <= 3600.0) {
         return Err(out_of_range(
@@ -677,13 +664,12 @@ fn events(
     for (i, e) in files.iter().enumerate() {
         let key = |k: &str| format!("events[{i}].{k}");
         if !(e.at_s.is_finite() && e.at_s >= last_s && e.at_s < duration_s) {
-            return Err(ScenarioError::OutOfRange {
-                file: source.to_owned(),
-                line: None,
-                key: key("at_s"),
-                value: format!("{}", e.at_s),
-                expected: format!("in time order, from {last_s} s to before duration_s = {duration_s} s"),
-            });
+            return Err(range_error(
+                source,
+                key("at_s"),
+                format!("{}", e.at_s),
+                format!("in time order, from {last_s} s to before duration_s = {duration_s} s"),
+            ));
         }
         last_s = e.at_s;
         for name in e.set.keys() {
